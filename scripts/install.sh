@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Installs everything vinenav needs on Debian 12 with Python 3.11: system packages
+# (Mesa for MuJoCo's CPU rendering, ROS 1 from Debian) and the .venv at the repo root.
+# Idempotent: a second run only checks that nothing changed.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$(pwd)
+
+APT_PACKAGES=(
+  libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6   # MuJoCo offscreen rendering on the CPU
+  python3-rospy python3-rosmaster python3-sensor-msgs python3-geometry-msgs python3-std-msgs  # ROS 1
+  python3-venv util-linux
+)
+
+need_apt=()
+for p in "${APT_PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || need_apt+=("$p")
+done
+if [ ${#need_apt[@]} -gt 0 ]; then
+  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  echo "[install] apt: ${need_apt[*]}"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${need_apt[@]}" >/dev/null
+fi
+
+PY=${PYTHON:-python3.11}
+command -v "$PY" >/dev/null || PY=python3
+if [ ! -x .venv/bin/python ]; then
+  echo "[install] creating .venv with $($PY --version)"
+  "$PY" -m venv .venv
+  .venv/bin/pip install -q -U pip setuptools wheel
+fi
+
+# Reinstall only when the dependency list changed.
+stamp=.venv/.vinenav-installed
+want=$(sha256sum pyproject.toml scripts/install.sh | sha256sum | cut -c1-16)
+if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  echo "[install] pip: vinenav with extras (torch from this machine's disk, about 2 minutes)"
+  .venv/bin/pip install -q -e ".[train,sim,io,ros,realsense,dev]"
+  echo "$want" > "$stamp"
+fi
+# Separate environment for ROS 1 (Debian's rospy only loads on the system CPython 3.11,
+# and its sensor_msgs would clash with ROS 2's in .venv).
+if [ -x /usr/bin/python3 ] && /usr/bin/python3 -c 'import rospy' 2>/dev/null; then
+  if [ ! -x .venv-ros1/bin/python ]; then
+    echo "[install] creating .venv-ros1 (system site packages for rospy)"
+    /usr/bin/python3 -m venv --system-site-packages .venv-ros1
+  fi
+  stamp1=.venv-ros1/.vinenav-installed
+  if [ "$(cat "$stamp1" 2>/dev/null)" != "$want" ]; then
+    .venv-ros1/bin/pip install -q -e ".[runtime]" pytest==9.2.0
+    echo "$want" > "$stamp1"
+  fi
+fi
+echo "[install] ready: $ROOT/.venv"

@@ -1,0 +1,5 @@
+import sys
+
+from vinenav.cli.main import main
+
+sys.exit(main())

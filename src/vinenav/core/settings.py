@@ -1,0 +1,123 @@
+"""The core components' configuration dataclasses, with the paper's values as defaults.
+
+Units are in the names (``_mm``, ``_m_s``, ``_rad_s``, ``_px``). Fractions are of the frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from vinenav.core.config import ConfigError, from_mapping, read_yaml, spec
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics in OpenCV's convention (cx, cy from the top-left pixel corner)."""
+
+    width: int = spec(640, "image width in pixels", gt=0)
+    height: int = spec(480, "image height in pixels", gt=0)
+    fx: float = spec(387.342498779297, "focal length x in pixels", gt=0)
+    fy: float = spec(387.342498779297, "focal length y in pixels", gt=0)
+    cx: float = spec(321.910675048828, "principal point x in pixels")
+    cy: float = spec(236.759078979492, "principal point y in pixels")
+
+
+def _depth_intrinsics() -> Intrinsics:
+    # Paper, Table 4, "Depth" column (D435i at 640x480).
+    return Intrinsics()
+
+
+def _color_intrinsics() -> Intrinsics:
+    # Paper, Table 4, "Color" column (D435i at 640x480).
+    return Intrinsics(fx=617.42242431640, fy=617.789978027344, cx=316.722351074219, cy=244.21875)
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """The RGB-D camera: Intel RealSense D435i at 640x480."""
+
+    depth: Intrinsics = field(default_factory=_depth_intrinsics, metadata={"help": "depth stream"})
+    color: Intrinsics = field(default_factory=_color_intrinsics, metadata={"help": "colour stream"})
+    max_depth_mm: int = spec(8000, "depth readings beyond this are invalid (paper: 0..8 m)", gt=0, le=65535)
+    aligned: bool = spec(True, "depth is aligned to colour (the authors' node used aligned depth)")
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    """Depth-window detector (paper, Algorithm 1)."""
+
+    far_ratio: float = spec(
+        0.5, "far field = depth above this fraction of the frame's maximum valid depth", gt=0.0, lt=1.0
+    )
+    min_area_fraction: float = spec(
+        0.01, "windows smaller than this fraction of the frame are rejected", ge=0.0, le=1.0
+    )
+    min_valid_fraction: float = spec(
+        0.3, "frames with fewer valid depth pixels than this fraction give no window", ge=0.0, le=1.0
+    )
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """Parabolic control law (paper, equations 2 and 3) and optional shaping."""
+
+    max_linear_m_s: float = spec(1.0, "linear velocity at d = 0", ge=0.0, le=2.0)
+    max_angular_rad_s: float = spec(1.0, "angular velocity at |d| = w/2", ge=0.0, le=4.0)
+    smoothing_alpha: float = spec(
+        1.0, "exponential filter weight of the newest command (1 = no smoothing)", gt=0.0, le=1.0
+    )
+    max_linear_accel_m_s2: float = spec(0.0, "linear acceleration limit, 0 = none", ge=0.0)
+    max_angular_accel_rad_s2: float = spec(0.0, "angular acceleration limit, 0 = none", ge=0.0)
+
+
+@dataclass(frozen=True)
+class ObstacleConfig:
+    """Obstacle stop: too many near pixels in a central region of interest."""
+
+    enabled: bool = spec(True, "check for obstacles before anything else")
+    near_mm: int = spec(800, "pixels nearer than this count as obstacle", gt=0)
+    min_pixels: int = spec(400, "stop when more near pixels than this are in the ROI", ge=0)
+    roi_x: tuple[float, float] = spec((0.3, 0.7), "ROI columns as fractions of the width")
+    roi_y: tuple[float, float] = spec((0.2, 0.7), "ROI rows as fractions of the height")
+
+
+@dataclass(frozen=True)
+class CnnControlConfig:
+    """Discrete ML controller: a class to a (linear, angular) command."""
+
+    min_confidence: float = spec(0.6, "below this top probability the robot stops", ge=0.0, le=1.0)
+    left: tuple[float, float] = spec((0.3, -0.5), "camera points at the left side: turn right")
+    center: tuple[float, float] = spec((0.5, 0.0), "camera points along the row: drive forward")
+    right: tuple[float, float] = spec((0.3, 0.5), "camera points at the right side: turn left")
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """How the layers are combined."""
+
+    mode: str = spec("dual", "dual (depth then CNN), depth only, or cnn only", choices=("dual", "depth", "cnn"))
+    model: str = spec("default", "ONNX model for the CNN backup: 'default', a path, or 'none'")
+
+
+@dataclass(frozen=True)
+class VinenavConfig:
+    """Everything the planner needs."""
+
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    detector: DetectorConfig = field(default_factory=DetectorConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
+    obstacle: ObstacleConfig = field(default_factory=ObstacleConfig)
+    cnn: CnnControlConfig = field(default_factory=CnnControlConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+
+
+def load_config(path: str | Path | None = None) -> VinenavConfig:
+    """The defaults, overridden by the YAML file at ``path`` if given."""
+    if path is None:
+        return VinenavConfig()
+    data = read_yaml(path)
+    try:
+        return from_mapping(VinenavConfig, data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc

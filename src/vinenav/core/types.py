@@ -1,0 +1,106 @@
+"""Value types shared by every layer: what the planner sees and what it says.
+
+Sign convention (ROS REP 103): linear > 0 drives forward, angular > 0 turns left.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+#: Class order of every classifier output in vinenav. "left" means the camera
+#: points at the left side of the row (so the robot must turn right).
+LABELS: tuple[str, str, str] = ("left", "center", "right")
+
+
+class Source(str, Enum):
+    """Which part of the planner produced a command."""
+
+    DEPTH = "depth"
+    CNN = "cnn"
+    OBSTACLE = "obstacle"
+    STOP = "stop"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+@dataclass(frozen=True)
+class Window:
+    """The far-field window at the end of the row, in pixels of the depth frame.
+
+    ``d_px = Xw - Xc``: positive when the window lies right of the image centre.
+    """
+
+    x: int
+    y: int
+    w: int
+    h: int
+    area: int
+    d_px: float
+
+    @property
+    def center_x(self) -> float:
+        return self.x + self.w / 2.0
+
+    def as_dict(self) -> dict[str, int]:
+        return {"x": self.x, "y": self.y, "w": self.w, "h": self.h, "area": self.area}
+
+
+@dataclass(frozen=True)
+class Detection:
+    """Outcome of the depth-window detector: a window, or none and why."""
+
+    window: Window | None
+    reason: str
+
+    @property
+    def found(self) -> bool:
+        return self.window is not None
+
+
+@dataclass(frozen=True)
+class Command:
+    """An immutable velocity command with its provenance."""
+
+    linear_m_s: float
+    angular_rad_s: float
+    source: Source
+    reason: str
+    d_px: float | None = None
+    window: Window | None = None
+    probabilities: tuple[float, ...] | None = None
+    elapsed_s: float = 0.0
+
+    @staticmethod
+    def stop(reason: str, source: Source = Source.STOP, elapsed_s: float = 0.0) -> Command:
+        """Zero velocity, with the reason the robot was stopped."""
+        return Command(0.0, 0.0, source, reason, elapsed_s=elapsed_s)
+
+    @property
+    def is_stop(self) -> bool:
+        return self.linear_m_s == 0.0 and self.angular_rad_s == 0.0
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "linear": self.linear_m_s,
+            "angular": self.angular_rad_s,
+            "source": self.source.value,
+            "reason": self.reason,
+        }
+
+
+@runtime_checkable
+class Classifier(Protocol):
+    """Backup layer: an RGB frame (H x W x 3 uint8, RGB order) to class probabilities.
+
+    ``predict`` returns a float array of shape (3,) over :data:`LABELS` that sums to 1.
+    """
+
+    @property
+    def labels(self) -> tuple[str, ...]: ...
+
+    def predict(self, rgb: np.ndarray) -> np.ndarray: ...
