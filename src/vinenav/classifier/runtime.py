@@ -21,6 +21,7 @@ __all__ = [
     "ModelError",
     "OnnxClassifier",
     "load_classifier",
+    "onnx_logits",
     "resolve_providers",
 ]
 
@@ -209,6 +210,32 @@ class OnnxClassifier:
             )
         if not np.all(np.isfinite(out)):
             raise ModelError(f"{self.path}: the graph outputs non-finite values")
+
+
+def onnx_logits(path: str | Path, x: np.ndarray, threads: int = 1) -> np.ndarray:
+    """Raw outputs (N, K) of the graph at ``path`` for a preprocessed batch, on the CPU.
+
+    For export checks, before a sidecar exists; runs one sample at a time so fixed
+    batch-1 graphs work too.
+    """
+    import onnxruntime as ort
+
+    path = Path(path)
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = threads
+    opts.inter_op_num_threads = 1
+    opts.log_severity_level = 3
+    try:
+        sess = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+    except Exception as exc:  # noqa: BLE001 - ORT raises several private types
+        raise ModelError(f"{path}: not a loadable ONNX model ({exc})") from exc
+    inp = sess.get_inputs()[0]
+    dtype = np.float16 if inp.type == "tensor(float16)" else np.float32
+    rows = [
+        np.asarray(sess.run(None, {inp.name: x[i : i + 1].astype(dtype)})[0], np.float32)
+        for i in range(x.shape[0])
+    ]
+    return np.concatenate(rows).reshape(x.shape[0], -1)
 
 
 def load_classifier(
