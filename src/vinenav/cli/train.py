@@ -1,0 +1,81 @@
+"""``vinenav train``: train or fine-tune the CNN backup (DDP under torchrun)."""
+
+from __future__ import annotations
+
+import argparse
+
+from vinenav.classifier.models import ARCHS
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser(
+        "train",
+        help="train or fine-tune the CNN backup",
+        description=(
+            "Transfer-learning training with the paper's recipe as defaults. Flags override "
+            "--config. Scale out with: torchrun --nproc_per_node 2 -m vinenav train ..."
+        ),
+    )
+    p.add_argument("--config", help="YAML TrainConfig (e.g. a run's config.yaml)")
+    p.add_argument("--data", help="data-set folder with manifest.csv")
+    p.add_argument("--out", help="output folder (default runs/train)")
+    p.add_argument("--arch", choices=ARCHS)
+    p.add_argument("--pretrained", help="'imagenet', 'none' or a weight file")
+    p.add_argument("--epochs", type=int)
+    p.add_argument("--batch-size", type=int)
+    p.add_argument("--optimizer", choices=("rmsprop", "adamw", "sgd"))
+    p.add_argument("--lr", type=float)
+    p.add_argument("--weight-decay", type=float)
+    p.add_argument("--dropout", type=float)
+    p.add_argument("--zoom", type=float)
+    p.add_argument("--brightness", type=float)
+    p.add_argument(
+        "--mirror", action="store_true", default=None, help="mirror with left/right swap"
+    )
+    p.add_argument("--input-size", type=int, nargs=2, metavar=("H", "W"))
+    p.add_argument("--freeze-blocks", type=int, help="freeze stem + N stages (-1: whole trunk)")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--workers", type=int)
+    p.add_argument("--threads", type=int, help="torch threads per process")
+    p.add_argument("--device", choices=("auto", "cpu", "cuda"))
+    p.add_argument("--max-samples", type=int, help="cap the training split (quick runs)")
+    p.add_argument("--finetune", metavar="CHECKPOINT", help="continue from this model")
+    p.add_argument("--replay", metavar="OLD_DIR", help="mix in this data set's training split")
+    p.add_argument("--replay-share", type=float)
+    p.set_defaults(func=run)
+
+
+FLAGS = [
+    "data",
+    "out",
+    "arch",
+    "pretrained",
+    "epochs",
+    "batch_size",
+    "optimizer",
+    "lr",
+    "weight_decay",
+    "dropout",
+    "zoom",
+    "brightness",
+    "mirror",
+    "input_size",
+    "freeze_blocks",
+    "seed",
+    "workers",
+    "threads",
+    "device",
+    "max_samples",
+    "finetune",
+    "replay",
+    "replay_share",
+]
+
+
+def run(args: argparse.Namespace) -> int:
+    from vinenav.classifier.train import load_train_config, train
+
+    overrides = {k: getattr(args, k) for k in FLAGS}
+    cfg = load_train_config(args.config, overrides)
+    train(cfg)
+    return 0
