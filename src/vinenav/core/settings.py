@@ -39,7 +39,9 @@ class CameraConfig:
 
     depth: Intrinsics = field(default_factory=_depth_intrinsics, metadata={"help": "depth stream"})
     color: Intrinsics = field(default_factory=_color_intrinsics, metadata={"help": "colour stream"})
-    max_depth_mm: int = spec(8000, "depth readings beyond this are invalid (paper: 0..8 m)", gt=0, le=65535)
+    max_depth_mm: int = spec(
+        8000, "depth readings beyond this are invalid (paper: 0..8 m)", gt=0, le=65535
+    )
     aligned: bool = spec(True, "depth is aligned to colour (the authors' node used aligned depth)")
 
 
@@ -48,13 +50,55 @@ class DetectorConfig:
     """Depth-window detector (paper, Algorithm 1)."""
 
     far_ratio: float = spec(
-        0.5, "far field = depth above this fraction of the frame's maximum valid depth", gt=0.0, lt=1.0
+        0.5,
+        "far field = depth above this fraction of the frame's maximum valid depth",
+        gt=0.0,
+        lt=1.0,
     )
     min_area_fraction: float = spec(
         0.01, "windows smaller than this fraction of the frame are rejected", ge=0.0, le=1.0
     )
     min_valid_fraction: float = spec(
-        0.3, "frames with fewer valid depth pixels than this fraction give no window", ge=0.0, le=1.0
+        0.3,
+        "frames with fewer valid depth pixels than this fraction give no window",
+        ge=0.0,
+        le=1.0,
+    )
+    max_percentile: float = spec(
+        99.0,
+        "the frame's maximum depth is this percentile of its valid depths (robust to speckle)",
+        gt=0.0,
+        le=100.0,
+    )
+    downsample: int = spec(4, "the mask is built on every n-th row and column (speed)", ge=1, le=16)
+    sky_cut: bool = spec(
+        True,
+        "ignore far field well above the horizon, where the sky joins the row end (off = paper)",
+    )
+    horizon_row_fraction: float = spec(
+        0.5,
+        "image row of the horizon as a fraction of the height (level camera: cy / height)",
+        ge=0.0,
+        le=1.0,
+    )
+    sky_margin_fraction: float = spec(
+        0.1,
+        "far field more than this fraction of the height above the horizon is ignored",
+        ge=0.0,
+        le=1.0,
+    )
+    min_border_ratio: float = spec(
+        0.7,
+        "a far region whose surroundings are nearer than this fraction of the threshold is a "
+        "hole in the canopy, not the row end (0 = off = paper)",
+        ge=0.0,
+        le=1.0,
+    )
+    max_width_fraction: float = spec(
+        0.9,
+        "a far region wider than this fraction of the frame is open field, not a row end",
+        gt=0.0,
+        le=1.0,
     )
 
 
@@ -96,7 +140,9 @@ class CnnControlConfig:
 class PlannerConfig:
     """How the layers are combined."""
 
-    mode: str = spec("dual", "dual (depth then CNN), depth only, or cnn only", choices=("dual", "depth", "cnn"))
+    mode: str = spec(
+        "dual", "dual (depth then CNN), depth only, or cnn only", choices=("dual", "depth", "cnn")
+    )
     model: str = spec("default", "ONNX model for the CNN backup: 'default', a path, or 'none'")
 
 

@@ -1,0 +1,127 @@
+"""Depth-window detector: the paper's Algorithm 1, made robust.
+
+Steps (paper in brackets, our changes after the dash):
+
+1. [normalise] far/near threshold = ``far_ratio`` x the frame's maximum valid depth
+   - the maximum is a high percentile (``max_percentile``), so a few noisy pixels cannot move
+   it; invalid pixels (0, or beyond ``max_depth_mm``) never count and never set the maximum.
+2. [threshold] binary far-field mask - built on every ``downsample``-th row and column: the
+   window is tens of pixels wide, so a 4x coarser mask changes its centre by at most 2 px and
+   makes the detector ~10x faster.
+3. - sky cut: far pixels more than ``sky_margin_fraction`` of the height above the horizon are
+   dropped. When the sky reads far it joins the row end through the V between the canopy tops,
+   and the bounding box then centres on that V's widest part (at the image top), not on the row
+   end. Close to the horizon the V is narrow and centred on the vanishing point, so nothing is
+   lost there.
+4. [contours, largest region, area threshold] - connected regions with their pixel counts;
+   regions whose surroundings are much nearer than the threshold (``min_border_ratio``) are
+   holes in the canopy seen through a near wall: the real row end is reached by depth growing
+   smoothly along the row, so its border lies just under the threshold.
+5. - a region wider than ``max_width_fraction`` of the frame is open field (no row), not a row
+   end.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from vinenav.core.settings import DetectorConfig
+from vinenav.core.types import Detection, Window
+
+# Reasons are stable strings: the ROS node, the simulator report and the tests match them.
+NO_VALID = "no valid depth"
+TOO_LITTLE_VALID = "too little valid depth"
+NO_FAR = "no far field"
+TOO_SMALL = "window too small"
+TOO_LARGE = "window too large"
+FOUND = "window found"
+
+# Depth histogram bin for the robust maximum (mm). 32 mm is below the sensor's noise at 2 m.
+_BIN_SHIFT = 5
+
+
+def robust_max(values: np.ndarray, percentile: float) -> int:
+    """The ``percentile``-th percentile of positive uint16 ``values`` (mm), to 32 mm bins.
+
+    A histogram is linear time, unlike a sort, and exact enough for a threshold.
+    """
+    hist = np.bincount(values >> _BIN_SHIFT, minlength=1)
+    cum = np.cumsum(hist)
+    rank = percentile / 100.0 * (cum[-1] - 1)
+    idx = int(np.searchsorted(cum, rank, side="right"))
+    return min((idx + 1) << _BIN_SHIFT, int(values.max()))
+
+
+def far_threshold(sub: np.ndarray, valid: np.ndarray, cfg: DetectorConfig) -> int:
+    """Depth (mm) above which a valid pixel is far field."""
+    return int(cfg.far_ratio * robust_max(sub[valid], cfg.max_percentile))
+
+
+def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) -> Detection:
+    """Find the row-end window in an H x W uint16 depth frame (mm, 0 = invalid)."""
+    if not isinstance(depth_mm, np.ndarray) or depth_mm.ndim != 2 or depth_mm.dtype != np.uint16:
+        raise ValueError("depth frame must be an H x W uint16 array in millimetres")
+    height, width = depth_mm.shape
+    s = max(1, min(cfg.downsample, height // 8, width // 8))
+    sub = depth_mm[::s, ::s]
+    valid = sub > 0
+    if max_depth_mm < 65535:
+        valid &= sub <= max_depth_mm
+    n_valid = int(np.count_nonzero(valid))
+    if n_valid == 0:
+        return Detection(None, NO_VALID)
+    if n_valid < cfg.min_valid_fraction * sub.size:
+        return Detection(None, TOO_LITTLE_VALID)
+
+    thr = far_threshold(sub, valid, cfg)
+    far = (sub > thr) & valid
+    if cfg.sky_cut:
+        cut_row = (cfg.horizon_row_fraction - cfg.sky_margin_fraction) * height
+        far[: max(0, int(np.ceil(cut_row / s)))] = False
+    mask = far.view(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if n <= 1:
+        return Detection(None, NO_FAR)
+
+    min_area = cfg.min_area_fraction * height * width
+    order = np.argsort(stats[1:, cv2.CC_STAT_AREA])[::-1] + 1
+    reason = TOO_SMALL
+    for label in order:
+        area = int(stats[label, cv2.CC_STAT_AREA]) * s * s
+        if area < min_area:
+            break  # sorted: every later region is smaller still
+        bx, by, bw, bh = (int(v) for v in stats[label, :4])
+        if bw * s > cfg.max_width_fraction * width:
+            reason = TOO_LARGE
+            continue
+        if cfg.min_border_ratio > 0 and _is_hole(sub, valid, labels, label, stats, thr, cfg):
+            continue
+        x, w = bx * s, min(bw * s, width - bx * s)
+        y, h = by * s, min(bh * s, height - by * s)
+        d_px = x + w / 2.0 - width / 2.0
+        return Detection(Window(x, y, w, h, area, d_px), FOUND)
+    return Detection(None, reason)
+
+
+def _is_hole(
+    sub: np.ndarray,
+    valid: np.ndarray,
+    labels: np.ndarray,
+    label: int,
+    stats: np.ndarray,
+    thr: int,
+    cfg: DetectorConfig,
+) -> bool:
+    """True when the region's valid neighbours are much nearer than the threshold."""
+    bx, by, bw, bh = (int(v) for v in stats[label, :4])
+    rows, cols = labels.shape
+    y0, y1 = max(0, by - 2), min(rows, by + bh + 2)
+    x0, x1 = max(0, bx - 2), min(cols, bx + bw + 2)
+    region = (labels[y0:y1, x0:x1] == label).view(np.uint8)
+    grown = cv2.dilate(region, np.ones((5, 5), np.uint8))
+    ring = (grown > region) & valid[y0:y1, x0:x1]
+    border = sub[y0:y1, x0:x1][ring]
+    if border.size == 0:
+        return False  # surrounded by invalid depth only: no evidence either way
+    return float(np.median(border)) < cfg.min_border_ratio * thr

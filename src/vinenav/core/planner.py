@@ -1,0 +1,160 @@
+"""The dual-layer local planner: obstacle stop -> depth window -> CNN backup -> stop.
+
+numpy/OpenCV only: the classifier is injected (an ONNX Runtime one in production, a test
+double in the unit tests), so importing the planner never loads torch, ROS or onnxruntime.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from vinenav.core.control import class_command, control_law
+from vinenav.core.detector import detect_window
+from vinenav.core.obstacle import check_obstacle
+from vinenav.core.settings import VinenavConfig
+from vinenav.core.shaping import CommandShaper
+from vinenav.core.types import LABELS, Classifier, Command, Detection, Source
+
+OBSTACLE = "obstacle"
+NO_CLASSIFIER = "no classifier"
+
+
+class FrameError(ValueError):
+    """A depth or RGB frame the planner cannot use; the message says what is wrong."""
+
+
+def as_depth_mm(depth: np.ndarray) -> np.ndarray:
+    """Validate a depth frame and return it as H x W uint16 millimetres.
+
+    uint16 frames are millimetres (0 = invalid); float frames are metres (the ROS 32FC1
+    encoding), where +inf and values beyond the uint16 range read as invalid and NaN is refused.
+    """
+    if not isinstance(depth, np.ndarray):
+        raise FrameError(f"depth frame must be a numpy array, got {type(depth).__name__}")
+    if depth.ndim == 3 and depth.shape[2] == 1:
+        depth = depth[:, :, 0]
+    if depth.ndim != 2:
+        raise FrameError(f"depth frame must be H x W, got shape {depth.shape}")
+    if depth.shape[0] < 2 or depth.shape[1] < 2:
+        raise FrameError(f"depth frame is too small: {depth.shape[0]} x {depth.shape[1]}")
+    if depth.dtype == np.uint16:
+        return depth
+    if depth.dtype in (np.float32, np.float64):
+        if np.isnan(depth).any():
+            raise FrameError("depth frame contains NaN")
+        if (depth < 0).any():
+            raise FrameError("depth frame has negative values")
+        mm = depth * 1000.0
+        mm[~(mm <= 65535.0)] = 0.0  # +inf and out of range: no reading
+        return np.rint(mm).astype(np.uint16)
+    raise FrameError(f"depth frame must be uint16 millimetres or float metres, got {depth.dtype}")
+
+
+def check_rgb_frame(rgb: np.ndarray, depth_shape: tuple[int, int]) -> None:
+    if not isinstance(rgb, np.ndarray):
+        raise FrameError(f"RGB frame must be a numpy array, got {type(rgb).__name__}")
+    if rgb.dtype != np.uint8:
+        raise FrameError(f"RGB frame must be uint8, got {rgb.dtype}")
+    if rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise FrameError(f"RGB frame must be H x W x 3, got shape {rgb.shape}")
+    if rgb.shape[:2] != depth_shape:
+        raise FrameError(
+            f"RGB frame ({rgb.shape[0]} x {rgb.shape[1]}) and depth frame "
+            f"({depth_shape[0]} x {depth_shape[1]}) differ in size"
+        )
+
+
+class Planner:
+    """Per frame pair (depth, RGB), one :class:`Command`."""
+
+    def __init__(self, config: VinenavConfig, classifier: Classifier | None = None) -> None:
+        self.config = config
+        self.classifier = classifier
+        self.mode = config.planner.mode
+        self.shaper = CommandShaper(config.control)
+        self.last_detection: Detection | None = None
+        if classifier is not None and tuple(classifier.labels) != LABELS:
+            raise ValueError(f"classifier labels {tuple(classifier.labels)} differ from {LABELS}")
+
+    def reset(self) -> None:
+        """Forget smoothing and acceleration state (e.g. after a pause)."""
+        self.shaper.reset()
+
+    def plan(
+        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: float | None = None
+    ) -> Command:
+        """The command for one frame pair; raises :class:`FrameError` on bad input."""
+        start = time.perf_counter()
+        stamp = time.monotonic() if stamp_s is None else float(stamp_s)
+        depth_mm = as_depth_mm(depth)
+        if rgb is not None:
+            check_rgb_frame(rgb, depth_mm.shape)
+        cmd = self._decide(depth_mm, rgb)
+        if cmd.is_stop:
+            self.shaper.stopped(stamp)
+        else:
+            lin, ang = self.shaper(cmd.linear_m_s, cmd.angular_rad_s, stamp)
+            cmd = _with(cmd, linear_m_s=lin, angular_rad_s=ang)
+        return _with(cmd, elapsed_s=time.perf_counter() - start)
+
+    def step(
+        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: float | None = None
+    ) -> Command:
+        """Like :meth:`plan`, but never raises: any problem is a stop with its reason."""
+        start = time.perf_counter()
+        try:
+            return self.plan(depth, rgb, stamp_s)
+        except FrameError as exc:
+            reason = f"bad frame: {exc}"
+        except Exception as exc:  # noqa: BLE001 - the control loop must never die
+            reason = f"planner error: {type(exc).__name__}: {exc}"
+        self.shaper.stopped(time.monotonic() if stamp_s is None else float(stamp_s))
+        return Command.stop(reason, elapsed_s=time.perf_counter() - start)
+
+    def _decide(self, depth_mm: np.ndarray, rgb: np.ndarray | None) -> Command:
+        cfg = self.config
+        stop, near = check_obstacle(depth_mm, cfg.obstacle)
+        if stop:
+            return Command.stop(OBSTACLE, source=Source.OBSTACLE)
+        why = "depth layer off"
+        if self.mode in ("dual", "depth"):
+            det = detect_window(depth_mm, cfg.detector, cfg.camera.max_depth_mm)
+            self.last_detection = det
+            if det.window is not None:
+                lin, ang = control_law(det.window.d_px, depth_mm.shape[1], cfg.control)
+                return Command(lin, ang, Source.DEPTH, det.reason, det.window.d_px, det.window)
+            why = det.reason
+            if self.mode == "depth":
+                return Command.stop(why)
+        return self._backup(rgb, why)
+
+    def _backup(self, rgb: np.ndarray | None, why: str) -> Command:
+        if self.classifier is None:
+            return Command.stop(why if self.mode == "dual" else NO_CLASSIFIER)
+        if rgb is None:
+            return Command.stop(f"{why}; no RGB frame for the classifier")
+        probs = np.asarray(self.classifier.predict(rgb), dtype=np.float64).reshape(-1)
+        if probs.shape != (len(LABELS),) or not np.all(np.isfinite(probs)):
+            return Command.stop(f"{why}; classifier output invalid: {probs.tolist()}")
+        best = int(np.argmax(probs))
+        conf = float(probs[best])
+        ptuple = tuple(float(p) for p in probs)
+        label = LABELS[best]
+        if conf < self.config.cnn.min_confidence:
+            cmd = Command.stop(
+                f"{why}; cnn {label} {conf:.2f} below {self.config.cnn.min_confidence:.2f}"
+            )
+            return _with(cmd, probabilities=ptuple)
+        lin, ang = class_command(label, self.config.cnn)
+        return Command(lin, ang, Source.CNN, f"{why}; cnn {label} {conf:.2f}", probabilities=ptuple)
+
+
+def _with(cmd: Command, **changes: object) -> Command:
+    out = replace(cmd, **changes)  # type: ignore[arg-type]
+    if not (math.isfinite(out.linear_m_s) and math.isfinite(out.angular_rad_s)):
+        raise ValueError("non-finite command")
+    return out
