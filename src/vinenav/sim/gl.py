@@ -1,0 +1,24 @@
+"""Choose MuJoCo's offscreen OpenGL backend before ``mujoco`` is imported.
+
+EGL with Mesa's software rasteriser works headless on the CPU; OSMesa is the fallback.
+Import this module before ``mujoco`` everywhere in :mod:`vinenav.sim`.
+"""
+
+from __future__ import annotations
+
+import ctypes.util
+import os
+
+
+def _default_backend() -> str:
+    if ctypes.util.find_library("EGL") is not None:
+        return "egl"
+    return "osmesa"
+
+
+if "MUJOCO_GL" not in os.environ:
+    os.environ["MUJOCO_GL"] = _default_backend()
+if os.environ["MUJOCO_GL"] == "osmesa":
+    os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+
+BACKEND = os.environ["MUJOCO_GL"]
