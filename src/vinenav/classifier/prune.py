@@ -1,0 +1,145 @@
+"""Structured channel pruning (torch-pruning) and a short fine-tune on the training split.
+
+Whole convolution channels are removed, so the pruned network is a smaller dense
+network: fewer FLOPs on any runtime, no sparse kernels needed. The output layer is
+never pruned (it must keep one unit per class).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from vinenav.core.types import LABELS
+
+
+class PruneError(ValueError):
+    """Pruning settings or the model do not allow pruning."""
+
+
+def count_macs_params(model: nn.Module, input_size: Sequence[int]) -> tuple[int, int]:
+    """Multiply-accumulates of one forward pass at ``input_size`` and the parameter count."""
+    import torch_pruning as tp
+
+    x = torch.zeros(1, 3, int(input_size[0]), int(input_size[1]))
+    was_training = model.training
+    model.eval()
+    macs, params = tp.utils.count_ops_and_params(model, x)
+    model.train(was_training)
+    return int(macs), int(params)
+
+
+def output_layer(model: nn.Module) -> nn.Linear:
+    """The last ``nn.Linear`` with one unit per class: kept whole."""
+    last = [m for m in model.modules() if isinstance(m, nn.Linear)]
+    if not last or last[-1].out_features != len(LABELS):
+        raise PruneError(f"the model has no final nn.Linear with {len(LABELS)} outputs to keep")
+    return last[-1]
+
+
+def prune_channels(
+    model: nn.Module, ratio: float, input_size: Sequence[int], round_to: int = 8
+) -> dict[str, Any]:
+    """Remove ``ratio`` of the channels of every prunable layer group, in place.
+
+    Channels are ranked by the L2 norm of their weights (torch-pruning groups the
+    coupled layers: depthwise convolutions, residual adds, batch norms). ``round_to``
+    keeps channel counts multiples of 8, which SIMD kernels like. Returns MACs and
+    parameter counts before and after.
+    """
+    import torch_pruning as tp
+
+    if not 0.0 < ratio < 1.0:
+        raise PruneError(f"pruning ratio must be in (0, 1), got {ratio}")
+    macs0, params0 = count_macs_params(model, input_size)
+    keep = output_layer(model)
+    model.eval()
+    x = torch.zeros(1, 3, int(input_size[0]), int(input_size[1]))
+    pruner = tp.pruner.BasePruner(
+        model,
+        x,
+        importance=tp.importance.GroupMagnitudeImportance(p=2),
+        pruning_ratio=ratio,
+        ignored_layers=[keep],
+        round_to=round_to,
+    )
+    pruner.step()
+    macs1, params1 = count_macs_params(model, input_size)
+    if isinstance(getattr(model, "frozen", None), list):
+        model.frozen = []  # type: ignore[assignment]  # VineNet: fine-tune every layer
+    for p in model.parameters():
+        p.requires_grad_(True)
+    return {
+        "ratio": ratio,
+        "round_to": round_to,
+        "macs_before": macs0,
+        "macs_after": macs1,
+        "params_before": params0,
+        "params_after": params1,
+        "macs_reduction": 1.0 - macs1 / macs0,
+        "params_reduction": 1.0 - params1 / params0,
+    }
+
+
+def fine_tune(
+    model: nn.Module,
+    data_dir: str | Path,
+    input_size: Sequence[int],
+    mean: Sequence[float],
+    std: Sequence[float],
+    steps: int = 100,
+    batch_size: int = 16,
+    lr: float = 3e-4,
+    seed: int = 0,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """A short recovery fine-tune: ``steps`` Adam steps with cosine decay on the training split.
+
+    Uses the trainer's data pipeline (same preprocessing, zoom/brightness augmentation).
+    Returns the mean loss of the first and last tenth of the steps.
+    """
+    from torch.utils.data import DataLoader, RandomSampler
+    from tqdm import tqdm
+
+    from vinenav.classifier.data import Augment, ImageDataset, items_of, load_split
+
+    if steps < 1 or batch_size < 1:
+        raise PruneError(
+            f"fine-tune needs steps >= 1 and batch_size >= 1, got {steps}, {batch_size}"
+        )
+    samples = load_split(data_dir, "train", seed)
+    if not samples:
+        raise PruneError(f"{data_dir}: no 'train' images to fine-tune on")
+    ds = ImageDataset(items_of(data_dir, samples), input_size, mean, std, Augment(), seed=seed)
+    gen = torch.Generator().manual_seed(seed)
+    sampler = RandomSampler(ds, replacement=True, num_samples=steps * batch_size, generator=gen)
+    loader = DataLoader(ds, batch_size=batch_size, sampler=sampler, drop_last=True)
+    opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=lr)
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda i: 0.5 * (1.0 + math.cos(math.pi * min(i, steps) / steps))
+    )
+    losses: list[float] = []
+    model.train()
+    for x, y in tqdm(loader, total=steps, desc="fine-tune", disable=not progress, leave=False):
+        opt.zero_grad(set_to_none=True)
+        loss = nn.functional.cross_entropy(model(x), y)
+        loss.backward()
+        opt.step()
+        sched.step()
+        losses.append(float(loss.detach()))
+    model.eval()
+    tenth = max(1, len(losses) // 10)
+    return {
+        "steps": len(losses),
+        "batch_size": batch_size,
+        "lr": lr,
+        "images": len(losses) * batch_size,
+        "loss_first": float(np.mean(losses[:tenth])),
+        "loss_last": float(np.mean(losses[-tenth:])),
+    }
