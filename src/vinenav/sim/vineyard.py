@@ -307,7 +307,7 @@ def _add_row(
         )
         circles.append((px, py, 0.057))
         kinds.append(2)
-    wire_z = np.linspace(trunk_h, min(top, st.post_height_m) - 0.1, st.wires) if st.wires else []
+    wire_z = np.linspace(trunk_h, min(top, st.post_height_m) - 0.1, st.wires)
     for a, b in zip(post_x[:-1], post_x[1:], strict=True):
         (ax, ay), (bx, by) = at(float(a)), at(float(b))
         for wz in wire_z:
