@@ -1,0 +1,90 @@
+"""``vinenav dataset``: build labelled image data sets (from video or the simulator) and
+split them (the paper's random 70/15/15, or by vineyard type for the cross-domain test)."""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+
+from vinenav.cli.main import CliError
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("dataset", help="build labelled image data sets (video, simulator), split")
+    s = p.add_subparsers(dest="dataset_command", metavar="SUBCOMMAND", required=True)
+
+    v = s.add_parser("from-video", help="keep the sharpest of every N frames of a video")
+    v.add_argument("video")
+    v.add_argument("--label", required=True, choices=("left", "center", "right"))
+    v.add_argument("--out", required=True, help="data-set folder (created or appended to)")
+    v.add_argument("--every", type=int, default=6, help="group size (paper: 6)")
+    v.add_argument("--domain", default="", help="vineyard type of this video")
+    v.set_defaults(func=run_video)
+
+    y = s.add_parser("synth", help="labelled frames from the MuJoCo vineyard simulator")
+    y.add_argument("--out", required=True)
+    y.add_argument("--n", type=int, required=True, help="number of frames")
+    y.add_argument("--vineyard", nargs="+", metavar="PRESET", help="presets (default: all)")
+    y.add_argument("--size", type=int, nargs=2, metavar=("H", "W"), default=(240, 320))
+    y.add_argument("--seed", type=int, default=0)
+    y.set_defaults(func=run_synth)
+
+    t = s.add_parser("split", help="write the split column of a data set's manifest")
+    t.add_argument("dir")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument(
+        "--fractions", type=float, nargs=3, default=(0.70, 0.15, 0.15), metavar=("TR", "VA", "TE")
+    )
+    t.add_argument("--by-domain", metavar="DOMAIN", help="train on this domain, test on the rest")
+    t.add_argument(
+        "--share", type=float, help="with --by-domain: train+val use this share of all samples"
+    )
+    t.add_argument("--val-fraction", type=float, default=0.15, help="with --by-domain")
+    t.set_defaults(func=run_split)
+
+
+def run_video(args: argparse.Namespace) -> int:
+    from vinenav.classifier.video import frames_from_video
+
+    samples = frames_from_video(args.video, args.label, args.out, args.every, args.domain)
+    print(f"[dataset] {args.video}: kept {len(samples)} frames as '{args.label}' in {args.out}")
+    return 0
+
+
+def run_synth(args: argparse.Namespace) -> int:
+    try:
+        from vinenav.sim.synth import generate_dataset
+        from vinenav.sim.vineyard import PRESETS
+    except ModuleNotFoundError as exc:
+        raise CliError(f"'vinenav dataset synth' needs the simulator ({exc.name} missing)") from exc
+    if args.n < 1:
+        raise CliError(f"--n must be at least 1, got {args.n}")
+    presets = list(args.vineyard or PRESETS)
+    unknown = [p for p in presets if p not in PRESETS]
+    if unknown:
+        raise CliError(f"unknown vineyard preset {unknown[0]!r} (known: {', '.join(PRESETS)})")
+    samples = generate_dataset(args.out, args.n, presets, args.seed, size=tuple(args.size))
+    counts = Counter(s.label for s in samples)
+    print(f"[dataset] wrote {len(samples)} frames to {args.out}: {dict(counts)}")
+    return 0
+
+
+def run_split(args: argparse.Namespace) -> int:
+    from vinenav.classifier.splits import share_domain_split
+    from vinenav.dataset import random_split, read_manifest, write_manifest
+
+    samples = read_manifest(args.dir)
+    if not samples:
+        raise CliError(f"{args.dir}: the manifest has no samples")
+    if args.share is not None and not args.by_domain:
+        raise CliError("--share needs --by-domain")
+    if args.by_domain:
+        samples = share_domain_split(
+            samples, args.by_domain, args.seed, args.share, args.val_fraction
+        )
+    else:
+        samples = random_split(samples, args.seed, tuple(args.fractions))
+    write_manifest(args.dir, samples)
+    counts = Counter(s.split or "unused" for s in samples)
+    print(f"[dataset] {args.dir}: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    return 0

@@ -1,0 +1,106 @@
+"""Training: a tiny run whose loss falls, its outputs, configuration and fine-tuning."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+
+from vinenav.classifier.models import load_checkpoint
+from vinenav.classifier.train import TrainConfig, load_train_config, train
+from vinenav.core.config import ConfigError
+
+pytestmark = pytest.mark.train
+torch.set_num_threads(1)
+
+
+def quick(data: Path, out: Path, **kw: object) -> TrainConfig:
+    base: dict[str, object] = {
+        "data": str(data),
+        "out": str(out),
+        "input_size": (48, 48),
+        "epochs": 4,
+        "batch_size": 8,
+        "freeze_blocks": 2,
+        "threads": 1,
+    }
+    base.update(kw)
+    return load_train_config(None, base)
+
+
+def test_paper_recipe_defaults() -> None:
+    cfg = TrainConfig()
+    assert (cfg.epochs, cfg.batch_size, cfg.optimizer) == (6, 64, "rmsprop")
+    assert (cfg.arch, cfg.pretrained, cfg.input_size) == (
+        "efficientnet_lite0",
+        "imagenet",
+        (224, 224),
+    )
+    assert cfg.zoom > 0 and cfg.brightness > 0 and cfg.dropout > 0 and cfg.weight_decay > 0
+
+
+def test_tiny_run_loss_falls_and_writes_outputs(
+    tiny_dataset: Callable[..., Path], tmp_path: Path
+) -> None:
+    data = tiny_dataset(per_class=10)
+    metrics = train(quick(data, tmp_path / "run"))
+    history = metrics["history"]
+    assert len(history) == 4
+    assert history[-1]["train_loss"] < history[0]["train_loss"]
+    out = tmp_path / "run"
+    for name in ("model.safetensors", "config.yaml", "metrics.json", "history.png"):
+        assert (out / name).exists(), name
+    saved = json.loads((out / "metrics.json").read_text())
+    assert saved["best_epoch"] in (1, 2, 3, 4)
+    assert len(saved["data_hash"]) == 64
+    ck = load_checkpoint(out)
+    assert ck.input_size == (48, 48) and ck.data_hash == saved["data_hash"]
+    assert ck.training["epochs"] == 4
+    # The resolved config reads back as a TrainConfig.
+    again = load_train_config(out / "config.yaml", {})
+    assert again == quick(data, out)
+
+
+def test_same_seed_same_model(tiny_dataset: Callable[..., Path], tmp_path: Path) -> None:
+    data = tiny_dataset(per_class=4)
+    a = train(quick(data, tmp_path / "a", epochs=1))
+    b = train(quick(data, tmp_path / "b", epochs=1))
+    assert a["history"][0]["train_loss"] == b["history"][0]["train_loss"]
+
+
+def test_finetune_with_replay(tiny_dataset: Callable[..., Path], tmp_path: Path) -> None:
+    old = tiny_dataset("old", per_class=6)
+    new = tiny_dataset("new", per_class=3, seed=5)
+    train(quick(old, tmp_path / "base", epochs=1))
+    metrics = train(
+        quick(
+            new,
+            tmp_path / "ft",
+            epochs=1,
+            finetune=str(tmp_path / "base"),
+            replay=str(old),
+            replay_share=0.5,
+            arch="mobilenetv1_100",
+        )
+    )
+    # new train split: 0.7 * 3 rounds to 2 per class -> 6; replay adds as many old ones
+    assert metrics["train_samples"] == 12
+    assert metrics["arch"] == "efficientnet_lite0"  # the checkpoint's architecture wins
+
+
+def test_config_errors(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="epochs: 0 is below the minimum 1"):
+        load_train_config(None, {"epochs": 0})
+    with pytest.raises(ConfigError, match="arch: 'vgg' is not one of"):
+        load_train_config(None, {"arch": "vgg"})
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump({"learning_rate": 1}))
+    with pytest.raises(ConfigError, match="learning_rate: unknown key"):
+        load_train_config(tmp_path / "c.yaml", {})
+    with pytest.raises(ConfigError, match=r"input_size.*at least 32 x 32"):
+        load_train_config(None, {"input_size": [16, 16]})
+    with pytest.raises(ValueError, match=r"no data set given \(--data DIR\)"):
+        train(TrainConfig(out=str(tmp_path / "x")))
