@@ -118,3 +118,156 @@ def export_onnx(
     }
     write_sidecar(out_path, data)
     return read_sidecar(out_path)
+
+
+def _variant_row(path: Path, side: Mapping[str, Any], macs: int | None) -> dict[str, Any]:
+    return {
+        "file": str(path),
+        "precision": side["precision"],
+        "pruned_ratio": side["pruned_ratio"],
+        "size_mb": path.stat().st_size / 1e6,
+        "max_abs_diff": side["parity"].get("max_abs_diff"),
+        "class_agreement": side["parity"].get("class_agreement"),
+        "parity_reference": side["parity"].get("reference"),
+        "macs": macs,
+    }
+
+
+def export_checkpoint(
+    checkpoint: str | Path,
+    out_dir: str | Path,
+    fp16: bool = False,
+    int8: bool = False,
+    calib: int = 100,
+    prune: float | None = None,
+    data: str | Path | None = None,
+    name: str = "model",
+    check: int = 64,
+    finetune_steps: int = 100,
+    calib_method: str = "minmax",
+    opset: int = DEFAULT_OPSET,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Every requested artefact of a trained checkpoint, each with its sidecar.
+
+    Writes ``NAME.onnx`` (fp32) and, as asked, ``NAME_fp16``, ``NAME_int8``,
+    ``NAME_pruned<R>`` and ``NAME_pruned<R>_int8``, plus ``export.json`` (the summary,
+    also returned). Agreement checks use ``check`` validation images of the data set
+    (random inputs without one); INT8 calibration uses ``calib`` training images.
+    """
+    import copy
+    import json
+
+    from vinenav.classifier.models import load_checkpoint
+    from vinenav.classifier.prune import count_macs_params, fine_tune, prune_channels
+    from vinenav.classifier.quantize import convert_fp16, load_images, quantize_int8
+
+    ck = load_checkpoint(checkpoint)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    size = ck.input_size
+    mean, std = list(ck.mean), list(ck.std)
+    seed = int(ck.training.get("seed", 0) or 0)
+    data_dir = data if data is not None else (ck.training.get("data") or None)
+    if data_dir is not None and not (Path(data_dir) / "manifest.csv").is_file():
+        raise ExportError(f"{data_dir}: not a vinenav data set (no manifest.csv)")
+    if data_dir is None and (int8 or (prune is not None and finetune_steps > 0)):
+        raise ExportError(
+            "INT8 calibration and the pruning fine-tune need training images: pass --data DIR"
+        )
+    if data_dir is not None:
+        split = "val"
+        try:
+            check_x, _ = load_images(data_dir, split, check, size, mean, std, seed)
+        except ValueError:
+            check_x, _ = load_images(data_dir, "test", check, size, mean, std, seed)
+    else:
+        check_x = random_inputs(size, n=max(4, min(check, 16)), seed=seed)
+    calib_x = None
+    if int8 and data_dir is not None:
+        calib_x = load_images(data_dir, "train", calib, size, mean, std, seed)[0]
+    base: dict[str, Any] = {
+        "arch": ck.arch,
+        "mean": mean,
+        "std": std,
+        "training": ck.training,
+        "data_hash": ck.data_hash,
+    }
+    rows: list[dict[str, Any]] = []
+
+    def say(msg: str) -> None:
+        if progress:
+            print(f"[export] {msg}", flush=True)
+
+    macs, _ = count_macs_params(ck.model, size)
+    fp32_path = out / f"{name}.onnx"
+    say(f"{ck.arch} {size[0]}x{size[1]} -> {fp32_path}")
+    side = export_onnx(
+        ck.model, fp32_path, size, {**base, "metrics": ck.metrics}, opset, parity_inputs=check_x
+    )
+    rows.append(_variant_row(fp32_path, side, macs))
+    if fp16:
+        path = out / f"{name}_fp16.onnx"
+        say(f"fp16 -> {path}")
+        rows.append(_variant_row(path, convert_fp16(fp32_path, path, check_x), macs))
+    if int8 and calib_x is not None:
+        path = out / f"{name}_int8.onnx"
+        say(f"int8 (calibration: {calib_x.shape[0]} training images) -> {path}")
+        side = quantize_int8(fp32_path, path, calib_x, check_x, method=calib_method)
+        rows.append(_variant_row(path, side, macs))
+    if prune is not None:
+        model = copy.deepcopy(ck.model)
+        info = prune_channels(model, prune, size)
+        say(
+            f"pruned {prune:.0%} of the channels: MACs {info['macs_before'] / 1e6:.0f}M -> "
+            f"{info['macs_after'] / 1e6:.0f}M ({info['macs_reduction']:.1%} fewer)"
+        )
+        if finetune_steps > 0 and data_dir is not None:
+            info["fine_tune"] = fine_tune(
+                model, data_dir, size, mean, std, steps=finetune_steps, seed=seed, progress=progress
+            )
+        tag = f"{name}_pruned{round(prune * 100):02d}"
+        path = out / f"{tag}.onnx"
+        say(f"pruned fp32 -> {path}")
+        side = export_onnx(
+            model,
+            path,
+            size,
+            {**base, "pruned_ratio": prune, "pruning": info},
+            opset,
+            parity_inputs=check_x,
+        )
+        rows.append(_variant_row(path, side, info["macs_after"]))
+        if int8 and calib_x is not None:
+            qpath = out / f"{tag}_int8.onnx"
+            say(f"pruned int8 -> {qpath}")
+            side = quantize_int8(path, qpath, calib_x, check_x, method=calib_method)
+            rows.append(_variant_row(qpath, side, info["macs_after"]))
+    summary = {
+        "checkpoint": str(checkpoint),
+        "arch": ck.arch,
+        "input_size": list(size),
+        "data": None if data_dir is None else str(data_dir),
+        "check_images": int(check_x.shape[0]),
+        "calibration_images": 0 if calib_x is None else int(calib_x.shape[0]),
+        "variants": rows,
+    }
+    (out / "export.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary
+
+
+def format_summary(summary: Mapping[str, Any]) -> str:
+    """The export summary as a fixed-width table."""
+    head = (
+        f"{'file':<40} {'prec':<5} {'pruned':>6} {'MB':>6} {'GMACs':>6} {'maxdiff':>9} {'agree':>6}"
+    )
+    lines = [head, "-" * len(head)]
+    for r in summary["variants"]:
+        macs = "" if r["macs"] is None else f"{r['macs'] / 1e9:.3f}"
+        diff = "" if r["max_abs_diff"] is None else f"{r['max_abs_diff']:.2e}"
+        agree = "" if r["class_agreement"] is None else f"{r['class_agreement']:.3f}"
+        lines.append(
+            f"{Path(r['file']).name:<40} {r['precision']:<5} {r['pruned_ratio']:>6.2f} "
+            f"{r['size_mb']:>6.2f} {macs:>6} {diff:>9} {agree:>6}"
+        )
+    return "\n".join(lines)

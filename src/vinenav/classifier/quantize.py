@@ -8,6 +8,7 @@ quantiser sees exactly what the robot feeds the model.
 from __future__ import annotations
 
 import tempfile
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -85,7 +86,10 @@ def convert_fp16(src: str | Path, dst: str | Path, check_inputs: np.ndarray) -> 
     src, dst = Path(src), Path(dst)
     side = _check_src(src)
     model = onnx.load(str(src))
-    half = float16.convert_float_to_float16(model, keep_io_types=True)
+    with warnings.catch_warnings():
+        # "number truncated to 1e-07": tiny weights flush to fp16's smallest normal; expected.
+        warnings.simplefilter("ignore", UserWarning)
+        half = float16.convert_float_to_float16(model, keep_io_types=True)
     onnx.save(half, str(dst))
     parity = agreement(onnx_logits(src, check_inputs), onnx_logits(dst, check_inputs))
     write_sidecar(

@@ -1,0 +1,80 @@
+"""``vinenav export``: a trained checkpoint to ONNX (fp32, fp16, int8, pruned)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser(
+        "export",
+        help="export a checkpoint to ONNX (fp32/fp16/int8, pruned)",
+        description=(
+            "Export a trained checkpoint (a training output folder or its model.safetensors) "
+            "to ONNX with a torch vs ONNX Runtime parity check; optionally FP16, static INT8 "
+            "(QDQ, per-channel, calibrated on training images) and structured channel pruning "
+            "with a short fine-tune. Every model gets its JSON sidecar; DIR/export.json sums up."
+        ),
+    )
+    p.add_argument(
+        "checkpoint", metavar="CHECKPOINT", help="training output folder or .safetensors"
+    )
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--fp16", action="store_true", help="also write an FP16 model (fp32 I/O)")
+    p.add_argument("--int8", action="store_true", help="also write a static INT8 model")
+    p.add_argument("--calib", type=int, default=100, metavar="N", help="INT8 calibration images")
+    p.add_argument("--calib-method", choices=("minmax", "percentile", "entropy"), default="minmax")
+    p.add_argument(
+        "--prune", type=float, metavar="RATIO", help="also prune this share of channels (0..1)"
+    )
+    p.add_argument(
+        "--finetune-steps", type=int, default=100, help="fine-tune steps after pruning (batch 16)"
+    )
+    p.add_argument(
+        "--data", metavar="DIR", help="data set (default: the one the checkpoint was trained on)"
+    )
+    p.add_argument(
+        "--check", type=int, default=64, metavar="N", help="validation images for parity"
+    )
+    p.add_argument("--name", default="model", help="file stem of the artefacts (default model)")
+    p.add_argument("--opset", type=int, default=17, help="ONNX opset (default 17)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from vinenav.cli.main import CliError
+
+    if args.calib < 1:
+        raise CliError(f"--calib must be at least 1, got {args.calib}")
+    if args.check < 1:
+        raise CliError(f"--check must be at least 1, got {args.check}")
+    if args.prune is not None and not 0.0 < args.prune < 1.0:
+        raise CliError(f"--prune must be between 0 and 1 (exclusive), got {args.prune}")
+    if args.finetune_steps < 0:
+        raise CliError(f"--finetune-steps must be >= 0, got {args.finetune_steps}")
+    from vinenav.classifier.export import export_checkpoint, format_summary
+
+    summary = export_checkpoint(
+        args.checkpoint,
+        args.out,
+        fp16=args.fp16,
+        int8=args.int8,
+        calib=args.calib,
+        prune=args.prune,
+        data=args.data,
+        name=args.name,
+        check=args.check,
+        finetune_steps=args.finetune_steps,
+        calib_method=args.calib_method,
+        opset=args.opset,
+        progress=not args.json,
+    )
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(format_summary(summary))
+        print(f"summary: {Path(args.out) / 'export.json'}")
+    return 0
