@@ -45,7 +45,9 @@ def checkpoint(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return root / "run", data
 
 
-def test_export_all_variants(checkpoint: tuple[Path, Path], tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_export_all_variants(
+    checkpoint: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     run, data = checkpoint
     out = tmp_path / "out"
     argv = [
@@ -102,21 +104,23 @@ def test_export_all_variants(checkpoint: tuple[Path, Path], tmp_path: Path, caps
 def test_export_errors(
     checkpoint: tuple[Path, Path],
     tmp_path: Path,
-    capsys,
+    capsys: pytest.CaptureFixture[str],
     extra: list[str],
-    message: str,  # type: ignore[no-untyped-def]
+    message: str,
 ) -> None:
     run, _ = checkpoint
     assert main(["export", str(run), "--out", str(tmp_path / "o"), *extra]) == 1
     assert re.search("ERROR: " + message, capsys.readouterr().err)
 
 
-def test_export_missing_checkpoint(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_export_missing_checkpoint(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["export", str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 1
     assert re.search(r"^ERROR: .*nope: no such checkpoint$", capsys.readouterr().err, re.M)
 
 
-def test_export_bad_data_dir(checkpoint: tuple[Path, Path], tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_export_bad_data_dir(
+    checkpoint: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     run, _ = checkpoint
     argv = ["export", str(run), "--out", str(tmp_path / "o"), "--data", str(tmp_path)]
     assert main(argv) == 1
