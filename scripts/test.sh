@@ -32,7 +32,8 @@ run_suite() {  # name python marker-expression
 
 run_suite main .venv/bin/python "not ros1" "$@"
 if [ -x .venv-ros1/bin/python ]; then
-  run_suite ros1 .venv-ros1/bin/python "ros1" "$@"
+  # Only tests/ros: the other areas' tests import torch, hypothesis... that .venv-ros1 lacks.
+  run_suite ros1 .venv-ros1/bin/python "ros1" tests/ros "$@"
 else
   echo "[test] .venv-ros1 missing: run scripts/install.sh"; status=1
 fi

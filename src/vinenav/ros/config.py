@@ -1,0 +1,65 @@
+"""Settings of the ROS nodes (topics, message types, pairing, watchdog), apart from the planner's.
+
+Loaded with :func:`vinenav.core.config.from_mapping` like every vinenav configuration; the
+nodes expose them as parameters under ``ros.`` next to the planner's own sections.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from vinenav.core.config import spec
+
+#: Fields that need a new subscription, publisher or timer: set at start-up, refused later.
+STARTUP_ONLY: frozenset[str] = frozenset(
+    {
+        "depth_topic",
+        "color_topic",
+        "cmd_topic",
+        "cmd_type",
+        "state_topic",
+        "debug_image_topic",
+        "queue_size",
+        "watchdog_period_s",
+        "diagnostics_period_s",
+        "param_poll_s",
+    }
+)
+
+
+@dataclass(frozen=True)
+class RosConfig:
+    """What the ROS 1 and ROS 2 nodes need besides :class:`vinenav.core.settings.VinenavConfig`."""
+
+    depth_topic: str = spec(
+        "/camera/camera/aligned_depth_to_color/image_raw",
+        "depth image topic (16UC1 millimetres; 32FC1 metres also accepted)",
+    )
+    color_topic: str = spec("/camera/camera/color/image_raw", "colour image topic (rgb8 or bgr8)")
+    cmd_topic: str = spec("/cmd_vel", "velocity command topic")
+    cmd_type: str = spec(
+        "twist_stamped",
+        "message type on cmd_topic: geometry_msgs TwistStamped or Twist",
+        choices=("twist_stamped", "twist"),
+    )
+    base_frame: str = spec("base_link", "frame_id of TwistStamped commands")
+    state_topic: str = spec(
+        "/vinenav/state", "std_msgs/String with JSON: source, d, reason, probabilities"
+    )
+    debug_image_topic: str = spec("/vinenav/debug_image", "rgb8 image with the window drawn")
+    publish_debug_image: bool = spec(False, "publish the debug image (costs a copy per frame)")
+    queue_size: int = spec(5, "subscription queue depth (sensor-data QoS keeps the last N)", ge=1)
+    pair_slop_s: float = spec(
+        0.02,
+        "depth and colour frames pair when their stamps differ by at most this",
+        gt=0.0,
+        le=1.0,
+    )
+    watchdog_timeout_s: float = spec(
+        0.5, "zero velocity when the newest frames are older than this", gt=0.0, le=10.0
+    )
+    watchdog_period_s: float = spec(0.1, "how often the watchdog checks", gt=0.0, le=1.0)
+    diagnostics_period_s: float = spec(1.0, "how often diagnostics are published", gt=0.0)
+    param_poll_s: float = spec(
+        1.0, "ROS 1 only: how often the parameter server is read for changes", gt=0.0
+    )

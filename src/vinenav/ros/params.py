@@ -1,0 +1,267 @@
+"""The configuration as flat ROS parameters (``control.max_linear_m_s``, ``ros.cmd_type``...).
+
+Parameters are declared from the dataclasses' fields, with their help texts and limits as
+descriptions, and every change goes through :func:`vinenav.core.config.from_mapping`, so
+a bad value is refused with the same message a bad YAML file gets.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from vinenav.core.config import ConfigError, from_mapping, read_yaml
+from vinenav.core.settings import VinenavConfig
+from vinenav.ros.config import STARTUP_ONLY, RosConfig
+
+#: The prefix of the node's own settings among the parameters.
+ROS_PREFIX = "ros"
+#: The node name, and the key of ROS 2 parameter files (``vinenav: ros__parameters: ...``).
+NODE_NAME = "vinenav"
+#: Installed with the package: every parameter with its default.
+PARAMS_FILE: Path = Path(__file__).resolve().parent / "params" / "vinenav.yaml"
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: dotted name, default, the Python type and a human description."""
+
+    name: str
+    default: Any
+    kind: type
+    description: str
+    constraints: str
+    read_only: bool
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    """Everything a node runs with."""
+
+    planner: VinenavConfig
+    ros: RosConfig
+
+
+def _limits_text(meta: Mapping[str, Any]) -> str:
+    words = {"ge": ">=", "gt": ">", "le": "<=", "lt": "<"}
+    parts = [f"{op} {meta[k]}" for k, op in words.items() if k in meta]
+    if "choices" in meta:
+        parts.append("one of " + ", ".join(str(c) for c in meta["choices"]))
+    return "; ".join(parts)
+
+
+def _specs(obj: Any, prefix: str, startup_only: frozenset[str]) -> list[ParamSpec]:
+    hints = typing.get_type_hints(type(obj))
+    out: list[ParamSpec] = []
+    for f in dataclasses.fields(obj):
+        name = f"{prefix}.{f.name}" if prefix else f.name
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            out.extend(_specs(value, name, startup_only))
+            continue
+        hint = hints[f.name]
+        kind = tuple if typing.get_origin(hint) is tuple else hint
+        help_text = str(f.metadata.get("help", ""))
+        out.append(
+            ParamSpec(
+                name=name,
+                default=list(value) if isinstance(value, tuple) else value,
+                kind=kind,
+                description=help_text,
+                constraints=_limits_text(f.metadata),
+                read_only=name in startup_only,
+            )
+        )
+    return out
+
+
+def param_specs(config: NodeConfig | None = None) -> list[ParamSpec]:
+    """Every parameter, with ``config``'s values (the defaults if None) as defaults."""
+    config = config or NodeConfig(VinenavConfig(), RosConfig())
+    startup = frozenset(f"{ROS_PREFIX}.{k}" for k in STARTUP_ONLY)
+    return _specs(config.planner, "", startup) + _specs(config.ros, ROS_PREFIX, startup)
+
+
+def flatten(config: NodeConfig) -> dict[str, Any]:
+    """The parameter values of ``config`` (tuples as lists, as ROS keeps them)."""
+    return {s.name: s.default for s in param_specs(config)}
+
+
+def nest(flat: Mapping[str, Any]) -> dict[str, Any]:
+    tree: dict[str, Any] = {}
+    for name, value in flat.items():
+        node = tree
+        *parents, leaf = name.split(".")
+        for p in parents:
+            child = node.setdefault(p, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"{name}: '{p}' is a value, not a section")
+            node = child
+        node[leaf] = list(value) if isinstance(value, (tuple, list)) or _is_array(value) else value
+    return tree
+
+
+def _is_array(value: Any) -> bool:
+    # rclpy hands array parameters over as array.array
+    return type(value).__name__ == "array"
+
+
+def from_tree(tree: Mapping[str, Any]) -> NodeConfig:
+    """A nested mapping (``{control: {...}, ros: {...}}``) to a validated NodeConfig."""
+    data = dict(tree)
+    ros = data.pop(ROS_PREFIX, None)
+    return NodeConfig(from_mapping(VinenavConfig, data), from_mapping(RosConfig, ros, ROS_PREFIX))
+
+
+def from_flat(flat: Mapping[str, Any]) -> NodeConfig:
+    """Flat parameters (any subset; the rest keep their defaults) to a validated NodeConfig."""
+    return from_tree(nest(flat))
+
+
+def from_flat_lenient(flat: Mapping[str, Any]) -> tuple[NodeConfig, str | None]:
+    """Like :func:`from_flat`, but a bad section falls back to its defaults and the error is
+    returned, so a node started with a bad value stays up (stopped) and can be corrected."""
+    errors: list[str] = []
+    try:
+        tree = nest(flat)
+    except ConfigError as exc:
+        return NodeConfig(VinenavConfig(), RosConfig()), str(exc)
+    ros_tree = tree.pop(ROS_PREFIX, None)
+    planner, ros = VinenavConfig(), RosConfig()
+    try:
+        planner = from_mapping(VinenavConfig, tree)
+    except ConfigError as exc:
+        errors.append(str(exc))
+    try:
+        ros = from_mapping(RosConfig, ros_tree, ROS_PREFIX)
+    except ConfigError as exc:
+        errors.append(str(exc))
+    return NodeConfig(planner, ros), "; ".join(errors) or None
+
+
+def apply_changes(
+    current: NodeConfig, changes: Mapping[str, Any], started: bool = True
+) -> NodeConfig:
+    """``current`` with ``changes`` (flat names) applied; ConfigError with the reason if refused."""
+    if started:
+        for name in changes:
+            if name.startswith(ROS_PREFIX + ".") and name[len(ROS_PREFIX) + 1 :] in STARTUP_ONLY:
+                raise ConfigError(f"{name}: can only be set at start-up (restart the node)")
+    flat = flatten(current)
+    for name in changes:
+        if name not in flat:
+            raise ConfigError(f"{name}: unknown parameter")
+    flat.update(changes)
+    return from_flat(flat)
+
+
+def load_params_file(path: str | Path, node_name: str = NODE_NAME) -> dict[str, Any]:
+    """A parameter YAML as a nested mapping: the ROS 2 layout (``NODE: ros__parameters:``),
+    also under ``/**``, or a plain one (the ROS 1 private namespace)."""
+    data = read_yaml(path)
+    for key in (node_name, f"/{node_name}", "/**"):
+        section = data.get(key)
+        if isinstance(section, dict) and "ros__parameters" in section:
+            params = section["ros__parameters"]
+            if not isinstance(params, dict):
+                raise ConfigError(f"{path}: {key}.ros__parameters must be a mapping")
+            return params
+    return data
+
+
+def _scalar(value: Any) -> str:
+    import yaml
+
+    text = yaml.safe_dump(value, default_flow_style=True, width=1000).strip()
+    return text.removesuffix("\n...").removesuffix("...").strip()
+
+
+def _emit(
+    obj: Any, indent: int, prefix: str, docs: Mapping[str, ParamSpec], out: list[str]
+) -> None:
+    pad = " " * indent
+    for f in dataclasses.fields(obj):
+        name = f"{prefix}.{f.name}" if prefix else f.name
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            out.append(f"{pad}{f.name}:")
+            _emit(value, indent + 2, name, docs, out)
+            continue
+        spec_ = docs[name]
+        note = spec_.description + (f" ({spec_.constraints})" if spec_.constraints else "")
+        if spec_.read_only:
+            note += " [start-up only]"
+        plain = list(value) if isinstance(value, tuple) else value
+        out.append(f"{pad}{f.name}: {_scalar(plain)}  # {note}")
+
+
+def params_yaml(config: NodeConfig | None = None, node_name: str = NODE_NAME) -> str:
+    """The ROS 2 parameter file for ``config`` (defaults if None), help texts as comments."""
+    config = config or NodeConfig(VinenavConfig(), RosConfig())
+    docs = {s.name: s for s in param_specs(config)}
+    out = [f"{node_name}:", "  ros__parameters:"]
+    _emit(config.planner, 4, "", docs, out)
+    out.append(f"    {ROS_PREFIX}:")
+    _emit(config.ros, 6, ROS_PREFIX, docs, out)
+    return "\n".join(out) + "\n"
+
+
+class ParamState:
+    """The parameters as the middleware holds them, and the configuration they give.
+
+    A node that started with a bad value keeps running stopped (:attr:`error` says why);
+    then a change that does not touch the bad key is accepted, so it can be fixed in steps.
+    """
+
+    def __init__(self, flat: Mapping[str, Any]) -> None:
+        self.flat: dict[str, Any] = {k: _plain(v) for k, v in flat.items()}
+        self.config, self.error = from_flat_lenient(self.flat)
+
+    def propose(self, changes: Mapping[str, Any]) -> str | None:
+        """Apply ``changes`` if valid; the reason they were refused, or None if accepted."""
+        changes = {k: _plain(v) for k, v in changes.items()}
+        for name in changes:
+            if name not in self.flat:
+                return f"{name}: unknown parameter"
+            if name.startswith(ROS_PREFIX + ".") and name[len(ROS_PREFIX) + 1 :] in STARTUP_ONLY:
+                return f"{name}: can only be set at start-up (restart the node)"
+        candidate = {**self.flat, **changes}
+        try:
+            config = from_flat(candidate)
+        except ConfigError as exc:
+            reason = str(exc)
+            key = reason.split(":", 1)[0]
+            ours = any(reason.startswith(n) or n.startswith(key + ".") for n in changes)
+            if self.error is None or ours:
+                return reason
+            # Still broken by an older value: take the change, stay stopped.
+            self.flat = candidate
+            self.config, self.error = from_flat_lenient(candidate)
+            return None
+        self.flat, self.config, self.error = candidate, config, None
+        return None
+
+
+def _plain(value: Any) -> Any:
+    return list(value) if isinstance(value, (tuple, list)) or _is_array(value) else value
+
+
+def flatten_tree(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested mapping (a YAML file, ROS 1's ``~`` namespace) to flat dotted names."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}.{key}" if prefix else str(key)
+        if isinstance(value, Mapping):
+            out.update(flatten_tree(value, name))
+        else:
+            out[name] = _plain(value)
+    return out
+
+
+if __name__ == "__main__":  # regenerate the shipped file: python -m vinenav.ros.params
+    PARAMS_FILE.write_text(params_yaml(), encoding="utf-8")
+    print(f"wrote {PARAMS_FILE}")

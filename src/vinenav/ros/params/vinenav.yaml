@@ -1,0 +1,65 @@
+vinenav:
+  ros__parameters:
+    camera:
+      depth:
+        width: 640  # image width in pixels (> 0)
+        height: 480  # image height in pixels (> 0)
+        fx: 387.342498779297  # focal length x in pixels (> 0)
+        fy: 387.342498779297  # focal length y in pixels (> 0)
+        cx: 321.910675048828  # principal point x in pixels
+        cy: 236.759078979492  # principal point y in pixels
+      color:
+        width: 640  # image width in pixels (> 0)
+        height: 480  # image height in pixels (> 0)
+        fx: 617.4224243164  # focal length x in pixels (> 0)
+        fy: 617.789978027344  # focal length y in pixels (> 0)
+        cx: 316.722351074219  # principal point x in pixels
+        cy: 244.21875  # principal point y in pixels
+      max_depth_mm: 8000  # depth readings beyond this are invalid (paper: 0..8 m) (> 0; <= 65535)
+      aligned: true  # depth is aligned to colour (the authors' node used aligned depth)
+    detector:
+      far_ratio: 0.5  # far field = depth above this fraction of the frame's maximum valid depth (> 0.0; < 1.0)
+      min_area_fraction: 0.01  # windows smaller than this fraction of the frame are rejected (>= 0.0; <= 1.0)
+      min_valid_fraction: 0.3  # frames with fewer valid depth pixels than this fraction give no window (>= 0.0; <= 1.0)
+      max_percentile: 99.0  # the frame's maximum depth is this percentile of its valid depths (robust to speckle) (> 0.0; <= 100.0)
+      downsample: 4  # the mask is built on every n-th row and column (speed) (>= 1; <= 16)
+      sky_cut: true  # ignore far field well above the horizon, where the sky joins the row end (off = paper)
+      horizon_row_fraction: 0.5  # image row of the horizon as a fraction of the height (level camera: cy / height) (>= 0.0; <= 1.0)
+      sky_margin_fraction: 0.1  # far field more than this fraction of the height above the horizon is ignored (>= 0.0; <= 1.0)
+      min_border_ratio: 0.7  # a far region whose surroundings are nearer than this fraction of the threshold is a hole in the canopy, not the row end (0 = off = paper) (>= 0.0; <= 1.0)
+      max_width_fraction: 0.9  # a far region wider than this fraction of the frame is open field, not a row end (> 0.0; <= 1.0)
+    control:
+      max_linear_m_s: 1.0  # linear velocity at d = 0 (>= 0.0; <= 2.0)
+      max_angular_rad_s: 1.0  # angular velocity at |d| = w/2 (>= 0.0; <= 4.0)
+      smoothing_alpha: 1.0  # exponential filter weight of the newest command (1 = no smoothing) (> 0.0; <= 1.0)
+      max_linear_accel_m_s2: 0.0  # linear acceleration limit, 0 = none (>= 0.0)
+      max_angular_accel_rad_s2: 0.0  # angular acceleration limit, 0 = none (>= 0.0)
+    obstacle:
+      enabled: true  # check for obstacles before anything else
+      near_mm: 800  # pixels nearer than this count as obstacle (> 0)
+      min_pixels: 400  # stop when more near pixels than this are in the ROI (>= 0)
+      roi_x: [0.3, 0.7]  # ROI columns as fractions of the width
+      roi_y: [0.2, 0.7]  # ROI rows as fractions of the height
+    cnn:
+      min_confidence: 0.6  # below this top probability the robot stops (>= 0.0; <= 1.0)
+      left: [0.3, -0.5]  # camera points at the left side: turn right
+      center: [0.5, 0.0]  # camera points along the row: drive forward
+      right: [0.3, 0.5]  # camera points at the right side: turn left
+    planner:
+      mode: dual  # dual (depth then CNN), depth only, or cnn only (one of dual, depth, cnn)
+      model: default  # ONNX model for the CNN backup: 'default', a path, or 'none'
+    ros:
+      depth_topic: /camera/camera/aligned_depth_to_color/image_raw  # depth image topic (16UC1 millimetres; 32FC1 metres also accepted) [start-up only]
+      color_topic: /camera/camera/color/image_raw  # colour image topic (rgb8 or bgr8) [start-up only]
+      cmd_topic: /cmd_vel  # velocity command topic [start-up only]
+      cmd_type: twist_stamped  # message type on cmd_topic: geometry_msgs TwistStamped or Twist (one of twist_stamped, twist) [start-up only]
+      base_frame: base_link  # frame_id of TwistStamped commands
+      state_topic: /vinenav/state  # std_msgs/String with JSON: source, d, reason, probabilities [start-up only]
+      debug_image_topic: /vinenav/debug_image  # rgb8 image with the window drawn [start-up only]
+      publish_debug_image: false  # publish the debug image (costs a copy per frame)
+      queue_size: 5  # subscription queue depth (sensor-data QoS keeps the last N) (>= 1) [start-up only]
+      pair_slop_s: 0.02  # depth and colour frames pair when their stamps differ by at most this (> 0.0; <= 1.0)
+      watchdog_timeout_s: 0.5  # zero velocity when the newest frames are older than this (> 0.0; <= 10.0)
+      watchdog_period_s: 0.1  # how often the watchdog checks (> 0.0; <= 1.0) [start-up only]
+      diagnostics_period_s: 1.0  # how often diagnostics are published (> 0.0) [start-up only]
+      param_poll_s: 1.0  # ROS 1 only: how often the parameter server is read for changes (> 0.0) [start-up only]

@@ -1,0 +1,211 @@
+"""The ROS 1 node (rospy, the paper's platform): the same topics and behaviour as the ROS 2 one.
+
+Run it with ``python -m vinenav.ros.ros1_node [--params-file vinenav.yaml] [remaps]``
+(the ROS 2 parameter file works too). Parameters live in the node's private namespace
+(``~control/max_linear_m_s``); the node reads them every ``ros.param_poll_s`` seconds,
+so ``rosparam set`` changes them at run time, and puts a refused value back with the
+reason in the log. SIGINT and SIGTERM publish a zero command before the node goes away.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from types import FrameType
+from typing import Any
+
+import rospy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, TwistStamped
+from sensor_msgs.msg import Image
+from std_msgs.msg import String
+
+from vinenav.ros.convert import ImageFields, rgb_to_fields, state_json
+from vinenav.ros.params import (
+    NODE_NAME,
+    ParamState,
+    flatten_tree,
+    load_params_file,
+    nest,
+    param_specs,
+)
+from vinenav.ros.session import Output, PlannerSession
+
+
+def _fields(msg: Image) -> ImageFields:
+    return ImageFields(
+        msg.encoding,
+        msg.height,
+        msg.width,
+        msg.step,
+        msg.data,
+        bool(msg.is_bigendian),
+        msg.header.stamp.to_sec(),
+        msg.header.frame_id,
+    )
+
+
+class Ros1Node:
+    """rospy adapter around :class:`PlannerSession` (rospy calls back from several threads)."""
+
+    def __init__(self, params_file: str | None = None) -> None:
+        self._lock = threading.RLock()
+        if params_file:
+            rospy.set_param("~", load_params_file(params_file, rospy.get_name().lstrip("/")))
+        defaults = {s.name: s.default for s in param_specs()}
+        given = flatten_tree(rospy.get_param("~", {}))
+        self._warn_unknown(given, defaults)
+        self._params = ParamState({**defaults, **{k: v for k, v in given.items() if k in defaults}})
+        # Publish the full set, so `rosparam get ~` shows every setting and its value.
+        rospy.set_param("~", nest(self._params.flat))
+        cfg = self._params.config
+        self.session = PlannerSession(
+            cfg, time.monotonic(), self._log, config_error=self._params.error
+        )
+        ros = cfg.ros
+        cmd_cls = TwistStamped if ros.cmd_type == "twist_stamped" else Twist
+        self._cmd_pub = rospy.Publisher(ros.cmd_topic, cmd_cls, queue_size=10)
+        self._state_pub = rospy.Publisher(ros.state_topic, String, queue_size=10)
+        self._diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
+        self._debug_pub = rospy.Publisher(ros.debug_image_topic, Image, queue_size=2)
+        sub = {"queue_size": ros.queue_size, "buff_size": 1 << 24, "tcp_nodelay": True}
+        self._subs = [
+            rospy.Subscriber(ros.depth_topic, Image, self._on_image, "depth", **sub),
+            rospy.Subscriber(ros.color_topic, Image, self._on_image, "colour", **sub),
+        ]
+        self._timers = [
+            rospy.Timer(rospy.Duration(ros.watchdog_period_s), self._on_watchdog),
+            rospy.Timer(rospy.Duration(ros.diagnostics_period_s), self._on_diagnostics),
+            rospy.Timer(rospy.Duration(ros.param_poll_s), self._on_param_poll),
+        ]
+        rospy.loginfo(
+            f"listening to {ros.depth_topic} and {ros.color_topic}; commands on {ros.cmd_topic} "
+            f"({ros.cmd_type}), mode {cfg.planner.planner.mode}"
+        )
+
+    # -- callbacks -------------------------------------------------------------------------
+
+    def _on_image(self, msg: Image, stream: str) -> None:
+        with self._lock:
+            self._publish(self.session.on_image(stream, _fields(msg), time.monotonic()))  # type: ignore[arg-type]
+
+    def _on_watchdog(self, _event: Any) -> None:
+        with self._lock:
+            self._publish(self.session.tick(time.monotonic()))
+
+    def _on_param_poll(self, _event: Any) -> None:
+        try:
+            given = flatten_tree(rospy.get_param("~", {}))
+        except Exception as exc:  # noqa: BLE001 - the master may be gone; keep the loop alive
+            rospy.logwarn_throttle(10.0, f"cannot read parameters: {exc}")
+            return
+        with self._lock:
+            current = self._params.flat
+            changes = {k: v for k, v in given.items() if k in current and v != current[k]}
+            if not changes:
+                return
+            reason = self._params.propose(changes)
+            if reason is not None:
+                rospy.logwarn(f"parameter change refused: {reason}")
+                for name in changes:  # put the accepted value back on the server
+                    rospy.set_param("~" + name.replace(".", "/"), self._params.flat[name])
+                return
+            if self._params.error is None:
+                self.session.reconfigure(self._params.config)
+            else:
+                self.session.config_error = self._params.error
+            rospy.loginfo(f"parameters set: {changes}")
+
+    def _on_diagnostics(self, _event: Any) -> None:
+        with self._lock:
+            health = self.session.health(time.monotonic())
+        status = DiagnosticStatus(
+            level=health.level,
+            name=f"{rospy.get_name().lstrip('/')}: planner",
+            message=health.message[:240],
+            hardware_id="vinenav",
+            values=[KeyValue(key=k, value=v) for k, v in health.values],
+        )
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = rospy.Time.now()
+        self._diag_pub.publish(arr)
+
+    # -- output ----------------------------------------------------------------------------
+
+    def _publish(self, out: Output | None) -> None:
+        if out is None:
+            return
+        cmd = out.command
+        ros = self.session.config.ros
+        twist = Twist()
+        twist.linear.x = float(cmd.linear_m_s)
+        twist.angular.z = float(cmd.angular_rad_s)
+        stamp = rospy.Time.now() if out.stamp_s is None else rospy.Time.from_sec(out.stamp_s)
+        if ros.cmd_type == "twist_stamped":
+            msg = TwistStamped(twist=twist)
+            msg.header.stamp = stamp
+            msg.header.frame_id = ros.base_frame
+            self._cmd_pub.publish(msg)
+        else:
+            self._cmd_pub.publish(twist)
+        self._state_pub.publish(String(data=state_json(cmd, out.stamp_s)))
+        if out.debug_rgb is not None:
+            f = rgb_to_fields(out.debug_rgb)
+            img = Image(
+                height=f.height, width=f.width, encoding=f.encoding, step=f.step, data=f.data
+            )
+            img.header.stamp = stamp
+            self._debug_pub.publish(img)
+
+    def publish_stop(self, reason: str) -> None:
+        with self._lock:
+            self._publish(self.session.stop(reason))
+
+    @staticmethod
+    def _warn_unknown(given: dict[str, Any], known: dict[str, Any]) -> None:
+        unknown = sorted(set(given) - set(known))
+        if unknown:
+            rospy.logwarn(f"ignoring unknown parameters: {', '.join(unknown)}")
+
+    @staticmethod
+    def _log(level: str, text: str) -> None:
+        {
+            "debug": rospy.logdebug,
+            "info": rospy.loginfo,
+            "warn": rospy.logwarn,
+            "error": rospy.logerr,
+        }[level](text)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = rospy.myargv(list(sys.argv if argv is None else argv))
+    parser = argparse.ArgumentParser(
+        prog="vinenav.ros.ros1_node", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("--params-file", help="parameter YAML (ROS 2 layout or plain)")
+    opts = parser.parse_args(args[1:])
+    # Our own signal handling: rospy's would close the publishers before the last zero.
+    rospy.init_node(NODE_NAME, disable_signals=True)
+    stopping: list[str] = []
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        stopping.append(signal.Signals(signum).name)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = Ros1Node(opts.params_file)
+    while not stopping and not rospy.is_shutdown():
+        time.sleep(0.05)
+    reason = f"shutdown ({stopping[0] if stopping else 'rospy shut down'})"
+    node.publish_stop(reason)
+    time.sleep(0.3)  # the publisher's thread sends the zero before the sockets close
+    rospy.signal_shutdown(reason)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,203 @@
+"""The ROS 2 node (rclpy): camera topics in, /cmd_vel, state and diagnostics out.
+
+Run it with ``python -m vinenav.ros.ros2_node [--ros-args --params-file vinenav.yaml]``
+or the launch file. It only converts messages; :class:`vinenav.ros.session.PlannerSession`
+decides. SIGINT and SIGTERM publish a zero command before the node goes away.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import time
+from collections.abc import Sequence
+from types import FrameType
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, TwistStamped
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import Image
+from std_msgs.msg import String
+
+from vinenav.ros.convert import ImageFields, rgb_to_fields, split_stamp, state_json
+from vinenav.ros.params import NODE_NAME, ParamState, param_specs
+from vinenav.ros.session import Output, PlannerSession
+
+
+def _fields(msg: Image) -> ImageFields:
+    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return ImageFields(
+        msg.encoding,
+        msg.height,
+        msg.width,
+        msg.step,
+        msg.data,
+        bool(msg.is_bigendian),
+        stamp,
+        msg.header.frame_id,
+    )
+
+
+class VinenavNode(Node):
+    """rclpy adapter around :class:`PlannerSession`."""
+
+    def __init__(self, name: str = NODE_NAME) -> None:
+        super().__init__(name)
+        for spec in param_specs():
+            self.declare_parameter(
+                spec.name,
+                spec.default,
+                ParameterDescriptor(
+                    description=spec.description,
+                    additional_constraints=spec.constraints,
+                    read_only=spec.read_only,
+                    # Types are checked by vinenav's loader, which accepts 1 for 1.0 and
+                    # names the key and limit in its message.
+                    dynamic_typing=True,
+                ),
+            )
+        self._params = ParamState({p.name: self.get_parameter(p.name).value for p in param_specs()})
+        cfg = self._params.config
+        self.session = PlannerSession(
+            cfg, time.monotonic(), self._log, config_error=self._params.error
+        )
+        ros = cfg.ros
+        if ros.cmd_type == "twist_stamped":
+            self._cmd_pub = self.create_publisher(TwistStamped, ros.cmd_topic, 10)
+        else:
+            self._cmd_pub = self.create_publisher(Twist, ros.cmd_topic, 10)
+        self._state_pub = self.create_publisher(String, ros.state_topic, 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._debug_pub = self.create_publisher(Image, ros.debug_image_topic, 2)
+        qos = QoSProfile(
+            history=qos_profile_sensor_data.history,
+            depth=ros.queue_size,
+            reliability=qos_profile_sensor_data.reliability,
+            durability=qos_profile_sensor_data.durability,
+        )
+        self.create_subscription(Image, ros.depth_topic, self._on_depth, qos)
+        self.create_subscription(Image, ros.color_topic, self._on_colour, qos)
+        self.create_timer(ros.watchdog_period_s, self._on_watchdog)
+        self.create_timer(ros.diagnostics_period_s, self._on_diagnostics)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.get_logger().info(
+            f"listening to {ros.depth_topic} and {ros.color_topic}; commands on {ros.cmd_topic} "
+            f"({ros.cmd_type}), mode {cfg.planner.planner.mode}"
+        )
+
+    # -- callbacks -------------------------------------------------------------------------
+
+    def _on_depth(self, msg: Image) -> None:
+        self._publish(self.session.on_image("depth", _fields(msg), time.monotonic()))
+
+    def _on_colour(self, msg: Image) -> None:
+        self._publish(self.session.on_image("colour", _fields(msg), time.monotonic()))
+
+    def _on_watchdog(self) -> None:
+        self._publish(self.session.tick(time.monotonic()))
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        changes = {p.name: p.value for p in params}
+        reason = self._params.propose(changes)
+        if reason is not None:
+            self.get_logger().warning(f"parameter change refused: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
+        if self._params.error is None:
+            self.session.reconfigure(self._params.config)
+        else:
+            self.session.config_error = self._params.error
+        self.get_logger().info("parameters set: " + json.dumps(changes, default=str))
+        return SetParametersResult(successful=True)
+
+    def _on_diagnostics(self) -> None:
+        health = self.session.health(time.monotonic())
+        status = DiagnosticStatus(
+            level=bytes([health.level]),
+            name=f"{self.get_name()}: planner",
+            message=health.message[:240],
+            hardware_id="vinenav",
+            values=[KeyValue(key=k, value=v) for k, v in health.values],
+        )
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(arr)
+
+    # -- output ----------------------------------------------------------------------------
+
+    def _publish(self, out: Output | None) -> None:
+        if out is None:
+            return
+        cmd = out.command
+        ros = self.session.config.ros
+        twist = Twist()
+        twist.linear.x = float(cmd.linear_m_s)
+        twist.angular.z = float(cmd.angular_rad_s)
+        if ros.cmd_type == "twist_stamped":
+            msg = TwistStamped(twist=twist)
+            self._stamp(msg.header, out.stamp_s)
+            msg.header.frame_id = ros.base_frame
+            self._cmd_pub.publish(msg)
+        else:
+            self._cmd_pub.publish(twist)
+        self._state_pub.publish(String(data=state_json(cmd, out.stamp_s)))
+        if out.debug_rgb is not None:
+            f = rgb_to_fields(out.debug_rgb)
+            img = Image(height=f.height, width=f.width, encoding=f.encoding, step=f.step)
+            img.data = f.data
+            self._stamp(img.header, out.stamp_s)
+            self._debug_pub.publish(img)
+
+    def _stamp(self, header: Any, stamp_s: float | None) -> None:
+        if stamp_s is None:
+            header.stamp = self.get_clock().now().to_msg()
+        else:
+            header.stamp.sec, header.stamp.nanosec = split_stamp(stamp_s)
+
+    def publish_stop(self, reason: str) -> None:
+        self._publish(self.session.stop(reason))
+
+    def _log(self, level: str, text: str) -> None:
+        log = self.get_logger()
+        {"debug": log.debug, "info": log.info, "warn": log.warning, "error": log.error}[level](text)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = list(sys.argv if argv is None else argv)
+    # Our own signal handling: rclpy's would shut the context down before the last
+    # zero command could be sent.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stopping: list[str] = []
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        stopping.append(signal.Signals(signum).name)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = VinenavNode()
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stopping and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        node.publish_stop(f"shutdown ({stopping[0] if stopping else 'context closed'})")
+        # Give the middleware a moment to deliver the last zero to every subscriber.
+        end = time.monotonic() + 0.3
+        while time.monotonic() < end and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,291 @@
+"""What a node does between messages, without ROS: decode, pair, plan, guard, report.
+
+Both nodes (ROS 1 and ROS 2) copy each message into :class:`ImageFields`, hand it to
+:meth:`PlannerSession.on_image` and publish the :class:`Output` that comes back; a timer
+calls :meth:`PlannerSession.tick` for the watchdog. Every fault becomes a stop command
+with its reason, logged once per second at most; nothing here raises into a callback.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vinenav.core.planner import Planner
+from vinenav.core.types import Classifier, Command, Source
+from vinenav.ros.convert import ImageFields, MessageError, color_to_rgb, depth_to_mm
+from vinenav.ros.debug import debug_image
+from vinenav.ros.pairing import Frame, FramePairer, Pair, PairingError, Stream
+from vinenav.ros.params import NodeConfig
+from vinenav.ros.watchdog import Watchdog
+
+#: log(level, text) with level "debug" | "info" | "warn" | "error"
+LogFn = Callable[[str, str], None]
+Loader = Callable[[str], Classifier | None]
+
+OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels
+
+
+@dataclass(frozen=True)
+class Output:
+    """A command to publish; ``stamp_s`` is the frames' time (None: stamp it now)."""
+
+    command: Command
+    stamp_s: float | None = None
+    debug_rgb: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Health:
+    """A diagnostics status: level (OK/WARN/ERROR), a message and key/value pairs."""
+
+    level: int
+    message: str
+    values: list[tuple[str, str]]
+
+
+def default_loader(spec: str) -> Classifier | None:
+    from vinenav.classifier.runtime import load_classifier
+
+    return load_classifier(spec)
+
+
+@dataclass
+class _Counters:
+    depth: int = 0
+    colour: int = 0
+    pairs: int = 0
+    faults: int = 0
+    stops: int = 0
+    last_fault: str = ""
+    last_fault_s: float = -math.inf
+    window_pairs: int = 0
+    window_start_s: float = 0.0
+    rate_hz: float = 0.0
+    logged: dict[str, float] = field(default_factory=dict)
+
+
+class PlannerSession:
+    """The planner behind a node: one per node, fed from its callbacks (one at a time)."""
+
+    def __init__(
+        self,
+        config: NodeConfig,
+        now_s: float,
+        log: LogFn,
+        loader: Loader = default_loader,
+        config_error: str | None = None,
+    ) -> None:
+        self._log = log
+        self._loader = loader
+        self._config = config
+        self.config_error = config_error
+        self.model_error: str | None = None
+        self._classifier: Classifier | None = None
+        self._count = _Counters(window_start_s=now_s)
+        self._last: Command | None = None
+        self._pairer = FramePairer(config.ros.pair_slop_s)
+        self.watchdog = Watchdog(config.ros.watchdog_timeout_s, started_s=now_s)
+        self._load_model()
+        self._planner = Planner(config.planner, self._classifier)
+        if config_error:
+            self._say(
+                "config", "error", f"invalid configuration, the robot stays stopped: {config_error}"
+            )
+
+    # -- configuration --------------------------------------------------------------------
+
+    @property
+    def config(self) -> NodeConfig:
+        return self._config
+
+    def reconfigure(self, config: NodeConfig) -> None:
+        """Run with a new (validated) configuration from now on."""
+        old = self._config
+        self._config = config
+        self.config_error = None
+        if (old.planner.planner.model, old.planner.planner.mode) != (
+            config.planner.planner.model,
+            config.planner.planner.mode,
+        ) or self.model_error:
+            self._load_model()
+        if config.planner != old.planner:
+            self._planner = Planner(config.planner, self._classifier)
+        if config.ros.pair_slop_s != old.ros.pair_slop_s:
+            self._pairer.slop_s = config.ros.pair_slop_s
+        self.watchdog.timeout_s = config.ros.watchdog_timeout_s
+
+    def _load_model(self) -> None:
+        spec = self._config.planner.planner.model
+        self._classifier, self.model_error = None, None
+        if self._config.planner.planner.mode == "depth":
+            return  # the CNN is never asked, so a missing model must not stop the robot
+        try:
+            self._classifier = self._loader(spec)
+        except Exception as exc:  # noqa: BLE001 - any load failure: stop, say why, keep running
+            self.model_error = f"model '{spec}' unavailable: {exc}"
+            self._say("model", "error", f"{self.model_error}; the robot stays stopped")
+            return
+        self._say(
+            "model", "info", f"model: {self._classifier!r}" if self._classifier else "no model"
+        )
+
+    # -- frames ---------------------------------------------------------------------------
+
+    def on_image(self, stream: Stream, img: ImageFields, now_s: float) -> Output | None:
+        """One depth or colour message; the command it gives, or None while waiting for its pair."""
+        try:
+            return self._on_image(stream, img, now_s)
+        except Exception as exc:  # noqa: BLE001 - last line of defence: stop, never crash
+            return self._fault("internal", f"internal error on a {stream} frame: {exc!r}", img)
+
+    def _on_image(self, stream: Stream, img: ImageFields, now_s: float) -> Output | None:
+        try:
+            if stream == "depth":
+                array = depth_to_mm(img, self._config.planner.camera.max_depth_mm)
+            else:
+                array = color_to_rgb(img)
+        except MessageError as exc:
+            return self._fault(stream, str(exc), img)
+        if not math.isfinite(img.stamp_s):
+            return self._fault(stream, f"{stream} frame: stamp {img.stamp_s} is not finite", img)
+        if stream == "depth":
+            self._count.depth += 1
+        else:
+            self._count.colour += 1
+        try:
+            pair = self._pairer.push(Frame(stream, img.stamp_s, array))
+        except PairingError as exc:
+            return self._fault(stream, str(exc), img)
+        self.watchdog.feed(stream, now_s)
+        if pair is None:
+            return None
+        return self._plan(pair, now_s)
+
+    def _plan(self, pair: Pair, now_s: float) -> Output:
+        depth, rgb = pair.depth.image, pair.colour.image
+        if self._config.planner.camera.aligned and depth.shape[:2] != rgb.shape[:2]:
+            return self._fault(
+                "size",
+                f"depth {depth.shape[1]}x{depth.shape[0]} and colour {rgb.shape[1]}x{rgb.shape[0]} "
+                "differ in size (camera.aligned is true: align depth to colour)",
+                stamp_s=pair.stamp_s,
+            )
+        self._count.pairs += 1
+        self._count.window_pairs += 1
+        if self.watchdog.expired:
+            self._say("watchdog", "info", "frames are back: driving again", throttle=False)
+            self.watchdog.expired = False
+        self.watchdog.paired(now_s)
+        blocked = self.config_error or self.model_error
+        if blocked:
+            cmd = Command.stop(blocked)
+        else:
+            t0 = time.perf_counter()
+            cmd = self._planner.step(depth, rgb, stamp_s=pair.stamp_s)
+            if not (math.isfinite(cmd.linear_m_s) and math.isfinite(cmd.angular_rad_s)):
+                cmd = Command.stop(
+                    f"planner gave a non-finite command ({cmd.linear_m_s}, {cmd.angular_rad_s})",
+                    elapsed_s=time.perf_counter() - t0,
+                )
+        self._note(cmd)
+        debug = None
+        if self._config.ros.publish_debug_image:
+            debug = debug_image(rgb, cmd, depth.shape[:2])
+        return Output(cmd, pair.stamp_s, debug)
+
+    def tick(self, now_s: float) -> Output | None:
+        """The watchdog: a stop while the newest frames are too old, else None."""
+        was = self.watchdog.expired
+        reason = self.watchdog.check(now_s)
+        if reason is None:
+            return None
+        if not was:
+            self._planner.reset()
+            self._say("watchdog", "warn", reason, throttle=False)
+        cmd = Command.stop(reason)
+        self._note(cmd, quiet=True)
+        return Output(cmd)
+
+    def stop(self, reason: str) -> Output:
+        """A stop for reasons of the node's own (shutdown)."""
+        cmd = Command.stop(reason)
+        self._note(cmd, quiet=True)
+        self._say("stop", "info", reason, throttle=False)
+        return Output(cmd)
+
+    # -- bookkeeping ----------------------------------------------------------------------
+
+    def _fault(
+        self, key: str, reason: str, img: ImageFields | None = None, stamp_s: float | None = None
+    ) -> Output:
+        self._count.faults += 1
+        self._count.last_fault = reason
+        self._count.last_fault_s = time.monotonic()
+        self._planner.reset()
+        self._say(f"fault:{key}", "warn", f"{reason}: zero velocity")
+        cmd = Command.stop(reason)
+        self._note(cmd, quiet=True)
+        if stamp_s is None and img is not None and math.isfinite(img.stamp_s):
+            stamp_s = img.stamp_s
+        return Output(cmd, stamp_s)
+
+    def _note(self, cmd: Command, quiet: bool = False) -> None:
+        last = self._last
+        if cmd.is_stop:
+            self._count.stops += 1
+        if not quiet and (last is None or last.source != cmd.source):
+            self._say("source", "info", f"source {cmd.source.value}: {cmd.reason}", throttle=False)
+        self._last = cmd
+
+    def _say(self, key: str, level: str, text: str, throttle: bool = True) -> None:
+        now = time.monotonic()
+        if throttle and now - self._count.logged.get(key, -math.inf) < 1.0:
+            return
+        self._count.logged[key] = now
+        self._log(level, text)
+
+    @property
+    def last_command(self) -> Command | None:
+        return self._last
+
+    def health(self, now_s: float) -> Health:
+        """Diagnostics since the previous call (the rate) and overall."""
+        c = self._count
+        span = now_s - c.window_start_s
+        if span > 0:
+            c.rate_hz = c.window_pairs / span
+        c.window_pairs, c.window_start_s = 0, now_s
+        last = self._last
+        values: list[tuple[str, Any]] = [
+            ("depth frames", c.depth),
+            ("colour frames", c.colour),
+            ("pairs", c.pairs),
+            ("pair rate (Hz)", f"{c.rate_hz:.1f}"),
+            ("faults", c.faults),
+            ("stops", c.stops),
+            ("last fault", c.last_fault or "-"),
+            ("source", last.source.value if last else "-"),
+            ("reason", last.reason if last else "-"),
+            ("mode", self._config.planner.planner.mode),
+            ("model", self._config.planner.planner.model),
+            ("watchdog timeout (s)", self._config.ros.watchdog_timeout_s),
+        ]
+        if self.config_error:
+            level, message = ERROR, f"invalid configuration: {self.config_error}"
+        elif self.model_error:
+            level, message = ERROR, self.model_error
+        elif self.watchdog.expired:
+            level, message = ERROR, last.reason if last else "watchdog"
+        elif time.monotonic() - c.last_fault_s < 2.0:
+            level, message = WARN, c.last_fault
+        elif last is not None and last.source == Source.STOP:
+            level, message = WARN, last.reason
+        else:
+            level, message = OK, f"running ({last.source.value})" if last else "waiting for frames"
+        return Health(level, message, [(k, str(v)) for k, v in values])

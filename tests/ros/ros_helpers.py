@@ -1,0 +1,67 @@
+"""Frames and message bytes for the ROS tests, built without the code under test.
+
+Frames come from vinenav.core.synthetic's ray-cast vineyard lane at 160 x 120 so every
+test stays fast. Geometry gives the expected sign: a camera yawed to the right
+(yaw > 0) sees the row end left of the image centre (d < 0), so the robot must turn
+left (angular.z > 0, REP 103); yawed to the left, the opposite.
+
+Nothing here imports ROS: the same file serves the ROS 2 (.venv) and ROS 1 (.venv-ros1)
+suites.
+"""
+
+from __future__ import annotations
+
+import socket
+from dataclasses import dataclass
+
+import numpy as np
+
+from vinenav.core.settings import Intrinsics
+from vinenav.core.synthetic import RowScene, render
+
+W, H = 160, 120
+INTR = Intrinsics(width=W, height=H, fx=96.8, fy=96.8, cx=80.0, cy=60.0)
+
+
+@dataclass(frozen=True)
+class Raw:
+    """The fields of a sensor_msgs/Image, as a driver would fill them."""
+
+    encoding: str
+    height: int
+    width: int
+    step: int
+    data: bytes
+    is_bigendian: bool = False
+
+
+def lane(yaw_deg: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """(depth uint16 mm, rgb uint8) looking down a synthetic lane."""
+    return render(RowScene(yaw_deg=yaw_deg), INTR, seed=0)
+
+
+def wall(mm: int = 500) -> tuple[np.ndarray, np.ndarray]:
+    """Something close in front of the camera: an obstacle everywhere."""
+    depth = np.full((H, W), mm, dtype=np.uint16)
+    return depth, np.full((H, W, 3), 90, dtype=np.uint8)
+
+
+def depth_raw(depth: np.ndarray, encoding: str = "16UC1", pad: int = 0) -> Raw:
+    h, w = depth.shape
+    row = depth.astype("<u2").tobytes()
+    if pad:
+        rows = [row[i * w * 2 : (i + 1) * w * 2] + b"\x00" * pad for i in range(h)]
+        row = b"".join(rows)
+    return Raw(encoding, h, w, w * 2 + pad, row)
+
+
+def rgb_raw(rgb: np.ndarray, encoding: str = "rgb8") -> Raw:
+    h, w = rgb.shape[:2]
+    pixels = rgb[..., ::-1] if encoding == "bgr8" else rgb
+    return Raw(encoding, h, w, w * 3, np.ascontiguousarray(pixels).tobytes())
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])

@@ -1,0 +1,166 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from vinenav.core.config import ConfigError
+from vinenav.ros.params import (
+    PARAMS_FILE,
+    ParamState,
+    apply_changes,
+    flatten,
+    flatten_tree,
+    from_flat,
+    from_flat_lenient,
+    from_tree,
+    load_params_file,
+    nest,
+    param_specs,
+    params_yaml,
+)
+
+
+def test_specs_carry_help_limits_and_read_only() -> None:
+    specs = {s.name: s for s in param_specs()}
+    lin = specs["control.max_linear_m_s"]
+    assert (lin.default, lin.kind, lin.constraints) == (1.0, float, ">= 0.0; <= 2.0")
+    assert lin.description == "linear velocity at d = 0"
+    assert lin.read_only is False
+    assert specs["planner.mode"].constraints == "one of dual, depth, cnn"
+    assert specs["obstacle.roi_x"].default == [0.3, 0.7]
+    assert specs["obstacle.roi_x"].kind is tuple
+    assert specs["camera.depth.fx"].default == pytest.approx(387.342498779297)
+    assert specs["ros.cmd_topic"].read_only is True
+    assert specs["ros.watchdog_timeout_s"].default == 0.5
+    assert specs["ros.watchdog_timeout_s"].read_only is False
+
+
+def test_flat_round_trip_of_a_subset() -> None:
+    cfg = from_flat(
+        {"control.max_linear_m_s": 0.4, "ros.cmd_type": "twist", "obstacle.roi_x": [0.2, 0.8]}
+    )
+    assert cfg.planner.control.max_linear_m_s == 0.4
+    assert cfg.planner.obstacle.roi_x == (0.2, 0.8)
+    assert cfg.ros.cmd_type == "twist"
+    assert cfg.ros.watchdog_timeout_s == 0.5  # untouched: default
+    assert flatten(cfg)["obstacle.roi_x"] == [0.2, 0.8]
+    assert from_flat(flatten(cfg)) == cfg
+
+
+def test_integer_for_a_float_is_fine() -> None:
+    assert from_flat({"control.max_linear_m_s": 1}).planner.control.max_linear_m_s == 1.0
+
+
+def test_bad_values_name_the_key() -> None:
+    with pytest.raises(
+        ConfigError, match=r"^control.max_linear_m_s: 5.0 is above the maximum 2.0$"
+    ):
+        from_flat({"control.max_linear_m_s": 5.0})
+    with pytest.raises(
+        ConfigError, match=r"^ros.cmd_type: 'twistz' is not one of 'twist_stamped', 'twist'$"
+    ):
+        from_flat({"ros.cmd_type": "twistz"})
+    with pytest.raises(
+        ConfigError, match=r"^ros.watchdog_timeout_s: expected a number, got 'soon'$"
+    ):
+        from_flat({"ros.watchdog_timeout_s": "soon"})
+    with pytest.raises(ConfigError, match=r"^control.max_speed: unknown key"):
+        from_flat({"control.max_speed": 1.0})
+    with pytest.raises(
+        ConfigError, match=r"^control.max_linear_m_s.x: 'max_linear_m_s' is a value"
+    ):
+        nest({"control.max_linear_m_s": 1.0, "control.max_linear_m_s.x": 2.0})
+
+
+def test_apply_changes_refuses_startup_only_and_unknown() -> None:
+    cfg = from_flat({})
+    assert apply_changes(cfg, {"ros.pair_slop_s": 0.05}).ros.pair_slop_s == 0.05
+    with pytest.raises(ConfigError, match=r"^ros.cmd_topic: can only be set at start-up"):
+        apply_changes(cfg, {"ros.cmd_topic": "/x"})
+    assert apply_changes(cfg, {"ros.cmd_topic": "/x"}, started=False).ros.cmd_topic == "/x"
+    with pytest.raises(ConfigError, match=r"^nope.x: unknown parameter$"):
+        apply_changes(cfg, {"nope.x": 1})
+
+
+def test_lenient_keeps_the_good_section() -> None:
+    cfg, err = from_flat_lenient({"control.max_linear_m_s": -1.0, "ros.cmd_type": "twist"})
+    assert err == "control.max_linear_m_s: -1.0 is below the minimum 0.0"
+    assert cfg.planner.control.max_linear_m_s == 1.0  # the default, until corrected
+    assert cfg.ros.cmd_type == "twist"
+
+
+def test_param_state_accepts_and_refuses() -> None:
+    state = ParamState(flatten(from_flat({})))
+    assert state.propose({"control.max_linear_m_s": 0.5}) is None
+    assert state.config.planner.control.max_linear_m_s == 0.5
+    assert state.propose({"control.max_linear_m_s": 3.0}) == (
+        "control.max_linear_m_s: 3.0 is above the maximum 2.0"
+    )
+    assert state.flat["control.max_linear_m_s"] == 0.5  # refused: unchanged
+    assert state.propose({"ros.queue_size": 9}) == (
+        "ros.queue_size: can only be set at start-up (restart the node)"
+    )
+    assert state.propose({"x.y": 1}) == "x.y: unknown parameter"
+
+
+def test_param_state_started_broken_can_be_fixed() -> None:
+    flat = flatten(from_flat({}))
+    flat["detector.far_ratio"] = 1.5
+    state = ParamState(flat)
+    assert state.error == "detector.far_ratio: 1.5 must be less than 1.0"
+    # a valid change elsewhere is taken while still broken...
+    assert state.propose({"control.max_linear_m_s": 0.7}) is None
+    assert state.error is not None and state.flat["control.max_linear_m_s"] == 0.7
+    # ...another bad value for the broken key is refused...
+    assert (
+        state.propose({"detector.far_ratio": 2.0})
+        == "detector.far_ratio: 2.0 must be less than 1.0"
+    )
+    # ...and the fix clears the error, keeping the earlier change
+    assert state.propose({"detector.far_ratio": 0.6}) is None
+    assert state.error is None
+    assert state.config.planner.detector.far_ratio == 0.6
+    assert state.config.planner.control.max_linear_m_s == 0.7
+
+
+def test_flatten_tree_and_arrays() -> None:
+    import array
+
+    tree = {"control": {"max_linear_m_s": 0.3}, "obstacle": {"roi_x": array.array("d", [0.1, 0.9])}}
+    assert flatten_tree(tree) == {"control.max_linear_m_s": 0.3, "obstacle.roi_x": [0.1, 0.9]}
+
+
+def test_shipped_params_file_loads_with_the_paper_defaults() -> None:
+    tree = load_params_file(PARAMS_FILE)
+    cfg = from_tree(tree)
+    assert cfg.planner.control.max_linear_m_s == 1.0  # paper: 1 m/s
+    assert cfg.planner.control.max_angular_rad_s == 1.0  # paper: 1 rad/s
+    assert cfg.planner.camera.max_depth_mm == 8000  # paper: 0..8 m
+    assert cfg.ros.depth_topic == "/camera/camera/aligned_depth_to_color/image_raw"
+    assert cfg.ros.cmd_type == "twist_stamped"
+    assert cfg.ros.watchdog_timeout_s == 0.5
+    # every parameter is in the file, so it documents them all
+    assert set(flatten_tree(tree)) == {s.name for s in param_specs()}
+
+
+def test_params_file_layouts(tmp_path: Path) -> None:
+    ros2 = tmp_path / "ros2.yaml"
+    ros2.write_text("/**:\n  ros__parameters:\n    control: {max_linear_m_s: 0.2}\n")
+    assert load_params_file(ros2) == {"control": {"max_linear_m_s": 0.2}}
+    plain = tmp_path / "plain.yaml"
+    plain.write_text("ros: {cmd_type: twist}\n")
+    assert load_params_file(plain) == {"ros": {"cmd_type": "twist"}}
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("vinenav:\n  ros__parameters: 3\n")
+    with pytest.raises(ConfigError, match=r"bad.yaml: vinenav.ros__parameters must be a mapping"):
+        load_params_file(bad)
+
+
+def test_params_yaml_comments_and_round_trip(tmp_path: Path) -> None:
+    text = params_yaml(from_flat({"control.max_linear_m_s": 0.25}))
+    assert "      max_linear_m_s: 0.25  # linear velocity at d = 0 (>= 0.0; <= 2.0)" in text
+    assert "      cmd_topic: /cmd_vel  # velocity command topic [start-up only]" in text
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    assert from_tree(load_params_file(path)).planner.control.max_linear_m_s == 0.25

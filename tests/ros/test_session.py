@@ -1,0 +1,250 @@
+"""The node logic without middleware: the real planner on synthetic frames."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ros_helpers import H, Raw, W, depth_raw, lane, rgb_raw, wall
+
+from vinenav.core.types import Source
+from vinenav.ros.convert import ImageFields
+from vinenav.ros.params import ParamState
+from vinenav.ros.session import ERROR, OK, WARN, Output, PlannerSession
+
+
+class Log(list[tuple[str, str]]):
+    def __call__(self, level: str, text: str) -> None:
+        self.append((level, text))
+
+    def texts(self, level: str) -> list[str]:
+        return [t for lv, t in self if lv == level]
+
+
+def make(log: Log, **params: object) -> PlannerSession:
+    state = ParamState({"planner.model": "none", **params})
+    return PlannerSession(state.config, 0.0, log, config_error=state.error)
+
+
+def img(raw: Raw, stamp: float) -> ImageFields:
+    return ImageFields(
+        raw.encoding, raw.height, raw.width, raw.step, raw.data, raw.is_bigendian, stamp
+    )
+
+
+def feed(
+    s: PlannerSession, depth: Raw, colour: Raw, stamp: float, now: float = 0.1
+) -> Output | None:
+    first = s.on_image("depth", img(depth, stamp), now)
+    second = s.on_image("colour", img(colour, stamp), now)
+    return first if second is None else second
+
+
+def lane_pair(yaw: float, colour_encoding: str = "rgb8") -> tuple[Raw, Raw]:
+    depth, rgb = lane(yaw)
+    return depth_raw(depth), rgb_raw(rgb, colour_encoding)
+
+
+@pytest.mark.parametrize(("yaw", "turn"), [(15.0, 1.0), (-15.0, -1.0)])
+def test_turns_towards_the_row_end(yaw: float, turn: float) -> None:
+    s = make(Log())
+    out = feed(s, *lane_pair(yaw), stamp=1.0)
+    assert out is not None and out.stamp_s == 1.0
+    cmd = out.command
+    assert cmd.source is Source.DEPTH
+    # yawed right -> the row end is left of the centre (d < 0) -> turn left (angular > 0)
+    assert np.sign(cmd.d_px) == -turn
+    assert np.sign(cmd.angular_rad_s) == turn
+    assert 0.0 < cmd.linear_m_s < 1.0
+
+
+def test_bgr8_gives_the_same_command_as_rgb8() -> None:
+    a = feed(make(Log()), *lane_pair(10.0, "rgb8"), stamp=1.0)
+    b = feed(make(Log()), *lane_pair(10.0, "bgr8"), stamp=1.0)
+    assert a is not None and b is not None
+    assert (a.command.linear_m_s, a.command.angular_rad_s) == (
+        b.command.linear_m_s,
+        b.command.angular_rad_s,
+    )
+
+
+def test_obstacle_stops() -> None:
+    depth, rgb = wall()
+    out = feed(make(Log()), depth_raw(depth), rgb_raw(rgb), stamp=1.0)
+    assert out is not None
+    assert out.command.source is Source.OBSTACLE and out.command.is_stop
+
+
+def test_depth_stream_waits_for_its_pair() -> None:
+    s = make(Log())
+    d, _ = lane_pair(0.0)
+    assert s.on_image("depth", img(d, 1.0), 0.1) is None
+
+
+def check_fault(out: Output | None, log: Log, pattern: str) -> None:
+    assert out is not None
+    assert out.command.is_stop and out.command.source is Source.STOP
+    assert pytest.approx(0.0) == out.command.linear_m_s
+    import re
+
+    assert re.search(pattern, out.command.reason), out.command.reason
+    assert any(re.search(pattern, t) and t.endswith("zero velocity") for t in log.texts("warn")), (
+        log
+    )
+
+
+def test_wrong_depth_encoding() -> None:
+    log = Log()
+    d, _ = lane_pair(0.0)
+    bad = Raw("8UC1", d.height, d.width, d.width, d.data[: d.width * d.height])
+    out = make(log).on_image("depth", img(bad, 1.0), 0.1)
+    check_fault(out, log, r"depth image: encoding '8UC1' is not supported")
+    assert out is not None and out.stamp_s == 1.0
+
+
+def test_wrong_colour_encoding() -> None:
+    log = Log()
+    _, c = lane_pair(0.0)
+    bad = Raw("rgba8", c.height, c.width, c.width * 4, c.data + bytes(c.width * c.height))
+    out = make(log).on_image("colour", img(bad, 1.0), 0.1)
+    check_fault(out, log, r"colour image: encoding 'rgba8' is not supported")
+
+
+def test_wrong_step() -> None:
+    log = Log()
+    d, _ = lane_pair(0.0)
+    bad = Raw(d.encoding, d.height, d.width, d.width, d.data)  # step in pixels, not bytes
+    out = make(log).on_image("depth", img(bad, 1.0), 0.1)
+    check_fault(out, log, rf"depth image: step {W} is less than width {W} x 2 bytes = {2 * W}")
+
+
+def test_wrong_size() -> None:
+    log = Log()
+    _, c = lane_pair(0.0)
+    bad = Raw(c.encoding, c.height, c.width, c.step, c.data[:-30])
+    out = make(log).on_image("colour", img(bad, 1.0), 0.1)
+    n = W * 3 * H
+    check_fault(
+        out, log, rf"colour image: {n - 30} bytes of data, expected step {W * 3} x height {H} = {n}"
+    )
+
+
+def test_depth_and_colour_of_different_sizes() -> None:
+    log = Log()
+    d, _ = lane_pair(0.0)
+    small = rgb_raw(np.zeros((H // 2, W // 2, 3), np.uint8))
+    out = feed(make(log), d, small, stamp=1.0)
+    check_fault(out, log, rf"depth {W}x{H} and colour {W // 2}x{H // 2} differ in size")
+
+
+def test_frames_out_of_order() -> None:
+    log = Log()
+    s = make(log)
+    d, c = lane_pair(0.0)
+    assert feed(s, d, c, stamp=2.0) is not None
+    out = s.on_image("depth", img(d, 1.9), 0.2)
+    check_fault(
+        out, log, r"depth frame out of order: stamp 1.900000 s is not after the previous 2.000000 s"
+    )
+    # the next frames in order drive again
+    good = feed(s, d, c, stamp=2.1)
+    assert good is not None and good.command.source is Source.DEPTH
+
+
+def test_faults_are_logged_at_most_once_a_second() -> None:
+    log = Log()
+    s = make(log)
+    d, _ = lane_pair(0.0)
+    bad = Raw("8UC1", d.height, d.width, d.width, d.data[: d.width * d.height])
+    outs = [s.on_image("depth", img(bad, 1.0 + i / 10), 0.1) for i in range(5)]
+    assert all(o is not None and o.command.is_stop for o in outs)  # every frame stops...
+    assert len(log.texts("warn")) == 1  # ...but the log is not flooded
+
+
+def test_watchdog_stops_a_camera_that_stops_and_recovers() -> None:
+    log = Log()
+    s = make(log)
+    d, c = lane_pair(0.0)
+    assert s.tick(0.3) is None  # starting up
+    feed(s, d, c, stamp=1.0, now=0.4)
+    assert s.tick(0.8) is None  # 0.4 s old: fresh
+    out = s.tick(1.0)  # 0.6 s old
+    assert out is not None and out.command.is_stop and out.stamp_s is None
+    assert out.command.reason == "watchdog: newest depth frame is 0.60 s old (timeout 0.50 s)"
+    assert log.texts("warn") == [out.command.reason]
+    again = s.tick(1.1)
+    assert again is not None and again.command.is_stop  # keeps stopping, logged once
+    assert len(log.texts("warn")) == 1
+    back = feed(s, d, c, stamp=1.1, now=1.2)
+    assert back is not None and back.command.source is Source.DEPTH
+    assert "frames are back: driving again" in log.texts("info")
+    assert s.tick(1.3) is None
+
+
+def test_missing_model_stops_with_the_reason(tmp_path: Path) -> None:
+    log = Log()
+    missing = tmp_path / "gone.onnx"
+    s = make(log, **{"planner.model": str(missing)})
+    assert s.model_error is not None
+    out = feed(s, *lane_pair(15.0), stamp=1.0)
+    assert out is not None and out.command.is_stop
+    assert out.command.reason.startswith(f"model '{missing}' unavailable: ")
+    assert str(missing) in out.command.reason
+    assert any("the robot stays stopped" in t for t in log.texts("error"))
+    assert s.health(1.0).level == ERROR
+    # depth-only mode never asks the CNN, so it drives without the model
+    s.reconfigure(ParamState({"planner.model": str(missing), "planner.mode": "depth"}).config)
+    assert s.model_error is None
+    out = feed(s, *lane_pair(15.0), stamp=1.1)
+    assert out is not None and out.command.source is Source.DEPTH
+
+
+def test_started_with_a_bad_config_stays_stopped() -> None:
+    log = Log()
+    s = make(log, **{"control.max_linear_m_s": 9.0})
+    out = feed(s, *lane_pair(0.0), stamp=1.0)
+    assert out is not None and out.command.is_stop
+    assert out.command.reason == "control.max_linear_m_s: 9.0 is above the maximum 2.0"
+    assert s.health(1.0).level == ERROR
+
+
+def test_reconfigure_takes_effect() -> None:
+    s = make(Log())
+    first = feed(s, *lane_pair(0.0), stamp=1.0)
+    s.reconfigure(ParamState({"planner.model": "none", "control.max_linear_m_s": 0.5}).config)
+    second = feed(s, *lane_pair(0.0), stamp=1.1)
+    assert first is not None and second is not None
+    # v = v_max * (1 - d^2 / (w/2)^2): the same frame at half v_max gives half the speed
+    assert second.command.linear_m_s == pytest.approx(first.command.linear_m_s / 2)
+
+
+def test_debug_image_when_enabled() -> None:
+    d, c = lane_pair(15.0)
+    out = feed(make(Log(), **{"ros.publish_debug_image": True}), d, c, stamp=1.0)
+    assert out is not None and out.debug_rgb is not None
+    assert out.debug_rgb.shape == (H, W, 3)
+    _, rgb = lane(15.0)
+    assert (out.debug_rgb != rgb).any()  # something was drawn
+    plain = feed(make(Log()), d, c, stamp=1.0)
+    assert plain is not None and plain.debug_rgb is None
+
+
+def test_health_levels() -> None:
+    s = make(Log())
+    assert s.health(0.0).level == OK
+    assert s.health(0.0).message == "waiting for frames"
+    feed(s, *lane_pair(0.0), stamp=1.0)
+    h = s.health(1.0)
+    assert (h.level, h.message) == (OK, "running (depth)")
+    assert dict(h.values)["pairs"] == "1"
+    d, _ = lane_pair(0.0)
+    s.on_image("depth", img(Raw("8UC1", 1, 1, 1, b"\x00"), 2.0), 1.1)
+    assert s.health(1.2).level == WARN
+
+
+def test_shutdown_stop() -> None:
+    log = Log()
+    out = make(log).stop("shutdown (SIGTERM)")
+    assert out.command.is_stop and out.command.reason == "shutdown (SIGTERM)"
+    assert ("info", "shutdown (SIGTERM)") in log
