@@ -178,7 +178,7 @@ def test_watchdog_stops_a_camera_that_stops_and_recovers() -> None:
     assert len(log.texts("warn")) == 1
     back = feed(s, d, c, stamp=1.1, now=1.2)
     assert back is not None and back.command.source is Source.DEPTH
-    assert "frames are back: driving again" in log.texts("info")
+    assert "frames are back" in log.texts("info")
     assert s.tick(1.3) is None
 
 

@@ -165,8 +165,16 @@ class VinenavNode(Node):
         self._publish(self.session.stop(reason))
 
     def _log(self, level: str, text: str) -> None:
+        # One call site per severity: rclpy refuses a call site whose severity changes.
         log = self.get_logger()
-        {"debug": log.debug, "info": log.info, "warn": log.warning, "error": log.error}[level](text)
+        if level == "error":
+            log.error(text)
+        elif level == "warn":
+            log.warning(text)
+        elif level == "info":
+            log.info(text)
+        else:
+            log.debug(text)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -8,7 +8,9 @@ with its reason, logged once per second at most; nothing here raises into a call
 
 from __future__ import annotations
 
+import contextlib
 import math
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -179,7 +181,7 @@ class PlannerSession:
         self._count.pairs += 1
         self._count.window_pairs += 1
         if self.watchdog.expired:
-            self._say("watchdog", "info", "frames are back: driving again", throttle=False)
+            self._say("watchdog", "info", "frames are back", throttle=False)
             self.watchdog.expired = False
         self.watchdog.paired(now_s)
         blocked = self.config_error or self.model_error
@@ -228,7 +230,10 @@ class PlannerSession:
         self._count.last_fault = reason
         self._count.last_fault_s = time.monotonic()
         self._planner.reset()
-        self._say(f"fault:{key}", "warn", f"{reason}: zero velocity")
+        # Throttled per kind of fault (numbers aside), so a new kind is logged at once.
+        self._say(
+            f"fault:{key}:{re.sub(r'[0-9.]+', '#', reason)}", "warn", f"{reason}: zero velocity"
+        )
         cmd = Command.stop(reason)
         self._note(cmd, quiet=True)
         if stamp_s is None and img is not None and math.isfinite(img.stamp_s):
@@ -248,7 +253,8 @@ class PlannerSession:
         if throttle and now - self._count.logged.get(key, -math.inf) < 1.0:
             return
         self._count.logged[key] = now
-        self._log(level, text)
+        with contextlib.suppress(Exception):  # a broken logger must not block the stop command
+            self._log(level, text)
 
     @property
     def last_command(self) -> Command | None:
