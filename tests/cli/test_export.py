@@ -53,6 +53,7 @@ def test_export_all_variants(
     argv = [
         "export", str(run), "--out", str(out), "--fp16", "--int8", "--calib", "6",
         "--prune", "0.3", "--finetune-steps", "2", "--data", str(data), "--check", "6",
+        "--evaluate", "val",
     ]  # fmt: skip
     assert main(argv) == 0
     printed = capsys.readouterr().out
@@ -89,6 +90,13 @@ def test_export_all_variants(
     ]
     base_macs, pruned_macs = summary["variants"][0]["macs"], summary["variants"][3]["macs"]
     assert pruned_macs < 0.7 * base_macs
+    for v in summary["variants"]:  # --evaluate: 6 val images each, 1-thread latency
+        assert v["eval_n"] == 6
+        assert 0.0 <= v["accuracy"] <= 1.0
+        assert v["latency_ms"]["repeats"] == 50
+    assert summary["variants"][0]["accuracy_drop_points"] == 0.0
+    assert summary["variants"][3]["macs_reduction"] == pytest.approx(1 - pruned_macs / base_macs)
+    assert (out / "tradeoff.png").stat().st_size > 1000
     # INT8 weights take about a quarter of the fp32 file.
     assert summary["variants"][2]["size_mb"] < 0.4 * summary["variants"][0]["size_mb"]
 

@@ -6,9 +6,10 @@ the sidecar next to it carries preprocessing, provenance and the measured parity
 
 from __future__ import annotations
 
+import functools
 import io
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from contextlib import redirect_stdout
 from pathlib import Path
 from typing import Any
@@ -139,7 +140,7 @@ def export_checkpoint(
     fp16: bool = False,
     int8: bool = False,
     calib: int = 100,
-    prune: float | None = None,
+    prune: Sequence[float] = (),
     data: str | Path | None = None,
     name: str = "model",
     check: int = 64,
@@ -150,8 +151,8 @@ def export_checkpoint(
 ) -> dict[str, Any]:
     """Every requested artefact of a trained checkpoint, each with its sidecar.
 
-    Writes ``NAME.onnx`` (fp32) and, as asked, ``NAME_fp16``, ``NAME_int8``,
-    ``NAME_pruned<R>`` and ``NAME_pruned<R>_int8``, plus ``export.json`` (the summary,
+    Writes ``NAME.onnx`` (fp32) and, as asked, ``NAME_fp16``, ``NAME_int8`` and per
+    pruning ratio R ``NAME_prunedRR`` (+ ``_int8``), plus ``export.json`` (the summary,
     also returned). Agreement checks use ``check`` validation images of the data set
     (random inputs without one); INT8 calibration uses ``calib`` training images.
     """
@@ -171,14 +172,13 @@ def export_checkpoint(
     data_dir = data if data is not None else (ck.training.get("data") or None)
     if data_dir is not None and not (Path(data_dir) / "manifest.csv").is_file():
         raise ExportError(f"{data_dir}: not a vinenav data set (no manifest.csv)")
-    if data_dir is None and (int8 or (prune is not None and finetune_steps > 0)):
+    if data_dir is None and (int8 or (prune and finetune_steps > 0)):
         raise ExportError(
             "INT8 calibration and the pruning fine-tune need training images: pass --data DIR"
         )
     if data_dir is not None:
-        split = "val"
         try:
-            check_x, _ = load_images(data_dir, split, check, size, mean, std, seed)
+            check_x, _ = load_images(data_dir, "val", check, size, mean, std, seed)
         except ValueError:
             check_x, _ = load_images(data_dir, "test", check, size, mean, std, seed)
     else:
@@ -210,35 +210,35 @@ def export_checkpoint(
         path = out / f"{name}_fp16.onnx"
         say(f"fp16 -> {path}")
         rows.append(_variant_row(path, convert_fp16(fp32_path, path, check_x), macs))
-    if int8 and calib_x is not None:
+    if calib_x is not None:
         path = out / f"{name}_int8.onnx"
         say(f"int8 (calibration: {calib_x.shape[0]} training images) -> {path}")
         side = quantize_int8(fp32_path, path, calib_x, check_x, method=calib_method)
         rows.append(_variant_row(path, side, macs))
-    if prune is not None:
+    for ratio in prune:
         model = copy.deepcopy(ck.model)
-        info = prune_channels(model, prune, size)
+        info = prune_channels(model, ratio, size)
         say(
-            f"pruned {prune:.0%} of the channels: MACs {info['macs_before'] / 1e6:.0f}M -> "
+            f"pruned {ratio:.0%} of the channels: MACs {info['macs_before'] / 1e6:.0f}M -> "
             f"{info['macs_after'] / 1e6:.0f}M ({info['macs_reduction']:.1%} fewer)"
         )
         if finetune_steps > 0 and data_dir is not None:
             info["fine_tune"] = fine_tune(
                 model, data_dir, size, mean, std, steps=finetune_steps, seed=seed, progress=progress
             )
-        tag = f"{name}_pruned{round(prune * 100):02d}"
+        tag = f"{name}_pruned{round(ratio * 100):02d}"
         path = out / f"{tag}.onnx"
         say(f"pruned fp32 -> {path}")
         side = export_onnx(
             model,
             path,
             size,
-            {**base, "pruned_ratio": prune, "pruning": info},
+            {**base, "pruned_ratio": ratio, "pruning": info},
             opset,
             parity_inputs=check_x,
         )
         rows.append(_variant_row(path, side, info["macs_after"]))
-        if int8 and calib_x is not None:
+        if calib_x is not None:
             qpath = out / f"{tag}_int8.onnx"
             say(f"pruned int8 -> {qpath}")
             side = quantize_int8(path, qpath, calib_x, check_x, method=calib_method)
@@ -256,18 +256,87 @@ def export_checkpoint(
     return summary
 
 
+def measure_variants(
+    summary: dict[str, Any],
+    data: str | Path,
+    split: str = "test",
+    repeats: int = 50,
+    out_dir: str | Path | None = None,
+) -> dict[str, Any]:
+    """Accuracy on ``split`` (``vinenav evaluate``'s code, through the runtime) and one-thread
+    latency of every exported variant; adds them to ``summary`` and writes the trade-off
+    plot ``tradeoff.png`` next to ``export.json``."""
+    import json
+
+    from vinenav.classifier.bench import time_ms
+    from vinenav.classifier.evaluate import evaluate
+    from vinenav.classifier.runtime import OnnxClassifier
+
+    rows = summary["variants"]
+    for r in rows:
+        result = evaluate(r["file"], data, split, threads=1)
+        r["accuracy"] = float(result["report"]["accuracy"])
+        r["eval_n"] = int(result["n"])
+        clf = OnnxClassifier(r["file"], threads=1)
+        h, w = clf.input_size
+        x = random_inputs((h, w), n=1)
+        r["latency_ms"] = time_ms(functools.partial(clf.logits_from_tensor, x), repeats)
+    ref = next(r for r in rows if r["precision"] == "fp32" and r["pruned_ratio"] == 0.0)
+    for r in rows:
+        r["accuracy_drop_points"] = 100.0 * (ref["accuracy"] - r["accuracy"])
+        r["macs_reduction"] = 1.0 - r["macs"] / ref["macs"]
+    summary["evaluated_on"] = {"data": str(data), "split": split}
+    out = Path(out_dir) if out_dir is not None else Path(ref["file"]).parent
+    summary["tradeoff_png"] = str(plot_tradeoff(rows, out / "tradeoff.png"))
+    (out / "export.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary
+
+
+def plot_tradeoff(rows: Sequence[Mapping[str, Any]], path: Path) -> Path:
+    """Accuracy against MACs and against latency, one marker per precision."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for prec, marker in (("fp32", "o"), ("fp16", "s"), ("int8", "^")):
+        sel = sorted((r for r in rows if r["precision"] == prec), key=lambda r: r["pruned_ratio"])
+        if not sel:
+            continue
+        acc = [100.0 * r["accuracy"] for r in sel]
+        axes[0].plot([r["macs"] / 1e6 for r in sel], acc, marker=marker, label=prec)
+        axes[1].plot([r["latency_ms"]["median_ms"] for r in sel], acc, marker=marker, label=prec)
+        for r, a in zip(sel, acc, strict=True):
+            axes[0].annotate(f"{r['pruned_ratio']:.0%}", (r["macs"] / 1e6, a), fontsize=7)
+    axes[0].set_xlabel("MMACs per frame")
+    axes[1].set_xlabel("median latency, 1 thread [ms]")
+    for ax in axes:
+        ax.set_ylabel("test accuracy [%]")
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.suptitle("Pruning ratio / precision trade-off (labels: share of channels pruned)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def format_summary(summary: Mapping[str, Any]) -> str:
-    """The export summary as a fixed-width table."""
+    """The export summary as a fixed-width table (accuracy and latency once measured)."""
     head = (
-        f"{'file':<40} {'prec':<5} {'pruned':>6} {'MB':>6} {'GMACs':>6} {'maxdiff':>9} {'agree':>6}"
+        f"{'file':<32} {'prec':<5} {'pruned':>6} {'MB':>6} {'MMACs':>6} {'maxdiff':>9} "
+        f"{'agree':>6} {'acc%':>6} {'ms':>6}"
     )
     lines = [head, "-" * len(head)]
     for r in summary["variants"]:
-        macs = "" if r["macs"] is None else f"{r['macs'] / 1e9:.3f}"
+        macs = "" if r["macs"] is None else f"{r['macs'] / 1e6:.0f}"
         diff = "" if r["max_abs_diff"] is None else f"{r['max_abs_diff']:.2e}"
         agree = "" if r["class_agreement"] is None else f"{r['class_agreement']:.3f}"
+        acc = f"{100 * r['accuracy']:.2f}" if "accuracy" in r else ""
+        ms = f"{r['latency_ms']['median_ms']:.2f}" if "latency_ms" in r else ""
         lines.append(
-            f"{Path(r['file']).name:<40} {r['precision']:<5} {r['pruned_ratio']:>6.2f} "
-            f"{r['size_mb']:>6.2f} {macs:>6} {diff:>9} {agree:>6}"
+            f"{Path(r['file']).name:<32} {r['precision']:<5} {r['pruned_ratio']:>6.2f} "
+            f"{r['size_mb']:>6.2f} {macs:>6} {diff:>9} {agree:>6} {acc:>6} {ms:>6}"
         )
     return "\n".join(lines)

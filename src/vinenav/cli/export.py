@@ -27,7 +27,17 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--calib", type=int, default=100, metavar="N", help="INT8 calibration images")
     p.add_argument("--calib-method", choices=("minmax", "percentile", "entropy"), default="minmax")
     p.add_argument(
-        "--prune", type=float, metavar="RATIO", help="also prune this share of channels (0..1)"
+        "--prune",
+        type=float,
+        nargs="+",
+        default=[],
+        metavar="RATIO",
+        help="also prune this share of channels (0..1); several ratios give a trade-off curve",
+    )
+    p.add_argument(
+        "--evaluate",
+        choices=("val", "test"),
+        help="also measure accuracy on this split and latency (1 thread); plots the trade-off",
     )
     p.add_argument(
         "--finetune-steps", type=int, default=100, help="fine-tune steps after pruning (batch 16)"
@@ -51,8 +61,9 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--calib must be at least 1, got {args.calib}")
     if args.check < 1:
         raise CliError(f"--check must be at least 1, got {args.check}")
-    if args.prune is not None and not 0.0 < args.prune < 1.0:
-        raise CliError(f"--prune must be between 0 and 1 (exclusive), got {args.prune}")
+    for ratio in args.prune:
+        if not 0.0 < ratio < 1.0:
+            raise CliError(f"--prune must be between 0 and 1 (exclusive), got {ratio}")
     if args.finetune_steps < 0:
         raise CliError(f"--finetune-steps must be >= 0, got {args.finetune_steps}")
     from vinenav.classifier.export import export_checkpoint, format_summary
@@ -72,6 +83,13 @@ def run(args: argparse.Namespace) -> int:
         opset=args.opset,
         progress=not args.json,
     )
+    if args.evaluate:
+        from vinenav.classifier.export import measure_variants
+
+        data = args.data or summary["data"]
+        if data is None:
+            raise CliError("--evaluate needs a data set: pass --data DIR")
+        summary = measure_variants(summary, data, args.evaluate, out_dir=args.out)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
