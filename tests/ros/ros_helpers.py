@@ -65,3 +65,38 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+def lane_pair(yaw: float, encoding: str = "rgb8") -> tuple[Raw, Raw]:
+    depth, rgb = lane(yaw)
+    return depth_raw(depth), rgb_raw(rgb, encoding)
+
+
+def _bad_depth_encoding(d: Raw, c: Raw) -> tuple[Raw, Raw]:
+    return Raw("8UC1", d.height, d.width, d.width, d.data[: d.width * d.height]), c
+
+
+def _bad_colour_encoding(d: Raw, c: Raw) -> tuple[Raw, Raw]:
+    return d, Raw("mono8", c.height, c.width, c.width, c.data[: c.width * c.height])
+
+
+def _bad_step(d: Raw, c: Raw) -> tuple[Raw, Raw]:
+    return Raw(d.encoding, d.height, d.width, d.width, d.data), c
+
+
+def _bad_size(d: Raw, c: Raw) -> tuple[Raw, Raw]:
+    return d, Raw(c.encoding, c.height, c.width, c.step, c.data[: -c.step])
+
+
+def _sizes_differ(d: Raw, c: Raw) -> tuple[Raw, Raw]:
+    return d, rgb_raw(np.zeros((H // 2, W // 2, 3), np.uint8))
+
+
+#: fault -> (frames -> broken frames, the reason the node must give)
+FAULTS = {
+    "depth encoding": (_bad_depth_encoding, r"depth image: encoding '8UC1' is not supported"),
+    "colour encoding": (_bad_colour_encoding, r"colour image: encoding 'mono8' is not supported"),
+    "step": (_bad_step, rf"depth image: step {W} is less than width {W} x 2 bytes = {2 * W}"),
+    "size": (_bad_size, rf"colour image: {W * 3 * (H - 1)} bytes of data, expected step"),
+    "sizes differ": (_sizes_differ, rf"depth {W}x{H} and colour {W // 2}x{H // 2} differ in size"),
+}

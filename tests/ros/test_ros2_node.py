@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from ros_helpers import H, Raw, W, depth_raw, lane, rgb_raw, wall
+from ros_helpers import FAULTS, H, Raw, W, depth_raw, lane_pair, rgb_raw, wall
 
 pytestmark = pytest.mark.ros2
 rclpy = pytest.importorskip("rclpy")
@@ -191,11 +191,6 @@ def node(ros_context: None, tmp_path_factory: pytest.TempPathFactory) -> Iterato
         driver.node.destroy_node()
 
 
-def lane_pair(yaw: float, encoding: str = "rgb8") -> tuple[Raw, Raw]:
-    depth, rgb = lane(yaw)
-    return depth_raw(depth), rgb_raw(rgb, encoding)
-
-
 @pytest.mark.parametrize(("yaw", "turn"), [(15.0, 1.0), (-15.0, -1.0)])
 def test_turns_towards_the_row_end(node: Driver, yaw: float, turn: float) -> None:
     ms = node.send_pair(*lane_pair(yaw))
@@ -223,35 +218,6 @@ def test_obstacle_stops(node: Driver) -> None:
     assert state["source"] == "obstacle"
     cmd = node.cmd_for(ms)
     assert (cmd.twist.linear.x, cmd.twist.angular.z) == (0.0, 0.0)
-
-
-def _bad_depth_encoding(d: Raw, c: Raw) -> tuple[Raw, Raw]:
-    return Raw("8UC1", d.height, d.width, d.width, d.data[: d.width * d.height]), c
-
-
-def _bad_colour_encoding(d: Raw, c: Raw) -> tuple[Raw, Raw]:
-    return d, Raw("mono8", c.height, c.width, c.width, c.data[: c.width * c.height])
-
-
-def _bad_step(d: Raw, c: Raw) -> tuple[Raw, Raw]:
-    return Raw(d.encoding, d.height, d.width, d.width, d.data), c
-
-
-def _bad_size(d: Raw, c: Raw) -> tuple[Raw, Raw]:
-    return d, Raw(c.encoding, c.height, c.width, c.step, c.data[: -c.step])
-
-
-def _sizes_differ(d: Raw, c: Raw) -> tuple[Raw, Raw]:
-    return d, rgb_raw(np.zeros((H // 2, W // 2, 3), np.uint8))
-
-
-FAULTS = {
-    "depth encoding": (_bad_depth_encoding, r"depth image: encoding '8UC1' is not supported"),
-    "colour encoding": (_bad_colour_encoding, r"colour image: encoding 'mono8' is not supported"),
-    "step": (_bad_step, rf"depth image: step {W} is less than width {W} x 2 bytes = {2 * W}"),
-    "size": (_bad_size, rf"colour image: {W * 3 * (H - 1)} bytes of data, expected step"),
-    "sizes differ": (_sizes_differ, rf"depth {W}x{H} and colour {W // 2}x{H // 2} differ in size"),
-}
 
 
 @pytest.mark.parametrize("fault", list(FAULTS))

@@ -24,7 +24,8 @@ from geometry_msgs.msg import Twist, TwistStamped
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
-from vinenav.ros.convert import ImageFields, rgb_to_fields, state_json
+from vinenav.core.config import ConfigError
+from vinenav.ros.convert import ImageFields, rgb_to_fields, split_stamp, state_json
 from vinenav.ros.params import (
     NODE_NAME,
     ParamState,
@@ -54,18 +55,24 @@ class Ros1Node:
 
     def __init__(self, params_file: str | None = None) -> None:
         self._lock = threading.RLock()
-        if params_file:
-            rospy.set_param("~", load_params_file(params_file, rospy.get_name().lstrip("/")))
+        # Priority: the server (`_key:=value` arguments, rosparam) > the file > the defaults.
         defaults = {s.name: s.default for s in param_specs()}
-        given = flatten_tree(rospy.get_param("~", {}))
+        from_file: dict[str, Any] = {}
+        file_error = None
+        if params_file:
+            try:
+                tree = load_params_file(params_file, rospy.get_name().lstrip("/"))
+                from_file = flatten_tree(tree)
+            except ConfigError as exc:  # stay up, stopped, and say why
+                file_error = str(exc)
+        given = {**from_file, **flatten_tree(rospy.get_param("~", {}))}
         self._warn_unknown(given, defaults)
         self._params = ParamState({**defaults, **{k: v for k, v in given.items() if k in defaults}})
         # Publish the full set, so `rosparam get ~` shows every setting and its value.
         rospy.set_param("~", nest(self._params.flat))
         cfg = self._params.config
-        self.session = PlannerSession(
-            cfg, time.monotonic(), self._log, config_error=self._params.error
-        )
+        error = file_error or self._params.error
+        self.session = PlannerSession(cfg, time.monotonic(), self._log, config_error=error)
         ros = cfg.ros
         cmd_cls = TwistStamped if ros.cmd_type == "twist_stamped" else Twist
         self._cmd_pub = rospy.Publisher(ros.cmd_topic, cmd_cls, queue_size=10)
@@ -144,7 +151,8 @@ class Ros1Node:
         twist = Twist()
         twist.linear.x = float(cmd.linear_m_s)
         twist.angular.z = float(cmd.angular_rad_s)
-        stamp = rospy.Time.now() if out.stamp_s is None else rospy.Time.from_sec(out.stamp_s)
+        # split_stamp rounds; rospy.Time.from_sec truncates 2000.1 to 2000.099999999
+        stamp = rospy.Time.now() if out.stamp_s is None else rospy.Time(*split_stamp(out.stamp_s))
         if ros.cmd_type == "twist_stamped":
             msg = TwistStamped(twist=twist)
             msg.header.stamp = stamp
