@@ -1,0 +1,131 @@
+"""``vinenav replay BAG``: the planner over a recorded bag or RealSense recording.
+
+Writes, under ``--out``: the commands as a bag of the input's family (``commands.bag`` for
+ROS 1, a rosbag2 directory ``commands/`` otherwise), ``commands.csv``, ``overlay.mp4`` and
+``summary.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from tqdm import tqdm
+
+from vinenav.core.types import Command
+from vinenav.io.sources import Frame
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = subparsers.add_parser(
+        "replay",
+        help="run the planner over a recorded bag or RealSense recording",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "bag", type=Path, help="ROS 1 .bag, rosbag2 directory, .db3/.mcap, or RealSense .db3/.bag"
+    )
+    p.add_argument(
+        "--out", type=Path, default=None, help="output folder (default runs/replay/<bag name>)"
+    )
+    p.add_argument(
+        "--depth-topic", default=None, help="depth topic (default: found by type and encoding)"
+    )
+    p.add_argument(
+        "--color-topic", default=None, help="colour topic (default: found by type and encoding)"
+    )
+    p.add_argument("--config", type=Path, default=None, help="vinenav YAML configuration")
+    p.add_argument(
+        "--model",
+        default=None,
+        help="CNN model: 'default', a .onnx path or 'none' (default: config)",
+    )
+    p.add_argument(
+        "--tolerance-ms", type=float, default=20.0, help="max depth/colour stamp difference"
+    )
+    p.add_argument("--no-video", action="store_true", help="skip the overlay video")
+    p.add_argument("--fps", type=float, default=15.0, help="overlay video frame rate")
+    p.set_defaults(func=run)
+
+
+def make_planner(config_path: Path | None, model: str | None) -> object:
+    """The configured planner with its classifier (``model`` overrides ``planner.model``)."""
+    from vinenav.core.planner import Planner
+    from vinenav.core.settings import load_config
+
+    cfg = load_config(config_path)
+    spec = cfg.planner.model if model is None else model
+    classifier = None
+    if cfg.planner.mode != "depth":
+        from vinenav.classifier.runtime import load_classifier
+
+        classifier = load_classifier(spec)
+    return Planner(cfg, classifier)
+
+
+def run(args: argparse.Namespace) -> int:
+    from vinenav.cli.main import CliError
+    from vinenav.io.bags import BagError, BagFrames, commands_bag_path, write_commands_bag
+    from vinenav.io.commands import CommandLog
+    from vinenav.io.drive import drive
+    from vinenav.io.video import OverlayVideo
+
+    bag = Path(args.bag)
+    if args.tolerance_ms < 0:
+        raise CliError(f"--tolerance-ms {args.tolerance_ms} must be >= 0")
+    try:
+        frames = BagFrames(bag, args.depth_topic, args.color_topic, args.tolerance_ms / 1000.0)
+    except BagError as exc:
+        raise CliError(str(exc)) from exc
+    planner = make_planner(args.config, args.model)
+    out = Path(args.out) if args.out is not None else Path("runs/replay") / bag.stem
+    out.mkdir(parents=True, exist_ok=True)
+    info = frames.info
+    print(
+        f"{bag}: {info.family} bag, depth {info.depth_topic}, colour {info.color_topic}"
+        + (" (RealSense recording)" if info.realsense else "")
+    )
+
+    records: list[tuple[float, Command]] = []
+    video = None if args.no_video else OverlayVideo(out / "overlay.mp4", fps=args.fps)
+    bar = tqdm(desc="replay", unit="frame", leave=False)
+    with CommandLog(out / "commands.csv") as log:
+
+        def on_command(frame: Frame, cmd: Command) -> None:
+            log.write(frame.stamp_s, cmd)
+            records.append((frame.stamp_s, cmd))
+            if video is not None:
+                video.add(frame.rgb, frame.depth, cmd)
+            bar.update()
+
+        try:
+            stats = drive(frames, planner, on_command)  # type: ignore[arg-type]
+        except BagError as exc:
+            raise CliError(str(exc)) from exc
+        finally:
+            bar.close()
+            if video is not None:
+                video.close()
+    bag_out = commands_bag_path(out, info.family)
+    write_commands_bag(bag_out, info.family, records)
+    summary = {
+        "bag": str(bag),
+        "family": info.family.value,
+        "realsense": info.realsense,
+        "depth_topic": info.depth_topic,
+        "color_topic": info.color_topic,
+        "pairing": vars(frames.pairer.stats),
+        **stats.as_dict(),
+        "outputs": {
+            "bag": str(bag_out),
+            "csv": str(out / "commands.csv"),
+            "video": None if video is None or not video.frames else str(video.path),
+        },
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    print(f"{stats.frames} commands ({stats.stops} stops) -> {bag_out}, {out / 'commands.csv'}")
+    if stats.frames == 0:
+        raise CliError(f"{bag}: no depth/colour pairs within {args.tolerance_ms:g} ms")
+    return 0

@@ -1,0 +1,129 @@
+"""``vinenav run --source realsense | bag FILE | sim``: the planner live, without middleware.
+
+Commands go to stdout as CSV (stamp, linear, angular, source, reason, d_px), or to
+``--csv``. ``realsense`` opens a connected camera (depth aligned to colour, 640x480 at
+30 fps); ``bag FILE`` plays a RealSense recording through the SDK (any other bag through
+rosbags); ``sim`` drives the MuJoCo vineyard simulator in closed loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+SOURCES = ("realsense", "bag", "sim")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = subparsers.add_parser(
+        "run",
+        help="run the planner live on a RealSense, a recording or the simulator",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--source",
+        nargs="+",
+        required=True,
+        metavar="KIND",
+        help="realsense | bag FILE | sim",
+    )
+    p.add_argument(
+        "--frames", type=int, default=None, help="stop after N frames (default: no limit)"
+    )
+    p.add_argument(
+        "--csv", type=Path, default=None, help="write the commands here instead of stdout"
+    )
+    p.add_argument("--config", type=Path, default=None, help="vinenav YAML configuration")
+    p.add_argument("--model", default=None, help="CNN model: 'default', a .onnx path or 'none'")
+    p.add_argument("--width", type=int, default=640, help="RealSense stream width")
+    p.add_argument("--height", type=int, default=480, help="RealSense stream height")
+    p.add_argument("--fps", type=int, default=30, help="RealSense stream rate")
+    p.add_argument(
+        "--vineyard", default=None, help="sim: vineyard preset (default: the sim config's)"
+    )
+    p.add_argument(
+        "--image-scale", type=float, default=None, help="sim: render at this fraction of 640x480"
+    )
+    p.add_argument("--seed", type=int, default=0, help="sim: episode seed")
+    p.set_defaults(func=run)
+
+
+def open_source(args: argparse.Namespace) -> Any:
+    """The frame source named by ``--source``."""
+    from vinenav.cli.main import CliError
+
+    kind, rest = args.source[0], args.source[1:]
+    if kind not in SOURCES:
+        raise CliError(f"--source {kind!r} is not one of {', '.join(SOURCES)}")
+    if kind == "bag":
+        if len(rest) != 1:
+            raise CliError("--source bag needs exactly one FILE (a RealSense recording or a bag)")
+        return open_recording(Path(rest[0]))
+    if rest:
+        raise CliError(f"--source {kind} takes no file (got {' '.join(rest)})")
+    if kind == "realsense":
+        from vinenav.io.realsense import RealSenseError, RealSenseLive
+
+        try:
+            return RealSenseLive(args.width, args.height, args.fps)
+        except RealSenseError as exc:
+            raise CliError(str(exc)) from exc
+    from vinenav.core.config import from_mapping
+    from vinenav.io.simsource import SimSource
+    from vinenav.sim.config import SimConfig
+
+    overrides: dict[str, Any] = {}
+    if args.vineyard is not None:
+        overrides["vineyard"] = args.vineyard
+    if args.image_scale is not None:
+        overrides["image_scale"] = args.image_scale
+    return SimSource(from_mapping(SimConfig, overrides, prefix="sim"), seed=args.seed)
+
+
+def open_recording(path: Path) -> Any:
+    """A RealSense recording through the SDK when it is one, otherwise any bag via rosbags."""
+    from vinenav.cli.main import CliError
+    from vinenav.io.bags import BagError, BagFrames
+
+    try:
+        frames = BagFrames(path)
+    except BagError as exc:
+        raise CliError(str(exc)) from exc
+    if frames.info.realsense and path.is_file() and path.suffix == ".db3":
+        try:
+            from vinenav.io.realsense import RealSenseError, RealSensePlayback
+
+            return RealSensePlayback(path)
+        except (ImportError, RealSenseError):
+            pass  # no SDK, or one that cannot play it: rosbags reads it too
+    return frames
+
+
+def run(args: argparse.Namespace) -> int:
+    from vinenav.cli.main import CliError
+    from vinenav.cli.replay import make_planner
+    from vinenav.io.commands import CommandLog
+    from vinenav.io.drive import drive
+
+    if args.frames is not None and args.frames <= 0:
+        raise CliError(f"--frames {args.frames} must be positive")
+    source = open_source(args)
+    planner = make_planner(args.config, args.model)
+    log = CommandLog(args.csv if args.csv is not None else sys.stdout)
+    try:
+        stats = drive(source, planner, lambda f, c: log.write(f.stamp_s, c), max_frames=args.frames)  # type: ignore[arg-type]
+    finally:
+        log.close()
+        source.close()
+    outcome = getattr(source, "outcome", "")
+    print(
+        f"{stats.frames} frames, {stats.stops} stops"
+        + (f", episode ended: {outcome}" if outcome else ""),
+        file=sys.stderr,
+    )
+    if stats.frames == 0:
+        raise CliError("the source gave no frames")
+    return 0

@@ -1,0 +1,167 @@
+"""``vinenav replay`` over bags written here: ROS 1, rosbag2 (sqlite3, mcap), RealSense."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from vinenav.cli.main import main
+from vinenav.io.bags import BagFamily, read_commands_bag, write_frames_bag
+from vinenav.io.commands import read_commands_csv
+
+H, W = 48, 64
+
+
+def corridor(window_x: int) -> np.ndarray:
+    """A lane whose row end is a 16 x 12 px far box centred on ``window_x``, the depth falling
+    off gently around it (so the detector's window is the box: d = window_x - 32)."""
+    yy, xx = np.mgrid[0:H, 0:W]
+    dx = np.maximum(np.maximum(window_x - 8 - xx, xx - (window_x + 7)), 0)
+    dy = np.maximum(np.maximum(24 - yy, yy - 35), 0)
+    dist = np.maximum(dx, dy)
+    return np.where(dist == 0, 7000, np.maximum(1000, 3400 - 40 * dist)).astype(np.uint16)
+
+
+def frames(n: int) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    rgb = np.zeros((H, W, 3), np.uint8)
+    rgb[..., 1] = 120
+    return [(50.0 + i * 0.1, corridor(48 if i % 2 == 0 else 16), rgb) for i in range(n)]
+
+
+@pytest.mark.parametrize(
+    ("family", "name", "bag_out"),
+    [
+        (BagFamily.ROS1, "run.bag", "commands.bag"),
+        (BagFamily.SQLITE3, "run2", "commands"),
+        (BagFamily.MCAP, "run3", "commands"),
+    ],
+)
+def test_replay_writes_commands_as_bag_csv_and_video(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], family: BagFamily, name: str, bag_out: str
+) -> None:
+    bag = tmp_path / name
+    write_frames_bag(bag, family, frames(3))
+    out = tmp_path / "out"
+    assert main(["replay", str(bag), "--out", str(out), "--model", "none"]) == 0
+    assert f"{family} bag" in capsys.readouterr().out
+    # d = +16 px of a 64-px frame: (16/32)^2 = 0.25 -> 0.75 m/s, -0.25 rad/s (right); then mirrored.
+    rows = read_commands_csv(out / "commands.csv")
+    assert [(r.stamp, r.linear, r.angular, r.source, r.d_px) for r in rows] == [
+        (50.0, 0.75, -0.25, "depth", 16.0),
+        (50.1, 0.75, 0.25, "depth", -16.0),
+        (50.2, 0.75, -0.25, "depth", 16.0),
+    ]
+    assert read_commands_bag(out / bag_out) == [
+        (50.0, 0.75, -0.25),
+        (50.1, 0.75, 0.25),
+        (50.2, 0.75, -0.25),
+    ]
+    assert int(cv2.VideoCapture(str(out / "overlay.mp4")).get(cv2.CAP_PROP_FRAME_COUNT)) == 3
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["family"] == str(family)
+    assert (summary["frames"], summary["stops"], summary["sources"]) == (3, 0, {"depth": 3})
+
+
+def test_faulty_frames_become_stops_with_reasons(tmp_path: Path) -> None:
+    from vinenav.io.bags import _Writer, image_message
+
+    bag = tmp_path / "faults.bag"
+    (t0, d, c), (t1, _, _), (t2, _, _) = frames(3)
+    with _Writer(bag, BagFamily.ROS1) as w:
+        w.write("/d", image_message(w.ts, BagFamily.ROS1, d, "16UC1", t0), t0)
+        w.write("/c", image_message(w.ts, BagFamily.ROS1, c[:10], "rgb8", t0), t0)  # other size
+        w.write("/d", image_message(w.ts, BagFamily.ROS1, d.astype(np.uint8), "mono8", t1), t1)
+        w.write("/d", image_message(w.ts, BagFamily.ROS1, np.ones_like(d) * 500, "16UC1", t2), t2)
+        w.write("/c", image_message(w.ts, BagFamily.ROS1, c, "rgb8", t2), t2)
+    out = tmp_path / "out"
+    assert (
+        main(
+            [
+                "replay",
+                str(bag),
+                "--out",
+                str(out),
+                "--model",
+                "none",
+                "--depth-topic",
+                "/d",
+                "--no-video",
+            ]
+        )
+        == 0
+    )
+    rows = read_commands_csv(out / "commands.csv")
+    assert [(r.stamp, r.linear, r.angular, r.reason) for r in rows] == [
+        (50.0, 0.0, 0.0, "bad frame: RGB frame (10 x 64) and depth frame (48 x 64) differ in size"),
+        (
+            50.1,
+            0.0,
+            0.0,
+            "depth message on /d: depth image has encoding 'mono8', "
+            "expected one of 16UC1, mono16, 32FC1",
+        ),
+        (50.2, 0.0, 0.0, "obstacle"),  # everything 0.5 m away: nearer than the 0.8 m obstacle limit
+    ]
+    assert not (out / "overlay.mp4").exists()
+
+
+def test_a_realsense_recording_replays(tmp_path: Path) -> None:
+    pytest.importorskip("pyrealsense2")
+    from vinenav.io.realsense import record_synthetic
+
+    rec = tmp_path / "d435i.db3"
+    record_synthetic(rec, [(d, c) for _, d, c in frames(2)])
+    out = tmp_path / "out"
+    assert main(["replay", str(rec), "--out", str(out), "--model", "none"]) == 0
+    rows = read_commands_csv(out / "commands.csv")
+    # The camera clock: frame n at n/30 s.
+    assert [(round(r.stamp, 4), r.angular) for r in rows] == [(0.0, -0.25), (0.0333, 0.25)]
+    assert read_commands_bag(out / "commands")[1][2] == 0.25
+    assert json.loads((out / "summary.json").read_text())["realsense"] is True
+
+
+def test_errors_name_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["replay", str(tmp_path / "none.bag"), "--model", "none"]) == 1
+    assert f"ERROR: {tmp_path / 'none.bag'}: no such bag" in capsys.readouterr().err
+    (tmp_path / "x.txt").write_text("x")
+    assert main(["replay", str(tmp_path / "x.txt"), "--model", "none"]) == 1
+    assert "x.txt: not a bag" in capsys.readouterr().err
+    bag = tmp_path / "ok.bag"
+    write_frames_bag(bag, BagFamily.ROS1, frames(1))
+    assert main(["replay", str(bag), "--model", "none", "--tolerance-ms", "-1"]) == 1
+    assert "ERROR: --tolerance-ms -1.0 must be >= 0" in capsys.readouterr().err
+    assert main(["replay", str(bag), "--model", "none", "--color-topic", "/x"]) == 1
+    assert "ok.bag: no image topic '/x'" in capsys.readouterr().err
+
+
+@pytest.mark.sim
+def test_a_simulator_sequence_steers_back_toward_the_row(tmp_path: Path) -> None:
+    """Frames of the MuJoCo vineyard with the camera yawed 12 deg to the left (REP 103): the
+    row end is right of the centre, so every replayed command has d > 0 and turns right."""
+    from vinenav.sim.config import SimConfig
+    from vinenav.sim.env import VineyardEnv
+
+    env = VineyardEnv(SimConfig(image_scale=0.1, start_offset_m=0.0))
+    obs, info = env.reset(seed=3, options={"pose": (2.0, 0.0, math.radians(12.0))})
+    recorded = []
+    from vinenav.core.types import Command, Source
+
+    for i in range(3):
+        recorded.append((float(info["time_s"]), obs["depth"], obs["rgb"]))
+        obs, _, _, _, info = env.step(Command(0.3, 0.0, Source.DEPTH, "straight"))
+        assert info["heading_error_rad"] > 0, i
+    env.close()
+    bag = tmp_path / "sim"
+    write_frames_bag(bag, BagFamily.MCAP, recorded)
+    out = tmp_path / "out"
+    assert main(["replay", str(bag), "--out", str(out), "--model", "none"]) == 0
+    rows = read_commands_csv(out / "commands.csv")
+    assert [r.stamp for r in rows] == [0.0, 0.1, 0.2]
+    assert all(
+        r.source == "depth" and r.d_px is not None and r.d_px > 0 and r.angular < 0 for r in rows
+    )

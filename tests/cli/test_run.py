@@ -1,0 +1,105 @@
+"""``vinenav run``: a RealSense recording through the SDK, the simulator, and the refusals."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vinenav.cli.main import main
+from vinenav.io.bags import BagFamily, write_frames_bag
+from vinenav.io.commands import read_commands_csv
+
+H, W = 48, 64
+
+
+def corridor(window_x: int) -> np.ndarray:
+    """Row end: a far 16 x 12 px box centred on ``window_x`` (d = window_x - 32); see replay's."""
+    yy, xx = np.mgrid[0:H, 0:W]
+    dx = np.maximum(np.maximum(window_x - 8 - xx, xx - (window_x + 7)), 0)
+    dy = np.maximum(np.maximum(24 - yy, yy - 35), 0)
+    dist = np.maximum(dx, dy)
+    return np.where(dist == 0, 7000, np.maximum(1000, 3400 - 40 * dist)).astype(np.uint16)
+
+
+RGB = np.full((H, W, 3), 90, np.uint8)
+
+
+def test_realsense_recording_to_stdout(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("pyrealsense2")
+    from vinenav.io.realsense import record_synthetic
+
+    rec = tmp_path / "walk.db3"
+    # Window 8 px left of the centre: (8/32)^2 = 1/16 -> 0.9375 m/s and +0.0625 rad/s (left).
+    record_synthetic(rec, [(corridor(24), RGB), (corridor(24), RGB), (corridor(32), RGB)])
+    assert main(["run", "--source", "bag", str(rec), "--model", "none"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.splitlines() == [
+        "stamp,linear,angular,source,reason,d_px",
+        "0.000000,0.937500,0.062500,depth,window found,-8.00",
+        "0.033333,0.937500,0.062500,depth,window found,-8.00",
+        "0.066667,1.000000,0.000000,depth,window found,0.00",
+    ]
+    assert "3 frames, 0 stops" in captured.err
+
+
+def test_a_ros_bag_plays_through_rosbags_with_a_frame_limit(tmp_path: Path) -> None:
+    bag = tmp_path / "rec.bag"
+    write_frames_bag(bag, BagFamily.ROS1, [(1.0 + i, corridor(48), RGB) for i in range(4)])
+    csv = tmp_path / "cmds.csv"
+    assert (
+        main(
+            [
+                "run",
+                "--source",
+                "bag",
+                str(bag),
+                "--frames",
+                "2",
+                "--csv",
+                str(csv),
+                "--model",
+                "none",
+            ]
+        )
+        == 0
+    )
+    assert [(r.stamp, r.linear, r.angular) for r in read_commands_csv(csv)] == [
+        (1.0, 0.75, -0.25),
+        (2.0, 0.75, -0.25),
+    ]
+
+
+def test_refusals(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "--source", "webcam", "--model", "none"]) == 1
+    assert "ERROR: --source 'webcam' is not one of realsense, bag, sim" in capsys.readouterr().err
+    assert main(["run", "--source", "bag", "--model", "none"]) == 1
+    assert "ERROR: --source bag needs exactly one FILE" in capsys.readouterr().err
+    assert main(["run", "--source", "sim", "x.bag", "--model", "none"]) == 1
+    assert "ERROR: --source sim takes no file (got x.bag)" in capsys.readouterr().err
+    assert main(["run", "--source", "bag", str(tmp_path / "gone.db3"), "--model", "none"]) == 1
+    assert "gone.db3: no such bag" in capsys.readouterr().err
+    assert main(["run", "--source", "sim", "--frames", "0", "--model", "none"]) == 1
+    assert "ERROR: --frames 0 must be positive" in capsys.readouterr().err
+
+
+def test_no_camera_is_one_clear_error(capsys: pytest.CaptureFixture[str]) -> None:
+    rs = pytest.importorskip("pyrealsense2")
+    if rs.context().query_devices().size() > 0:
+        pytest.skip("a RealSense camera is connected")
+    assert main(["run", "--source", "realsense", "--model", "none"]) == 1
+    assert "ERROR: no RealSense camera found" in capsys.readouterr().err
+
+
+@pytest.mark.sim
+def test_the_simulator_in_closed_loop(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    csv = tmp_path / "sim.csv"
+    args = ["run", "--source", "sim", "--image-scale", "0.1", "--frames", "3", "--csv", str(csv)]
+    assert main([*args, "--model", "none", "--seed", "1"]) == 0
+    rows = read_commands_csv(csv)
+    # 10 Hz control: one command per 0.1 s of simulated time.
+    assert [r.stamp for r in rows] == [0.0, 0.1, 0.2]
+    assert "3 frames" in capsys.readouterr().err
+    assert main([*args, "--model", "none", "--vineyard", "no_such_type"]) == 1
+    assert "sim.vineyard: 'no_such_type' is not one of" in capsys.readouterr().err
