@@ -1,4 +1,8 @@
-"""The debug image: the colour frame with the window, the centre line and the command drawn."""
+"""The debug image: the colour frame with the window, the centre line and the command drawn.
+
+Drawn by :func:`vinenav.core.overlay.draw_overlay` (the same picture as ``vinenav window
+--overlay``) when the core has it, else by the small fallback here.
+"""
 
 from __future__ import annotations
 
@@ -15,8 +19,19 @@ _SOURCE_COLOUR = {  # RGB
 }
 
 
-def debug_image(rgb: np.ndarray, cmd: Command, depth_hw: tuple[int, int]) -> np.ndarray:
-    """A copy of ``rgb`` with ``cmd`` drawn; the window is scaled from depth to colour pixels."""
+def debug_image(
+    rgb: np.ndarray, cmd: Command, depth_mm: np.ndarray, max_depth_mm: int = 8000
+) -> np.ndarray:
+    """``cmd`` drawn on a copy of ``rgb`` (on the colourised depth if their sizes differ)."""
+    try:
+        from vinenav.core.overlay import draw_overlay
+    except ImportError:
+        return _fallback(rgb, cmd, depth_mm.shape[:2])
+    same = rgb.shape[:2] == depth_mm.shape[:2]
+    return draw_overlay(depth_mm, cmd, max_depth_mm, rgb=rgb if same else None)
+
+
+def _fallback(rgb: np.ndarray, cmd: Command, depth_hw: tuple[int, ...]) -> np.ndarray:
     out = np.ascontiguousarray(rgb).copy()
     h, w = out.shape[:2]
     colour = _SOURCE_COLOUR.get(cmd.source.value, (255, 255, 255))

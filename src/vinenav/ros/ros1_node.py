@@ -14,7 +14,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import FrameType
 from typing import Any
 
@@ -84,15 +84,33 @@ class Ros1Node:
             rospy.Subscriber(ros.depth_topic, Image, self._on_image, "depth", **sub),
             rospy.Subscriber(ros.color_topic, Image, self._on_image, "colour", **sub),
         ]
-        self._timers = [
-            rospy.Timer(rospy.Duration(ros.watchdog_period_s), self._on_watchdog),
-            rospy.Timer(rospy.Duration(ros.diagnostics_period_s), self._on_diagnostics),
-            rospy.Timer(rospy.Duration(ros.param_poll_s), self._on_param_poll),
+        # Wall-clock threads, not rospy.Timer: with /use_sim_time and a paused bag, ROS time
+        # stands still and the watchdog would never fire.
+        self._closed = threading.Event()
+        self._threads = [
+            threading.Thread(target=self._every, args=(p, f), daemon=True)
+            for p, f in (
+                (ros.watchdog_period_s, self._on_watchdog),
+                (ros.diagnostics_period_s, self._on_diagnostics),
+                (ros.param_poll_s, self._on_param_poll),
+            )
         ]
+        for t in self._threads:
+            t.start()
         rospy.loginfo(
             f"listening to {ros.depth_topic} and {ros.color_topic}; commands on {ros.cmd_topic} "
             f"({ros.cmd_type}), mode {cfg.planner.planner.mode}"
         )
+
+    def _every(self, period_s: float, fn: Callable[[], None]) -> None:
+        while not self._closed.wait(period_s) and not rospy.is_shutdown():
+            try:
+                fn()
+            except Exception as exc:  # noqa: BLE001 - keep the watchdog alive whatever happens
+                rospy.logerr_throttle(5.0, f"{fn.__name__}: {exc!r}")
+
+    def close(self) -> None:
+        self._closed.set()
 
     # -- callbacks -------------------------------------------------------------------------
 
@@ -100,11 +118,11 @@ class Ros1Node:
         with self._lock:
             self._publish(self.session.on_image(stream, _fields(msg), time.monotonic()))  # type: ignore[arg-type]
 
-    def _on_watchdog(self, _event: Any) -> None:
+    def _on_watchdog(self) -> None:
         with self._lock:
             self._publish(self.session.tick(time.monotonic()))
 
-    def _on_param_poll(self, _event: Any) -> None:
+    def _on_param_poll(self) -> None:
         try:
             given = flatten_tree(rospy.get_param("~", {}))
         except Exception as exc:  # noqa: BLE001 - the master may be gone; keep the loop alive
@@ -127,7 +145,7 @@ class Ros1Node:
                 self.session.config_error = self._params.error
             rospy.loginfo(f"parameters set: {changes}")
 
-    def _on_diagnostics(self, _event: Any) -> None:
+    def _on_diagnostics(self) -> None:
         with self._lock:
             health = self.session.health(time.monotonic())
         status = DiagnosticStatus(
@@ -209,6 +227,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     while not stopping and not rospy.is_shutdown():
         time.sleep(0.05)
     reason = f"shutdown ({stopping[0] if stopping else 'rospy shut down'})"
+    node.close()
     node.publish_stop(reason)
     time.sleep(0.3)  # the publisher's thread sends the zero before the sockets close
     rospy.signal_shutdown(reason)

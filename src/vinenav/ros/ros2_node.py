@@ -19,6 +19,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -85,8 +86,10 @@ class VinenavNode(Node):
         )
         self.create_subscription(Image, ros.depth_topic, self._on_depth, qos)
         self.create_subscription(Image, ros.color_topic, self._on_colour, qos)
-        self.create_timer(ros.watchdog_period_s, self._on_watchdog)
-        self.create_timer(ros.diagnostics_period_s, self._on_diagnostics)
+        # Steady clock: with use_sim_time and a paused bag, a ROS-time timer would never fire.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(ros.watchdog_period_s, self._on_watchdog, clock=steady)
+        self.create_timer(ros.diagnostics_period_s, self._on_diagnostics, clock=steady)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
             f"listening to {ros.depth_topic} and {ros.color_topic}; commands on {ros.cmd_topic} "

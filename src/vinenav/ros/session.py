@@ -198,7 +198,7 @@ class PlannerSession:
         self._note(cmd)
         debug = None
         if self._config.ros.publish_debug_image:
-            debug = debug_image(rgb, cmd, depth.shape[:2])
+            debug = debug_image(rgb, cmd, depth, self._config.planner.camera.max_depth_mm)
         return Output(cmd, pair.stamp_s, debug)
 
     def tick(self, now_s: float) -> Output | None:
