@@ -12,8 +12,11 @@ from pathlib import Path
 import numpy as np
 import onnx
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from onnx import TensorProto, helper
 
+from vinenav.classifier.preprocess import preprocess
 from vinenav.classifier.runtime import (
     DEFAULT_MODEL,
     ModelError,
@@ -269,3 +272,33 @@ def test_load_classifier_default_is_the_bundled_model() -> None:
     else:
         with pytest.raises(ModelError, match="bundled default model is missing"):
             load_classifier("default")
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    h=st.integers(1, 120),
+    w=st.integers(1, 120),
+    size=st.tuples(st.integers(4, 64), st.integers(4, 64)),
+    mean=st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3),
+    std=st.lists(st.floats(0.05, 2.0), min_size=3, max_size=3),
+    seed=st.integers(0, 2**16),
+)
+def test_runtime_preprocess_equals_the_shared_preprocess(
+    tmp_path_factory: pytest.TempPathFactory,
+    h: int,
+    w: int,
+    size: tuple[int, int],
+    mean: list[float],
+    std: list[float],
+    seed: int,
+) -> None:
+    tmp = tmp_path_factory.mktemp("pp")
+    channel_mean_model(tmp / "m.onnx", size_hw=None)
+    write_json(tmp / "m.json", sidecar(input_size=list(size), mean=mean, std=std))
+    clf = OnnxClassifier(tmp / "m.onnx")
+    rgb = np.random.default_rng(seed).integers(0, 256, (h, w, 3), dtype=np.uint8)
+    fast = clf.preprocess(rgb)
+    ref = preprocess(rgb, size, mean, std)
+    assert fast.shape == ref.shape == (1, 3, *size)
+    assert fast.dtype == np.float32 and fast.flags.c_contiguous
+    np.testing.assert_allclose(fast, ref, atol=1e-5, rtol=0)
