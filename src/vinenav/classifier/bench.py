@@ -146,6 +146,12 @@ def bench_cnn(
         "preprocess_640x480": time_ms(lambda: preprocess(frame, input_size), repeats * 5),
         "archs": {},
     }
+    with tempfile.TemporaryDirectory(prefix="vinenav-bench-") as tmp:
+        # The runtime's own path (same function, one-pass normalisation) on a trivial graph.
+        probe = build_variants_probe(Path(tmp), input_size)
+        result["runtime_preprocess_640x480"] = time_ms(
+            functools.partial(probe.preprocess, frame), repeats * 5
+        )
     bar = tqdm(archs, desc="bench cnn", disable=not progress, leave=False)
     with tempfile.TemporaryDirectory(prefix="vinenav-bench-") as tmp:
         for arch in bar:
@@ -170,6 +176,36 @@ def bench_cnn(
             }
             result["archs"][arch] = row
     return result
+
+
+def build_variants_probe(tmp: Path, input_size: tuple[int, int]) -> Any:
+    """An OnnxClassifier over a one-node graph: lets the runtime's preprocessing be timed."""
+    import onnx
+    from onnx import TensorProto, helper
+
+    from vinenav.classifier.runtime import OnnxClassifier
+    from vinenav.classifier.sidecar import write_sidecar
+
+    graph = helper.make_graph(
+        [helper.make_node("ReduceMean", ["input"], ["logits"], axes=[2, 3], keepdims=0)],
+        "probe",
+        [helper.make_tensor_value_info("input", TensorProto.FLOAT, ["N", 3, *input_size])],
+        [helper.make_tensor_value_info("logits", TensorProto.FLOAT, ["N", 3])],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    model.ir_version = 8
+    path = tmp / "probe.onnx"
+    onnx.save(model, str(path))
+    write_sidecar(
+        path,
+        {
+            "labels": ["left", "center", "right"],
+            "input_size": list(input_size),
+            "mean": list(IMAGENET_MEAN),
+            "std": list(IMAGENET_STD),
+        },
+    )
+    return OnnxClassifier(path)
 
 
 def _int8_model(tmp: Path) -> Path:
