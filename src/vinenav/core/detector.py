@@ -13,10 +13,13 @@ Steps (paper in brackets, our changes after the dash):
    and the bounding box then centres on that V's widest part (at the image top), not on the row
    end. Close to the horizon the V is narrow and centred on the vanishing point, so nothing is
    lost there.
-4. [contours, largest region, area threshold] - connected regions with their pixel counts;
-   regions whose surroundings are much nearer than the threshold (``min_border_ratio``) are
+4. [contours, largest region, area threshold] - connected regions with their pixel counts
+   (the area is the region's, not its rectangle's, so a thin diagonal streak stays small).
+   Regions whose border is largely much nearer than the threshold (``min_border_ratio``) are
    holes in the canopy seen through a near wall: the real row end is reached by depth growing
-   smoothly along the row, so its border lies just under the threshold.
+   smoothly along the row, so its border lies just under the threshold all round. Regions cut
+   by the left or right image edge (gaps in the near canopy open the view into the next lane)
+   are taken only when no interior region qualifies.
 5. - a region wider than ``max_width_fraction`` of the frame is open field (no row), not a row
    end.
 """
@@ -35,10 +38,13 @@ TOO_LITTLE_VALID = "too little valid depth"
 NO_FAR = "no far field"
 TOO_SMALL = "window too small"
 TOO_LARGE = "window too large"
+HOLES_ONLY = "far field only in canopy holes"
 FOUND = "window found"
 
 # Depth histogram bin for the robust maximum (mm). 32 mm is below the sensor's noise at 2 m.
 _BIN_SHIFT = 5
+# Share of a region's border nearer than min_border_ratio x threshold that makes it a hole.
+_HOLE_NEAR_SHARE = 0.25
 
 
 def robust_max(values: np.ndarray, percentile: float) -> int:
@@ -85,17 +91,24 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
         return Detection(None, NO_FAR)
 
     min_area = cfg.min_area_fraction * height * width
-    order = np.argsort(stats[1:, cv2.CC_STAT_AREA])[::-1] + 1
+    areas = stats[1:, cv2.CC_STAT_AREA] * (s * s)
+    big = np.flatnonzero(areas >= min_area) + 1
+    if big.size == 0:
+        return Detection(None, TOO_SMALL)
+    # The row end lies between two canopy walls; a far region cut by the image's side edge is
+    # more likely a gap in the near canopy, so interior regions come first, largest first.
+    x0, x1 = stats[big, cv2.CC_STAT_LEFT], stats[big, cv2.CC_STAT_LEFT] + stats[big, 2]
+    side = (x0 == 0) | (x1 >= sub.shape[1])
+    order = big[np.lexsort((-areas[big - 1], side))]
     reason = TOO_SMALL
     for label in order:
-        area = int(stats[label, cv2.CC_STAT_AREA]) * s * s
-        if area < min_area:
-            break  # sorted: every later region is smaller still
+        area = int(areas[label - 1])
         bx, by, bw, bh = (int(v) for v in stats[label, :4])
         if bw * s > cfg.max_width_fraction * width:
             reason = TOO_LARGE
             continue
         if cfg.min_border_ratio > 0 and _is_hole(sub, valid, labels, label, stats, thr, cfg):
+            reason = HOLES_ONLY if reason == TOO_SMALL else reason
             continue
         x, w = bx * s, min(bw * s, width - bx * s)
         y, h = by * s, min(bh * s, height - by * s)
@@ -113,15 +126,18 @@ def _is_hole(
     thr: int,
     cfg: DetectorConfig,
 ) -> bool:
-    """True when the region's valid neighbours are much nearer than the threshold."""
+    """True when much of the region's valid border is far nearer than the threshold."""
     bx, by, bw, bh = (int(v) for v in stats[label, :4])
     rows, cols = labels.shape
-    y0, y1 = max(0, by - 2), min(rows, by + bh + 2)
-    x0, x1 = max(0, bx - 2), min(cols, bx + bw + 2)
+    y0, y1 = max(0, by - 1), min(rows, by + bh + 1)
+    x0, x1 = max(0, bx - 1), min(cols, bx + bw + 1)
     region = (labels[y0:y1, x0:x1] == label).view(np.uint8)
-    grown = cv2.dilate(region, np.ones((5, 5), np.uint8))
+    grown = cv2.dilate(region, np.ones((3, 3), np.uint8))
     ring = (grown > region) & valid[y0:y1, x0:x1]
     border = sub[y0:y1, x0:x1][ring]
     if border.size == 0:
         return False  # surrounded by invalid depth only: no evidence either way
-    return float(np.median(border)) < cfg.min_border_ratio * thr
+    # A hole is framed by the near wall it is cut into; the row end's border is the lane at the
+    # threshold distance all round. A quarter of the border far too near marks a hole.
+    near_share = np.count_nonzero(border < cfg.min_border_ratio * thr) / border.size
+    return near_share > _HOLE_NEAR_SHARE

@@ -125,6 +125,12 @@ class ObstacleConfig:
     roi_x: tuple[float, float] = spec((0.3, 0.7), "ROI columns as fractions of the width")
     roi_y: tuple[float, float] = spec((0.2, 0.7), "ROI rows as fractions of the height")
 
+    def __post_init__(self) -> None:
+        for name in ("roi_x", "roi_y"):
+            lo, hi = getattr(self, name)
+            if not 0.0 <= lo < hi <= 1.0:
+                raise ConfigError(f"obstacle.{name}: {[lo, hi]} must satisfy 0 <= low < high <= 1")
+
 
 @dataclass(frozen=True)
 class CnnControlConfig:

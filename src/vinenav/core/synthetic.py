@@ -31,6 +31,7 @@ SKY_RGB = np.array([150, 195, 235], dtype=np.float32)
 GROUND_RGB = np.array([120, 95, 65], dtype=np.float32)
 CANOPY_RGB = np.array([45, 115, 40], dtype=np.float32)
 FAR_CANOPY_RGB = np.array([30, 80, 30], dtype=np.float32)
+OBSTACLE_RGB = np.array([200, 60, 40], dtype=np.float32)
 MIN_RANGE_M = 0.2  # the D435i reads nothing nearer
 
 
@@ -52,9 +53,13 @@ class RowScene:
     holes: int = 0
     hole_size_m: tuple[float, float] = (0.3, 0.6)
     hole_distance_m: tuple[float, float] = (1.0, 6.0)
+    #: Extra holes at given places: (side -1 left / +1 right, z0, z1, y0, y1) in metres.
+    hole_boxes: tuple[tuple[float, float, float, float, float], ...] = ()
     invalid_fraction: float = 0.0
     noise_k: float = 0.0
     washout: float = 0.0
+    #: A box in the lane facing the camera: (centre X, distance Z, width, height) in metres.
+    obstacle_m: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.sky not in ("invalid", "far"):
@@ -132,7 +137,9 @@ def _holes(scene: RowScene, rng: np.random.Generator) -> np.ndarray:
     size_y = rng.uniform(*scene.hole_size_m, size=n)
     z0 = rng.uniform(*scene.hole_distance_m, size=n)
     y0 = rng.uniform(0.1, scene.canopy_height_m - 0.1, size=n) - size_y / 2
-    return np.stack([side, z0, z0 + size_z, y0, y0 + size_y], axis=1)
+    drawn = np.stack([side, z0, z0 + size_z, y0, y0 + size_y], axis=1)
+    given = np.asarray(scene.hole_boxes, dtype=np.float64).reshape(-1, 5)
+    return np.concatenate([drawn, given])
 
 
 def render(
@@ -147,7 +154,7 @@ def render(
     with np.errstate(divide="ignore", invalid="ignore"):
         t_ground = np.where(dy < 0, ey / -dy, inf)
         t_wall = np.full(dx.shape, inf, dtype=np.float32)
-        kind = np.zeros(dx.shape, dtype=np.uint8)  # 0 sky, 1 ground, 2 canopy, 3 far canopy
+        kind = np.zeros(dx.shape, dtype=np.uint8)  # 0 sky 1 ground 2 canopy 3 far canopy 4 box
         holes = _holes(scene, rng)
         sign = np.sign(dx)
         for k in (1, 0):  # the outer row first, so the inner one overwrites it
@@ -162,14 +169,23 @@ def render(
             kind = np.where(hit, 3 - k, kind).astype(np.uint8)
     t_hit = np.minimum(t_ground, t_wall)
     kind = np.where(t_ground < t_wall, 1, kind).astype(np.uint8)
+    if scene.obstacle_m is not None:
+        ox, oz, ow, oh = scene.obstacle_m
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(dz > 0, oz / dz, inf)
+            x, y = ex + t * dx, ey + t * dy
+        hit = (np.abs(x - ox) <= ow / 2) & (y >= 0) & (y <= oh) & (t < t_hit)
+        t_hit = np.where(hit, t, t_hit)
+        kind = np.where(hit, 4, kind).astype(np.uint8)
 
     depth_m = t_hit.copy()
-    if scene.noise_k > 0:
-        finite = np.isfinite(depth_m)
-        noise = rng.standard_normal(depth_m.shape).astype(np.float32)
-        depth_m[finite] += scene.noise_k * depth_m[finite] ** 2 * noise[finite]
     sky = ~np.isfinite(t_hit)
-    beyond = ~sky & (depth_m > scene.range_m)
+    beyond = ~sky & (t_hit > scene.range_m)  # out of range is decided on the true depth
+    if scene.noise_k > 0:
+        inside = ~sky & ~beyond
+        noise = rng.standard_normal(depth_m.shape).astype(np.float32)
+        depth_m[inside] += scene.noise_k * depth_m[inside] ** 2 * noise[inside]
+        beyond |= inside & (depth_m > scene.range_m)
     far_value = scene.range_m
     depth_m[sky] = far_value if scene.sky == "far" else 0.0
     depth_m[beyond] = far_value if scene.beyond == "far" else 0.0
@@ -196,10 +212,30 @@ def _washout_mask(shape: tuple[int, int], fraction: float, rng: np.random.Genera
 
 
 def _colour(kind: np.ndarray, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    palette = np.stack([SKY_RGB, GROUND_RGB, CANOPY_RGB, FAR_CANOPY_RGB])
+    palette = np.stack([SKY_RGB, GROUND_RGB, CANOPY_RGB, FAR_CANOPY_RGB, OBSTACLE_RGB])
     rgb = palette[kind]
     # Haze: far surfaces fade towards the sky colour; texture keeps the CNN honest.
     haze = np.where(np.isfinite(t), 1.0 - np.exp(-np.nan_to_num(t, posinf=1e3) / 25.0), 0.0)
     rgb = rgb + (SKY_RGB - rgb) * haze[..., None].astype(np.float32)
     rgb += rng.normal(0.0, 8.0, size=rgb.shape).astype(np.float32)
     return np.clip(rgb, 0, 255).astype(np.uint8)
+
+
+def corridor_frame(
+    shape: tuple[int, int],
+    rects: list[tuple[int, int, int, int]],
+    far_mm: int = 7000,
+    ring_mm: int = 3400,
+    ring_px: int = 8,
+    near_mm: int = 1500,
+) -> np.ndarray:
+    """A hand-made depth frame: far rectangles (x, y, w, h) framed by a ``ring_px`` band at
+    ``ring_mm`` (just nearer than half of ``far_mm``, like a lane's depth growing towards its
+    end) on a ``near_mm`` background. Every expected value can be worked out by hand."""
+    depth = np.full(shape, near_mm, dtype=np.uint16)
+    for x, y, w, h in rects:
+        y0, x0 = max(0, y - ring_px), max(0, x - ring_px)
+        depth[y0 : y + h + ring_px, x0 : x + w + ring_px] = ring_mm
+    for x, y, w, h in rects:
+        depth[y : y + h, x : x + w] = far_mm
+    return depth

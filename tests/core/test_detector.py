@@ -1,0 +1,185 @@
+"""The depth-window detector on hand-made frames: exact windows, every reason, mirror symmetry."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vinenav.core.control import control_law
+from vinenav.core.detector import detect_window, robust_max
+from vinenav.core.settings import ControlConfig, DetectorConfig
+from vinenav.core.synthetic import corridor_frame
+
+CFG = DetectorConfig()
+SHAPE = (480, 640)
+
+
+def test_corridor_window_at_a_known_column() -> None:
+    # Far field 80 x 80 at columns 400..479: centre 440, d = 440 - 320 = 120.
+    depth = corridor_frame(SHAPE, [(400, 200, 80, 80)])
+    det = detect_window(depth, CFG, 8000)
+    assert det.reason == "window found"
+    w = det.window
+    assert w is not None
+    assert (w.x, w.y, w.w, w.h, w.area) == (400, 200, 80, 80, 6400)
+    assert w.d_px == 120.0
+    # (120 / 320)^2 = 0.140625
+    assert control_law(w.d_px, 640, ControlConfig()) == pytest.approx((0.859375, -0.140625))
+
+
+def test_centred_window_drives_straight() -> None:
+    depth = corridor_frame(SHAPE, [(280, 220, 80, 60)])
+    det = detect_window(depth, CFG, 8000)
+    assert det.window is not None and det.window.d_px == 0.0
+    assert control_law(det.window.d_px, 640, ControlConfig()) == (1.0, 0.0)
+
+
+def test_full_resolution_gives_the_same_window() -> None:
+    depth = corridor_frame(SHAPE, [(100, 210, 90, 70)])
+    det = detect_window(depth, dataclasses.replace(CFG, downsample=1), 8000)
+    assert det.window is not None
+    assert (det.window.x, det.window.w, det.window.d_px) == (100, 90, 145.0 - 320.0)
+
+
+def test_largest_region_wins() -> None:
+    depth = corridor_frame(SHAPE, [(40, 220, 60, 60), (440, 220, 100, 80)])
+    det = detect_window(depth, CFG, 8000)
+    assert det.window is not None and det.window.x == 440  # 8000 px beats 3600 px
+
+
+def test_all_zero_frame() -> None:
+    det = detect_window(np.zeros(SHAPE, np.uint16), CFG, 8000)
+    assert (det.window, det.reason) == (None, "no valid depth")
+
+
+def test_readings_beyond_max_depth_are_invalid() -> None:
+    det = detect_window(np.full(SHAPE, 9000, np.uint16), CFG, 8000)
+    assert det.reason == "no valid depth"
+
+
+def test_all_far_frame_is_open_field() -> None:
+    # Uniform depth: everything is beyond half the maximum, one region as wide as the frame.
+    det = detect_window(np.full(SHAPE, 5000, np.uint16), CFG, 8000)
+    assert (det.window, det.reason) == (None, "window too large")
+
+
+def test_washed_out_frame() -> None:
+    depth = corridor_frame(SHAPE, [(280, 220, 80, 60)])
+    depth[:384] = 0  # 80 % of the rows saturated by sunlight
+    det = detect_window(depth, CFG, 8000)
+    assert (det.window, det.reason) == (None, "too little valid depth")
+
+
+def test_far_field_only_in_the_sky() -> None:
+    # Facing a hedge 1.5 m away with far sky above it: far field only above the horizon.
+    depth = np.full(SHAPE, 1500, np.uint16)
+    depth[:150] = 8000
+    assert detect_window(depth, CFG, 8000).reason == "no far field"
+    plain = dataclasses.replace(CFG, sky_cut=False)
+    assert detect_window(depth, plain, 8000).reason == "window too large"
+
+
+def test_window_too_small() -> None:
+    # Four 40 x 40 far blobs: each 1600 px, under 1 % of 307200 px = 3072 px.
+    rects = [(40, 250, 40, 40), (200, 250, 40, 40), (360, 250, 40, 40), (520, 250, 40, 40)]
+    det = detect_window(corridor_frame(SHAPE, rects), CFG, 8000)
+    assert (det.window, det.reason) == (None, "window too small")
+
+
+def test_area_threshold_is_a_fraction_of_the_frame() -> None:
+    # The same layout at half resolution is found or rejected alike.
+    small = corridor_frame((240, 320), [(200, 100, 40, 40)], ring_px=4)
+    det = detect_window(small, CFG, 8000)
+    assert det.window is not None and det.window.area == 1600  # >= 768 = 1 % of 76800
+    strict = dataclasses.replace(CFG, min_area_fraction=0.03)  # 2304 px
+    assert detect_window(small, strict, 8000).reason == "window too small"
+
+
+def test_step_into_far_field_is_a_canopy_hole() -> None:
+    # A far patch framed directly by 1.5 m canopy (no depth gradient): seen through a hole.
+    depth = corridor_frame(SHAPE, [(400, 200, 80, 80)], ring_px=0)
+    assert detect_window(depth, CFG, 8000).reason == "far field only in canopy holes"
+    paper = dataclasses.replace(CFG, min_border_ratio=0.0)
+    assert detect_window(depth, paper, 8000).reason == "window found"
+
+
+def test_hole_loses_to_the_row_end() -> None:
+    depth = corridor_frame(SHAPE, [(300, 220, 60, 60)])
+    depth[200:320, 20:140] = 7000  # a bigger far patch cut straight into near canopy
+    det = detect_window(depth, CFG, 8000)
+    assert det.window is not None and det.window.x == 300
+
+
+def test_interior_region_preferred_over_one_cut_by_the_side_edge() -> None:
+    depth = corridor_frame(SHAPE, [(0, 200, 160, 100), (300, 220, 60, 60)])
+    det = detect_window(depth, CFG, 8000)
+    assert det.window is not None and det.window.x == 300
+    only_side = corridor_frame(SHAPE, [(0, 200, 160, 100)])
+    det = detect_window(only_side, CFG, 8000)
+    assert det.window is not None and det.window.x == 0
+
+
+def test_invalid_pixels_are_never_far() -> None:
+    depth = corridor_frame(SHAPE, [(400, 200, 80, 80)])
+    depth[:, :200] = 0  # a third of the frame invalid: does not join or move the window
+    det = detect_window(depth, CFG, 8000)
+    assert det.window is not None and (det.window.x, det.window.w) == (400, 80)
+
+
+def test_single_hot_pixels_do_not_move_the_threshold() -> None:
+    depth = corridor_frame(SHAPE, [(400, 200, 80, 80)])
+    depth[300:303, 10:13] = 7900  # speckle: the plain maximum would set the threshold at 3950
+    det = detect_window(depth, CFG, 8000)
+    assert det.window is not None and (det.window.x, det.window.y) == (400, 200)
+
+
+def test_robust_max_ignores_the_top_percent() -> None:
+    values = np.concatenate([np.full(990, 3000), np.full(10, 9000)]).astype(np.uint16)
+    # 3000 mm lies in the 32 mm bin [2976, 3008): the upper edge is returned.
+    assert robust_max(values, 99.0) == 3008
+    assert robust_max(values, 100.0) == 9000
+
+
+@pytest.mark.parametrize(
+    "depth",
+    [np.zeros((4, 4), np.float32), np.zeros((4, 4, 3), np.uint16), [[0, 1], [2, 3]]],
+)
+def test_wrong_input(depth: object) -> None:
+    with pytest.raises(
+        ValueError, match="depth frame must be an H x W uint16 array in millimetres"
+    ):
+        detect_window(depth, CFG, 8000)  # type: ignore[arg-type]
+
+
+# Mirror symmetry on a 4-pixel block grid (the default downsampling), so that the mirrored
+# frame's samples are exactly the original's, reversed.
+@st.composite
+def corridor_frames(draw: st.DrawFn) -> np.ndarray:
+    x = draw(st.integers(0, 150))
+    w = draw(st.integers(2, 160 - x))
+    y = draw(st.integers(50, 110))
+    h = draw(st.integers(2, 120 - y))
+    coarse = corridor_frame((120, 160), [(x, y, w, h)], ring_px=draw(st.integers(0, 3)))
+    noise = draw(st.integers(0, 2**31))
+    coarse = coarse + np.random.default_rng(noise).integers(0, 50, coarse.shape).astype(np.uint16)
+    return np.repeat(np.repeat(coarse, 4, axis=0), 4, axis=1)
+
+
+@settings(max_examples=60, deadline=None)
+@given(depth=corridor_frames())
+def test_mirrored_frame_negates_d_and_angular(depth: np.ndarray) -> None:
+    det = detect_window(depth, CFG, 8000)
+    mirrored = detect_window(np.ascontiguousarray(depth[:, ::-1]), CFG, 8000)
+    assert mirrored.reason == det.reason
+    if det.window is None:
+        assert mirrored.window is None
+        return
+    assert mirrored.window is not None
+    assert mirrored.window.d_px == -det.window.d_px
+    linear, angular = control_law(det.window.d_px, 640, ControlConfig())
+    linear_m, angular_m = control_law(mirrored.window.d_px, 640, ControlConfig())
+    assert (linear_m, angular_m) == (linear, -angular)
