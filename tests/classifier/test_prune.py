@@ -11,7 +11,13 @@ import torch
 from torch import nn
 
 from vinenav.classifier.export import export_onnx
-from vinenav.classifier.prune import PruneError, count_macs_params, fine_tune, prune_channels
+from vinenav.classifier.prune import (
+    PruneError,
+    count_macs_params,
+    fine_tune,
+    prune_channels,
+    recalibrate_bn,
+)
 from vinenav.classifier.runtime import OnnxClassifier
 from vinenav.dataset import Sample, write_manifest
 
@@ -117,8 +123,26 @@ def test_fine_tune_lowers_the_loss(tmp_path: Path) -> None:
         batch_size=8,
         lr=1e-2,
         progress=False,
+        bn_batches=2,
     )
     assert info["steps"] == 30
+    assert info["bn_batches"] == 2
     assert info["images"] == 240
     assert info["loss_last"] < info["loss_first"]
+    assert not model.training
+
+
+def test_recalibrate_bn_sets_the_batch_statistics() -> None:
+    model = nn.Sequential(nn.BatchNorm2d(2)).eval()
+    a = torch.zeros(4, 2, 3, 3)
+    a[:, 0] = 2.0  # channel 0: mean 2 (then 4 below), channel 1: 0
+    b = torch.zeros(4, 2, 3, 3)
+    b[:, 0] = 4.0
+    assert recalibrate_bn(model, iter([a, b])) == 2
+    bn = model[0]
+    # cumulative average of the two batch means: (2 + 4) / 2 = 3 and 0
+    torch.testing.assert_close(bn.running_mean, torch.tensor([3.0, 0.0]))
+    # unbiased batch variances are 0 within each batch
+    torch.testing.assert_close(bn.running_var, torch.tensor([0.0, 0.0]))
+    assert bn.momentum == 0.1
     assert not model.training

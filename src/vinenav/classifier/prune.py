@@ -8,7 +8,7 @@ never pruned (it must keep one unit per class).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -98,11 +98,15 @@ def fine_tune(
     lr: float = 3e-4,
     seed: int = 0,
     progress: bool = True,
+    bn_batches: int = 8,
 ) -> dict[str, Any]:
-    """A short recovery fine-tune: ``steps`` Adam steps with cosine decay on the training split.
+    """A short recovery fine-tune on the training split.
 
-    Uses the trainer's data pipeline (same preprocessing, zoom/brightness augmentation).
-    Returns the mean loss of the first and last tenth of the steps.
+    First ``bn_batches`` forward passes re-estimate the batch-norm statistics (pruning
+    changed every layer's input, so the stored ones are off; this costs no gradients),
+    then ``steps`` Adam steps with cosine decay. Uses the trainer's data pipeline (same
+    preprocessing, zoom/brightness augmentation). Returns the mean loss of the first and
+    last tenth of the steps.
     """
     from torch.utils.data import DataLoader, RandomSampler
     from tqdm import tqdm
@@ -118,15 +122,19 @@ def fine_tune(
         raise PruneError(f"{data_dir}: no 'train' images to fine-tune on")
     ds = ImageDataset(items_of(data_dir, samples), input_size, mean, std, Augment(), seed=seed)
     gen = torch.Generator().manual_seed(seed)
-    sampler = RandomSampler(ds, replacement=True, num_samples=steps * batch_size, generator=gen)
+    n = (steps + bn_batches) * batch_size
+    sampler = RandomSampler(ds, replacement=True, num_samples=n, generator=gen)
     loader = DataLoader(ds, batch_size=batch_size, sampler=sampler, drop_last=True)
+    batches = iter(loader)
+    if bn_batches > 0:
+        recalibrate_bn(model, (next(batches)[0] for _ in range(bn_batches)))
     opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=lr)
     sched = torch.optim.lr_scheduler.LambdaLR(
         opt, lambda i: 0.5 * (1.0 + math.cos(math.pi * min(i, steps) / steps))
     )
     losses: list[float] = []
     model.train()
-    for x, y in tqdm(loader, total=steps, desc="fine-tune", disable=not progress, leave=False):
+    for x, y in tqdm(batches, total=steps, desc="fine-tune", disable=not progress, leave=False):
         opt.zero_grad(set_to_none=True)
         loss = nn.functional.cross_entropy(model(x), y)
         loss.backward()
@@ -140,6 +148,26 @@ def fine_tune(
         "batch_size": batch_size,
         "lr": lr,
         "images": len(losses) * batch_size,
+        "bn_batches": bn_batches,
         "loss_first": float(np.mean(losses[:tenth])),
         "loss_last": float(np.mean(losses[-tenth:])),
     }
+
+
+def recalibrate_bn(model: nn.Module, batches: Iterable[torch.Tensor]) -> int:
+    """Replace every batch norm's running statistics by their average over ``batches``."""
+    norms = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
+    saved = [m.momentum for m in norms]
+    for m in norms:
+        m.reset_running_stats()
+        m.momentum = None  # cumulative average over the batches below
+    model.train()
+    n = 0
+    with torch.no_grad():
+        for x in batches:
+            model(x)
+            n += 1
+    for m, momentum in zip(norms, saved, strict=True):
+        m.momentum = momentum
+    model.eval()
+    return n
