@@ -1,0 +1,84 @@
+"""``vinenav autolabel --vineyard PRESET --frames N --out DIR``: the robot labels its own frames.
+
+Drives the simulator with the depth layer (and deliberate heading perturbations, so side
+views occur), labels each confident, stable, sharp frame from d, and records the simulator's
+ground truth for it (manifest column ``correct``). The data set gets train/val splits, ready
+for ``vinenav train --finetune``; ``DIR/autolabel.json`` has the counts and the share of
+wrong labels.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = subparsers.add_parser(
+        "autolabel",
+        help="label simulator frames from the depth layer (learning from the field)",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--vineyard", required=True, help="vineyard preset to drive in")
+    p.add_argument("--frames", type=int, required=True, help="number of frames to label")
+    p.add_argument("--out", type=Path, required=True, help="data-set folder (created or added to)")
+    p.add_argument("--seed", type=int, default=0, help="simulator and perturbation seed")
+    p.add_argument(
+        "--image-scale", type=float, default=0.5, help="render at this fraction of 640x480"
+    )
+    p.add_argument(
+        "--max-steps", type=int, default=None, help="give up after this many steps (default 40 x N)"
+    )
+    p.add_argument("--config", type=Path, default=None, help="vinenav YAML (planner settings)")
+    p.add_argument("--label-config", type=Path, default=None, help="YAML with AutoLabelConfig keys")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from vinenav.cli.main import CliError
+    from vinenav.core.config import from_mapping, read_yaml
+    from vinenav.core.settings import load_config
+    from vinenav.learn.autolabel import AutoLabelConfig
+    from vinenav.learn.field import collect
+    from vinenav.sim.vineyard import PRESETS
+
+    if args.vineyard not in PRESETS:
+        raise CliError(f"--vineyard {args.vineyard!r} is not one of {', '.join(PRESETS)}")
+    if args.frames <= 0:
+        raise CliError(f"--frames {args.frames} must be positive")
+    if not 0.0 < args.image_scale <= 1.0:
+        raise CliError(f"--image-scale {args.image_scale} must be in (0, 1]")
+    lcfg = AutoLabelConfig()
+    if args.label_config is not None:
+        lcfg = from_mapping(AutoLabelConfig, read_yaml(args.label_config), prefix="autolabel")
+    report = collect(
+        args.out,
+        args.vineyard,
+        args.frames,
+        seed=args.seed,
+        image_scale=args.image_scale,
+        planner_config=load_config(args.config),
+        label_config=lcfg,
+        max_steps=args.max_steps,
+        progress=not args.no_progress,
+    )
+    summary = report.as_dict()
+    (Path(args.out) / "autolabel.json").write_text(
+        json.dumps(summary, indent=2) + "\n", encoding="utf-8"
+    )
+    share = summary["wrong_share"]
+    print(
+        f"{report.labelled} frames labelled in {report.steps} steps ({report.episodes} episodes): "
+        + ", ".join(f"{k} {v}" for k, v in summary["labels"].items())
+        + (f"; wrong {100 * share:.1f} %" if share is not None else "")
+        + f" -> {args.out}"
+    )
+    if report.labelled < args.frames:
+        raise CliError(
+            f"only {report.labelled} of {args.frames} frames labelled within {report.steps} steps "
+            "(raise --max-steps)"
+        )
+    return 0

@@ -1,0 +1,1 @@
+"""Learning from the field: the depth layer labels RGB frames for the CNN backup."""
