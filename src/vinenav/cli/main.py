@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "export": ("vinenav.cli.export", "export a checkpoint to ONNX (fp32/fp16/int8, pruned)"),
     "replay": ("vinenav.cli.replay", "run the planner over a recorded bag or RealSense recording"),
     "run": ("vinenav.cli.run", "run the planner live on a RealSense, a recording or the simulator"),
+    "autolabel": ("vinenav.cli.autolabel", "label simulator frames from the depth layer"),
 }
 
 
