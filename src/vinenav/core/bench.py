@@ -129,8 +129,12 @@ def time_plain_opencv(frames: list[np.ndarray], repeats: int) -> dict[str, float
     return {"median_ms": median, "p99_ms": float(np.percentile(times * 1e3, 99))}
 
 
-def bench_depth(repeats: int = 5000, accuracy_frames: int = 200) -> dict[str, Any]:
+def bench_depth(
+    repeats: int = 5000, accuracy_frames: int = 200, quick: bool = False
+) -> dict[str, Any]:
     """The ``vinenav bench`` "depth" section (one thread)."""
+    if quick:
+        repeats, accuracy_frames = min(repeats, 300), min(accuracy_frames, 6)
     cv2.setNumThreads(1)
     cfg = VinenavConfig()
     intr = cfg.camera.depth

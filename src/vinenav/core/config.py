@@ -70,7 +70,9 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
                 return _coerce(key, value, arg)
             except ConfigError as exc:
                 errors.append(str(exc))
-        raise ConfigError(errors[0] if len(errors) == 1 else f"{key}: {_fmt(value)} has the wrong type")
+        raise ConfigError(
+            errors[0] if len(errors) == 1 else f"{key}: {_fmt(value)} has the wrong type"
+        )
     if dataclasses.is_dataclass(hint) and isinstance(hint, type):
         if isinstance(value, hint):
             return value
@@ -85,7 +87,9 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
             return tuple(_coerce(f"{key}[{i}]", v, args[0]) for i, v in enumerate(value))
         if len(value) != len(args):
             raise ConfigError(f"{key}: expected {len(args)} values, got {len(value)}")
-        return tuple(_coerce(f"{key}[{i}]", v, a) for i, (v, a) in enumerate(zip(value, args, strict=True)))
+        return tuple(
+            _coerce(f"{key}[{i}]", v, a) for i, (v, a) in enumerate(zip(value, args, strict=True))
+        )
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{key}: expected a number, got {_fmt(value)}")
@@ -147,19 +151,19 @@ def to_mapping(obj: Any) -> Any:
     return obj
 
 
-def replace_path(obj: T, dotted: str, value: Any) -> T:
+def replace_path(obj: T, dotted: str, value: Any, _prefix: str = "") -> T:
     """Return a copy of ``obj`` with the field at ``dotted`` (e.g. ``control.max_linear_m_s``)
     set to ``value``, validated like a YAML value."""
     head, _, rest = dotted.partition(".")
     mapping = to_mapping(obj)
     if head not in mapping:
-        raise ConfigError(f"{dotted}: unknown key")
+        raise ConfigError(f"{_prefix}{dotted}: unknown key")
     if rest:
-        child = replace_path(getattr(obj, head), rest, value)
+        child = replace_path(getattr(obj, head), rest, value, f"{_prefix}{head}.")
         mapping[head] = to_mapping(child)
     else:
         mapping[head] = value
-    return from_mapping(type(obj), mapping)
+    return from_mapping(type(obj), mapping, prefix=_prefix.rstrip("."))
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:

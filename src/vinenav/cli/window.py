@@ -1,0 +1,83 @@
+"""``vinenav window FILE...``: the depth-window detector and control law on 16-bit PNGs."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from vinenav.cli.main import COMMANDS, CliError
+from vinenav.core.overlay import draw_overlay, write_rgb
+from vinenav.core.planner import FrameError, Planner
+from vinenav.core.settings import VinenavConfig, load_config
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    help_text = COMMANDS["window"][1]
+    p = subparsers.add_parser(
+        "window",
+        help=help_text,
+        description=f"{help_text[0].upper()}{help_text[1:]}: obstacle stop, depth window, "
+        "control law (the depth layer only; no classifier).",
+    )
+    p.add_argument("files", nargs="+", type=Path, metavar="FILE", help="16-bit depth PNG (mm)")
+    p.add_argument("--config", type=Path, help="YAML configuration (default: built-in)")
+    p.add_argument("--json", action="store_true", help="one JSON object per file, one per line")
+    p.add_argument("--overlay", type=Path, metavar="DIR", help="write overlay pictures here")
+    p.set_defaults(func=run)
+
+
+def read_depth_png(path: Path) -> np.ndarray:
+    """An H x W uint16 depth image (mm), or a :class:`CliError` naming the file."""
+    if not path.is_file():
+        raise CliError(f"{path}: no such file")
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise CliError(f"{path}: not an image OpenCV can read")
+    if image.dtype != np.uint16 or image.ndim != 2:
+        channels = 1 if image.ndim == 2 else image.shape[2]
+        raise CliError(
+            f"{path}: not a 16-bit single-channel depth PNG "
+            f"(got {image.dtype}, {channels} channel{'s' if channels != 1 else ''})"
+        )
+    return image
+
+
+def depth_only(cfg: VinenavConfig) -> VinenavConfig:
+    return dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, mode="depth"))
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = depth_only(load_config(args.config))
+    for path in args.files:  # every file is checked before any output
+        if not path.is_file():
+            raise CliError(f"{path}: no such file")
+    planner = Planner(cfg)
+    for path in args.files:
+        depth = read_depth_png(path)
+        try:
+            cmd = planner.plan(depth, None, stamp_s=0.0)
+        except FrameError as exc:
+            raise CliError(f"{path}: {exc}") from exc
+        if args.json:
+            record = {
+                "file": str(path),
+                "window": None if cmd.window is None else cmd.window.as_dict(),
+                "d_px": cmd.d_px,
+                "command": cmd.as_dict(),
+            }
+            print(json.dumps(record), flush=True)
+        else:
+            d = "d      -  " if cmd.d_px is None else f"d {cmd.d_px:+5.0f} px"
+            print(
+                f"{path}: {d}  linear {cmd.linear_m_s:.3f} m/s  angular "
+                f"{cmd.angular_rad_s:+.3f} rad/s  [{cmd.source.value}: {cmd.reason}]"
+            )
+        if args.overlay is not None:
+            image = draw_overlay(depth, cmd, cfg.camera.max_depth_mm)
+            write_rgb(args.overlay / f"{path.stem}.png", image)
+    return 0

@@ -1,0 +1,45 @@
+"""``vinenav config``: the resolved configuration as YAML, or one error line."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from vinenav.cli import main as cli
+from vinenav.core.config import from_mapping, to_mapping
+from vinenav.core.settings import VinenavConfig
+
+
+def test_prints_the_defaults(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["config"]) == 0
+    data = yaml.safe_load(capsys.readouterr().out)
+    assert data == to_mapping(VinenavConfig())
+    assert data["control"]["max_linear_m_s"] == 1.0
+
+
+def test_output_is_a_valid_config_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    src = tmp_path / "in.yaml"
+    src.write_text("planner:\n  mode: depth\nobstacle:\n  near_mm: 600\n")
+    assert cli.main(["config", "--config", str(src)]) == 0
+    data = yaml.safe_load(capsys.readouterr().out)
+    cfg = from_mapping(VinenavConfig, data)
+    assert cfg.planner.mode == "depth" and cfg.obstacle.near_mm == 600
+    assert cfg.detector == VinenavConfig().detector
+
+
+def test_unknown_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    src = tmp_path / "in.yaml"
+    src.write_text("obstacle:\n  near: 600\n")
+    assert cli.main(["config", "--config", str(src)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"ERROR: {src}: obstacle.near: unknown key (known keys: enabled, ")
+    assert err.count("\n") == 1
+
+
+def test_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["config", "--config", str(tmp_path / "x.yaml")]) == 1
+    assert (
+        capsys.readouterr().err == f"ERROR: {tmp_path / 'x.yaml'}: configuration file not found\n"
+    )

@@ -1,0 +1,31 @@
+"""The planner at run time imports neither torch nor ROS nor onnxruntime nor MuJoCo."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+HEAVY = ("torch", "rclpy", "rospy", "onnxruntime", "mujoco", "tensorflow", "timm")
+MODULES = (
+    "vinenav.core.planner",
+    "vinenav.core.detector",
+    "vinenav.core.control",
+    "vinenav.core.obstacle",
+    "vinenav.core.shaping",
+    "vinenav.core.overlay",
+    "vinenav.core.synthetic",
+    "vinenav.core.bench",
+    "vinenav.cli.window",
+    "vinenav.cli.config_cmd",
+    "vinenav.cli.bench",
+)
+
+
+def test_core_imports_stay_light() -> None:
+    code = (
+        "import sys\n"
+        f"for name in {MODULES!r}: __import__(name)\n"
+        f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
