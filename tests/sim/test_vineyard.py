@@ -84,3 +84,17 @@ def test_bad_arguments_are_named() -> None:
         generate("full_canopy", 1, obstacle="cow")
     with pytest.raises(ValueError, match=r"row length must be at least 2 m, got 1.0"):
         generate("full_canopy", 1, length_m=1.0)
+
+
+def test_view_culling_changes_no_pixel() -> None:
+    vy = generate("tall_trellis_red_soil", 2, length_m=12.0)
+    model = mujoco.MjModel.from_xml_string(vy.xml)
+    pose = CameraPose(4.0, 0.2, 0.5, yaw=0.3, pitch=-0.1)
+    with RgbdCamera(model, color_size=(200, 150)) as cam:
+        culled = cam.render(pose)
+        assert np.count_nonzero(model.geom_group == 5) > model.ngeom // 4  # work was saved
+        cam._cull_ok[:] = False
+        full = cam.render(pose)
+    assert culled[0].tobytes() == full[0].tobytes()
+    assert culled[1] is not None and full[1] is not None
+    assert culled[1].tobytes() == full[1].tobytes()

@@ -24,6 +24,7 @@ from vinenav.core.settings import CameraConfig, Intrinsics  # noqa: E402
 #: Lateral offset of the D435i's colour imager from the depth origin (left IR imager).
 COLOR_BASELINE_M = 0.015
 _PIXEL_PITCH = 1.0e-5  # arbitrary sensor pitch (m); only ratios matter to MuJoCo
+_HIDDEN = 5  # geom group switched off in the renderer: culled geoms go here
 
 
 def scaled(intr: Intrinsics, width: int, height: int) -> Intrinsics:
@@ -156,15 +157,36 @@ class RgbdCamera:
         self._pert = mujoco.MjvPerturb()
         self._cam = mujoco.MjvCamera()
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        # View culling: geoms entirely behind the camera or outside the horizontal field of
+        # view are moved to a hidden group each frame (llvmpipe pays for every triangle).
+        self._cull_ok = (model.geom_type != mujoco.mjtGeom.mjGEOM_PLANE) & (model.geom_group == 0)
+        self._geom_pos = self.data.geom_xpos.copy()
+        self._geom_r = model.geom_rbound.copy() + 0.05
+        half_fov = max(
+            math.atan2(max(i.cx, i.width - i.cx), i.fx) for i in (color, self.depth_intrinsics)
+        )
+        self._cos_fov, self._sin_fov = math.cos(half_fov), math.sin(half_fov)
+        self._opt.geomgroup[_HIDDEN] = 0
         extent = model.stat.extent
         self._near = model.vis.map.znear * extent
         self._far = model.vis.map.zfar * extent
         self._closed = False
 
     # --- rendering ----------------------------------------------------------------------
+    def _cull(self, position: np.ndarray, axes: np.ndarray) -> None:
+        rel = self._geom_pos - position
+        fwd = rel @ -axes[:, 2]
+        side = np.abs(rel @ axes[:, 0])
+        r = self._geom_r
+        # Outside the wedge |side| / fwd > tan(half_fov), by more than the bounding radius.
+        hidden = (fwd < -r) | (side * self._cos_fov - fwd * self._sin_fov > r)
+        self.model.geom_group[:] = np.where(hidden & self._cull_ok, _HIDDEN, 0)
+
     def _draw(self, cam_id: int, pose: CameraPose, offset_right_m: float = 0.0) -> None:
         axes = pose.axes()
-        self.data.cam_xpos[cam_id] = pose.position() + offset_right_m * axes[:, 0]
+        position = pose.position() + offset_right_m * axes[:, 0]
+        self._cull(position, axes)
+        self.data.cam_xpos[cam_id] = position
         self.data.cam_xmat[cam_id] = axes.reshape(-1)
         self._cam.fixedcamid = cam_id
         mujoco.mjv_updateScene(

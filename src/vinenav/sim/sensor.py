@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from vinenav.core.config import spec
@@ -54,15 +55,50 @@ class ColorJitter:
         return ColorJitter(gain, (float(wb[0]), float(wb[1]), float(wb[2])))
 
 
+class NoisePool:
+    """Pre-drawn noise, cut at a random offset per frame: drawing 640x480x3 normals every
+    frame would cost more than rendering it. Same generator, same frames."""
+
+    PAD = 61
+
+    def __init__(self, rng: np.random.Generator, shape: tuple[int, ...]) -> None:
+        h, w = shape[:2]
+        self.shape = shape
+        self.normal = rng.standard_normal(
+            (h + self.PAD, w + self.PAD, *shape[2:]), dtype=np.float32
+        )
+        self.uniform = rng.random((h + self.PAD, w + self.PAD), dtype=np.float32)
+
+    def _cut(self, pool: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        dy, dx = (int(v) for v in rng.integers(0, self.PAD + 1, 2))
+        return pool[dy : dy + self.shape[0], dx : dx + self.shape[1]]
+
+    def normals(self, rng: np.random.Generator) -> np.ndarray:
+        return self._cut(self.normal, rng)
+
+    def uniforms(self, rng: np.random.Generator) -> np.ndarray:
+        return self._cut(self.uniform, rng)
+
+
 def apply_rgb(
-    rgb: np.ndarray, rng: np.random.Generator, cfg: SensorConfig, jitter: ColorJitter
+    rgb: np.ndarray,
+    rng: np.random.Generator,
+    cfg: SensorConfig,
+    jitter: ColorJitter,
+    pool: NoisePool | None = None,
 ) -> np.ndarray:
     """Exposure, white balance and pixel noise on an RGB uint8 frame."""
-    scale = np.asarray(jitter.wb, dtype=np.float32) * np.float32(jitter.gain)
-    out = rgb.astype(np.float32) * scale
+    gains = np.asarray(jitter.wb, dtype=np.float32) * np.float32(jitter.gain)
+    out = cv2.transform(rgb, np.diag(gains).astype(np.float32))  # saturating per-channel gain
     if cfg.rgb_noise_sd > 0:
-        out += np.float32(cfg.rgb_noise_sd) * rng.standard_normal(out.shape, dtype=np.float32)
-    return np.clip(out, 0, 255).astype(np.uint8)
+        noise = (
+            pool.normals(rng)
+            if pool is not None
+            else rng.standard_normal(rgb.shape, dtype=np.float32)
+        )
+        out = cv2.scaleAdd(noise, float(cfg.rgb_noise_sd), out.astype(np.float32))
+        out = np.clip(out, 0, 255).astype(np.uint8)
+    return out
 
 
 def glare(rgb: np.ndarray, rng: np.random.Generator, strength: float = 0.6) -> np.ndarray:
@@ -99,17 +135,23 @@ def apply_depth(
     cfg: SensorConfig,
     max_depth_mm: int,
     washed: bool = False,
+    pool: NoisePool | None = None,
 ) -> np.ndarray:
     """Ideal depth (m, inf = nothing) to a noisy uint16 mm frame with invalid pixels."""
     z = depth_m.astype(np.float32)
-    finite = np.isfinite(z)
     if cfg.depth_noise_at_2m > 0:
         k = np.float32(cfg.depth_noise_at_2m / 2.0)
-        noise = rng.standard_normal(z.shape, dtype=np.float32)
-        z = np.where(finite, z + k * z * z * noise, z)
+        noise = (
+            pool.normals(rng)
+            if pool is not None
+            else rng.standard_normal(z.shape, dtype=np.float32)
+        )
+        with np.errstate(invalid="ignore"):  # inf stays inf: nothing was hit
+            z = z + k * z * z * noise
     mm = depth_to_mm(z, max_depth_mm, int(cfg.min_depth_m * 1000))
     if cfg.invalid_share > 0:
-        mm[rng.random(mm.shape, dtype=np.float32) < cfg.invalid_share] = 0
+        u = pool.uniforms(rng) if pool is not None else rng.random(mm.shape, dtype=np.float32)
+        mm[u < cfg.invalid_share] = 0
     if washed:
         wash_out(mm, rng, region=bool(rng.random() < cfg.sunlight_region_share))
     return mm

@@ -30,11 +30,13 @@ class VineyardStyle:
     canopy_top_m: tuple[float, float] = (1.6, 1.9)
     canopy_thickness_m: tuple[float, float] = (0.45, 0.6)
     canopy_drop_m: float = 0.35  # leaves hang this far below the cordon
-    leaf_density: float = 32.0  # leaf clusters per metre of row per metre of canopy height
+    leaf_density: float = 36.0  # leaf clusters per metre of row per metre of canopy height
     leaf_size_m: tuple[float, float] = (0.07, 0.14)
     leaf_colors: tuple[RGB, ...] = ((0.16, 0.36, 0.10), (0.22, 0.45, 0.12), (0.12, 0.30, 0.08))
     holes_per_m: float = 0.25
     hole_length_m: tuple[float, float] = (0.3, 0.9)
+    undergrowth_per_m: float = 10.0  # weed / grass clumps under the vines, per metre of row
+    undergrowth_height_m: tuple[float, float] = (0.3, 0.6)
     canes_per_vine: int = 0  # dormant vines: bare canes instead of leaves
     cane_color: RGB = (0.35, 0.24, 0.14)
     trunk_color: RGB = (0.30, 0.21, 0.13)
@@ -69,6 +71,8 @@ PRESETS: dict[str, VineyardStyle] = {
             leaf_colors=((0.45, 0.62, 0.20), (0.55, 0.70, 0.28), (0.40, 0.58, 0.22)),
             holes_per_m=0.6,
             hole_length_m=(0.3, 0.8),
+            undergrowth_per_m=8.0,
+            undergrowth_height_m=(0.25, 0.5),
             grass_share=0.7,
             soil=(0.38, 0.34, 0.25),
         ),
@@ -76,6 +80,8 @@ PRESETS: dict[str, VineyardStyle] = {
             "dormant",
             "winter: bare trunks and canes, no leaves, wet dark soil, grey sky",
             leaf_density=0.0,
+            undergrowth_per_m=1.5,
+            undergrowth_height_m=(0.1, 0.3),
             canes_per_vine=7,
             holes_per_m=0.0,
             canopy_top_m=(1.4, 1.7),
@@ -109,6 +115,7 @@ PRESETS: dict[str, VineyardStyle] = {
             leaf_colors=((0.40, 0.45, 0.15), (0.33, 0.40, 0.12), (0.48, 0.50, 0.20)),
             holes_per_m=0.45,
             hole_length_m=(0.4, 1.2),
+            undergrowth_per_m=0.0,
             soil=(0.55, 0.54, 0.50),
             soil_mark=(0.40, 0.40, 0.38),
             grass_share=0.0,
@@ -346,16 +353,33 @@ def _add_row(
             circles.append((tx + dx / 2, ty + dy / 2, max(abs(dy) / 2, 0.02)))
             kinds.append(0)
         vx += vine_sp * float(rng.uniform(0.85, 1.15))
+    # Undergrowth: low clumps of weeds along the vine line (grass coloured).
+    # Outer rows are seen only through the inner ones: half the clusters is enough.
+    thin = 1.0 if abs(offset) < vy.spacing_m else 0.5
+    n_under = int(st.undergrowth_per_m * length * thin)
+    for _ in range(n_under):
+        ux = float(rng.uniform(0.0, length))
+        cx, cy = at(ux)
+        cy += float(rng.uniform(-thick / 3, thick / 3))
+        hz = _u(rng, st.undergrowth_height_m) / 2
+        r = float(rng.uniform(0.12, 0.22))
+        c = _jitter(rng, st.grass if st.grass_share > 0 else st.leaf_colors[0], 0.25)
+        geoms.append(
+            f'<geom type="ellipsoid" size="{r:.3f} {r * 0.8:.3f} {hz:.3f}" '
+            f'pos="{cx:.3f} {cy:.3f} {vy.ground_z(cx) + hz * 0.8:.3f}" rgba="{_rgba(c)}"/>'
+        )
+        circles.append((cx, cy, r))
+        kinds.append(0)
     # Leaf clusters, skipping the holes.
     bottom = max(trunk_h - st.canopy_drop_m, 0.2)
-    n_leaves = int(st.leaf_density * length * (top - bottom))
+    n_leaves = int(st.leaf_density * length * (top - bottom) * thin)
     if n_leaves == 0:
         return
     xs = rng.uniform(0.0, length, n_leaves)
     zs = rng.uniform(bottom, top, n_leaves)
-    # Thinner at the bottom (the fruit zone) and the top.
+    # A little thinner at the bottom (the fruit zone) and the top.
     frac = (zs - bottom) / (top - bottom)
-    half = thick / 2 * (0.55 + 0.45 * np.sin(np.pi * frac))
+    half = thick / 2 * (0.8 + 0.2 * np.sin(np.pi * frac))
     lat = rng.uniform(-1.0, 1.0, n_leaves) * half
     sizes = rng.uniform(st.leaf_size_m[0], st.leaf_size_m[1], (n_leaves, 3)) * [1.0, 1.0, 0.7]
     colors = rng.integers(0, len(st.leaf_colors), n_leaves)

@@ -1,0 +1,62 @@
+"""Simulator settings: the vineyard, the robot, the camera mount, the sensor and the episodes.
+
+Loaded with :func:`vinenav.core.config.from_mapping` like every vinenav config, from the
+``sim:`` section of a YAML file (the other sections configure the planner).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from vinenav.core.config import spec
+from vinenav.core.settings import CameraConfig
+from vinenav.sim.sensor import SensorConfig
+from vinenav.sim.vineyard import PRESETS
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """A differential-drive robot with the Clearpath Jackal's footprint and limits."""
+
+    length_m: float = spec(0.508, "footprint length (Jackal: 0.508 m)", gt=0.0)
+    width_m: float = spec(0.430, "footprint width (Jackal: 0.430 m)", gt=0.0)
+    max_linear_m_s: float = spec(2.0, "top speed (Jackal: 2.0 m/s)", gt=0.0)
+    max_angular_rad_s: float = spec(4.0, "top turn rate", gt=0.0)
+    latency_s: float = spec(0.1, "delay from frame to command taking effect", ge=0.0, le=2.0)
+    camera_forward_m: float = spec(0.20, "camera ahead of the footprint centre", ge=-1.0, le=1.0)
+    camera_lateral_m: float = spec(0.0, "camera left of the centre line", ge=-0.5, le=0.5)
+    camera_height_m: float = spec(0.45, "camera above the ground", gt=0.05, le=3.0)
+    camera_pitch_deg: float = spec(0.0, "camera pitch, positive looks up", ge=-45.0, le=45.0)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """One closed-loop episode and the world it runs in."""
+
+    vineyard: str = spec("full_canopy", "vineyard preset", choices=tuple(PRESETS))
+    row_length_m: float = spec(20.0, "row length; 0 draws 20-30 m per episode", ge=0.0, le=200.0)
+    rows_per_side: int = spec(2, "rows on each side of the robot's lane", ge=1, le=6)
+    control_rate_hz: float = spec(10.0, "planner / simulation rate", gt=0.0, le=100.0)
+    image_scale: float = spec(
+        1.0, "render at this fraction of 640x480 (tests use less)", gt=0.0, le=1.0
+    )
+    shadows: bool = spec(False, "sun shadows (about half the frame rate)")
+    start_x_m: float = spec(1.0, "start this far into the row", ge=0.0)
+    start_offset_m: float = spec(0.4, "start lateral offset drawn from +- this", ge=0.0, le=1.0)
+    start_heading_deg: float = spec(15.0, "start heading error drawn from +- this", ge=0.0, le=60.0)
+    row_end_margin_m: float = spec(
+        3.0, "row completed this close to the row end (its end then fills the view)", ge=0.0
+    )
+    max_time_s: float = spec(0.0, "episode timeout; 0 = 4 s per metre of row + 10 s", ge=0.0)
+    obstacle: str = spec(
+        "", "obstacle in the lane: '', 'person' or 'box'", choices=("", "person", "box")
+    )
+    obstacle_stop_s: float = spec(
+        1.5, "standing still this long near an obstacle ends the episode", gt=0.0
+    )
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+
+    def timeout_s(self, length_m: float) -> float:
+        return self.max_time_s if self.max_time_s > 0 else 4.0 * length_m + 10.0
