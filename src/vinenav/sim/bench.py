@@ -1,0 +1,77 @@
+"""The ``render`` section of ``vinenav bench``: simulator frame rates on this machine.
+
+Colour + depth at 640x480 with depth aligned to colour (one pass) and with separate
+intrinsics (two passes), the CNN data set's colour-only 224x224 frames, and a full
+environment step (render + sensor model), in the default vineyard on a path along the lane.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from vinenav.sim import gl
+from vinenav.sim.camera import CameraPose, RgbdCamera
+from vinenav.sim.config import SimConfig
+from vinenav.sim.env import VineyardEnv
+from vinenav.sim.vineyard import DEFAULT_PRESET, generate
+
+import mujoco  # noqa: E402  isort: skip
+
+
+def _poses(vy: Any, n: int) -> list[CameraPose]:
+    xs = np.linspace(1.0, vy.length_m - 3.0, n)
+    return [
+        CameraPose(
+            float(x),
+            float(vy.centerline_y(x)) + 0.1 * math.sin(x),
+            0.45,
+            float(vy.centerline_heading(x)),
+        )
+        for x in xs
+    ]
+
+
+def _fps(cam: RgbdCamera, poses: list[CameraPose]) -> float:
+    cam.render(poses[0])  # warm-up: first frame uploads textures
+    start = time.perf_counter()
+    for p in poses:
+        cam.render(p)
+    return len(poses) / (time.perf_counter() - start)
+
+
+def bench_render(quick: bool = False) -> dict[str, Any]:
+    n = 10 if quick else 40
+    vy = generate(DEFAULT_PRESET, 0, length_m=20.0)
+    model = mujoco.MjModel.from_xml_string(vy.xml)
+    poses = _poses(vy, n)
+    out: dict[str, Any] = {
+        "backend": gl.BACKEND,
+        "vineyard": DEFAULT_PRESET,
+        "geoms": int(model.ngeom),
+        "frames": n,
+    }
+    with RgbdCamera(model, aligned=True) as cam:
+        out["aligned_640x480_fps"] = round(_fps(cam, poses), 2)
+    with RgbdCamera(model, aligned=False) as cam:
+        out["separate_640x480_fps"] = round(_fps(cam, poses), 2)
+    with RgbdCamera(model, color_size=(224, 224), depth=False) as cam:
+        out["color_224x224_fps"] = round(_fps(cam, poses), 2)
+    shadowed = generate(DEFAULT_PRESET, 0, length_m=20.0, shadows=True)
+    with RgbdCamera(mujoco.MjModel.from_xml_string(shadowed.xml), aligned=True) as cam:
+        out["aligned_shadows_640x480_fps"] = round(_fps(cam, poses[: max(4, n // 4)]), 2)
+    # A whole environment step: physics, collision, render, depth noise, colour jitter.
+    from vinenav.core.types import Command, Source
+
+    with VineyardEnv(SimConfig(row_length_m=20.0)) as env:
+        env.reset(seed=0, options={"pose": (1.0, 0.0, 0.0)})
+        cmd = Command(0.5, 0.0, Source.DEPTH, "bench")
+        env.step(cmd)
+        start = time.perf_counter()
+        for _ in range(n):
+            env.step(cmd)
+        out["env_step_fps"] = round(n / (time.perf_counter() - start), 2)
+    return out
