@@ -106,12 +106,46 @@ def trunk_stages(trunk: nn.Module) -> list[nn.Module]:
         tail = [trunk_.conv_head, trunk_.bn2] if hasattr(trunk, "conv_head") else []
         return [stem, *trunk_.blocks, *([nn.ModuleList(tail)] if tail else [])]
     if hasattr(trunk, "layer1"):  # ResNet
-        stem = nn.ModuleList([trunk_.conv1, trunk_.bn1])
+        stem = nn.ModuleList([trunk_.conv1, trunk_.bn1, trunk_.act1, trunk_.maxpool])
         return [stem, trunk_.layer1, trunk_.layer2, trunk_.layer3, trunk_.layer4]
     if hasattr(trunk, "features"):  # DenseNet
         children = list(trunk_.features.children())
         return [nn.ModuleList(children[:4]), *children[4:]]
     raise ValueError(f"do not know the stages of {type(trunk).__name__}")
+
+
+def frozen_stage_count(model: VineNet, n: int) -> int:
+    """How many stages ``freeze_blocks(model, n)`` freezes."""
+    stages = len(trunk_stages(model.trunk))
+    return stages if n < 0 else min(n + 1, stages) if n > 0 else 0
+
+
+def _flat(modules: Sequence[nn.Module]) -> list[nn.Module]:
+    out: list[nn.Module] = []
+    for m in modules:
+        out.extend(m if isinstance(m, nn.ModuleList) else [m])
+    return out
+
+
+class _Suffix(nn.Module):
+    """The trunk's stages after the frozen ones, its pooling and the head."""
+
+    def __init__(self, model: VineNet, stages: Sequence[nn.Module]) -> None:
+        super().__init__()
+        self.stages = nn.Sequential(*_flat(stages))
+        self.pool = getattr(model.trunk, "global_pool")  # noqa: B009 - timm attribute
+        self.head = model.head
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.head(self.pool(self.stages(x)))
+
+
+def split_model(model: VineNet, n_stages: int) -> tuple[nn.Sequential, nn.Module]:
+    """(prefix, suffix) with ``suffix(prefix(x)) == model(x)``; both share ``model``'s
+    modules, so training the suffix trains the model. Used to cache the frozen prefix's
+    features once instead of recomputing them every epoch."""
+    stages = trunk_stages(model.trunk)
+    return nn.Sequential(*_flat(stages[:n_stages])), _Suffix(model, stages[n_stages:])
 
 
 def freeze_blocks(model: VineNet, n: int) -> int:
@@ -120,7 +154,7 @@ def freeze_blocks(model: VineNet, n: int) -> int:
     Returns the number of parameters left trainable.
     """
     stages = trunk_stages(model.trunk)
-    count = len(stages) if n < 0 else min(n + 1, len(stages)) if n > 0 else 0
+    count = frozen_stage_count(model, n)
     model.frozen = list(stages[:count])
     for module in model.frozen:
         for p in module.parameters():
@@ -132,7 +166,10 @@ def freeze_blocks(model: VineNet, n: int) -> int:
 def feature_layers(model: VineNet) -> dict[str, nn.Module]:
     """The paper's three depths: after the first convolution, midway, before pooling."""
     stages = trunk_stages(model.trunk)
-    return {"first": stages[0], "middle": stages[len(stages) // 2], "last": stages[-1]}
+    picked = {"first": stages[0], "middle": stages[len(stages) // 2], "last": stages[-1]}
+    # A stem or tail is a ModuleList that is never called itself: take its last member,
+    # whose output is the stage's (hooks and Grad-CAM need a module that runs).
+    return {k: m[-1] if isinstance(m, nn.ModuleList) else m for k, m in picked.items()}
 
 
 def count_parameters(model: nn.Module, include_bn_stats: bool = True) -> int:

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import torch
 from torch import nn
-from torch.utils.data import DataLoader, Subset
+from torch.utils.data import DataLoader, Dataset, Subset
 from torch.utils.data.distributed import DistributedSampler
 
 from vinenav.classifier import distributed
@@ -39,8 +39,10 @@ from vinenav.classifier.models import (
     VineNet,
     build_model,
     freeze_blocks,
+    frozen_stage_count,
     load_checkpoint,
     save_checkpoint,
+    split_model,
 )
 from vinenav.core.config import dump_yaml, from_mapping, read_yaml, spec, to_mapping
 from vinenav.dataset import data_hash
@@ -78,6 +80,15 @@ class TrainConfig:
         0.3, "share of replayed samples in each fine-tuning epoch", ge=0.0, lt=1.0
     )
     max_samples: int = spec(0, "use at most this many training samples (0: all)", ge=0)
+    cache_copies: int = spec(
+        0,
+        "cache the frozen layers' outputs for this many augmented copies of each training "
+        "image and train only the rest (0: augment and run every layer every epoch)",
+        ge=0,
+    )
+    channels_last: bool = spec(
+        True, "channels-last memory layout (much faster depthwise convs on CPU)"
+    )
 
     def __post_init__(self) -> None:
         if min(self.input_size) < 32:
@@ -174,7 +185,9 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
     train_items, val_items, samples = _items(cfg)
     model, cfg = _model(cfg, world.main)
     trainable = freeze_blocks(model, cfg.freeze_blocks)
+    fmt = torch.channels_last if cfg.channels_last else torch.contiguous_format
     model.to(world.device)
+    model.to(memory_format=fmt)
     if world.main:
         print(
             f"[train] {cfg.arch}: {len(train_items)} train {class_counts(train_items)}, "
@@ -182,8 +195,20 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
             f"{trainable:,} trainable parameters; {world.size} process(es) on {world.device}"
         )
     augment = Augment(cfg.zoom, cfg.brightness, cfg.mirror)
+    train_ds: ImageDataset | CachedFeatures
+    val_ds: ImageDataset | CachedFeatures
     train_ds = ImageDataset(train_items, cfg.input_size, augment=augment, seed=cfg.seed)
     val_ds = ImageDataset(val_items, cfg.input_size)
+    trained: nn.Module = model
+    workers = cfg.workers
+    if cfg.cache_copies:
+        n_frozen = frozen_stage_count(model, cfg.freeze_blocks)
+        if n_frozen == 0:
+            raise ValueError("cache_copies needs frozen layers (freeze_blocks > 0 or -1)")
+        prefix, trained = split_model(model, n_frozen)
+        train_ds = cache_features(prefix, train_ds, cfg.cache_copies, world, fmt, tqdm)
+        val_ds = cache_features(prefix, val_ds, 1, world, fmt, tqdm)
+        workers = 0  # the features are in memory already
     per_rank = max(1, cfg.batch_size // world.size)
     sampler: DistributedSampler[Any] | None = None
     if world.distributed:
@@ -194,7 +219,7 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
         batch_size=per_rank,
         shuffle=sampler is None,
         sampler=sampler,
-        num_workers=cfg.workers,
+        num_workers=workers,
         generator=gen,
         drop_last=len(train_ds) >= 2 * per_rank * world.size,
     )
@@ -202,12 +227,12 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
     val_dl = DataLoader(
         Subset(val_ds, list(range(world.rank, len(val_ds), world.size))),
         batch_size=per_rank,
-        num_workers=cfg.workers,
+        num_workers=workers,
     )
-    net: nn.Module = model
+    net: nn.Module = trained
     if world.distributed:
         net = nn.parallel.DistributedDataParallel(
-            model, device_ids=[world.device.index] if world.device.type == "cuda" else None
+            trained, device_ids=[world.device.index] if world.device.type == "cuda" else None
         )
     opt = _optimizer(model, cfg)
     steps = cfg.epochs * max(1, len(train_dl))
@@ -227,7 +252,7 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
         loss_sum = correct = total = 0.0
         bar = tqdm(train_dl, desc=f"epoch {epoch + 1}/{cfg.epochs}", disable=not world.main)
         for x, y in bar:
-            x, y = x.to(world.device), y.to(world.device)
+            x, y = x.to(world.device, memory_format=fmt), y.to(world.device)
             opt.zero_grad(set_to_none=True)
             logits = net(x)
             loss = loss_fn(logits, y)
@@ -239,7 +264,7 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
             total += float(y.numel())
             bar.set_postfix(loss=f"{loss_sum / total:.3f}", acc=f"{correct / total:.3f}")
         loss_sum, correct, total = distributed.all_sum(world, [loss_sum, correct, total])
-        val_loss, val_acc = _evaluate(model, val_dl, world)
+        val_loss, val_acc = _evaluate(trained, val_dl, world)
         row = {
             "epoch": epoch + 1,
             "train_loss": loss_sum / max(total, 1.0),
@@ -277,6 +302,51 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
         _finish(cfg, model, samples, metrics, out)
     distributed.barrier(world)
     return metrics
+
+
+class CachedFeatures(Dataset[tuple[torch.Tensor, int]]):
+    """Frozen-prefix outputs of ``copies`` augmented passes; epoch e reads copy e % copies."""
+
+    def __init__(self, feats: list[torch.Tensor], labels: list[torch.Tensor]) -> None:
+        self.feats = feats
+        self.labels = labels
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return int(self.feats[0].shape[0])
+
+    def __getitem__(self, index: int) -> tuple[torch.Tensor, int]:
+        c = self.epoch % len(self.feats)
+        return self.feats[c][index].float(), int(self.labels[c][index])
+
+
+def cache_features(
+    prefix: nn.Module,
+    ds: ImageDataset,
+    copies: int,
+    world: distributed.World,
+    fmt: torch.memory_format,
+    tqdm: Any,
+) -> CachedFeatures:
+    """Run the frozen prefix once per copy (augmentation seeded by the copy number)."""
+    prefix.eval()
+    feats, labels = [], []
+    for c in range(copies):
+        ds.set_epoch(c)
+        chunks, ys = [], []
+        loader = DataLoader(ds, batch_size=64)
+        desc = f"caching features {c + 1}/{copies}"
+        with torch.no_grad():
+            for x, y in tqdm(loader, desc=desc, disable=not world.main):
+                out = prefix(x.to(world.device, memory_format=fmt))
+                chunks.append(out.to("cpu", torch.float16).contiguous())
+                ys.append(y)
+        feats.append(torch.cat(chunks))
+        labels.append(torch.cat(ys))
+    return CachedFeatures(feats, labels)
 
 
 def _finish(

@@ -39,6 +39,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--threads", type=int, help="torch threads per process")
     p.add_argument("--device", choices=("auto", "cpu", "cuda"))
     p.add_argument("--max-samples", type=int, help="cap the training split (quick runs)")
+    p.add_argument(
+        "--channels-last",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="channels-last memory layout (default on)",
+    )
     p.add_argument("--finetune", metavar="CHECKPOINT", help="continue from this model")
     p.add_argument("--replay", metavar="OLD_DIR", help="mix in this data set's training split")
     p.add_argument("--replay-share", type=float)
@@ -66,6 +72,7 @@ FLAGS = [
     "threads",
     "device",
     "max_samples",
+    "channels_last",
     "finetune",
     "replay",
     "replay_share",

@@ -1,0 +1,60 @@
+"""``vinenav compare``: the paper's Table 3 (parameters, GFLOPs, accuracy) as markdown."""
+
+from __future__ import annotations
+
+import argparse
+
+from vinenav.cli.main import CliError
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    from vinenav.classifier.models import ARCHS
+
+    p = sub.add_parser(
+        "compare",
+        help="compare architectures: parameters, GFLOPs, accuracy",
+        description=(
+            "Counts parameters and GFLOPs of each network and (unless --no-train) trains "
+            "each with the same settings on the same split and evaluates its test split."
+        ),
+    )
+    p.add_argument("--archs", nargs="+", default=list(ARCHS), choices=ARCHS, metavar="ARCH")
+    p.add_argument("--data", help="data set with a split (needed unless --no-train)")
+    p.add_argument("--out", default="runs/compare")
+    p.add_argument("--no-train", action="store_true", help="only parameters and GFLOPs")
+    p.add_argument("--config", help="YAML TrainConfig shared by every network")
+    p.add_argument("--epochs", type=int)
+    p.add_argument("--batch-size", type=int)
+    p.add_argument("--lr", type=float)
+    p.add_argument("--input-size", type=int, nargs=2, metavar=("H", "W"))
+    p.add_argument("--freeze-blocks", type=int)
+    p.add_argument("--max-samples", type=int)
+    p.add_argument("--threads", type=int)
+    p.add_argument("--seed", type=int)
+    p.add_argument(
+        "--weights",
+        nargs="+",
+        default=[],
+        metavar="ARCH=WEIGHTS",
+        help="per-network --pretrained (a file, 'imagenet' for timm's hub, or 'none')",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from vinenav.classifier.compare import compare, table_markdown
+    from vinenav.classifier.train import load_train_config
+
+    weights = {}
+    for item in args.weights:
+        arch, sep, value = item.partition("=")
+        if not sep or not value:
+            raise CliError(f"--weights takes ARCH=WEIGHTS, got {item!r}")
+        weights[arch] = value
+    keys = ("data", "epochs", "batch_size", "lr", "input_size", "freeze_blocks")
+    overrides = {k: getattr(args, k) for k in (*keys, "max_samples", "threads", "seed")}
+    base = load_train_config(args.config, overrides)
+    rows = compare(args.archs, base, args.out, not args.no_train, weights)
+    print(table_markdown(rows))
+    print(f"[compare] wrote {args.out}/compare.md and compare.json")
+    return 0

@@ -1,0 +1,42 @@
+"""``vinenav explain``: Grad-CAM and feature maps of a trained model, as PNGs."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from vinenav.cli.main import CliError
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("explain", help="Grad-CAM and feature maps of a model")
+    p.add_argument("model", help="training run folder or .safetensors checkpoint")
+    p.add_argument("images", nargs="*", help="image files")
+    p.add_argument("--data", help="take images from this data set instead")
+    p.add_argument("--per-class", type=int, default=1, help="with --data: images per class")
+    p.add_argument("--split", default="test", help="with --data: split to draw from")
+    p.add_argument("--out", default="runs/explain")
+    p.add_argument("--channels", type=int, default=8, help="feature maps shown per depth")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from vinenav.classifier.data import load_split
+    from vinenav.classifier.explain import explain_image
+    from vinenav.classifier.models import load_checkpoint
+
+    images = [Path(p) for p in args.images]
+    if args.data:
+        samples = load_split(args.data, args.split)
+        for label in ("left", "center", "right"):
+            chosen = [s for s in samples if s.label == label][: args.per_class]
+            images += [Path(args.data) / s.path for s in chosen]
+    if not images:
+        raise CliError("no images: name image files or --data DIR")
+    if args.channels < 1:
+        raise CliError(f"--channels must be at least 1, got {args.channels}")
+    ck = load_checkpoint(args.model)
+    for image in images:
+        for path in explain_image(ck, image, args.out, args.channels):
+            print(f"[explain] wrote {path}")
+    return 0

@@ -1,0 +1,74 @@
+"""``vinenav evaluate`` through the CLI: markdown on stdout, JSON and PNG files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from vinenav.classifier.models import build_model, save_checkpoint
+from vinenav.cli.main import main
+from vinenav.dataset import Sample, write_manifest
+
+pytestmark = pytest.mark.train
+torch.set_num_threads(1)
+
+
+def data_with_test_split(root: Path) -> Path:
+    rows = []
+    for label in ("left", "center", "right"):
+        (root / label).mkdir(parents=True)
+        for i in range(2):
+            cv2.imwrite(str(root / label / f"{i}.png"), np.full((24, 32, 3), 90 * i, np.uint8))
+            rows.append(Sample(f"{label}/{i}.png", label, "sim", "x", split="test"))
+    write_manifest(root, rows)
+    return root
+
+
+def always(label_index: int, path: Path) -> Path:
+    model = build_model("mobilenetv2_100", verbose=False).eval()
+    bias = torch.zeros(3)
+    bias[label_index] = 4.0
+    with torch.no_grad():
+        model.head[3].weight.zero_()
+        model.head[3].bias.copy_(bias)
+    return save_checkpoint(path, model, (32, 32), 0.2)
+
+
+def test_evaluate_writes_table_json_and_png(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = data_with_test_split(tmp_path / "d")
+    model = always(2, tmp_path / "m")  # always "right"
+    rc = main(
+        [
+            "evaluate",
+            str(model),
+            "--data",
+            str(data),
+            "--json",
+            str(tmp_path / "r.json"),
+            "--out",
+            str(tmp_path / "e"),
+        ]
+    )
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "| right | 0.3333 | 1.0000 | 0.5000 | 2 |" in out
+    assert "| accuracy | | | 0.3333 | 6 |" in out
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert report["confusion"] == [[0, 0, 2], [0, 0, 2], [0, 0, 2]]
+    assert (tmp_path / "e" / "confusion.png").stat().st_size > 0
+
+
+def test_evaluate_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data = data_with_test_split(tmp_path / "d")
+    assert main(["evaluate", str(tmp_path / "none"), "--data", str(data)]) == 1
+    assert "no such model" in capsys.readouterr().err
+    model = always(0, tmp_path / "m")
+    assert main(["evaluate", str(model), "--data", str(data), "--split", "val"]) == 1
+    assert "no samples in split 'val'" in capsys.readouterr().err
