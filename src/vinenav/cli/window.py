@@ -28,6 +28,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--config", type=Path, help="YAML configuration (default: built-in)")
     p.add_argument("--json", action="store_true", help="one JSON object per file, one per line")
     p.add_argument("--overlay", type=Path, metavar="DIR", help="write overlay pictures here")
+    p.add_argument(
+        "--montage", type=Path, metavar="PNG", help="also write all overlays as one picture"
+    )
     p.set_defaults(func=run)
 
 
@@ -57,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
         if not path.is_file():
             raise CliError(f"{path}: no such file")
     planner = Planner(cfg)
+    tiles: list[tuple[str, np.ndarray]] = []
     for path in args.files:
         depth = read_depth_png(path)
         try:
@@ -77,7 +81,28 @@ def run(args: argparse.Namespace) -> int:
                 f"{path}: {d}  linear {cmd.linear_m_s:.3f} m/s  angular "
                 f"{cmd.angular_rad_s:+.3f} rad/s  [{cmd.source.value}: {cmd.reason}]"
             )
-        if args.overlay is not None:
+        if args.overlay is not None or args.montage is not None:
             image = draw_overlay(depth, cmd, cfg.camera.max_depth_mm)
-            write_rgb(args.overlay / f"{path.stem}.png", image)
+            if args.overlay is not None:
+                write_rgb(args.overlay / f"{path.stem}.png", image)
+            tiles.append((path.stem, image))
+    if args.montage is not None:
+        write_rgb(args.montage, montage(tiles))
     return 0
+
+
+def montage(tiles: list[tuple[str, np.ndarray]], columns: int = 4, width: int = 320) -> np.ndarray:
+    """The overlays in a grid of ``columns``, each scaled to ``width`` and captioned."""
+    scaled = []
+    for name, image in tiles:
+        h = round(image.shape[0] * width / image.shape[1])
+        tile = cv2.resize(image, (width, h), interpolation=cv2.INTER_AREA)
+        cv2.putText(tile, name[:40], (4, h - 24), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
+        scaled.append(tile)
+    height = max(t.shape[0] for t in scaled)
+    rows = -(-len(scaled) // columns)
+    grid = np.zeros((rows * height, min(columns, len(scaled)) * width, 3), np.uint8)
+    for i, tile in enumerate(scaled):
+        r, c = divmod(i, columns)
+        grid[r * height : r * height + tile.shape[0], c * width : (c + 1) * width] = tile
+    return grid

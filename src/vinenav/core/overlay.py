@@ -91,6 +91,7 @@ def write_rgb(path: str | Path, image: np.ndarray) -> Path:
     """Write an RGB image (PNG/JPEG by extension); the parent folder is created."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), np.ascontiguousarray(image[:, :, ::-1])):
+    params = [cv2.IMWRITE_JPEG_QUALITY, 80] if path.suffix.lower() in (".jpg", ".jpeg") else []
+    if not cv2.imwrite(str(path), np.ascontiguousarray(image[:, :, ::-1]), params):
         raise OSError(f"{path}: could not write the image")
     return path

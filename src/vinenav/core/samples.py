@@ -1,0 +1,63 @@
+"""A fixed set of synthetic row frames on disk: ``python -m vinenav.core.samples OUT_DIR``.
+
+Writes ``NAME_depth.png`` (16-bit, mm) and ``NAME_rgb.png`` for the cases the detector must
+handle, so that ``vinenav window OUT_DIR/*_depth.png --overlay DIR`` shows them without a
+script (the README's detector pictures are made this way).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import cv2
+
+from vinenav.core.overlay import write_rgb
+from vinenav.core.settings import Intrinsics, VinenavConfig
+from vinenav.core.synthetic import RowScene, render
+
+_BASE = RowScene(noise_k=0.01, invalid_fraction=0.02)
+
+#: name -> scene; names sort in the order the pictures are meant to be read.
+SAMPLES: dict[str, RowScene] = {
+    "a_centred": _BASE,
+    "b_offset_yawed": _BASE.with_(lateral_offset_m=0.3, yaw_deg=15.0),
+    "c_sky_far_offset": _BASE.with_(sky="far", lateral_offset_m=0.35),
+    "d_canopy_gap": _BASE.with_(sky="far", hole_boxes=((1, 0.8, 2.5, 0.0, 2.0),)),
+    "e_row_end_60m": _BASE.with_(row_end_m=60.0, beyond="far", yaw_deg=-8.0),
+    "f_holes_noise": _BASE.with_(holes=8, noise_k=0.02, invalid_fraction=0.05),
+    "g_washout": _BASE.with_(washout=0.8),
+    "h_obstacle": _BASE.with_(obstacle_m=(0.1, 0.7, 0.4, 1.0)),
+}
+
+
+def write_samples(out_dir: str | Path, intr: Intrinsics | None = None, seed: int = 0) -> list[Path]:
+    """Write every sample; returns the depth PNG paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    intr = VinenavConfig().camera.depth if intr is None else intr
+    paths = []
+    for i, (name, scene) in enumerate(SAMPLES.items()):
+        depth, rgb = render(scene, intr, seed + i)
+        path = out / f"{name}_depth.png"
+        if not cv2.imwrite(str(path), depth):
+            raise OSError(f"{path}: could not write the image")
+        write_rgb(out / f"{name}_rgb.png", rgb)
+        paths.append(path)
+    return paths
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m vinenav.core.samples", description=__doc__)
+    parser.add_argument("out_dir", type=Path, help="folder for the PNGs (e.g. runs/samples)")
+    parser.add_argument("--seed", type=int, default=0, help="noise seed")
+    args = parser.parse_args(argv)
+    for path in write_samples(args.out_dir, seed=args.seed):
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
