@@ -126,8 +126,11 @@ def bench_cnn(
     input_size: tuple[int, int] = (224, 224),
     prune_ratio: float = 0.3,
     progress: bool = True,
+    quick: bool = False,
 ) -> dict[str, Any]:
     """The "cnn" section: per-frame latency of every variant, one thread, batch 1."""
+    if quick:
+        repeats = min(repeats, 10)
     import torch
     from tqdm import tqdm
 
@@ -298,9 +301,14 @@ def runtime_memory(model: str | Path, frames: int = 200) -> dict[str, Any]:
 
 
 def bench_pipeline(
-    repeats: int = 500, memory_frames: int = 200, model: str | Path | None = None
+    repeats: int = 500,
+    memory_frames: int = 200,
+    model: str | Path | None = None,
+    quick: bool = False,
 ) -> dict[str, Any]:
     """The "pipeline" section: planner worst case with an INT8 model, and runtime memory."""
+    if quick:
+        repeats, memory_frames = min(repeats, 50), min(memory_frames, 20)
     from vinenav.classifier.runtime import OnnxClassifier
     from vinenav.core.planner import Planner
     from vinenav.core.settings import VinenavConfig
