@@ -146,7 +146,7 @@ def test_a_simulator_sequence_steers_back_toward_the_row(tmp_path: Path) -> None
     from vinenav.sim.config import SimConfig
     from vinenav.sim.env import VineyardEnv
 
-    env = VineyardEnv(SimConfig(image_scale=0.1, start_offset_m=0.0))
+    env = VineyardEnv(SimConfig(image_scale=0.25, start_offset_m=0.0))
     obs, info = env.reset(seed=3, options={"pose": (2.0, 0.0, math.radians(12.0))})
     recorded = []
     from vinenav.core.types import Command, Source

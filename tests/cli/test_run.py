@@ -103,3 +103,37 @@ def test_the_simulator_in_closed_loop(tmp_path: Path, capsys: pytest.CaptureFixt
     assert "3 frames" in capsys.readouterr().err
     assert main([*args, "--model", "none", "--vineyard", "no_such_type"]) == 1
     assert "sim.vineyard: 'no_such_type' is not one of" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("name", "family"), [("rec.bag", "ros1"), ("rec.mcap", "mcap"), ("rec", "sqlite3")]
+)
+def test_record_writes_the_frames_as_a_bag(tmp_path: Path, name: str, family: str) -> None:
+    from vinenav.io.bags import BagFrames, bag_family
+
+    src = tmp_path / "src.bag"
+    frames = [(1.0 + i, corridor(24 + 8 * i), RGB) for i in range(3)]
+    write_frames_bag(src, BagFamily.ROS1, frames)
+    out = tmp_path / name
+    csv = tmp_path / "c.csv"
+    assert (
+        main(
+            [
+                "run",
+                "--source",
+                "bag",
+                str(src),
+                "--record",
+                str(out),
+                "--csv",
+                str(csv),
+                "--model",
+                "none",
+            ]
+        )
+        == 0
+    )
+    assert str(bag_family(out)) == family
+    got = list(BagFrames(out))
+    assert [f.stamp_s for f in got] == [1.0, 2.0, 3.0]
+    assert all(np.array_equal(f.depth, d) for f, (_, d, _) in zip(got, frames, strict=True))

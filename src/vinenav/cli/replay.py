@@ -10,11 +10,15 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
 from vinenav.core.types import Command
 from vinenav.io.sources import Frame
+
+if TYPE_CHECKING:
+    from vinenav.core.planner import Planner
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -50,7 +54,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.set_defaults(func=run)
 
 
-def make_planner(config_path: Path | None, model: str | None) -> object:
+def make_planner(config_path: Path | None, model: str | None) -> Planner:
     """The configured planner with its classifier (``model`` overrides ``planner.model``)."""
     from vinenav.core.planner import Planner
     from vinenav.core.settings import load_config
@@ -101,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
             bar.update()
 
         try:
-            stats = drive(frames, planner, on_command)  # type: ignore[arg-type]
+            stats = drive(frames, planner, on_command)
         except BagError as exc:
             raise CliError(str(exc)) from exc
         finally:

@@ -13,6 +13,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from vinenav.core.types import Command
+from vinenav.io.sources import Frame
+
 SOURCES = ("realsense", "bag", "sim")
 
 
@@ -48,6 +51,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "--image-scale", type=float, default=None, help="sim: render at this fraction of 640x480"
     )
     p.add_argument("--seed", type=int, default=0, help="sim: episode seed")
+    p.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        help="also record the frames as a bag (.bag: ROS 1, .mcap: mcap, else rosbag2 sqlite3)",
+    )
     p.set_defaults(func=run)
 
 
@@ -112,12 +121,25 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--frames {args.frames} must be positive")
     source = open_source(args)
     planner = make_planner(args.config, args.model)
+    recorder = None
+    if args.record is not None:
+        from vinenav.io.bags import FrameRecorder, family_for_output
+
+        recorder = FrameRecorder(args.record, family_for_output(args.record))
     log = CommandLog(args.csv if args.csv is not None else sys.stdout)
+
+    def on_command(frame: Frame, cmd: Command) -> None:
+        log.write(frame.stamp_s, cmd)
+        if recorder is not None and frame.ok:
+            recorder.write(frame.stamp_s, frame.depth, frame.rgb)  # type: ignore[arg-type]
+
     try:
-        stats = drive(source, planner, lambda f, c: log.write(f.stamp_s, c), max_frames=args.frames)  # type: ignore[arg-type]
+        stats = drive(source, planner, on_command, max_frames=args.frames)
     finally:
         log.close()
         source.close()
+        if recorder is not None:
+            recorder.close()
     outcome = getattr(source, "outcome", "")
     print(
         f"{stats.frames} frames, {stats.stops} stops"

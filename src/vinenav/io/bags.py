@@ -444,29 +444,75 @@ def compressed_message(
     )
 
 
+DEPTH_TOPIC = "/camera/camera/aligned_depth_to_color/image_raw"
+COLOR_TOPIC = "/camera/camera/color/image_raw"
+
+
+def family_for_output(path: str | Path, fmt: str | None = None) -> BagFamily:
+    """The family to record in: ``fmt`` if given, else ``.bag`` -> ROS 1, ``.mcap`` -> mcap,
+    anything else a rosbag2 sqlite3 directory."""
+    if fmt is not None:
+        try:
+            return BagFamily(fmt)
+        except ValueError:
+            known = ", ".join(f.value for f in BagFamily)
+            raise BagError(f"bag format {fmt!r} is not one of {known}") from None
+    suffix = Path(path).suffix.lower()
+    return {".bag": BagFamily.ROS1, ".mcap": BagFamily.MCAP}.get(suffix, BagFamily.SQLITE3)
+
+
+class FrameRecorder:
+    """Records RGB-D frames as a bag as they come (a camera driver under ``ros2 bag record``)."""
+
+    def __init__(
+        self,
+        path: str | Path,
+        family: BagFamily,
+        depth_topic: str = DEPTH_TOPIC,
+        color_topic: str = COLOR_TOPIC,
+        color_encoding: str = "rgb8",
+        compressed: bool = False,
+    ) -> None:
+        if color_encoding not in ("rgb8", "bgr8"):
+            raise ValueError(f"color_encoding {color_encoding!r} is not rgb8 or bgr8")
+        self.family = family
+        self.topics = (depth_topic, color_topic)
+        self.color_encoding, self.compressed = color_encoding, compressed
+        self._w = _Writer(Path(path), family)
+        self._w.__enter__()
+        self.frames = 0
+
+    def write(self, stamp: float, depth: np.ndarray, rgb: np.ndarray) -> None:
+        w, family, n = self._w, self.family, self.frames
+        if self.compressed:
+            dmsg = compressed_message(w.ts, family, depth, True, stamp, n)
+            cmsg = compressed_message(w.ts, family, rgb, False, stamp, n)
+        else:
+            dmsg = image_message(w.ts, family, depth, "16UC1", stamp, seq=n)
+            color = rgb if self.color_encoding == "rgb8" else rgb[:, :, ::-1]
+            cmsg = image_message(w.ts, family, color, self.color_encoding, stamp, seq=n)
+        w.write(self.topics[0], dmsg, stamp)
+        w.write(self.topics[1], cmsg, stamp)
+        self.frames += 1
+
+    def close(self) -> None:
+        self._w.__exit__(None, None, None)
+
+
 def write_frames_bag(
     path: str | Path,
     family: BagFamily,
     frames: Iterable[tuple[float, np.ndarray, np.ndarray]],
-    depth_topic: str = "/camera/camera/aligned_depth_to_color/image_raw",
-    color_topic: str = "/camera/camera/color/image_raw",
+    depth_topic: str = DEPTH_TOPIC,
+    color_topic: str = COLOR_TOPIC,
     color_encoding: str = "rgb8",
     compressed: bool = False,
 ) -> int:
-    """Record ``(stamp_s, depth_mm, rgb)`` frames as a bag, like a camera driver would."""
-    if color_encoding not in ("rgb8", "bgr8"):
-        raise ValueError(f"color_encoding {color_encoding!r} is not rgb8 or bgr8")
-    n = 0
-    with _Writer(Path(path), family) as w:
+    """Record ``(stamp_s, depth_mm, rgb)`` frames as a bag; returns the frame count."""
+    rec = FrameRecorder(path, family, depth_topic, color_topic, color_encoding, compressed)
+    try:
         for stamp, depth, rgb in frames:
-            if compressed:
-                dmsg = compressed_message(w.ts, family, depth, True, stamp, n)
-                cmsg = compressed_message(w.ts, family, rgb, False, stamp, n)
-            else:
-                dmsg = image_message(w.ts, family, depth, "16UC1", stamp, seq=n)
-                color = rgb if color_encoding == "rgb8" else rgb[:, :, ::-1]
-                cmsg = image_message(w.ts, family, color, color_encoding, stamp, seq=n)
-            w.write(depth_topic, dmsg, stamp)
-            w.write(color_topic, cmsg, stamp)
-            n += 1
-    return n
+            rec.write(stamp, depth, rgb)
+    finally:
+        rec.close()
+    return rec.frames
