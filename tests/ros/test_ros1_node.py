@@ -361,3 +361,20 @@ def test_missing_model_twist_debug_image_and_shutdown(master: str, tmp_path: Pat
     finally:
         stop(proc)
         driver.close()
+
+
+def test_bench_writes_its_json(ros_home: str, tmp_path: Path) -> None:
+    out = tmp_path / "bench.json"
+    cmd = [sys.executable, "-m", "vinenav.ros.bench", "--middleware", "ros1", "--frames", "12"]
+    subprocess.run(
+        [*cmd, "--size", "160x120", "--out", str(out)], check=True, capture_output=True, timeout=120
+    )
+    result = json.loads(out.read_text())
+    assert (result["middleware"], result["frames_sent"], result["commands_received"]) == (
+        "ros1",
+        12,
+        12,
+    )
+    assert result["sources"]["depth"] >= 1  # the lane frames drive on the depth layer
+    assert sum(result["sources"].values()) == result["commands_received"]
+    assert 0 < result["latency_ms"]["median"] <= result["latency_ms"]["p95"]

@@ -13,6 +13,7 @@ import os
 import re
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -372,3 +373,20 @@ def test_missing_model_twist_debug_image_and_shutdown(ros_context: None, tmp_pat
     finally:
         stop(proc)
         driver.node.destroy_node()
+
+
+def test_bench_writes_its_json(ros_home: str, tmp_path: Path) -> None:
+    out = tmp_path / "bench.json"
+    cmd = [sys.executable, "-m", "vinenav.ros.bench", "--frames", "12", "--size", "160x120"]
+    # Another domain, so the module's node does not answer the bench's frames too.
+    env = {
+        **os.environ,
+        "ROS_DOMAIN_ID": str((int(os.environ.get("ROS_DOMAIN_ID", "0")) + 50) % 100),
+    }
+    subprocess.run([*cmd, "--out", str(out)], check=True, capture_output=True, timeout=120, env=env)
+    result = json.loads(out.read_text())
+    assert (result["middleware"], result["size"], result["frames_sent"]) == ("ros2", [160, 120], 12)
+    assert result["commands_received"] >= 10  # best effort: a frame may be lost, not most
+    assert result["sources"]["depth"] >= 1  # the lane frames drive on the depth layer
+    assert sum(result["sources"].values()) == result["commands_received"]
+    assert 0 < result["latency_ms"]["median"] <= result["latency_ms"]["p95"]

@@ -20,6 +20,7 @@ STARTUP_ONLY: frozenset[str] = frozenset(
         "state_topic",
         "debug_image_topic",
         "queue_size",
+        "image_reliability",
         "watchdog_period_s",
         "diagnostics_period_s",
         "param_poll_s",
@@ -49,6 +50,12 @@ class RosConfig:
     debug_image_topic: str = spec("/vinenav/debug_image", "rgb8 image with the window drawn")
     publish_debug_image: bool = spec(False, "publish the debug image (costs a copy per frame)")
     queue_size: int = spec(5, "subscription queue depth (sensor-data QoS keeps the last N)", ge=1)
+    image_reliability: str = spec(
+        "best_effort",
+        "ROS 2 only: image subscriptions' reliability (sensor-data QoS is best_effort; see "
+        "fastdds_large_images.xml for full-size frames)",
+        choices=("best_effort", "reliable"),
+    )
     pair_slop_s: float = spec(
         0.02,
         "depth and colour frames pair when their stamps differ by at most this",

@@ -23,7 +23,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
@@ -78,10 +78,15 @@ class VinenavNode(Node):
         self._state_pub = self.create_publisher(String, ros.state_topic, 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._debug_pub = self.create_publisher(Image, ros.debug_image_topic, 2)
+        reliability = (
+            ReliabilityPolicy.RELIABLE
+            if ros.image_reliability == "reliable"
+            else qos_profile_sensor_data.reliability
+        )
         qos = QoSProfile(
             history=qos_profile_sensor_data.history,
             depth=ros.queue_size,
-            reliability=qos_profile_sensor_data.reliability,
+            reliability=reliability,
             durability=qos_profile_sensor_data.durability,
         )
         self.create_subscription(Image, ros.depth_topic, self._on_depth, qos)

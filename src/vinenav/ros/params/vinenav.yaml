@@ -58,6 +58,7 @@ vinenav:
       debug_image_topic: /vinenav/debug_image  # rgb8 image with the window drawn [start-up only]
       publish_debug_image: false  # publish the debug image (costs a copy per frame)
       queue_size: 5  # subscription queue depth (sensor-data QoS keeps the last N) (>= 1) [start-up only]
+      image_reliability: best_effort  # ROS 2 only: image subscriptions' reliability (sensor-data QoS is best_effort; see fastdds_large_images.xml for full-size frames) (one of best_effort, reliable) [start-up only]
       pair_slop_s: 0.02  # depth and colour frames pair when their stamps differ by at most this (> 0.0; <= 1.0)
       watchdog_timeout_s: 0.5  # zero velocity when the newest frames are older than this (> 0.0; <= 10.0)
       watchdog_period_s: 0.1  # how often the watchdog checks (> 0.0; <= 1.0) [start-up only]
