@@ -152,6 +152,24 @@ def test_undecodable_and_mismatched_messages_become_frames_with_reasons(
     )
 
 
+def test_a_frame_out_of_order_is_a_stop_reason(tmp_path: Path, make_frames: Frames) -> None:
+    path = tmp_path / "jumbled.bag"
+    (t0, d, c), (t1, _, _) = make_frames(2)
+    with _Writer(path, BagFamily.ROS1) as w:
+        # Recorded (bag time 1..4) in the order t1, t0: the header stamps go backwards.
+        for i, t in enumerate((t1, t0)):
+            w.write("/d", image_message(w.ts, BagFamily.ROS1, d, "16UC1", t), 1.0 + 2 * i)
+            w.write("/c", image_message(w.ts, BagFamily.ROS1, c, "rgb8", t), 2.0 + 2 * i)
+    bag = BagFrames(path)
+    got = list(bag)
+    assert got[0].ok and got[0].stamp_s == t1
+    assert [f.error for f in got[1:]] == [
+        "depth frame out of order (100.000 s < 100.033 s)",
+        "color frame out of order (100.000 s < 100.033 s)",
+    ]
+    assert bag.pairer.stats.out_of_order == 2
+
+
 def test_realsense_style_ros1_bag_uses_metadata_stamps_and_depth_units(
     tmp_path: Path, make_frames: Frames
 ) -> None:

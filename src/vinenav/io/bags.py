@@ -281,6 +281,13 @@ class BagFrames:
         if not np.isfinite(stamp):
             yield Frame(0.0, None, None, error=f"{kind} frame without a timestamp")
             return
+        last = self.pairer.last_stamp(kind)
+        if stamp < last:  # the node would stop on it too: say so instead of skipping silently
+            self.pairer.stats.out_of_order += 1
+            yield Frame(
+                stamp, None, None, error=f"{kind} frame out of order ({stamp:.3f} s < {last:.3f} s)"
+            )
+            return
         for t, depth, rgb in self.pairer.push(kind, stamp, arr):
             yield Frame(t, depth, rgb)  # type: ignore[arg-type]
 

@@ -79,6 +79,10 @@ class TimestampPairer:
         (self._depth if kind == "depth" else self._color).append((stamp_s, item))
         return self._match()
 
+    def last_stamp(self, kind: str) -> float:
+        """The newest stamp accepted on a stream (-inf before the first)."""
+        return float(self._last[kind])
+
     def _match(self) -> list[tuple[float, object, object]]:
         out: list[tuple[float, object, object]] = []
         while self._depth and self._color:
