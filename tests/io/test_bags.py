@@ -162,7 +162,7 @@ def test_a_frame_out_of_order_is_a_stop_reason(tmp_path: Path, make_frames: Fram
             w.write("/c", image_message(w.ts, BagFamily.ROS1, c, "rgb8", t), 2.0 + 2 * i)
     bag = BagFrames(path)
     got = list(bag)
-    assert got[0].ok and got[0].stamp_s == t1
+    assert got[0].ok and got[0].stamp_s == pytest.approx(t1)  # ns resolution in the bag
     assert [f.error for f in got[1:]] == [
         "depth frame out of order (100.000 s < 100.033 s)",
         "color frame out of order (100.000 s < 100.033 s)",
