@@ -51,9 +51,10 @@ def test_offset_and_yawed_camera(offset: float, yaw: float, sky: str) -> None:
     scene = NOISY.with_(lateral_offset_m=offset, yaw_deg=yaw, sky=sky, holes=3)
     col = assert_in_lane(scene, seed=int(100 + 10 * offset + yaw))
     if yaw != 0:
-        # Camera turned right (yaw > 0): the row end is left of centre, the robot turns left.
+        # Camera turned left (yaw > 0, REP 103): the row end is right of centre, d > 0, and the
+        # robot turns right (angular < 0), back towards the row's direction.
         _, angular = control_law(col - INTR.width / 2, INTR.width, CONFIG.control)
-        assert math.copysign(1, angular) == math.copysign(1, yaw)
+        assert math.copysign(1, angular) == -math.copysign(1, yaw)
 
 
 def test_straight_and_centred_is_straight_ahead() -> None:

@@ -46,8 +46,9 @@ def test_sky_and_beyond_range() -> None:
 
 
 def test_vanishing_point_and_lane_centre() -> None:
-    # Turned right by 10 deg: the row's direction appears left, at cx - f tan(10 deg).
-    scene = RowScene(yaw_deg=10.0)
+    # Turned right by 10 deg (yaw -10, REP 103): the row's direction appears left of centre,
+    # at cx - f tan(10 deg).
+    scene = RowScene(yaw_deg=-10.0)
     assert vanishing_column(scene, CAM) == pytest.approx(100.5 - 100 * math.tan(math.radians(10)))
     # 0.2 m right of the centre line: the lane centre 4 m ahead is 0.2 m to the left.
     off = RowScene(lateral_offset_m=0.2)

@@ -62,9 +62,10 @@ def robust_max(values: np.ndarray, percentile: float) -> int:
 def far_threshold(sub: np.ndarray, valid: np.ndarray, cfg: DetectorConfig) -> int:
     """Depth (mm) above which a valid pixel is far field.
 
-    The percentile comes from every other sample of the mask grid: thousands of pixels are
-    plenty for a percentile and it halves the cost."""
-    values = sub[::2, ::2][valid[::2, ::2]]
+    The percentile comes from every other row of the mask grid: thousands of pixels are
+    plenty for a percentile, it halves the cost, and (whole rows) it keeps the detector exactly
+    mirror-symmetric."""
+    values = sub[::2][valid[::2]]
     if values.size == 0:
         values = sub[valid]
     return int(cfg.far_ratio * robust_max(values, cfg.max_percentile))

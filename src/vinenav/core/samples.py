@@ -23,10 +23,10 @@ _BASE = RowScene(noise_k=0.01, invalid_fraction=0.02)
 #: name -> scene; names sort in the order the pictures are meant to be read.
 SAMPLES: dict[str, RowScene] = {
     "a_centred": _BASE,
-    "b_offset_yawed": _BASE.with_(lateral_offset_m=0.3, yaw_deg=15.0),
+    "b_offset_yawed": _BASE.with_(lateral_offset_m=0.3, yaw_deg=-15.0),
     "c_sky_far_offset": _BASE.with_(sky="far", lateral_offset_m=0.35),
     "d_canopy_gap": _BASE.with_(sky="far", hole_boxes=((1, 0.8, 2.5, 0.0, 2.0),)),
-    "e_row_end_60m": _BASE.with_(row_end_m=60.0, beyond="far", yaw_deg=-8.0),
+    "e_row_end_60m": _BASE.with_(row_end_m=60.0, beyond="far", yaw_deg=8.0),
     "f_holes_noise": _BASE.with_(holes=8, noise_k=0.02, invalid_fraction=0.05),
     "g_washout": _BASE.with_(washout=0.8),
     "h_obstacle": _BASE.with_(obstacle_m=(0.1, 0.7, 0.4, 1.0)),

@@ -5,9 +5,10 @@ cast against flat geometry, so every expected value comes from geometry, not fro
 under test.
 
 World frame (the row's): X to the right of the lane centre, Y up from the ground, Z forward
-along the row. The camera sits at (``lateral_offset_m``, ``camera_height_m``, 0). Its yaw is
-positive when it is turned to the right (clockwise seen from above; the data-set convention
-where "left" images are taken at about -45 deg), its pitch positive when tilted down.
+along the row. The camera sits at (``lateral_offset_m``, ``camera_height_m``, 0). Its yaw follows
+ROS REP 103: positive when it is turned to the left (counter-clockwise seen from above, as the
+data sets' "left" images at about +45 deg), so the row's vanishing point lies at column
+cx + fx * tan(yaw). Its pitch is positive when tilted down.
 
 Canopy rows are slabs centred at X = +-(k + 1/2) * ``row_spacing_m`` (k = 0, 1), from the
 ground to ``canopy_height_m``, from behind the camera to ``row_end_m``; beyond the row end
@@ -84,7 +85,8 @@ class RowScene:
 
 def _axes(scene: RowScene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The camera's right, down and forward unit vectors in the world frame."""
-    psi, theta = math.radians(scene.yaw_deg), math.radians(scene.pitch_deg)
+    # psi is the clockwise turn (to the right); yaw_deg follows REP 103 (counter-clockwise).
+    psi, theta = -math.radians(scene.yaw_deg), math.radians(scene.pitch_deg)
     forward = np.array(
         [math.sin(psi) * math.cos(theta), -math.sin(theta), math.cos(psi) * math.cos(theta)]
     )
@@ -108,7 +110,7 @@ def project_column(scene: RowScene, intr: Intrinsics, x_m: float, z_m: float) ->
 
 
 def vanishing_column(scene: RowScene, intr: Intrinsics) -> float:
-    """Column of the lane's vanishing point: cx - fx * tan(yaw) / cos(pitch) (+0.5)."""
+    """Column of the lane's vanishing point: cx + fx * tan(yaw) / cos(pitch) (+0.5)."""
     return project_column(scene, intr, 0.0, math.inf)
 
 
