@@ -73,27 +73,36 @@ def accuracy(
     seed: int = 0,
     progress: bool = False,
 ) -> dict[str, Any]:
-    """Share of ``scenes`` whose window centre lies in the lane interval."""
+    """Share of ``scenes`` whose window centre lies in the lane interval (overall and by sky),
+    and how far outside it the others fell (px beyond the margin)."""
     margin = 8.0  # px: a 4x coarser mask and sensor noise move a region edge by a few pixels
     near_m = 0.8 * _near_edge_m(cfg, max_depth_mm)  # noise lets a little nearer depth in
-    hits, found, errors = 0, 0, []
+    found, misses = 0, []
+    hits_by_sky: dict[str, list[bool]] = {"far": [], "invalid": []}
     for i, scene in enumerate(tqdm(scenes, desc="accuracy", disable=not progress, leave=False)):
         depth, _ = render(scene, intr, seed + i)
         det = detect_window(depth, cfg, max_depth_mm)
-        if det.window is None:
-            continue
-        found += 1
-        lo, hi = lane_interval(scene, intr, near_m, margin)
-        col = det.window.center_x
-        hits += lo <= col <= hi
-        errors.append(max(lo - col, col - hi, 0.0))
+        hit = False
+        if det.window is not None:
+            found += 1
+            lo, hi = lane_interval(scene, intr, near_m, margin)
+            col = det.window.center_x
+            hit = lo <= col <= hi
+            if not hit:
+                misses.append(max(lo - col, col - hi))
+        hits_by_sky[scene.sky].append(hit)
+    hits = sum(sum(v) for v in hits_by_sky.values())
     return {
         "frames": len(scenes),
         "found": found,
         "in_lane": hits,
         "in_lane_fraction": hits / len(scenes) if scenes else math.nan,
-        "median_miss_px": float(np.median(errors)) if errors else math.nan,
-        "max_miss_px": float(np.max(errors)) if errors else math.nan,
+        **{
+            f"in_lane_fraction_sky_{sky}": sum(v) / len(v) if v else math.nan
+            for sky, v in hits_by_sky.items()
+        },
+        "outside_median_px": float(np.median(misses)) if misses else 0.0,
+        "outside_max_px": float(np.max(misses)) if misses else 0.0,
     }
 
 
