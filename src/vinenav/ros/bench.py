@@ -240,7 +240,13 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         mw.close()
         log.close()
     latencies = [got[ms] - t for ms, t in sent.items() if ms in got]
+    title = (
+        f"{args.middleware} node, {w}x{h} at {args.rate:g} Hz: {len(latencies)}/{len(sent)} "
+        "commands"
+    )
+    png = plot_latency([x * 1000 for x in latencies], args.out.with_suffix(".png"), title)
     return {
+        "plot": str(png) if png else None,
         "middleware": args.middleware,
         "size": [w, h],
         "rate_hz_requested": args.rate,
@@ -264,6 +270,31 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}",
     }
+
+
+def plot_latency(latencies_ms: list[float], path: Path, title: str) -> Path | None:
+    """A histogram of the latencies next to the JSON; None where matplotlib is missing
+    (.venv-ros1 has no matplotlib)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    ax.hist(latencies_ms, bins=40, color="#3a7", edgecolor="black", linewidth=0.3)
+    if latencies_ms:
+        med = float(np.median(latencies_ms))
+        ax.axvline(med, color="black", linestyle="--", label=f"median {med:.1f} ms")
+        ax.legend()
+    ax.set_xlabel("frame published -> state received (ms)")
+    ax.set_ylabel("frame pairs")
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def main(argv: Sequence[str] | None = None) -> int:
