@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -104,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
                 video.add(frame.rgb, frame.depth, cmd)
             bar.update()
 
+        start = time.perf_counter()
         try:
             stats = drive(frames, planner, on_command)
         except BagError as exc:
@@ -112,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
             if video is not None:
                 video.close()
+    wall = time.perf_counter() - start
     bag_out = commands_bag_path(out, info.family)
     write_commands_bag(bag_out, info.family, records)
     summary = {
@@ -122,6 +125,8 @@ def run(args: argparse.Namespace) -> int:
         "color_topic": info.color_topic,
         "pairing": vars(frames.pairer.stats),
         **stats.as_dict(),
+        "wall_s": wall,
+        "frames_per_s": stats.frames / wall if wall > 0 else None,
         "outputs": {
             "bag": str(bag_out),
             "csv": str(out / "commands.csv"),
