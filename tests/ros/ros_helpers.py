@@ -1,9 +1,9 @@
 """Frames and message bytes for the ROS tests, built without the code under test.
 
 Frames come from vinenav.core.synthetic's ray-cast vineyard lane at 160 x 120 so every
-test stays fast. Geometry gives the expected sign: a camera yawed to the right
-(yaw > 0) sees the row end left of the image centre (d < 0), so the robot must turn
-left (angular.z > 0, REP 103); yawed to the left, the opposite.
+test stays fast. Geometry gives the expected sign: :func:`row_end_side` projects the row's
+vanishing point; where it lies right of the image centre (d > 0) the robot must turn right
+(angular.z < 0, REP 103), and left where it lies left.
 
 Nothing here imports ROS: the same file serves the ROS 2 (.venv) and ROS 1 (.venv-ros1)
 suites.
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vinenav.core.settings import Intrinsics
-from vinenav.core.synthetic import RowScene, render
+from vinenav.core.synthetic import RowScene, render, vanishing_column
 
 W, H = 160, 120
 INTR = Intrinsics(width=W, height=H, fx=96.8, fy=96.8, cx=80.0, cy=60.0)
@@ -38,6 +38,13 @@ class Raw:
 def lane(yaw_deg: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """(depth uint16 mm, rgb uint8) looking down a synthetic lane."""
     return render(RowScene(yaw_deg=yaw_deg), INTR, seed=0)
+
+
+def row_end_side(yaw_deg: float) -> float:
+    """+1 if the row end of :func:`lane` lies right of the image centre, -1 if left."""
+    side = float(np.sign(vanishing_column(RowScene(yaw_deg=yaw_deg), INTR) - W / 2))
+    assert side != 0, "pick a yaw that puts the row end off the centre"
+    return side
 
 
 def wall(mm: int = 500) -> tuple[np.ndarray, np.ndarray]:

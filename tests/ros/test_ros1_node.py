@@ -18,7 +18,18 @@ from typing import Any
 
 import numpy as np
 import pytest
-from ros_helpers import FAULTS, H, Raw, W, depth_raw, free_port, lane_pair, rgb_raw, wall
+from ros_helpers import (
+    FAULTS,
+    H,
+    Raw,
+    W,
+    depth_raw,
+    free_port,
+    lane_pair,
+    rgb_raw,
+    row_end_side,
+    wall,
+)
 
 pytestmark = pytest.mark.ros1
 rospy = pytest.importorskip("rospy")
@@ -207,22 +218,24 @@ def node(master: str, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Driv
         driver.close()
 
 
-@pytest.mark.parametrize(("yaw", "turn"), [(15.0, 1.0), (-15.0, -1.0)])
-def test_turns_towards_the_row_end(node: Driver, yaw: float, turn: float) -> None:
+@pytest.mark.parametrize("yaw", [15.0, -15.0])
+def test_turns_towards_the_row_end(node: Driver, yaw: float) -> None:
     ms = node.send_pair(*lane_pair(yaw))
     state = node.state_for(ms)
     assert state["source"] == "depth"
-    # yawed right -> row end left of centre (d < 0) -> turn left (angular.z > 0, REP 103)
-    assert np.sign(state["d_px"]) == -turn
+    # row end right of the centre (d > 0) -> turn right (angular.z < 0, REP 103)
+    side = row_end_side(yaw)
+    assert np.sign(state["d_px"]) == side
     cmd = node.cmd_for(ms)
-    assert np.sign(cmd.twist.angular.z) == turn
+    assert np.sign(cmd.twist.angular.z) == -side
     assert 0.0 < cmd.twist.linear.x < 1.0
     assert cmd.header.frame_id == "base_link"
 
 
 def test_bgr8_colour_is_accepted(node: Driver) -> None:
     state = node.state_for(node.send_pair(*lane_pair(-15.0, "bgr8")))
-    assert state["source"] == "depth" and state["angular"] < 0
+    assert state["source"] == "depth"
+    assert np.sign(state["angular"]) == -row_end_side(-15.0)
 
 
 def test_obstacle_stops(node: Driver) -> None:

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from ros_helpers import FAULTS, H, Raw, W, depth_raw, lane_pair, rgb_raw, wall
+from ros_helpers import FAULTS, H, Raw, W, depth_raw, lane_pair, rgb_raw, row_end_side, wall
 
 pytestmark = pytest.mark.ros2
 rclpy = pytest.importorskip("rclpy")
@@ -192,15 +192,16 @@ def node(ros_context: None, tmp_path_factory: pytest.TempPathFactory) -> Iterato
         driver.node.destroy_node()
 
 
-@pytest.mark.parametrize(("yaw", "turn"), [(15.0, 1.0), (-15.0, -1.0)])
-def test_turns_towards_the_row_end(node: Driver, yaw: float, turn: float) -> None:
+@pytest.mark.parametrize("yaw", [15.0, -15.0])
+def test_turns_towards_the_row_end(node: Driver, yaw: float) -> None:
     ms = node.send_pair(*lane_pair(yaw))
     state = node.state_for(ms)
     assert state["source"] == "depth"
-    # yawed right -> row end left of centre (d < 0) -> turn left (angular.z > 0, REP 103)
-    assert np.sign(state["d_px"]) == -turn
+    # row end right of the centre (d > 0) -> turn right (angular.z < 0, REP 103)
+    side = row_end_side(yaw)
+    assert np.sign(state["d_px"]) == side
     cmd = node.cmd_for(ms)
-    assert np.sign(cmd.twist.angular.z) == turn
+    assert np.sign(cmd.twist.angular.z) == -side
     assert 0.0 < cmd.twist.linear.x < 1.0
     assert cmd.header.frame_id == "base_link"
     assert (cmd.twist.linear.x, cmd.twist.angular.z) == (state["linear"], state["angular"])
@@ -209,7 +210,8 @@ def test_turns_towards_the_row_end(node: Driver, yaw: float, turn: float) -> Non
 def test_bgr8_colour_is_accepted(node: Driver) -> None:
     ms = node.send_pair(*lane_pair(-15.0, "bgr8"))
     state = node.state_for(ms)
-    assert state["source"] == "depth" and state["angular"] < 0
+    assert state["source"] == "depth"
+    assert np.sign(state["angular"]) == -row_end_side(-15.0)
 
 
 def test_obstacle_stops(node: Driver) -> None:

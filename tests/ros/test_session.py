@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_helpers import H, Raw, W, depth_raw, lane, rgb_raw, wall
+from ros_helpers import H, Raw, W, depth_raw, lane, rgb_raw, row_end_side, wall
 
 from vinenav.core.types import Source
 from vinenav.ros.convert import ImageFields
@@ -46,16 +46,17 @@ def lane_pair(yaw: float, colour_encoding: str = "rgb8") -> tuple[Raw, Raw]:
     return depth_raw(depth), rgb_raw(rgb, colour_encoding)
 
 
-@pytest.mark.parametrize(("yaw", "turn"), [(15.0, 1.0), (-15.0, -1.0)])
-def test_turns_towards_the_row_end(yaw: float, turn: float) -> None:
+@pytest.mark.parametrize("yaw", [15.0, -15.0])
+def test_turns_towards_the_row_end(yaw: float) -> None:
     s = make(Log())
     out = feed(s, *lane_pair(yaw), stamp=1.0)
     assert out is not None and out.stamp_s == 1.0
     cmd = out.command
     assert cmd.source is Source.DEPTH
-    # yawed right -> the row end is left of the centre (d < 0) -> turn left (angular > 0)
-    assert np.sign(cmd.d_px) == -turn
-    assert np.sign(cmd.angular_rad_s) == turn
+    # row end right of the centre (d > 0) -> turn right (angular < 0), and vice versa
+    side = row_end_side(yaw)
+    assert np.sign(cmd.d_px) == side
+    assert np.sign(cmd.angular_rad_s) == -side
     assert 0.0 < cmd.linear_m_s < 1.0
 
 
