@@ -124,3 +124,11 @@ def test_hole_test_fixes_the_plain_detector() -> None:
     col = window_column(scene, cfg=no_hole_test)
     assert col is not None and col < lo  # the gap in the left canopy wins
     assert_in_lane(scene)
+
+
+@pytest.mark.parametrize("sky", ["far", "invalid"])
+@pytest.mark.parametrize("pitch", [-8.0, 8.0])
+def test_pitched_camera(pitch: float, sky: str) -> None:
+    # Uneven ground tilts the camera and moves the horizon by fy tan(8 deg) = 54 px; the sky cut
+    # sits at a fixed row, which still lies above the narrow part of the V between the canopies.
+    assert_in_lane(NOISY.with_(pitch_deg=pitch, sky=sky, lateral_offset_m=0.35, yaw_deg=10.0))
