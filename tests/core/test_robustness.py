@@ -129,6 +129,7 @@ def test_hole_test_fixes_the_plain_detector() -> None:
 @pytest.mark.parametrize("sky", ["far", "invalid"])
 @pytest.mark.parametrize("pitch", [-8.0, 8.0])
 def test_pitched_camera(pitch: float, sky: str) -> None:
-    # Uneven ground tilts the camera and moves the horizon by fy tan(8 deg) = 54 px; the sky cut
-    # sits at a fixed row, which still lies above the narrow part of the V between the canopies.
+    # Uneven ground tilts the camera and moves the horizon by fy tan(8 deg) = 54 px while the sky
+    # cut stays at a fixed row. What is left below the cut is still centred on the lane: the
+    # narrow part of the V near the horizon (tilted up) or the far ground (tilted down).
     assert_in_lane(NOISY.with_(pitch_deg=pitch, sky=sky, lateral_offset_m=0.35, yaw_deg=10.0))
