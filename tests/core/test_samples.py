@@ -35,3 +35,12 @@ def test_samples_through_vinenav_window(tmp_path: Path, capsys: pytest.CaptureFi
         assert abs(out[name]["d_px"]) <= 8  # straight down the lane (cx = 321.9)
     # 8 tiles of 320 x 240, 4 per row
     assert cv2.imread(str(montage)).shape == (480, 1280, 3)
+
+
+def test_control_law_plot(tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    from vinenav.core.samples import plot_control_law
+
+    path = plot_control_law(tmp_path / "plots" / "control.png")
+    image = cv2.imread(str(path))
+    assert image is not None and image.shape == (320, 900, 3)  # 9 x 3.2 in at 100 dpi
