@@ -77,7 +77,10 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
         raise ValueError("depth frame must be an H x W uint16 array in millimetres")
     height, width = depth_mm.shape
     s = max(1, min(cfg.downsample, height // 8, width // 8))
-    sub = depth_mm[::s, ::s]
+    # One sample per s x s block, taken near the block's centre (not its corner) so that the
+    # window's centre column carries no s/2 bias.
+    o = (s - 1) // 2
+    sub = depth_mm[o::s, o::s]
     valid = sub > 0
     if max_depth_mm < 65535:
         valid &= sub <= max_depth_mm
@@ -91,7 +94,7 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
     far = (sub > thr) & valid
     if cfg.sky_cut:
         cut_row = (cfg.horizon_row_fraction - cfg.sky_margin_fraction) * height
-        far[: max(0, int(np.ceil(cut_row / s)))] = False
+        far[: max(0, int(np.ceil((cut_row - o) / s)))] = False
     # Grana's block-based labelling is ~3x faster than the default on these masks.
     n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
         far.view(np.uint8), 8, cv2.CV_32S, cv2.CCL_GRANA
