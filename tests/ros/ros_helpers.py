@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import socket
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -107,3 +108,50 @@ FAULTS = {
     "size": (_bad_size, rf"colour image: {W * 3 * (H - 1)} bytes of data, expected step"),
     "sizes differ": (_sizes_differ, rf"depth {W}x{H} and colour {W // 2}x{H // 2} differ in size"),
 }
+
+
+def tiny_model(folder: Path) -> Path:
+    """A real 16 x 16 ONNX classifier with its sidecar, small enough to reason about:
+    logits = 10 x the mean of each normalised channel, so a red frame is "left", a green one
+    "center" and a blue one "right" (with ImageNet statistics, about 22 vs -20 logits)."""
+    import onnx
+    from onnx import TensorProto, helper
+
+    from vinenav.classifier.sidecar import write_sidecar
+
+    scale = helper.make_tensor("scale", TensorProto.FLOAT, [1], [10.0])
+    graph = helper.make_graph(
+        [
+            helper.make_node("GlobalAveragePool", ["input"], ["pooled"]),
+            helper.make_node("Flatten", ["pooled"], ["flat"], axis=1),
+            helper.make_node("Mul", ["flat", "scale"], ["logits"]),
+        ],
+        "tiny",
+        [helper.make_tensor_value_info("input", TensorProto.FLOAT, [1, 3, 16, 16])],
+        [helper.make_tensor_value_info("logits", TensorProto.FLOAT, [1, 3])],
+        initializer=[scale],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
+    model.ir_version = 8
+    path = folder / "tiny.onnx"
+    onnx.save(model, str(path))
+    write_sidecar(
+        path,
+        {
+            "labels": ["left", "center", "right"],
+            "input_size": [16, 16],
+            "mean": [0.485, 0.456, 0.406],
+            "std": [0.229, 0.224, 0.225],
+            "output": "logits",
+            "arch": "tiny-test-graph",
+        },
+    )
+    return path
+
+
+def solid(rgb: tuple[int, int, int]) -> tuple[Raw, Raw]:
+    """No valid depth (the depth layer gives up) and a colour frame of one colour."""
+    depth = np.zeros((H, W), np.uint16)
+    colour = np.empty((H, W, 3), np.uint8)
+    colour[:] = rgb
+    return depth_raw(depth), rgb_raw(colour)

@@ -21,7 +21,19 @@ from typing import Any
 
 import numpy as np
 import pytest
-from ros_helpers import FAULTS, H, Raw, W, depth_raw, lane_pair, rgb_raw, row_end_side, wall
+from ros_helpers import (
+    FAULTS,
+    H,
+    Raw,
+    W,
+    depth_raw,
+    lane_pair,
+    rgb_raw,
+    row_end_side,
+    solid,
+    tiny_model,
+    wall,
+)
 
 pytestmark = pytest.mark.ros2
 rclpy = pytest.importorskip("rclpy")
@@ -307,6 +319,22 @@ def test_parameter_change_takes_effect_and_bad_values_are_refused(node: Driver) 
     assert still["linear"] == pytest.approx(after["linear"])  # the refused value never applied
     (res,) = _set(node, [Parameter("control.max_linear_m_s", value=1)])  # an int is fine
     assert res.successful
+
+
+def test_cnn_backup_after_loading_a_model_at_run_time(node: Driver, tmp_path: Path) -> None:
+    pytest.importorskip("onnx")
+    (res,) = _set(node, [Parameter("planner.model", value=str(tiny_model(tmp_path)))])
+    assert res.successful
+    try:
+        for colour, angular, label in (((255, 0, 0), -0.5, "left"), ((0, 0, 255), 0.5, "right")):
+            ms = node.send_pair(*solid(colour))
+            state = node.state_for(ms)
+            # no valid depth -> the CNN: camera at the left side -> turn right (cnn.left)
+            assert (state["source"], state["linear"], state["angular"]) == ("cnn", 0.3, angular)
+            assert max(state["probabilities"], key=state["probabilities"].get) == label
+            assert node.cmd_for(ms).twist.angular.z == angular
+    finally:
+        _set(node, [Parameter("planner.model", value="none")])
 
 
 def test_parameters_are_described(node: Driver) -> None:

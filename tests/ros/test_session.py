@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_helpers import H, Raw, W, depth_raw, lane, rgb_raw, row_end_side, wall
+from ros_helpers import H, Raw, W, depth_raw, lane, rgb_raw, row_end_side, solid, tiny_model, wall
 
 from vinenav.core.types import Source
 from vinenav.ros.convert import ImageFields
@@ -249,3 +249,24 @@ def test_shutdown_stop() -> None:
     out = make(log).stop("shutdown (SIGTERM)")
     assert out.command.is_stop and out.command.reason == "shutdown (SIGTERM)"
     assert ("info", "shutdown (SIGTERM)") in log
+
+
+@pytest.mark.parametrize(
+    ("colour", "label", "expected"),
+    [((255, 0, 0), 0, (0.3, -0.5)), ((0, 255, 0), 1, (0.5, 0.0)), ((0, 0, 255), 2, (0.3, 0.5))],
+)
+def test_cnn_backup_with_a_real_onnx_model(
+    tmp_path: Path, colour: tuple[int, int, int], label: int, expected: tuple[float, float]
+) -> None:
+    pytest.importorskip("onnx")
+    s = make(Log(), **{"planner.model": str(tiny_model(tmp_path))})
+    assert s.model_error is None
+    out = feed(s, *solid(colour), stamp=1.0)
+    assert out is not None
+    cmd = out.command
+    # no valid depth -> the CNN decides; the command is the configured one for its class
+    # (cnn.left / center / right defaults: camera at the left side -> turn right)
+    assert cmd.source is Source.CNN
+    assert (cmd.linear_m_s, cmd.angular_rad_s) == expected
+    assert cmd.probabilities is not None
+    assert int(np.argmax(cmd.probabilities)) == label and max(cmd.probabilities) > 0.99
