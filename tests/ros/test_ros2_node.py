@@ -319,6 +319,8 @@ def test_parameter_change_takes_effect_and_bad_values_are_refused(node: Driver) 
     assert still["linear"] == pytest.approx(after["linear"])  # the refused value never applied
     (res,) = _set(node, [Parameter("control.max_linear_m_s", value=1)])  # an int is fine
     assert res.successful
+    (sim_time,) = _set(node, [Parameter("use_sim_time", value=False)])  # rclpy's own: untouched
+    assert sim_time.successful
 
 
 def test_cnn_backup_after_loading_a_model_at_run_time(node: Driver, tmp_path: Path) -> None:

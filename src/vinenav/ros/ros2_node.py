@@ -113,7 +113,10 @@ class VinenavNode(Node):
         self._publish(self.session.tick(time.monotonic()))
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        changes = {p.name: p.value for p in params}
+        # Others' parameters (use_sim_time...) are rclpy's business, not ours.
+        changes = {p.name: p.value for p in params if p.name in self._params.flat}
+        if not changes:
+            return SetParametersResult(successful=True)
         reason = self._params.propose(changes)
         if reason is not None:
             self.get_logger().warning(f"parameter change refused: {reason}")
