@@ -104,3 +104,31 @@ def test_config_errors(tmp_path: Path) -> None:
         load_train_config(None, {"input_size": [16, 16]})
     with pytest.raises(ValueError, match=r"no data set given \(--data DIR\)"):
         train(TrainConfig(out=str(tmp_path / "x")))
+
+
+def test_cached_features_train_only_the_unfrozen_part(
+    tiny_dataset: Callable[..., Path], tmp_path: Path
+) -> None:
+    data = tiny_dataset(per_class=8)
+    base = load_checkpoint(_first(data, tmp_path))
+    metrics = train(quick(data, tmp_path / "c", epochs=3, freeze_blocks=6, cache_copies=2))
+    assert metrics["history"][-1]["train_loss"] < metrics["history"][0]["train_loss"]
+    ck = load_checkpoint(tmp_path / "c")
+    # Frozen stem is untouched (same ImageNet start); the head has learnt.
+    assert torch.equal(ck.model.trunk.conv_stem.weight, base.model.trunk.conv_stem.weight)
+    assert not torch.equal(ck.model.head[3].weight, base.model.head[3].weight)
+
+
+def _first(data: Path, tmp_path: Path) -> Path:
+    """The untrained starting point (same seed, so the same head initialisation)."""
+    from vinenav.classifier.models import build_model, save_checkpoint
+
+    torch.manual_seed(0)
+    model = build_model("efficientnet_lite0", pretrained="imagenet", verbose=False)
+    return save_checkpoint(tmp_path / "start", model, (48, 48), 0.2)
+
+
+def test_cache_needs_frozen_layers(tiny_dataset: Callable[..., Path], tmp_path: Path) -> None:
+    data = tiny_dataset(per_class=2)
+    with pytest.raises(ValueError, match=r"cache_copies needs frozen layers"):
+        train(quick(data, tmp_path / "c", freeze_blocks=0, cache_copies=1))

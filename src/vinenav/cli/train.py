@@ -40,6 +40,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--device", choices=("auto", "cpu", "cuda"))
     p.add_argument("--max-samples", type=int, help="cap the training split (quick runs)")
     p.add_argument(
+        "--cache-copies",
+        type=int,
+        help="cache the frozen layers' outputs for N augmented copies (fast on CPUs)",
+    )
+    p.add_argument(
         "--channels-last",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -73,6 +78,7 @@ FLAGS = [
     "device",
     "max_samples",
     "channels_last",
+    "cache_copies",
     "finetune",
     "replay",
     "replay_share",
