@@ -168,7 +168,7 @@ def render(
                 for side, z0, z1, y0, y1 in holes:
                     hit &= ~((sign == side) & (z >= z0) & (z <= z1) & (y >= y0) & (y <= y1))
             t_wall = np.where(hit, t, t_wall)
-            kind = np.where(hit, 3 - k, kind).astype(np.uint8)
+            kind = np.where(hit, 2 + k, kind).astype(np.uint8)
     t_hit = np.minimum(t_ground, t_wall)
     kind = np.where(t_ground < t_wall, 1, kind).astype(np.uint8)
     if scene.obstacle_m is not None:
