@@ -270,3 +270,22 @@ def test_cnn_backup_with_a_real_onnx_model(
     assert (cmd.linear_m_s, cmd.angular_rad_s) == expected
     assert cmd.probabilities is not None
     assert int(np.argmax(cmd.probabilities)) == label and max(cmd.probabilities) > 0.99
+
+
+class _OtherLabels:
+    """A classifier double (the only kind allowed): one trained on other classes."""
+
+    labels = ("a", "b", "c")
+
+    def predict(self, rgb: np.ndarray) -> np.ndarray:
+        return np.array([1.0, 0.0, 0.0])
+
+
+def test_a_model_the_planner_refuses_stops_with_the_reason() -> None:
+    log = Log()
+    cfg = ParamState({"planner.model": "other.onnx"}).config
+    s = PlannerSession(cfg, 0.0, log, loader=lambda _spec: _OtherLabels())
+    assert s.model_error is not None
+    assert s.model_error.startswith("model 'other.onnx' refused: classifier labels ('a', 'b', 'c')")
+    out = feed(s, *lane_pair(15.0), stamp=1.0)
+    assert out is not None and out.command.is_stop and out.command.reason == s.model_error

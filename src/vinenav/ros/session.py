@@ -94,7 +94,7 @@ class PlannerSession:
         self._pairer = FramePairer(config.ros.pair_slop_s)
         self.watchdog = Watchdog(config.ros.watchdog_timeout_s, started_s=now_s)
         self._load_model()
-        self._planner = Planner(config.planner, self._classifier)
+        self._planner = self._make_planner()
         if config_error:
             self._say(
                 "config", "error", f"invalid configuration, the robot stays stopped: {config_error}"
@@ -116,11 +116,20 @@ class PlannerSession:
             config.planner.planner.mode,
         ) or self.model_error:
             self._load_model()
-        if config.planner != old.planner:
-            self._planner = Planner(config.planner, self._classifier)
+        if config.planner != old.planner or self.model_error:
+            self._planner = self._make_planner()
         if config.ros.pair_slop_s != old.ros.pair_slop_s:
             self._pairer.slop_s = config.ros.pair_slop_s
         self.watchdog.timeout_s = config.ros.watchdog_timeout_s
+
+    def _make_planner(self) -> Planner:
+        try:
+            return Planner(self._config.planner, self._classifier)
+        except Exception as exc:  # noqa: BLE001 - e.g. a model with other labels: stop, say why
+            self.model_error = f"model '{self._config.planner.planner.model}' refused: {exc}"
+            self._say("model", "error", f"{self.model_error}; the robot stays stopped")
+            self._classifier = None
+            return Planner(self._config.planner, None)
 
     def _load_model(self) -> None:
         spec = self._config.planner.planner.model
