@@ -34,6 +34,8 @@ class TorchPredictor:
         if threads:
             torch.set_num_threads(threads)
         self.ck = load_checkpoint(path)
+        # Channels-last runs depthwise convolutions several times faster on CPUs.
+        self.ck.model.to(memory_format=torch.channels_last)
         self.name = f"{self.ck.arch} (torch, {path})"
 
     def predict_batch(self, rgbs: Sequence[np.ndarray]) -> np.ndarray:
@@ -43,8 +45,9 @@ class TorchPredictor:
 
         ck = self.ck
         x = np.concatenate([preprocess(r, ck.input_size, ck.mean, ck.std) for r in rgbs])
+        t = torch.from_numpy(x).contiguous(memory_format=torch.channels_last)
         with torch.inference_mode():
-            return torch.softmax(ck.model(torch.from_numpy(x)), dim=1).numpy()
+            return torch.softmax(ck.model(t), dim=1).numpy()
 
 
 class OnnxPredictor:
