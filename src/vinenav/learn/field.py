@@ -3,7 +3,8 @@ labels its own camera frames, each checked against the simulator's ground truth.
 
 To give the CNN all three classes the camera must sometimes look away from the row end, so
 the drive has deliberate heading perturbations: every few seconds the command is replaced by
-a short turn to a random side, and the depth layer then steers back (labelling the frames on
+a short turn to a random side (ended early once the row end nears the image edge, using only
+what the robot sees), and the depth layer then steers back (labelling the frames on
 the way as ``left``/``right``, and ``center`` once it is straight again). The truth of a frame
 is the class of the camera's yaw relative to the row under the data set's own definition:
 ``center`` within the simulator data set's centre half-width (7 deg,
@@ -42,6 +43,12 @@ class PerturbConfig:
     rate_rad_s: float = spec(0.6, "turn rate during a perturbation", gt=0.0, le=2.0)
     linear_m_s: float = spec(0.2, "forward speed during a perturbation", ge=0.0, le=1.0)
     max_stops: int = spec(5, "consecutive stops (window lost) before a new episode", ge=1)
+    max_d_fraction: float = spec(
+        0.35,
+        "a turn ends once the row end is this far off-centre (fraction of the width)",
+        gt=0.0,
+        le=0.5,
+    )
 
 
 @dataclass
@@ -148,6 +155,11 @@ def collect(
                 turn_until = t + float(rng.uniform(*pcfg.duration_s))
                 turn_sign = float(rng.choice((-1.0, 1.0)))
                 next_turn = turn_until + float(rng.uniform(*pcfg.every_s))
+            # A turn ends early once the row end nears the image edge or is lost: beyond the
+            # field of view the depth layer only finds gaps in the canopy, and labels go wrong.
+            width = obs["rgb"].shape[1]
+            if t < turn_until and (cmd.d_px is None or abs(cmd.d_px) > pcfg.max_d_fraction * width):
+                turn_until = t
             if t < turn_until:
                 drive = Command(
                     pcfg.linear_m_s, turn_sign * pcfg.rate_rad_s, Source.STOP, PERTURBATION
