@@ -98,3 +98,12 @@ def test_view_culling_changes_no_pixel() -> None:
     assert culled[0].tobytes() == full[0].tobytes()
     assert culled[1] is not None and full[1] is not None
     assert culled[1].tobytes() == full[1].tobytes()
+
+
+def test_render_bench_reports_every_figure() -> None:
+    from vinenav.sim.bench import bench_render
+
+    out = bench_render(quick=True)
+    assert out["frames"] == 10 and out["geoms"] > 1000
+    for key in ("aligned_640x480_fps", "separate_640x480_fps", "color_224x224_fps", "env_step_fps"):
+        assert out[key] > 0

@@ -197,10 +197,11 @@ def _print_summary(r: dict[str, Any]) -> None:
         f"rows completed {t['rows_completed']}/{t['episodes']}, collisions {t['collisions']}, "
         f"outcomes {t['outcomes']}"
     )
+    settled = t["lateral_rms_settled_m"]
     print(
         f"lateral RMS {t['lateral_rms_m']:.3f} m (after {t['settle_distance_m']:.0f} m: "
-        f"{t['lateral_rms_settled_m']:.3f} m), max {t['lateral_max_m']:.3f} m, "
-        f"heading RMS {t['heading_rms_deg']:.1f} deg"
+        + ("-" if settled is None else f"{settled:.3f} m")
+        + f"), max {t['lateral_max_m']:.3f} m, heading RMS {t['heading_rms_deg']:.1f} deg"
     )
     print(f"frames by source: {share}; planner {t['planner_rate_hz']} Hz; wall {r['wall_s']} s")
     if t["obstacle_episodes"]:

@@ -217,7 +217,7 @@ def summarize(logs: list[EpisodeLog], settle_m: float = 5.0) -> dict[str, Any]:
         },
         "lateral_rms_m": round(_rms(lat), 4),
         "lateral_max_m": round(float(np.max(np.abs(lat))), 4) if lat.size else 0.0,
-        "lateral_rms_settled_m": round(_rms(settled), 4),
+        "lateral_rms_settled_m": round(_rms(settled), 4) if settled.size else None,
         "settle_distance_m": settle_m,
         "heading_rms_deg": round(math.degrees(_rms(head)), 3),
         "source_share": {s: round(sources.count(s) / n, 4) for s in SOURCES},
