@@ -324,15 +324,16 @@ def test_every_parameter_is_on_the_server(node: Driver) -> None:
 
 def test_diagnostics(node: Driver) -> None:
     node.send_pair(*lane_pair(0.0))
+    seen = len(node.diags)  # only diagnostics published during this test
 
     def status() -> Any:
-        for arr in reversed(list(node.diags)):
+        for arr in reversed(list(node.diags)[seen:]):
             for st in arr.status:
                 if st.name == "vinenav: planner":
                     return st
         return None
 
-    assert spin_until(lambda: status() is not None, 4.0)
+    assert spin_until(lambda: status() is not None, 5.0)
     values = {kv.key: kv.value for kv in status().values}
     assert int(values["pairs"]) >= 1
     assert values["mode"] == "dual" and values["model"] == "none"

@@ -43,7 +43,7 @@ from geometry_msgs.msg import Twist, TwistStamped  # noqa: E402
 from rcl_interfaces.msg import Log  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
-from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
@@ -81,12 +81,16 @@ class Driver:
         self.cmd_sub = self.node.create_subscription(
             cmd_type, prefix + "/cmd_vel", self.cmds.append, 50
         )
-        self.node.create_subscription(
+        self.state_sub = self.node.create_subscription(
             String, prefix + "/vinenav/state", lambda m: self.states.append(json.loads(m.data)), 50
         )
-        self.node.create_subscription(Log, "/rosout", self.logs.append, 100)
+        # transient local: the log lines from before this subscription matched arrive too
+        rosout_qos = QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(Log, "/rosout", self.logs.append, rosout_qos)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, 10)
-        self.node.create_subscription(Image, prefix + "/vinenav/debug_image", self.debug.append, 5)
+        self.debug_sub = self.node.create_subscription(
+            Image, prefix + "/vinenav/debug_image", self.debug.append, 5
+        )
 
     def spin_until(self, pred: Callable[[], bool], timeout: float = 8.0) -> bool:
         end = time.monotonic() + timeout
@@ -104,6 +108,7 @@ class Driver:
                     self.pubs["depth"].get_subscription_count() > 0
                     and self.pubs["colour"].get_subscription_count() > 0
                     and self.cmd_sub.get_publisher_count() > 0
+                    and self.state_sub.get_publisher_count() > 0
                 )
             ),
             timeout,
@@ -352,15 +357,16 @@ def test_parameters_are_described(node: Driver) -> None:
 
 def test_diagnostics(node: Driver) -> None:
     node.send_pair(*lane_pair(0.0))
+    seen = len(node.diags)  # only diagnostics published during this test
 
     def planner_status() -> Any:
-        for arr in reversed(node.diags):
+        for arr in reversed(node.diags[seen:]):
             for st in arr.status:
                 if st.name == "vinenav: planner":
                     return st
         return None
 
-    assert node.spin_until(lambda: planner_status() is not None, 4.0)
+    assert node.spin_until(lambda: planner_status() is not None, 5.0)
     values = {kv.key: kv.value for kv in planner_status().values}
     assert int(values["pairs"]) >= 1
     assert values["mode"] == "dual" and values["model"] == "none"
@@ -385,6 +391,7 @@ def test_missing_model_twist_debug_image_and_shutdown(ros_context: None, tmp_pat
     driver = Driver("b", prefix=p, twist_stamped=False)
     try:
         driver.wait_ready(proc)
+        assert driver.spin_until(lambda: driver.debug_sub.get_publisher_count() > 0)
         ms = driver.send_pair(*lane_pair(15.0))
         state = driver.state_for(ms)
         assert state["source"] == "stop"

@@ -27,6 +27,7 @@ vinenav:
       horizon_row_fraction: 0.5  # image row of the horizon as a fraction of the height (level camera: cy / height) (>= 0.0; <= 1.0)
       sky_margin_fraction: 0.1  # far field more than this fraction of the height above the horizon is ignored (>= 0.0; <= 1.0)
       min_border_ratio: 0.7  # a far region whose surroundings are nearer than this fraction of the threshold is a hole in the canopy, not the row end (0 = off = paper) (>= 0.0; <= 1.0)
+      column_profile: 0.5  # window columns: those where the far region is at least this fraction of its tallest column (drops far field seen low through the trunks; 0 = off = the whole bounding box) (>= 0.0; <= 1.0)
       max_width_fraction: 0.9  # a far region wider than this fraction of the frame is open field, not a row end (> 0.0; <= 1.0)
     control:
       max_linear_m_s: 1.0  # linear velocity at d = 0 (>= 0.0; <= 2.0)
