@@ -133,3 +133,14 @@ def test_pitched_camera(pitch: float, sky: str) -> None:
     # cut stays at a fixed row. What is left below the cut is still centred on the lane: the
     # narrow part of the V near the horizon (tilted up) or the far ground (tilted down).
     assert_in_lane(NOISY.with_(pitch_deg=pitch, sky=sky, lateral_offset_m=0.35, yaw_deg=10.0))
+
+
+TRUNKS = ((-1, 0.0, 60.0, 0.0, 0.2), (1, 0.0, 60.0, 0.0, 0.2))  # see-through up to 0.2 m
+
+
+@pytest.mark.parametrize(("offset", "yaw"), [(0.0, 0.0), (0.3, 10.0), (-0.3, -15.0)])
+def test_trunk_zone_seen_through(offset: float, yaw: float) -> None:
+    # Below 0.2 m the canopy is bare trunks: the next lane shows through as a far band along the
+    # whole row. The column profile keeps the box on the tall part between the canopies.
+    scene = NOISY.with_(hole_boxes=TRUNKS, lateral_offset_m=offset, yaw_deg=yaw, sky="far")
+    assert_in_lane(scene)

@@ -26,7 +26,12 @@ from vinenav.core.synthetic import RowScene, lane_centre_column, render, vanishi
 def paper_detector(cfg: DetectorConfig) -> DetectorConfig:
     """The paper's plain Algorithm 1: full-resolution mask, no sky cut, no hole test."""
     return dataclasses.replace(
-        cfg, downsample=1, sky_cut=False, min_border_ratio=0.0, max_width_fraction=1.0
+        cfg,
+        downsample=1,
+        sky_cut=False,
+        min_border_ratio=0.0,
+        column_profile=0.0,
+        max_width_fraction=1.0,
     )
 
 
@@ -161,5 +166,12 @@ def bench_depth(
     result["accuracy"] = accuracy(cfg.detector, intr, max_mm, scenes, 100, progress=True)
     result["accuracy_paper_plain"] = accuracy(
         paper_detector(cfg.detector), intr, max_mm, scenes, 100, progress=True
+    )
+    # Harder than the issue asks: bare trunks up to 0.2 m let the next lane show through.
+    trunks = ((-1, 0.0, 60.0, 0.0, 0.2), (1, 0.0, 60.0, 0.0, 0.2))
+    scenes = [random_scene(rng, hole_boxes=trunks) for _ in range(max(1, accuracy_frames // 4))]
+    result["accuracy_trunks_0.2m"] = accuracy(cfg.detector, intr, max_mm, scenes, 500)
+    result["accuracy_trunks_0.2m_paper_plain"] = accuracy(
+        paper_detector(cfg.detector), intr, max_mm, scenes, 500
     )
     return result

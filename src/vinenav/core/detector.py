@@ -20,8 +20,12 @@ Steps (paper in brackets, our changes after the dash):
    smoothly along the row, so its border lies just under the threshold all round. Regions cut
    by the left or right image edge (gaps in the near canopy open the view into the next lane)
    are taken only when no interior region qualifies.
-5. - a region wider than ``max_width_fraction`` of the frame is open field (no row), not a row
-   end.
+5. - column profile: the window spans only the region's columns that are at least
+   ``column_profile`` of its tallest column. Far field seen low through the trunks (or through a
+   gap that merged with the row end) adds short columns at the sides; the row end is the tall
+   part between the canopies.
+6. - a region wider than ``max_width_fraction`` of the frame (after 5) is open field (no row),
+   not a row end.
 """
 
 from __future__ import annotations
@@ -116,6 +120,8 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
     for label in order:
         area = int(areas[label - 1])
         bx, by, bw, bh = (int(v) for v in stats[label, :4])
+        if cfg.column_profile > 0:
+            bx, bw = _column_span(labels, label, (bx, by, bw, bh), cfg.column_profile)
         if bw * s > cfg.max_width_fraction * width:
             reason = TOO_LARGE
             continue
@@ -127,6 +133,20 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
         d_px = x + w / 2.0 - width / 2.0
         return Detection(Window(x, y, w, h, area, d_px), FOUND)
     return Detection(None, reason)
+
+
+def _column_span(
+    labels: np.ndarray, label: int, box: tuple[int, int, int, int], fraction: float
+) -> tuple[int, int]:
+    """(x, w) of the region's columns that hold at least ``fraction`` of its tallest column.
+
+    Far field seen low through the trunks, or through a gap merged with the region, adds short
+    columns at the sides; the row end is the tall part between the canopies."""
+    bx, by, bw, bh = box
+    mask = labels[by : by + bh, bx : bx + bw] == label
+    cols = np.count_nonzero(mask, axis=0)
+    keep = np.flatnonzero(cols >= fraction * cols.max())
+    return bx + int(keep[0]), int(keep[-1] - keep[0] + 1)
 
 
 def _is_hole(

@@ -94,6 +94,13 @@ class DetectorConfig:
         ge=0.0,
         le=1.0,
     )
+    column_profile: float = spec(
+        0.5,
+        "window columns: those where the far region is at least this fraction of its tallest "
+        "column (drops far field seen low through the trunks; 0 = off = the whole bounding box)",
+        ge=0.0,
+        le=1.0,
+    )
     max_width_fraction: float = spec(
         0.9,
         "a far region wider than this fraction of the frame is open field, not a row end",
