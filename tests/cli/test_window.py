@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import cv2
@@ -124,8 +125,6 @@ def test_bad_files_are_one_error_line(
     assert captured.out == ""
     assert captured.err.count("\n") == 1
     assert captured.err.startswith(f"ERROR: {path}: ")
-    import re
-
     assert re.search(message, captured.err)
 
 
