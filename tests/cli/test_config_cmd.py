@@ -14,9 +14,14 @@ from vinenav.core.settings import VinenavConfig
 
 def test_prints_the_defaults(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["config"]) == 0
-    data = yaml.safe_load(capsys.readouterr().out)
+    out = capsys.readouterr().out
+    data = yaml.safe_load(out)
     assert data == to_mapping(VinenavConfig())
     assert data["control"]["max_linear_m_s"] == 1.0
+    # Every key explains itself; sections carry their dataclass's summary.
+    assert "  max_linear_m_s: 1.0  # linear velocity at d = 0\n" in out
+    assert "detector:  # Depth-window detector (paper, Algorithm 1).\n" in out
+    assert "  roi_x: [0.3, 0.7]  # ROI columns as fractions of the width\n" in out
 
 
 def test_output_is_a_valid_config_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

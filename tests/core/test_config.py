@@ -41,6 +41,13 @@ def test_defaults_round_trip_through_yaml() -> None:
     assert again == cfg
 
 
+def test_commented_yaml_reads_back(tmp_path: Path) -> None:
+    cfg = replace_path(VinenavConfig(), "planner.model", "it's: odd # name")
+    text = dump_yaml(cfg, comments=True)
+    assert from_mapping(VinenavConfig, yaml.safe_load(text)) == cfg
+    assert "  model: 'it''s: odd # name'  # ONNX model" in text
+
+
 def test_file_overrides(tmp_path: Path) -> None:
     path = write(tmp_path, "control:\n  max_linear_m_s: 0.5\nobstacle:\n  roi_x: [0.2, 0.8]\n")
     cfg = load_config(path)

@@ -21,5 +21,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 
 def run(args: argparse.Namespace) -> int:
-    print(dump_yaml(load_config(args.config)), end="")
+    print(dump_yaml(load_config(args.config), comments=True), end="")
     return 0

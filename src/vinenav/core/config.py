@@ -186,5 +186,27 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def dump_yaml(obj: Any) -> str:
-    return yaml.safe_dump(to_mapping(obj), sort_keys=False, default_flow_style=None)
+def dump_yaml(obj: Any, comments: bool = False) -> str:
+    """YAML for a (nested) config dataclass; with ``comments``, each key carries its help text."""
+    if not comments:
+        return yaml.safe_dump(to_mapping(obj), sort_keys=False, default_flow_style=None)
+    lines: list[str] = []
+    _emit(obj, 0, lines)
+    return "\n".join(lines) + "\n"
+
+
+def _emit(obj: Any, depth: int, lines: list[str]) -> None:
+    pad = "  " * depth
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        note = f"  # {f.metadata['help']}" if f.metadata.get("help") else ""
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            doc = (type(value).__doc__ or "").strip().splitlines()
+            if not note and doc:
+                note = f"  # {doc[0]}"
+            lines.append(f"{pad}{f.name}:{note}")
+            _emit(value, depth + 1, lines)
+            continue
+        text = yaml.safe_dump(to_mapping(value), default_flow_style=True, width=1 << 30)
+        text = text.removesuffix("...\n").strip()  # a bare scalar ends the document
+        lines.append(f"{pad}{f.name}: {text}{note}")
