@@ -72,7 +72,9 @@ def test_obstacle_is_placed_in_the_lane() -> None:
     vy = generate("young_leaves", 5, length_m=12.0, obstacle="person", obstacle_x=6.0)
     (ob,) = vy.obstacles
     assert ob.kind == "person" and ob.x == 6.0
-    assert abs(vy.lateral_offset(ob.x, ob.y)) <= 0.3
+    assert abs(vy.lateral_offset(ob.x, ob.y)) <= 0.1
+    wide = generate("young_leaves", 5, length_m=12.0, obstacle="box", obstacle_offset_m=0.0)
+    assert wide.obstacles[0].y == pytest.approx(float(wide.centerline_y(wide.obstacles[0].x)))
 
 
 def test_bad_arguments_are_named() -> None:

@@ -51,6 +51,9 @@ class SimConfig:
     obstacle: str = spec(
         "", "obstacle in the lane: '', 'person' or 'box'", choices=("", "person", "box")
     )
+    obstacle_offset_m: float = spec(
+        0.1, "obstacle's lateral offset from the lane centre drawn from +- this", ge=0.0, le=1.0
+    )
     obstacle_stop_s: float = spec(
         1.5, "standing still this long near an obstacle ends the episode", gt=0.0
     )

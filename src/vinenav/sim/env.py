@@ -86,6 +86,7 @@ class VineyardEnv:
             length_m=length,
             rows_per_side=cfg.rows_per_side,
             obstacle=obstacle or None,
+            obstacle_offset_m=cfg.obstacle_offset_m,
             offscreen=(max(w, cam_cfg.depth.width), max(h, cam_cfg.depth.height)),
             shadows=cfg.shadows,
         )

@@ -213,6 +213,7 @@ def generate(
     rows_per_side: int = 2,
     obstacle: str | None = None,
     obstacle_x: float | None = None,
+    obstacle_offset_m: float = 0.1,
     offscreen: tuple[int, int] = (640, 480),
     shadows: bool = False,
 ) -> Vineyard:
@@ -257,7 +258,7 @@ def generate(
     obstacles: list[Obstacle] = []
     if obstacle is not None:
         ox = obstacle_x if obstacle_x is not None else float(rng.uniform(0.45, 0.65) * length)
-        oy = float(vy.centerline_y(ox)) + float(rng.uniform(-0.3, 0.3))
+        oy = float(vy.centerline_y(ox)) + float(rng.uniform(-1, 1)) * obstacle_offset_m
         if obstacle == "person":
             size = (0.22, 0.22, float(rng.uniform(1.6, 1.85)))
         else:
