@@ -137,3 +137,20 @@ def test_record_writes_the_frames_as_a_bag(tmp_path: Path, name: str, family: st
     got = list(BagFrames(out))
     assert [f.stamp_s for f in got] == [1.0, 2.0, 3.0]
     assert all(np.array_equal(f.depth, d) for f, (_, d, _) in zip(got, frames, strict=True))
+
+
+def test_sdk_playback_and_rosbags_replay_agree(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The same RealSense recording through pyrealsense2 (run) and through rosbags (replay)."""
+    pytest.importorskip("pyrealsense2")
+    from vinenav.io.realsense import record_synthetic
+
+    rec = tmp_path / "rec.db3"
+    record_synthetic(rec, [(corridor(x), RGB) for x in (16, 40, 48)])
+    csv = tmp_path / "run.csv"
+    assert main(["run", "--source", "bag", str(rec), "--csv", str(csv), "--model", "none"]) == 0
+    out = tmp_path / "replay"
+    assert main(["replay", str(rec), "--out", str(out), "--model", "none", "--no-video"]) == 0
+    assert csv.read_text() == (out / "commands.csv").read_text()
+    assert [r.d_px for r in read_commands_csv(csv)] == [-16.0, 8.0, 16.0]
