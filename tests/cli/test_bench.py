@@ -50,7 +50,7 @@ def test_failing_section_is_reported(
 
 def test_unknown_section(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["bench", "--only", "depth,gpu"]) == 1
-    assert (
-        capsys.readouterr().err
-        == "ERROR: unknown bench section 'gpu' (known: depth, render, cnn, pipeline)\n"
-    )
+    err = capsys.readouterr().err
+    # Later sections may join the list: only the first four are fixed.
+    assert err.startswith("ERROR: unknown bench section 'gpu' (known: depth, render, cnn, pipeline")
+    assert err.count("\n") == 1
