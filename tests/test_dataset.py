@@ -48,9 +48,10 @@ def test_append_creates_header_once(tmp_path: Path) -> None:
 
 def test_bad_label_names_line(tmp_path: Path) -> None:
     write_manifest(tmp_path, _samples(1))
-    text = (tmp_path / "manifest.csv").read_text().replace("right/a_0.png,right", "right/a_0.png,up")
-    (tmp_path / "manifest.csv").write_text(text)
-    with pytest.raises(ValueError, match=r"manifest.csv:4: label 'up' is not one of left, center, right"):
+    manifest = tmp_path / "manifest.csv"
+    manifest.write_text(manifest.read_text().replace("right/a_0.png,right", "right/a_0.png,up"))
+    expected = r"manifest.csv:4: label 'up' is not one of left, center, right"
+    with pytest.raises(ValueError, match=expected):
         read_manifest(tmp_path)
 
 

@@ -16,14 +16,14 @@ from collections.abc import Sequence
 # command name -> (module, one-line help). A module that is absent (or whose
 # optional dependencies are missing) leaves the command out with a clear message.
 COMMANDS: dict[str, tuple[str, str]] = {
-    "window": ("vinenav.cli.window", "detect the row-end window in depth PNGs and compute commands"),
+    "window": ("vinenav.cli.window", "find the row-end window in depth PNGs; compute commands"),
     "config": ("vinenav.cli.config_cmd", "print the resolved configuration as YAML"),
     "bench": ("vinenav.cli.bench", "benchmark the planner pipeline on one thread"),
     "demo": ("vinenav.cli.demo", "run the planner over a generated sample sequence"),
     "sim": ("vinenav.cli.sim", "closed-loop evaluation in the MuJoCo vineyard simulator"),
     "dataset": ("vinenav.cli.dataset", "build labelled image data sets (from video or simulator)"),
     "train": ("vinenav.cli.train", "train or fine-tune the CNN backup"),
-    "evaluate": ("vinenav.cli.evaluate", "evaluate a model: Table 2, confusion matrix, cross-domain"),
+    "evaluate": ("vinenav.cli.evaluate", "evaluate a model: Table 2, confusion matrix"),
     "compare": ("vinenav.cli.compare", "compare architectures: parameters, GFLOPs, accuracy"),
     "explain": ("vinenav.cli.explain", "Grad-CAM and feature maps of a model"),
     "export": ("vinenav.cli.export", "export a checkpoint to ONNX (fp32/fp16/int8, pruned)"),

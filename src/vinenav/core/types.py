@@ -6,7 +6,7 @@ Sign convention (ROS REP 103): linear > 0 drives forward, angular > 0 turns left
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -16,16 +16,13 @@ import numpy as np
 LABELS: tuple[str, str, str] = ("left", "center", "right")
 
 
-class Source(str, Enum):
+class Source(StrEnum):
     """Which part of the planner produced a command."""
 
     DEPTH = "depth"
     CNN = "cnn"
     OBSTACLE = "obstacle"
     STOP = "stop"
-
-    def __str__(self) -> str:
-        return self.value
 
 
 @dataclass(frozen=True)
