@@ -83,8 +83,13 @@ def test_prune_errors(tmp_path: Path) -> None:
     no_head = nn.Sequential(nn.Conv2d(3, 4, 3), nn.Flatten(), nn.Linear(4 * 14 * 14, 5))
     with pytest.raises(PruneError, match=r"no final nn.Linear with 3 outputs"):
         prune_channels(no_head, 0.5, (16, 16))
-    with pytest.raises(PruneError, match=r"steps >= 1 and batch_size >= 1, got 0, 4"):
-        fine_tune(separable_cnn(), tmp_path, (32, 32), [0.5] * 3, [0.25] * 3, steps=0, batch_size=4)
+    with pytest.raises(
+        PruneError, match=r"steps >= 0, batch_size >= 1 and bn_batches >= 0, got -1"
+    ):
+        fine_tune(separable_cnn(), tmp_path, (32, 32), [0.5] * 3, [0.25] * 3, steps=-1)
+    with pytest.raises(PruneError, match=r"freeze needs a VineNet"):
+        data = make_stripes(tmp_path / "d", 2)
+        fine_tune(separable_cnn(), data, (32, 32), [0.5] * 3, [0.25] * 3, 1, 2, freeze=2)
 
 
 def make_stripes(root: Path, per_class: int = 8) -> Path:
@@ -146,3 +151,16 @@ def test_recalibrate_bn_sets_the_batch_statistics() -> None:
     torch.testing.assert_close(bn.running_var, torch.tensor([0.0, 0.0]))
     assert bn.momentum == 0.1
     assert not model.training
+
+
+def test_statistics_only_fine_tune_changes_no_weight(tmp_path: Path) -> None:
+    data = make_stripes(tmp_path / "d", 4)
+    model = separable_cnn()
+    prune_channels(model, 0.5, (32, 32), round_to=1)
+    before = model[0].weight.detach().clone()
+    info = fine_tune(
+        model, data, (32, 32), [0.5] * 3, [0.25] * 3, steps=0, batch_size=4, progress=False
+    )
+    assert info["steps"] == 0 and info["bn_batches"] == 8
+    torch.testing.assert_close(model[0].weight, before)
+    assert not torch.allclose(model[1].running_mean, torch.zeros(8))

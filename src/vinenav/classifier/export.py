@@ -145,6 +145,7 @@ def export_checkpoint(
     name: str = "model",
     check: int = 64,
     finetune_steps: int = 100,
+    finetune_freeze: int = 0,
     calib_method: str = "minmax",
     opset: int = DEFAULT_OPSET,
     progress: bool = True,
@@ -154,7 +155,9 @@ def export_checkpoint(
     Writes ``NAME.onnx`` (fp32) and, as asked, ``NAME_fp16``, ``NAME_int8`` and per
     pruning ratio R ``NAME_prunedRR`` (+ ``_int8``), plus ``export.json`` (the summary,
     also returned). Agreement checks use ``check`` validation images of the data set
-    (random inputs without one); INT8 calibration uses ``calib`` training images.
+    (random inputs without one); INT8 calibration uses ``calib`` training images. Pruned
+    models get their batch-norm statistics re-estimated and ``finetune_steps`` steps
+    (``finetune_freeze``: trunk stages kept fixed), see :func:`prune.fine_tune`.
     """
     import copy
     import json
@@ -222,9 +225,17 @@ def export_checkpoint(
             f"pruned {ratio:.0%} of the channels: MACs {info['macs_before'] / 1e6:.0f}M -> "
             f"{info['macs_after'] / 1e6:.0f}M ({info['macs_reduction']:.1%} fewer)"
         )
-        if finetune_steps > 0 and data_dir is not None:
+        if data_dir is not None:
             info["fine_tune"] = fine_tune(
-                model, data_dir, size, mean, std, steps=finetune_steps, seed=seed, progress=progress
+                model,
+                data_dir,
+                size,
+                mean,
+                std,
+                steps=finetune_steps,
+                seed=seed,
+                progress=progress,
+                freeze=finetune_freeze,
             )
         tag = f"{name}_pruned{round(ratio * 100):02d}"
         path = out / f"{tag}.onnx"

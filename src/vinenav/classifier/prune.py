@@ -99,35 +99,69 @@ def fine_tune(
     seed: int = 0,
     progress: bool = True,
     bn_batches: int = 8,
+    freeze: int = 0,
 ) -> dict[str, Any]:
     """A short recovery fine-tune on the training split.
 
     First ``bn_batches`` forward passes re-estimate the batch-norm statistics (pruning
     changed every layer's input, so the stored ones are off; this costs no gradients),
-    then ``steps`` Adam steps with cosine decay. Uses the trainer's data pipeline (same
-    preprocessing, zoom/brightness augmentation). Returns the mean loss of the first and
-    last tenth of the steps.
+    then ``steps`` Adam steps with cosine decay (0: statistics only). ``freeze`` > 0 keeps
+    the stem and that many trunk stages fixed during the steps (a VineNet; the backward
+    pass through the high-resolution stages is the costly part on a CPU). Uses the
+    trainer's data pipeline (same preprocessing; zoom/brightness augmentation for the
+    steps, none for the statistics). Returns the mean loss of the first and last tenth
+    of the steps.
     """
     from torch.utils.data import DataLoader, RandomSampler
-    from tqdm import tqdm
 
     from vinenav.classifier.data import Augment, ImageDataset, items_of, load_split
 
-    if steps < 1 or batch_size < 1:
+    if steps < 0 or batch_size < 1 or bn_batches < 0:
         raise PruneError(
-            f"fine-tune needs steps >= 1 and batch_size >= 1, got {steps}, {batch_size}"
+            f"fine-tune needs steps >= 0, batch_size >= 1 and bn_batches >= 0, "
+            f"got {steps}, {batch_size}, {bn_batches}"
         )
     samples = load_split(data_dir, "train", seed)
     if not samples:
         raise PruneError(f"{data_dir}: no 'train' images to fine-tune on")
-    ds = ImageDataset(items_of(data_dir, samples), input_size, mean, std, Augment(), seed=seed)
-    gen = torch.Generator().manual_seed(seed)
-    n = (steps + bn_batches) * batch_size
-    sampler = RandomSampler(ds, replacement=True, num_samples=n, generator=gen)
-    loader = DataLoader(ds, batch_size=batch_size, sampler=sampler, drop_last=True)
-    batches = iter(loader)
+    items = items_of(data_dir, samples)
+
+    def loader(augment: Augment | None, n_batches: int) -> DataLoader[Any]:
+        ds = ImageDataset(items, input_size, mean, std, augment, seed=seed)
+        gen = torch.Generator().manual_seed(seed)
+        n = n_batches * batch_size
+        sampler = RandomSampler(ds, replacement=True, num_samples=n, generator=gen)
+        return DataLoader(ds, batch_size=batch_size, sampler=sampler, drop_last=True)
+
     if bn_batches > 0:
-        recalibrate_bn(model, (next(batches)[0] for _ in range(bn_batches)))
+        recalibrate_bn(model, (x for x, _ in loader(None, bn_batches)))
+    losses: list[float] = [float("nan")]
+    if steps > 0:
+        losses = _train_steps(model, loader(Augment(), steps), steps, lr, freeze, progress)
+    tenth = max(1, len(losses) // 10)
+    return {
+        "steps": steps,
+        "batch_size": batch_size,
+        "lr": lr,
+        "images": steps * batch_size,
+        "bn_batches": bn_batches,
+        "freeze": freeze,
+        "loss_first": float(np.mean(losses[:tenth])),
+        "loss_last": float(np.mean(losses[-tenth:])),
+    }
+
+
+def _train_steps(
+    model: nn.Module, batches: Iterable[Any], steps: int, lr: float, freeze: int, progress: bool
+) -> list[float]:
+    from tqdm import tqdm
+
+    if freeze > 0:
+        from vinenav.classifier.models import VineNet, freeze_blocks
+
+        if not isinstance(model, VineNet):
+            raise PruneError("freeze needs a VineNet (trunk + head)")
+        freeze_blocks(model, freeze)
     opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=lr)
     sched = torch.optim.lr_scheduler.LambdaLR(
         opt, lambda i: 0.5 * (1.0 + math.cos(math.pi * min(i, steps) / steps))
@@ -142,16 +176,11 @@ def fine_tune(
         sched.step()
         losses.append(float(loss.detach()))
     model.eval()
-    tenth = max(1, len(losses) // 10)
-    return {
-        "steps": len(losses),
-        "batch_size": batch_size,
-        "lr": lr,
-        "images": len(losses) * batch_size,
-        "bn_batches": bn_batches,
-        "loss_first": float(np.mean(losses[:tenth])),
-        "loss_last": float(np.mean(losses[-tenth:])),
-    }
+    if freeze > 0:
+        for p in model.parameters():
+            p.requires_grad_(True)
+        model.frozen = []  # type: ignore[assignment]
+    return losses
 
 
 def recalibrate_bn(model: nn.Module, batches: Iterable[torch.Tensor]) -> int:

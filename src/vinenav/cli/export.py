@@ -40,7 +40,17 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="also measure accuracy on this split and latency (1 thread); plots the trade-off",
     )
     p.add_argument(
-        "--finetune-steps", type=int, default=100, help="fine-tune steps after pruning (batch 16)"
+        "--finetune-steps",
+        type=int,
+        default=100,
+        help="fine-tune steps after pruning (batch 16; 0: batch-norm re-estimation only)",
+    )
+    p.add_argument(
+        "--finetune-freeze",
+        type=int,
+        default=0,
+        metavar="N",
+        help="keep the stem and N trunk stages fixed while fine-tuning (faster on a CPU)",
     )
     p.add_argument(
         "--data", metavar="DIR", help="data set (default: the one the checkpoint was trained on)"
@@ -79,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
         name=args.name,
         check=args.check,
         finetune_steps=args.finetune_steps,
+        finetune_freeze=args.finetune_freeze,
         calib_method=args.calib_method,
         opset=args.opset,
         progress=not args.json,
