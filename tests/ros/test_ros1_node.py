@@ -128,7 +128,12 @@ class Driver:
             40.0,
         )
         assert ok and proc.poll() is None, "the node did not come up"
-        time.sleep(0.3)
+        # Connected both ways only once a frame gets its answer: send until then.
+        for _ in range(30):
+            ms = self.send_pair(*lane_pair(0.0))
+            if spin_until(lambda ms=ms: self._state(ms) is not None, 1.0):
+                return
+        raise AssertionError("the node never answered a frame")
 
     def send(self, stream: str, raw: Raw, ms: int) -> None:
         msg = Image(
@@ -148,19 +153,19 @@ class Driver:
         self.send("colour", colour, ms)
         return ms
 
-    def state_for(self, ms: int) -> dict[str, Any]:
-        def find() -> dict[str, Any] | None:
-            return next(
-                (
-                    s
-                    for s in list(self.states)
-                    if s["stamp"] is not None and abs(s["stamp"] - ms / 1000) < 1e-6
-                ),
-                None,
-            )
+    def _state(self, ms: int) -> dict[str, Any] | None:
+        return next(
+            (
+                s
+                for s in list(self.states)
+                if s["stamp"] is not None and abs(s["stamp"] - ms / 1000) < 1e-6
+            ),
+            None,
+        )
 
-        assert spin_until(lambda: find() is not None), f"no state for stamp {ms} ms"
-        found = find()
+    def state_for(self, ms: int) -> dict[str, Any]:
+        assert spin_until(lambda: self._state(ms) is not None), f"no state for stamp {ms} ms"
+        found = self._state(ms)
         assert found is not None
         return found
 

@@ -114,7 +114,12 @@ class Driver:
             timeout,
         )
         assert ok and proc.poll() is None, "the node did not come up"
-        self.spin_until(lambda: False, 0.3)  # let both directions finish matching
+        # Discovery is matched on both sides only once a frame gets its answer: send until then.
+        for _ in range(30):
+            ms = self.send_pair(*lane_pair(0.0))
+            if self.spin_until(lambda ms=ms: self._state(ms) is not None, 1.0):
+                return
+        raise AssertionError("the node never answered a frame")
 
     def send(self, stream: str, raw: Raw, ms: int) -> None:
         msg = Image(
@@ -135,15 +140,16 @@ class Driver:
         self.send("colour", colour, ms)
         return ms
 
-    def state_for(self, ms: int, timeout: float = 8.0) -> dict[str, Any]:
-        def find() -> dict[str, Any] | None:
-            for s in self.states:
-                if s["stamp"] is not None and abs(s["stamp"] - ms / 1000) < 1e-6:
-                    return s
-            return None
+    def _state(self, ms: int) -> dict[str, Any] | None:
+        for s in self.states:
+            if s["stamp"] is not None and abs(s["stamp"] - ms / 1000) < 1e-6:
+                return s
+        return None
 
-        assert self.spin_until(lambda: find() is not None, timeout), f"no state for stamp {ms} ms"
-        found = find()
+    def state_for(self, ms: int, timeout: float = 8.0) -> dict[str, Any]:
+        ok = self.spin_until(lambda: self._state(ms) is not None, timeout)
+        assert ok, f"no state for stamp {ms} ms"
+        found = self._state(ms)
         assert found is not None
         return found
 

@@ -7,6 +7,7 @@ decides. SIGINT and SIGTERM publish a zero command before the node goes away.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import signal
 import sys
@@ -205,9 +206,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     executor.add_node(node)
     try:
         while not stopping and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
+            try:
+                executor.spin_once(timeout_sec=0.05)
+            except Exception as exc:  # noqa: BLE001 - a failing callback must not end the node
+                node.get_logger().error(f"callback failed: {exc!r}")
+                node.publish_stop(f"callback failed: {exc!r}")
     finally:
-        node.publish_stop(f"shutdown ({stopping[0] if stopping else 'context closed'})")
+        with contextlib.suppress(Exception):  # the context may already be gone
+            node.publish_stop(f"shutdown ({stopping[0] if stopping else 'context closed'})")
         # Give the middleware a moment to deliver the last zero to every subscriber.
         end = time.monotonic() + 0.3
         while time.monotonic() < end and rclpy.ok():
