@@ -397,3 +397,23 @@ def test_bench_writes_its_json(ros_home: str, tmp_path: Path) -> None:
     assert result["sources"]["depth"] >= 1  # the lane frames drive on the depth layer
     assert sum(result["sources"].values()) == result["commands_received"]
     assert 0 < result["latency_ms"]["median"] <= result["latency_ms"]["p95"]
+
+
+def test_a_missing_params_file_keeps_the_node_up_and_stopped(master: str, tmp_path: Path) -> None:
+    missing = tmp_path / "nope.yaml"
+    p = "/c"
+    args = ["__name:=vinenav_c", "--params-file", str(missing), "_planner/model:=none"]
+    args += [f"{t}:={p}{t}" for t in (DEPTH, COLOUR, "/cmd_vel", "/vinenav/state")]
+    proc = start(args, tmp_path / "node_c.log")
+    driver = Driver(prefix=p, node="/vinenav_c")
+    try:
+        driver.wait_ready(proc)
+        state = driver.state_for(driver.send_pair(*lane_pair(0.0)))
+        assert (state["source"], state["reason"]) == (
+            "stop",
+            f"{missing}: configuration file not found",
+        )
+        assert proc.poll() is None
+    finally:
+        stop(proc)
+        driver.close()

@@ -435,3 +435,34 @@ def test_bench_writes_its_json(ros_home: str, tmp_path: Path) -> None:
     assert result["sources"]["depth"] >= 1  # the lane frames drive on the depth layer
     assert sum(result["sources"].values()) == result["commands_received"]
     assert 0 < result["latency_ms"]["median"] <= result["latency_ms"]["p95"]
+
+
+def test_started_with_a_bad_value_stays_up_stopped_until_fixed(
+    ros_context: None, tmp_path: Path
+) -> None:
+    p = "/c"
+    overrides = {
+        "control.max_linear_m_s": 9.0,
+        "ros.depth_topic": p + DEPTH,
+        "ros.color_topic": p + COLOUR,
+        "ros.cmd_topic": p + "/cmd_vel",
+        "ros.state_topic": p + "/vinenav/state",
+        "planner.model": "none",
+    }
+    cmd = launch_module().node_command(overrides=overrides, name="vinenav_c")
+    proc = start(cmd, tmp_path / "node_c.log")
+    driver = Driver("c", prefix=p)
+    try:
+        driver.wait_ready(proc)
+        state = driver.state_for(driver.send_pair(*lane_pair(0.0)))
+        assert state["source"] == "stop"
+        assert state["reason"] == "control.max_linear_m_s: 9.0 is above the maximum 2.0"
+        client = AsyncParameterClient(driver.node, "vinenav_c")
+        assert client.wait_for_services(timeout_sec=10.0)
+        future = client.set_parameters([Parameter("control.max_linear_m_s", value=0.8)])
+        assert driver.spin_until(future.done, 10.0)
+        assert future.result().results[0].successful
+        assert driver.state_for(driver.send_pair(*lane_pair(0.0)))["source"] == "depth"
+    finally:
+        stop(proc)
+        driver.node.destroy_node()
