@@ -3,7 +3,8 @@
 #   a CNN trained on vineyard type A is deployed on type B; the robot drives B with its depth
 #   layer and labels its own frames; the CNN is fine-tuned on them (with a replay share of A).
 # Reports the accuracy on B before and after, A's accuracy before and after (forgetting), and
-# the share of wrong auto-labels (against the simulator's ground truth).
+# the share of wrong auto-labels (against the simulator's ground truth). A control fine-tunes on
+# the same frames with their true labels (ORACLE=0 skips it).
 # Resumable: a step whose output exists is skipped. Sizes are set for a 2-core CPU; raise them
 # with the environment variables below on a bigger machine.
 set -euo pipefail
@@ -56,4 +57,14 @@ fi
 step "7/7 evaluate after fine-tuning"
 [ -f "$OUT/after.json" ] || $V evaluate "$OUT/model_A_ft" --data "$DATA/${B}_test" --json "$OUT/after.json" --threads "$THREADS"
 [ -f "$OUT/old_after.json" ] || $V evaluate "$OUT/model_A_ft" --data "$DATA/$A" --json "$OUT/old_after.json" --threads "$THREADS"
+if [ "${ORACLE:-1}" = 1 ]; then
+  # Control: the same frames with the simulator's true labels, fine-tuned the same way.
+  if [ ! -f "$OUT/model_A_oracle/model.safetensors" ]; then
+    step "control: fine-tune on the same frames with their true labels"
+    .venv/bin/python -m vinenav.learn.experiment --oracle "$DATA/${B}_auto" "$DATA/${B}_oracle"
+    $V train --finetune "$OUT/model_A" --data "$DATA/${B}_oracle" --replay "$DATA/$A" --replay-share "$SHARE" \
+      --epochs "$FT_EPOCHS" --input-size "$SIZE" "$SIZE" --out "$OUT/model_A_oracle" --threads "$THREADS" --seed 0
+  fi
+  [ -f "$OUT/oracle_after.json" ] || $V evaluate "$OUT/model_A_oracle" --data "$DATA/${B}_test" --json "$OUT/oracle_after.json" --threads "$THREADS"
+fi
 .venv/bin/python -m vinenav.learn.experiment "$OUT" "$DATA/${B}_auto"

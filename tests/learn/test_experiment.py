@@ -31,6 +31,7 @@ def test_summary_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str
     write(run / "after.json", {"n": 30, "confusion": [[9, 1, 0], [0, 10, 0], [0, 2, 8]]})
     write(run / "old_before.json", {"n": 3, "confusion": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})
     write(run / "old_after.json", {"n": 3, "confusion": [[1, 0, 0], [0, 1, 0], [0, 1, 0]]})
+    write(run / "oracle_after.json", {"n": 30, "confusion": [[10, 0, 0], [0, 10, 0], [0, 1, 9]]})
     write(
         auto / "autolabel.json",
         {
@@ -49,6 +50,7 @@ def test_summary_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert out["recall_after"]["right"] == pytest.approx(0.8)
     assert (out["old_accuracy_before"], out["old_accuracy_after"]) == (1.0, pytest.approx(2 / 3))
     assert (out["new_vineyard"], out["wrong_auto_label_share"]) == ("dormant", 0.1)
+    assert out["accuracy_oracle"] == pytest.approx(29 / 30)
     assert (run / "field_learning.png").stat().st_size > 1000
     assert '"accuracy_after": 0.9' in capsys.readouterr().out
 
@@ -63,3 +65,30 @@ def test_missing_reports_are_named(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match=r"autolabel.json: no auto-label report"):
         summarise(tmp_path, tmp_path / "auto")
     assert main(["only-one"]) == 2
+
+
+def test_oracle_copy_relabels_with_the_truth(tmp_path: Path) -> None:
+    import numpy as np
+
+    from vinenav.dataset import read_manifest
+    from vinenav.learn.experiment import oracle_copy
+    from vinenav.learn.writer import AutoLabelWriter
+
+    img = np.zeros((4, 4, 3), np.uint8)
+    w = AutoLabelWriter(tmp_path / "auto", domain="dormant")
+    w.add(img, "left", 0.0, 70.0, yaw_deg=-20.0, correct=False)  # truly looking right
+    w.add(img, "center", 1.0, 2.0, yaw_deg=3.0, correct=True)
+    assert oracle_copy(tmp_path / "auto", tmp_path / "oracle") == {
+        "left": 0,
+        "center": 1,
+        "right": 1,
+    }
+    rows = read_manifest(tmp_path / "oracle")
+    assert [(r.path, r.label, r.correct) for r in rows] == [
+        ("right/auto_dormant_000000.png", "right", True),
+        ("center/auto_dormant_000001.png", "center", True),
+    ]
+    assert (tmp_path / "oracle" / rows[0].path).is_file()
+    w.add(img, "right", 2.0, -70.0)  # no truth
+    with pytest.raises(ValueError, match=r"auto_dormant_000002.png has no yaw_deg"):
+        oracle_copy(tmp_path / "auto", tmp_path / "oracle")
