@@ -136,17 +136,21 @@ class RealSenseLive(_PipelineSource):
         self._start(config)
 
     def __iter__(self) -> Iterator[Frame]:
+        last = 0.0
         while self.pipeline is not None:
             ok, frames = self.pipeline.try_wait_for_frames(int(self.timeout_s * 1000))
             if not ok:  # a camera that stops: the caller stops the robot
+                last += self.timeout_s  # on the camera's clock, where the stamps live
                 yield Frame(
-                    time.time(),
+                    last,
                     None,
                     None,
                     error=f"no frames from the camera for {self.timeout_s:g} s",
                 )
                 continue
-            yield self._frame(frames)
+            frame = self._frame(frames)
+            last = frame.stamp_s
+            yield frame
 
 
 class RealSensePlayback:
