@@ -165,3 +165,53 @@ def test_a_simulator_sequence_steers_back_toward_the_row(tmp_path: Path) -> None
     assert all(
         r.source == "depth" and r.d_px is not None and r.d_px > 0 and r.angular < 0 for r in rows
     )
+
+
+def channel_model(path: Path) -> Path:
+    """A real (tiny) ONNX classifier: logits = 10 x the mean of each colour channel, so a red
+    frame is 'left', a green one 'center', a blue one 'right' (softmax of [10, 0, 0]: 0.99991)."""
+    import onnx
+    from onnx import TensorProto, helper
+
+    w = helper.make_tensor("w", TensorProto.FLOAT, [3, 3], (10.0 * np.eye(3)).ravel().tolist())
+    axes = helper.make_tensor("axes", TensorProto.INT64, [2], [2, 3])
+    graph = helper.make_graph(
+        [
+            helper.make_node("ReduceMean", ["input", "axes"], ["m"], keepdims=0),
+            helper.make_node("MatMul", ["m", "w"], ["logits"]),
+        ],
+        "channels",
+        [helper.make_tensor_value_info("input", TensorProto.FLOAT, [1, 3, 8, 8])],
+        [helper.make_tensor_value_info("logits", TensorProto.FLOAT, [1, 3])],
+        initializer=[w, axes],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 18)])
+    model.ir_version = 9
+    onnx.save(model, path)
+    sidecar = {
+        "labels": ["left", "center", "right"],
+        "input_size": [8, 8],
+        "mean": [0, 0, 0],
+        "std": [1, 1, 1],
+    }
+    path.with_suffix(".json").write_text(json.dumps(sidecar))
+    return path
+
+
+def test_without_depth_the_onnx_backup_steers(tmp_path: Path) -> None:
+    pytest.importorskip("onnxruntime")
+    model = channel_model(tmp_path / "channels.onnx")
+    no_depth = np.zeros((H, W), np.uint16)  # no valid depth: the depth layer gives up
+    red, blue = np.zeros((H, W, 3), np.uint8), np.zeros((H, W, 3), np.uint8)
+    red[..., 0], blue[..., 2] = 255, 255
+    bag = tmp_path / "dark.bag"
+    write_frames_bag(bag, BagFamily.ROS1, [(1.0, no_depth, red), (2.0, no_depth, blue)])
+    out = tmp_path / "out"
+    assert main(["replay", str(bag), "--out", str(out), "--model", str(model), "--no-video"]) == 0
+    rows = read_commands_csv(out / "commands.csv")
+    # The discrete controller's defaults: left -> (0.3, -0.5) (turn right), right -> (0.3, 0.5).
+    assert [(r.linear, r.angular, r.source) for r in rows] == [
+        (0.3, -0.5, "cnn"),
+        (0.3, 0.5, "cnn"),
+    ]
+    assert rows[0].reason == "no valid depth; cnn left 1.00"
