@@ -43,7 +43,7 @@ def test_export_parity_and_sidecar(tmp_path: Path) -> None:
     assert side["input_size"] == [32, 24]
     assert side["labels"] == list(LABELS)
     assert side["mean"] == [0.5, 0.5, 0.5]
-    assert side["parity"]["max_abs_diff"] <= 1e-4
+    assert side["parity"]["max_abs_diff"] <= 1e-4 * max(1.0, side["parity"]["logit_scale"])
     assert side["parity"]["class_agreement"] == 1.0
     on_disk = json.loads((tmp_path / "m.json").read_text())
     assert on_disk["arch"] == "small_cnn"
@@ -102,3 +102,22 @@ def test_compare_logits_by_hand() -> None:
     assert compare_logits(a, b) == {"max_abs_diff": 2.0, "class_agreement": 0.5, "n": 2}
     with pytest.raises(ExportError, match=r"output shapes differ: \(2, 3\) vs \(1, 3\)"):
         compare_logits(a, b[:1])
+
+
+class Scaled(nn.Module):
+    """Logits in the hundreds, like a confident trained network."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.inner = small_cnn()
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.inner(x) * 1000.0
+
+
+def test_parity_bound_scales_with_the_logits(tmp_path: Path) -> None:
+    side = export_onnx(Scaled(), tmp_path / "m.onnx", (16, 16), SIDECAR)
+    par = side["parity"]
+    assert par["logit_scale"] > 1.0
+    assert par["tolerance"] == pytest.approx(1e-4 * par["logit_scale"])
+    assert par["max_rel_diff"] == pytest.approx(par["max_abs_diff"] / par["logit_scale"])

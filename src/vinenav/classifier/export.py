@@ -24,7 +24,8 @@ from vinenav.classifier.sidecar import read_sidecar, write_sidecar
 from vinenav.core.types import LABELS
 
 DEFAULT_OPSET = 17
-#: fp32 ONNX Runtime vs torch: both are float32 CPU kernels, so only summation order differs.
+#: fp32 ONNX Runtime vs torch: both are float32 CPU kernels, so only summation order differs;
+#: absolute for logits within +-1, relative to the largest logit beyond.
 FP32_TOLERANCE = 1e-4
 INPUT_NAME = "input"
 OUTPUT_NAME = "logits"
@@ -70,7 +71,7 @@ def export_onnx(
     ``sidecar`` supplies arch, mean, std, training, data_hash...; labels, input_size,
     precision and parity are set here. Returns the sidecar as written. Raises
     :class:`ExportError` (and leaves no model behind) when the max abs logit difference
-    exceeds ``tolerance``.
+    exceeds ``tolerance`` x max(1, largest |logit|).
     """
     out_path = Path(out_path)
     if out_path.suffix != ".onnx":
@@ -99,12 +100,20 @@ def export_onnx(
     x = random_inputs((h, w)) if parity_inputs is None else parity_inputs.astype(np.float32)
     if x.ndim != 4 or x.shape[1:] != (3, h, w):
         raise ExportError(f"parity inputs must be N x 3 x {h} x {w}, got {x.shape}")
-    parity = compare_logits(torch_logits(model, x), onnx_logits(out_path, x))
-    if not parity["max_abs_diff"] <= tolerance:
+    ref = torch_logits(model, x)
+    parity = compare_logits(ref, onnx_logits(out_path, x))
+    # fp32 rounding grows with the logits' size (a confident trained net reaches
+    # hundreds), so the bound is relative to it, and absolute for logits up to 1.
+    scale = max(1.0, float(np.max(np.abs(ref))))
+    bound = tolerance * scale
+    parity["logit_scale"] = scale
+    parity["max_rel_diff"] = parity["max_abs_diff"] / scale
+    if not parity["max_abs_diff"] <= bound:
         out_path.unlink(missing_ok=True)
         raise ExportError(
             f"{out_path}: ONNX Runtime logits differ from torch by "
-            f"{parity['max_abs_diff']:.3g} (> {tolerance:g}); export removed"
+            f"{parity['max_abs_diff']:.3g} (> {tolerance:g} x logit scale {scale:.3g}); "
+            "export removed"
         )
     data: dict[str, Any] = {
         "mean": list(IMAGENET_MEAN),
@@ -114,7 +123,7 @@ def export_onnx(
         "labels": list(LABELS),
         "input_size": [h, w],
         "precision": "fp32",
-        "parity": {**parity, "reference": "torch fp32", "tolerance": tolerance},
+        "parity": {**parity, "reference": "torch fp32", "tolerance": bound},
         "opset": opset,
     }
     write_sidecar(out_path, data)
