@@ -9,7 +9,7 @@
 #   4. evaluation of the checkpoint on the test split (Table 2),
 #   5. export to ONNX (fp32, fp16, static int8) with the edge tools, evaluation of each,
 #   6. the int8 model (fp16 if int8 loses accuracy) copied into the package.
-# Usage: scripts/make_default_model.sh [--skip-data]   (env THREADS=2 by default)
+# Usage: scripts/make_default_model.sh [--skip-data]   (env THREADS=2, SKIP_TRAIN=1 to re-export)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -24,9 +24,11 @@ if [ "${1:-}" != "--skip-data" ]; then
   $PY -m vinenav dataset split "$DATA" --seed 0
 fi
 
-$PY -m vinenav train --data "$DATA" --out "$RUN" --arch efficientnet_lite0 --pretrained imagenet \
-  --input-size 120 160 --freeze-blocks 6 --cache-copies 3 --epochs 8 --batch-size 64 \
-  --lr 3e-4 --zoom 0.15 --brightness 0.3 --mirror --seed 0 --threads "$THREADS"
+if [ -z "${SKIP_TRAIN:-}" ]; then  # SKIP_TRAIN=1: export an existing runs/default
+  $PY -m vinenav train --data "$DATA" --out "$RUN" --arch efficientnet_lite0 --pretrained imagenet \
+    --input-size 120 160 --freeze-blocks 6 --cache-copies 3 --epochs 8 --batch-size 64 \
+    --lr 3e-4 --zoom 0.15 --brightness 0.3 --mirror --seed 0 --threads "$THREADS"
+fi
 $PY -m vinenav evaluate "$RUN" --data "$DATA" --split test --out "$RUN/eval" \
   --json "$RUN/eval/report.json" --threads "$THREADS"
 
