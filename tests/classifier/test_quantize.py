@@ -123,8 +123,15 @@ def test_int8_agrees_with_fp32(fp32: tuple[Path, Path], tmp_path: Path) -> None:
     assert side["parity"]["n"] == 12
     assert side["parity"]["class_agreement"] >= 11 / 12
     assert side["mean"] == MEAN and side["arch"] == "tiny"
-    ops = {n.op_type for n in onnx.load(str(tmp_path / "q.onnx")).graph.node}
+    graph = onnx.load(str(tmp_path / "q.onnx")).graph
+    ops = {n.op_type for n in graph.node}
     assert {"QuantizeLinear", "DequantizeLinear"} <= ops
+    # The convolution is quantised, the fully connected layer (Gemm) stays float.
+    assert len(side["quantization"]["kept_fp32"]) == 1
+    gemm = next(n for n in graph.node if n.op_type == "Gemm")
+    weight = next(t for t in graph.initializer if t.name == gemm.input[1])
+    assert weight.data_type == onnx.TensorProto.FLOAT
+    assert any(t.data_type == onnx.TensorProto.INT8 and len(t.dims) == 4 for t in graph.initializer)
     # The trained fp32 model separates the stripes; the INT8 one through the runtime too.
     clf = OnnxClassifier(tmp_path / "q.onnx")
     assert clf.precision == "int8"

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import tempfile
 import warnings
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +23,8 @@ from vinenav.core.types import LABELS
 from vinenav.dataset import random_split, read_manifest
 
 CALIBRATION_METHODS: tuple[str, ...] = ("minmax", "percentile", "entropy")
+#: Op types left in float by default: the fully connected head (see quantize_int8).
+KEEP_FP32_OPS: tuple[str, ...] = ("Gemm", "MatMul")
 
 
 class QuantizeError(ValueError):
@@ -121,12 +123,17 @@ def quantize_int8(
     check_inputs: np.ndarray,
     per_channel: bool = True,
     method: str = "minmax",
+    keep_fp32: Sequence[str] = KEEP_FP32_OPS,
 ) -> dict[str, Any]:
     """Static INT8 quantisation (QDQ, per-channel s8 weights, u8 activations) of ``src``.
 
     u8 activations x s8 weights is the combination x86 CPUs run fastest (VNNI/AVX2).
+    Nodes of the ``keep_fp32`` op types stay float: the fully connected head is < 0.5 %
+    of the compute but carries the widest range (a trained net's logits reach hundreds;
+    quantising it cost 3.5 accuracy points on data/synth, keeping it float none).
     The sidecar records the calibration set size and the class agreement with fp32.
     """
+    import onnx
     import onnxruntime as ort
     from onnxruntime.quantization import (
         CalibrationMethod,
@@ -154,6 +161,7 @@ def quantize_int8(
         pre = Path(tmp) / "pre.onnx"
         # Folds constants and infers shapes so every Conv/MatMul gets a QDQ pair.
         quant_pre_process(str(src), str(pre), skip_symbolic_shape=True)
+        keep = [n.name for n in onnx.load(str(pre)).graph.node if n.op_type in keep_fp32]
         quantize_static(
             str(pre),
             str(dst),
@@ -163,6 +171,7 @@ def quantize_int8(
             activation_type=QuantType.QUInt8,
             weight_type=QuantType.QInt8,
             calibrate_method=methods[method],
+            nodes_to_exclude=keep,
         )
     parity = agreement(onnx_logits(src, check_inputs), onnx_logits(dst, check_inputs))
     write_sidecar(
@@ -178,6 +187,7 @@ def quantize_int8(
                 "weights": "int8",
                 "calibration_images": int(calibration.shape[0]),
                 "calibration_method": method,
+                "kept_fp32": keep,
             },
         },
     )
