@@ -182,6 +182,7 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
+    start = time.monotonic()  # wall time includes feature caching
     train_items, val_items, samples = _items(cfg)
     model, cfg = _model(cfg, world.main)
     trainable = freeze_blocks(model, cfg.freeze_blocks)
@@ -243,7 +244,6 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
     history: list[dict[str, float]] = []
     out = Path(cfg.out)
     best_acc, best_epoch = -1.0, 0
-    start = time.monotonic()
     for epoch in range(cfg.epochs):
         net.train()
         train_ds.set_epoch(epoch)
