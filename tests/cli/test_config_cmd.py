@@ -21,7 +21,7 @@ def test_prints_the_defaults(capsys: pytest.CaptureFixture[str]) -> None:
     # Every key explains itself; sections carry their dataclass's summary.
     assert "  max_linear_m_s: 1.0  # linear velocity at d = 0\n" in out
     assert "detector:  # Depth-window detector (paper, Algorithm 1).\n" in out
-    assert "  roi_x: [0.3, 0.7]  # ROI columns as fractions of the width\n" in out
+    assert "  roi_x: [0.0, 1.0]  # outer bound: columns as fractions of the width\n" in out
 
 
 def test_output_is_a_valid_config_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -39,7 +39,9 @@ def test_unknown_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     src.write_text("obstacle:\n  near: 600\n")
     assert cli.main(["config", "--config", str(src)]) == 1
     err = capsys.readouterr().err
-    assert err.startswith(f"ERROR: {src}: obstacle.near: unknown key (known keys: enabled, ")
+    assert err.startswith(
+        f"ERROR: {src}: obstacle.near: unknown key (known keys: camera_height_m, "
+    )
     assert err.count("\n") == 1
 
 

@@ -7,6 +7,7 @@ and turned; every 0.2 s the planner sees the rendered depth and its command move
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -17,11 +18,14 @@ from vinenav.core.types import Source
 
 # Half the D435i resolution (and focal length): the same field of view, 4x fewer rays.
 CAM = Intrinsics(width=320, height=240, fx=193.67, fy=193.67, cx=160.96, cy=118.38)
+# The frames are rendered with the depth stream's intrinsics (not aligned to colour): the
+# planner's metric obstacle check must back-project them with those.
+CONFIG = VinenavConfig(camera=replace(VinenavConfig().camera, aligned=False))
 
 
 @pytest.mark.parametrize(("offset", "yaw_deg"), [(0.3, 15.0), (-0.3, -15.0), (0.3, -10.0)])
 def test_robot_returns_towards_the_lane_centre(offset: float, yaw_deg: float) -> None:
-    planner = Planner(VinenavConfig())
+    planner = Planner(CONFIG)
     x, yaw, travelled, dt = offset, math.radians(yaw_deg), 0.0, 0.2
     scene = RowScene(noise_k=0.01, invalid_fraction=0.02, sky="far")
     worst = abs(x)

@@ -160,4 +160,4 @@ def test_list_defaults_are_refused() -> None:
 
 def test_to_mapping_is_plain() -> None:
     data = to_mapping(ObstacleConfig())
-    assert data["roi_x"] == [0.3, 0.7] and data["near_mm"] == 800
+    assert data["roi_x"] == [0.0, 1.0] and data["near_mm"] == 800

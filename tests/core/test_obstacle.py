@@ -1,44 +1,131 @@
-"""Obstacle stop: near pixels in the central ROI; the ground and an open lane never stop."""
+"""Obstacle stop (metric): near pixels inside the robot's corridor and above the ground.
+
+Hand-worked with the default aligned frame (colour intrinsics, Table 4: fx 617.42, fy 617.79,
+cx 316.72, cy 244.22 at 640 x 480), the default corridor |x| < 0.315 m, camera 0.45 m up,
+ground clearance 0.15 m (a pixel counts only if (v - cy) z / fy < 0.30 m for a level camera).
+"""
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from vinenav.core.obstacle import check_obstacle, roi_bounds
+from vinenav.core.obstacle import check_obstacle, min_pixels_for, obstacle_intrinsics, roi_bounds
 from vinenav.core.settings import ObstacleConfig, VinenavConfig
 from vinenav.core.synthetic import RowScene, render
 
 CFG = ObstacleConfig()
+INTR = obstacle_intrinsics(VinenavConfig().camera)  # aligned: the colour intrinsics
 
 
-def test_roi_of_a_640x480_frame() -> None:
-    # rows 0.2 * 480 = 96 .. 0.7 * 480 = 336, columns 0.3 * 640 = 192 .. 0.7 * 640 = 448
-    assert roi_bounds((480, 640), CFG) == (96, 336, 192, 448)
+def test_uses_the_colour_intrinsics_when_aligned() -> None:
+    camera = VinenavConfig().camera
+    assert camera.aligned and camera.color == INTR
+    assert obstacle_intrinsics(replace(camera, aligned=False)) == camera.depth
 
 
-def test_counts_only_valid_near_pixels_inside_the_roi() -> None:
+def test_outer_bound_is_the_whole_frame_by_default() -> None:
+    assert roi_bounds((480, 640), CFG) == (0, 480, 0, 640)
+    # the old ROI: rows 0.2 * 480 = 96 .. 0.7 * 480 = 336, columns 0.3 * 640 = 192 .. 448
+    old = ObstacleConfig(roi_x=(0.3, 0.7), roi_y=(0.2, 0.7))
+    assert roi_bounds((480, 640), old) == (96, 336, 192, 448)
+
+
+def test_counts_only_valid_near_pixels_in_the_corridor() -> None:
     depth = np.full((480, 640), 3000, np.uint16)
-    depth[100:110, 200:250] = 500  # 500 near pixels in the ROI
+    # 500 near pixels: column 200 is (200 - 316.72) * 0.5 / 617.42 = -0.095 m, row 100 is
+    # 0.117 m above the camera.
+    depth[100:110, 200:250] = 500
     depth[100:110, 250:260] = 0  # invalid: unknown, not near
-    depth[400:480, :] = 300  # below the ROI
-    depth[100:200, 0:150] = 300  # left of the ROI
-    assert check_obstacle(depth, CFG) == (True, 500)
+    # at 0.75 m column 40 is (40 - 316.72) * 0.75 / 617.42 = -0.336 m: outside +-0.315 m
+    depth[100:300, 0:41] = 750
+    assert check_obstacle(depth, CFG, INTR) == (True, 500)
 
 
 def test_threshold_is_more_than_min_pixels() -> None:
     depth = np.full((480, 640), 3000, np.uint16)
     depth[100:108, 200:250] = 799  # exactly 400 pixels nearer than 800 mm
-    assert check_obstacle(depth, CFG) == (False, 400)
+    assert check_obstacle(depth, CFG, INTR) == (False, 400)
     depth[100:108, 200:251] = 799
-    assert check_obstacle(depth, CFG) == (True, 408)
+    assert check_obstacle(depth, CFG, INTR) == (True, 408)
     depth[100:108, 200:251] = 800  # not nearer than near_mm
-    assert check_obstacle(depth, CFG) == (False, 0)
+    assert check_obstacle(depth, CFG, INTR) == (False, 0)
+
+
+def test_min_pixels_scales_with_the_frame_area() -> None:
+    assert min_pixels_for((480, 640), CFG) == 400
+    assert min_pixels_for((240, 320), CFG) == 100  # 400 * 76800 / 307200
+    # 320 x 240: intrinsics halved (fx 308.71, cx 158.36); column 100 at 0.7 m is -0.132 m
+    depth = np.full((240, 320), 3000, np.uint16)
+    depth[50:55, 100:120] = 700  # 100 pixels: not more than 100
+    assert check_obstacle(depth, CFG, INTR) == (False, 100)
+    depth[55, 100] = 700
+    assert check_obstacle(depth, CFG, INTR) == (True, 101)
 
 
 def test_disabled() -> None:
     depth = np.full((480, 640), 100, np.uint16)
-    assert check_obstacle(depth, ObstacleConfig(enabled=False)) == (False, 0)
+    assert check_obstacle(depth, ObstacleConfig(enabled=False), INTR) == (False, 0)
+
+
+def test_box_straight_ahead_stops() -> None:
+    # A 0.3 m x 1.0 m box at 0.6 m: 0.3 * 617.42 / 0.6 = 309 columns, and every row is on it
+    # (the bottom row is (479 - 244.22) * 0.6 / 617.79 = 0.23 m below the camera, i.e. 0.22 m
+    # above the ground): about 309 * 480 = 148,000 pixels.
+    scene = RowScene(camera_height_m=0.45, obstacle_m=(0.0, 0.6, 0.3, 1.0))
+    depth, _ = render(scene, INTR, 0)
+    stop, count = check_obstacle(depth, CFG, INTR)
+    assert stop and 308 * 480 <= count <= 310 * 480
+
+
+def test_person_off_centre_inside_the_corridor_stops() -> None:
+    # A person seen side-on (0.2 m x 1.75 m) at 0.7 m, 0.25 m off the camera axis: it spans
+    # x = 0.15..0.35 m, i.e. columns 450..652 (column 449 is at 0.14997 m). The old ROI
+    # (columns 192-447, up to 0.148 m) misses it; the corridor (x < 0.315 m: up to column 594,
+    # (594 - 316.72) * 0.7 / 617.42 = 0.3144 m) holds 145 of its columns, all 480 rows (the
+    # bottom row is 0.27 m below the camera, 0.18 m above the ground).
+    scene = RowScene(camera_height_m=0.45, obstacle_m=(0.25, 0.7, 0.2, 1.75))
+    depth, _ = render(scene, INTR, 0)
+    assert check_obstacle(depth, CFG, INTR) == (True, 145 * 480)
+    old = ObstacleConfig(roi_x=(0.3, 0.7), roi_y=(0.2, 0.7))
+    assert check_obstacle(depth, old, INTR) == (False, 0)
+
+
+def test_person_beside_the_corridor_does_not_stop() -> None:
+    # The same person 0.6 m off the axis (x = 0.5..0.7 m) is outside +-0.315 m, and the ground
+    # is nowhere nearer than 0.8 m (that needs row 244.22 + 0.45 * 617.79 / 0.8 = 592).
+    scene = RowScene(camera_height_m=0.45, obstacle_m=(0.6, 0.7, 0.2, 1.75))
+    depth, _ = render(scene, INTR, 0)
+    assert check_obstacle(depth, CFG, INTR) == (False, 0)
+
+
+@pytest.mark.parametrize(("height", "pitch_down"), [(0.45, 0.0), (0.3, 0.0), (0.45, 20.0)])
+def test_ground_in_the_bottom_rows_never_counts(height: float, pitch_down: float) -> None:
+    # Camera 0.3 m up, level: the ground is nearer than 0.8 m from row 244.22 + 0.3 * 617.79
+    # / 0.8 = 476 down (0.78 m at row 479). Camera 0.45 m up pitched 20 deg down: the bottom
+    # row looks 20 + 20.8 deg down, the ground there is at z = 0.64 m. Its height above the
+    # ground is 0 (up to the noise), below the 0.15 m clearance.
+    scene = RowScene(camera_height_m=height, pitch_deg=pitch_down, noise_k=0.01)
+    depth, _ = render(scene, INTR, 0)
+    if height < 0.45 or pitch_down > 0:
+        assert np.count_nonzero((depth[-1] > 0) & (depth[-1] < 800)) > 600  # near ground
+    cfg = ObstacleConfig(camera_height_m=height, camera_pitch_deg=-pitch_down)
+    assert check_obstacle(depth, cfg, INTR) == (False, 0)
+
+
+@pytest.mark.parametrize(("offset", "yaw"), [(0.4, -15.0), (-0.4, 15.0), (0.4, 15.0)])
+def test_canopy_at_a_skewed_start_does_not_stop(offset: float, yaw: float) -> None:
+    # Rows at +-1.25 m, leaf walls 0.6 m thick: the near face is 0.55 m from a camera 0.4 m off
+    # centre. Turned 15 deg towards it, the wall reaches the corridor edge x = 0.315 m at
+    # l = (0.55 cos 15 - 0.315) / sin 15 = 0.84 m along the row, z = 0.84 cos 15 + 0.55 sin 15
+    # = 0.95 m > 0.8 m; nearer wall points (0.72 m at the image edge) are at |x| > 0.315 m.
+    scene = RowScene(camera_height_m=0.45, lateral_offset_m=offset, yaw_deg=yaw, noise_k=0.01)
+    depth, _ = render(scene, INTR, 0)
+    if offset * yaw < 0:  # turned towards the near wall: the canopy is near
+        assert np.count_nonzero((depth > 0) & (depth < 800)) > 1000
+    assert check_obstacle(depth, CFG, INTR) == (False, 0)
 
 
 @pytest.mark.parametrize("height", [0.4, 0.5, 0.6])
@@ -47,17 +134,18 @@ def test_disabled() -> None:
 )
 @pytest.mark.parametrize("pitch", [0.0, 5.0])
 def test_open_lane_never_stops(height: float, offset: float, yaw: float, pitch: float) -> None:
-    # A Jackal-sized robot, camera 0.4-0.6 m up, off the centre line and turned towards a wall,
-    # tilted down up to 5 deg: neither the ground nor the canopy is an obstacle.
+    # A Jackal-sized robot, camera 0.4-0.6 m up (the config says 0.45 m, level), off the centre
+    # line and turned towards a wall, tilted down up to 5 deg: neither the ground nor the
+    # canopy is an obstacle.
     scene = RowScene(
         camera_height_m=height, lateral_offset_m=offset, yaw_deg=yaw, pitch_deg=pitch, noise_k=0.01
     )
-    depth, _ = render(scene, VinenavConfig().camera.depth, 0)
-    assert check_obstacle(depth, CFG) == (False, 0)
+    depth, _ = render(scene, INTR, 0)
+    assert check_obstacle(depth, CFG, INTR) == (False, 0)
 
 
 @pytest.mark.parametrize(("distance", "stop"), [(0.5, True), (0.75, True), (1.0, False)])
 def test_box_in_the_lane(distance: float, stop: bool) -> None:
     scene = RowScene(obstacle_m=(0.0, distance, 0.3, 1.0))
-    depth, _ = render(scene, VinenavConfig().camera.depth, 0)
-    assert check_obstacle(depth, CFG)[0] is stop
+    depth, _ = render(scene, INTR, 0)
+    assert check_obstacle(depth, CFG, INTR)[0] is stop

@@ -32,7 +32,7 @@ def test_samples_through_vinenav_window(tmp_path: Path, capsys: pytest.CaptureFi
     assert out["b_offset_yawed"]["d_px"] < 0  # camera turned right: the row end is to the left
     assert out["b_offset_yawed"]["command"]["angular"] > 0  # so the robot turns left
     for name in ("a_centred", "d_canopy_gap", "f_holes_noise"):
-        assert abs(out[name]["d_px"]) <= 8  # straight down the lane (cx = 321.9)
+        assert abs(out[name]["d_px"]) <= 8  # straight down the lane (colour cx = 316.7)
     # 8 tiles of 320 x 240, 4 per row
     assert cv2.imread(str(montage)).shape == (480, 1280, 3)
 

@@ -28,7 +28,7 @@ def test_specs_carry_help_limits_and_read_only() -> None:
     assert lin.description == "linear velocity at d = 0"
     assert lin.read_only is False
     assert specs["planner.mode"].constraints == "one of dual, depth, cnn"
-    assert specs["obstacle.roi_x"].default == [0.3, 0.7]
+    assert specs["obstacle.roi_x"].default == [0.0, 1.0]
     assert specs["obstacle.roi_x"].kind is tuple
     assert specs["camera.depth.fx"].default == pytest.approx(387.342498779297)
     assert specs["ros.cmd_topic"].read_only is True

@@ -324,7 +324,7 @@ def test_every_parameter_is_on_the_server(node: Driver) -> None:
     tree = rospy.get_param("/vinenav")
     assert tree["planner"]["model"] == "none"  # from the command line, over the file
     assert tree["ros"]["watchdog_timeout_s"] == 0.5  # from the file
-    assert tree["obstacle"]["roi_x"] == [0.3, 0.7]
+    assert tree["obstacle"]["roi_x"] == [0.0, 1.0]
 
 
 def test_diagnostics(node: Driver) -> None:

@@ -1,21 +1,41 @@
-"""Obstacle stop: too many near pixels in a central region of interest.
+"""Obstacle stop: enough near depth pixels inside the robot's corridor, above the ground.
 
-The ROI stops above the bottom of the image on purpose: with the camera 0.4-0.6 m above the
-ground (a Jackal), the ground in the lowest rows is nearer than any useful stop distance.
-With the default ROI (rows 20-70 %) and the D435i's 87 x 58 deg depth field of view, the
-nearest ground inside the ROI is >= 1.5 m away for a level camera at 0.4 m, beyond
-``near_mm`` = 800 mm.
+The check is metric. Each valid depth pixel (u, v, z) is back-projected with the camera
+intrinsics (those of the colour stream when depth is aligned to colour, as the planner's
+``camera.aligned`` says, else those of the depth stream; scaled when the frame size differs
+from the configured one): lateral x = (u - cx) z / fx, vertical y = (v - cy) z / fy (down
+positive). A pixel is an obstacle pixel when
+
+- 0 < z < ``near_mm`` (0 = invalid: unknown, not near),
+- |x| < ``corridor_half_width_m`` (the footprint's half width plus a margin), and
+- its height above the ground, ``camera_height_m`` + z sin(pitch) - y cos(pitch), is more
+  than ``ground_clearance_m`` (pitch > 0 looks up), so the ground in the bottom rows of an
+  open lane never counts.
+
+The robot stops when there are more such pixels than ``min_pixels``, which is given for a
+640 x 480 frame and scaled by the frame's area (at least one pixel is always needed).
+``roi_x`` / ``roi_y`` remain an outer bound in image fractions (default: the whole frame).
+
+Each condition bounds the depth of a fixed pixel from above, so per frame size (and
+intrinsics and config) one uint16 image of depth limits is computed and cached; a frame then
+costs two integer comparisons per pixel.
 """
 
 from __future__ import annotations
 
+import math
+from functools import lru_cache
+
 import numpy as np
 
-from vinenav.core.settings import ObstacleConfig
+from vinenav.core.settings import CameraConfig, Intrinsics, ObstacleConfig
+
+#: ``min_pixels`` is given for a frame of this many pixels and scaled by area.
+REFERENCE_PIXELS = 640 * 480
 
 
 def roi_bounds(shape: tuple[int, int], cfg: ObstacleConfig) -> tuple[int, int, int, int]:
-    """(row0, row1, col0, col1) of the ROI in a frame of ``shape`` (never empty)."""
+    """(row0, row1, col0, col1) of the outer image bound in a frame of ``shape`` (never empty)."""
     height, width = shape
     r0, r1 = (int(round(f * height)) for f in cfg.roi_y)
     c0, c1 = (int(round(f * width)) for f in cfg.roi_x)
@@ -23,12 +43,74 @@ def roi_bounds(shape: tuple[int, int], cfg: ObstacleConfig) -> tuple[int, int, i
     return r0, max(r1, r0 + 1), c0, max(c1, c0 + 1)
 
 
-def check_obstacle(depth_mm: np.ndarray, cfg: ObstacleConfig) -> tuple[bool, int]:
-    """(stop?, number of valid ROI pixels nearer than ``near_mm``)."""
+def obstacle_intrinsics(camera: CameraConfig) -> Intrinsics:
+    """The intrinsics of the depth frame the planner sees: colour's when aligned, else depth's."""
+    return camera.color if camera.aligned else camera.depth
+
+
+def min_pixels_for(shape: tuple[int, int], cfg: ObstacleConfig) -> int:
+    """``min_pixels`` (given at 640 x 480) scaled to a frame of ``shape``."""
+    return int(math.floor(cfg.min_pixels * shape[0] * shape[1] / REFERENCE_PIXELS))
+
+
+@lru_cache(maxsize=16)
+def depth_limits_mm(
+    shape: tuple[int, int], intr: Intrinsics, cfg: ObstacleConfig
+) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+    """Per pixel of the outer bound, the depth (mm) below which it is an obstacle pixel.
+
+    Every condition is "z below something" for a fixed pixel: |x| = |u - cx| / fx z < W gives
+    z < W fx / |u - cx| per column; the height above the ground h + z sin p - y cos p > c with
+    y = (v - cy) / fy z gives z ((v - cy) / fy cos p - sin p) < h - c, a bound per row where the
+    bracket is positive (rays pointing below the clearance plane). With z an integer number of
+    millimetres, z < t is z < ceil(t). Computed once per frame size, intrinsics and config.
+    """
+    height, width = shape
+    sx, sy = width / intr.width, height / intr.height
+    fx, fy = intr.fx * sx, intr.fy * sy
+    cx, cy = intr.cx * sx, intr.cy * sy
+    bounds = roi_bounds(shape, cfg)
+    r0, r1, c0, c1 = bounds
+    big = 65536.0
+    with np.errstate(divide="ignore"):
+        col = np.abs(np.arange(c0, c1, dtype=np.float64) - cx) / fx
+        col_mm = np.where(col > 0, 1000.0 * cfg.corridor_half_width_m / col, big)
+        pitch = math.radians(cfg.camera_pitch_deg)
+        ray = (np.arange(r0, r1, dtype=np.float64) - cy) / fy * math.cos(pitch) - math.sin(pitch)
+        room = cfg.camera_height_m - cfg.ground_clearance_m
+        if room > 0:
+            row_mm = np.where(ray > 0, 1000.0 * room / ray, big)
+        else:  # the camera is below the clearance plane: only rays pointing above it count
+            row_mm = np.where(ray < 0, 1000.0 * room / ray, 0.0)
+    limit = np.minimum(np.minimum(col_mm[None, :], row_mm[:, None]), float(cfg.near_mm))
+    limit = np.clip(np.ceil(limit), 0, 65535).astype(np.uint16)
+    limit.setflags(write=False)
+    return limit, bounds
+
+
+def obstacle_mask(
+    depth_mm: np.ndarray, cfg: ObstacleConfig, intrinsics: Intrinsics | None = None
+) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+    """Boolean mask of obstacle pixels inside the outer bound, and the bound."""
+    intr = obstacle_intrinsics(CameraConfig()) if intrinsics is None else intrinsics
+    shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
+    limit, bounds = depth_limits_mm(shape, intr, cfg)
+    r0, r1, c0, c1 = bounds
+    roi = depth_mm[r0:r1, c0:c1]
+    # 0 is invalid: unknown, not near.
+    return (roi > 0) & (roi < limit), bounds
+
+
+def check_obstacle(
+    depth_mm: np.ndarray, cfg: ObstacleConfig, intrinsics: Intrinsics | None = None
+) -> tuple[bool, int]:
+    """(stop?, number of obstacle pixels) for a uint16 mm frame.
+
+    ``intrinsics`` are those of the frame (see :func:`obstacle_intrinsics`); None means the
+    default camera's aligned (colour) intrinsics.
+    """
     if not cfg.enabled:
         return False, 0
-    r0, r1, c0, c1 = roi_bounds(depth_mm.shape[:2], cfg)
-    roi = depth_mm[r0:r1, c0:c1]
-    # Invalid pixels (0) are unknown, not near.
-    near = int(np.count_nonzero((roi > 0) & (roi < cfg.near_mm)))
-    return near > cfg.min_pixels, near
+    mask, _ = obstacle_mask(depth_mm, cfg, intrinsics)
+    count = int(np.count_nonzero(mask))
+    return count > min_pixels_for(depth_mm.shape[:2], cfg), count

@@ -14,7 +14,7 @@ import numpy as np
 
 from vinenav.core.control import class_command, control_law
 from vinenav.core.detector import detect_window
-from vinenav.core.obstacle import check_obstacle
+from vinenav.core.obstacle import check_obstacle, obstacle_intrinsics
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.shaping import CommandShaper
 from vinenav.core.types import LABELS, Classifier, Command, Detection, Source
@@ -117,7 +117,7 @@ class Planner:
 
     def _decide(self, depth_mm: np.ndarray, rgb: np.ndarray | None) -> Command:
         cfg = self.config
-        stop, near = check_obstacle(depth_mm, cfg.obstacle)
+        stop, near = check_obstacle(depth_mm, cfg.obstacle, obstacle_intrinsics(cfg.camera))
         if stop:
             return Command.stop(OBSTACLE, source=Source.OBSTACLE)
         why = "depth layer off"

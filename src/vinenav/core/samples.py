@@ -14,6 +14,7 @@ from pathlib import Path
 
 import cv2
 
+from vinenav.core.obstacle import obstacle_intrinsics
 from vinenav.core.overlay import write_rgb
 from vinenav.core.settings import Intrinsics, VinenavConfig
 from vinenav.core.synthetic import RowScene, render
@@ -37,7 +38,9 @@ def write_samples(out_dir: str | Path, intr: Intrinsics | None = None, seed: int
     """Write every sample; returns the depth PNG paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    intr = VinenavConfig().camera.depth if intr is None else intr
+    # The frames the default config describes (depth aligned to colour): the metric obstacle
+    # check back-projects with these intrinsics.
+    intr = obstacle_intrinsics(VinenavConfig().camera) if intr is None else intr
     paths = []
     for i, (name, scene) in enumerate(SAMPLES.items()):
         depth, rgb = render(scene, intr, seed + i)

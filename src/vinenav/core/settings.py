@@ -124,13 +124,33 @@ class ControlConfig:
 
 @dataclass(frozen=True)
 class ObstacleConfig:
-    """Obstacle stop: too many near pixels in a central region of interest."""
+    """Obstacle stop: enough near pixels inside the robot's corridor, above the ground (metric)."""
 
     enabled: bool = spec(True, "check for obstacles before anything else")
     near_mm: int = spec(800, "pixels nearer than this count as obstacle", gt=0)
-    min_pixels: int = spec(400, "stop when more near pixels than this are in the ROI", ge=0)
-    roi_x: tuple[float, float] = spec((0.3, 0.7), "ROI columns as fractions of the width")
-    roi_y: tuple[float, float] = spec((0.2, 0.7), "ROI rows as fractions of the height")
+    min_pixels: int = spec(
+        400,
+        "stop when more obstacle pixels than this (given at 640x480, scaled by frame area)",
+        ge=0,
+    )
+    corridor_half_width_m: float = spec(
+        0.315,
+        "obstacle pixels lie within this of the camera's centre line (Jackal 0.215 + 0.10 m)",
+        gt=0.0,
+        le=5.0,
+    )
+    camera_height_m: float = spec(
+        0.45, "camera above the ground (simulator default mount)", gt=0.0, le=5.0
+    )
+    camera_pitch_deg: float = spec(0.0, "camera pitch, positive looks up", ge=-45.0, le=45.0)
+    ground_clearance_m: float = spec(
+        0.15,
+        "only points higher than this above the ground count (ground, mount/pitch errors)",
+        ge=0.0,
+        le=2.0,
+    )
+    roi_x: tuple[float, float] = spec((0.0, 1.0), "outer bound: columns as fractions of the width")
+    roi_y: tuple[float, float] = spec((0.0, 1.0), "outer bound: rows as fractions of the height")
 
     def __post_init__(self) -> None:
         for name in ("roi_x", "roi_y"):

@@ -38,9 +38,13 @@ vinenav:
     obstacle:
       enabled: true  # check for obstacles before anything else
       near_mm: 800  # pixels nearer than this count as obstacle (> 0)
-      min_pixels: 400  # stop when more near pixels than this are in the ROI (>= 0)
-      roi_x: [0.3, 0.7]  # ROI columns as fractions of the width
-      roi_y: [0.2, 0.7]  # ROI rows as fractions of the height
+      min_pixels: 400  # stop when more obstacle pixels than this (given at 640x480, scaled by frame area) (>= 0)
+      corridor_half_width_m: 0.315  # obstacle pixels lie within this of the camera's centre line (Jackal 0.215 + 0.10 m) (> 0.0; <= 5.0)
+      camera_height_m: 0.45  # camera above the ground (simulator default mount) (> 0.0; <= 5.0)
+      camera_pitch_deg: 0.0  # camera pitch, positive looks up (>= -45.0; <= 45.0)
+      ground_clearance_m: 0.15  # only points higher than this above the ground count (ground, mount/pitch errors) (>= 0.0; <= 2.0)
+      roi_x: [0.0, 1.0]  # outer bound: columns as fractions of the width
+      roi_y: [0.0, 1.0]  # outer bound: rows as fractions of the height
     cnn:
       min_confidence: 0.6  # below this top probability the robot stops (>= 0.0; <= 1.0)
       left: [0.3, -0.5]  # camera points at the left side: turn right
