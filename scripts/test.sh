@@ -38,6 +38,12 @@ else
   echo "[test] .venv-ros1 missing: run scripts/install.sh"; status=1
 fi
 
+if [ $# -eq 0 ]; then  # the whole suite: the code must also be lint- and type-clean
+  echo "[test] ruff and mypy"
+  .venv/bin/ruff check src tests || status=1
+  .venv/bin/mypy || status=1
+fi
+
 .venv/bin/python - "$reports" <<'PY'
 import sys, pathlib, xml.etree.ElementTree as ET
 p = f = s = 0
