@@ -54,3 +54,9 @@ def test_unknown_section(capsys: pytest.CaptureFixture[str]) -> None:
     # Later sections may join the list: only the first four are fixed.
     assert err.startswith("ERROR: unknown bench section 'gpu' (known: depth, render, cnn, pipeline")
     assert err.count("\n") == 1
+
+
+def test_a_section_in_its_own_process_gives_the_same_record() -> None:
+    section = bench.run_section_isolated("depth", quick=True)
+    assert section["threads"] == 1 and section["downsample"] == 4
+    assert section["accuracy"]["frames"] == 6

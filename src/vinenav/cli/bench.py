@@ -15,7 +15,9 @@ import json
 import math
 import os
 import platform
+import subprocess
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -86,6 +88,26 @@ def run_section(target: str, quick: bool) -> dict[str, Any]:
         return {"error": f"{type(exc).__name__}: {exc}"}
 
 
+def run_section_isolated(name: str, quick: bool) -> dict[str, Any]:
+    """Run one section in a fresh interpreter.
+
+    Each section then starts from the same clean process (no warm caches or threads from
+    the others), and libraries that cannot share a process cannot crash each other:
+    Mesa's llvmpipe (the render section) and Triton (loaded by torch) both bring an LLVM,
+    and Triton's loaded after Mesa's segfaults.
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "section.json"
+        cmd = [sys.executable, "-m", "vinenav", "bench", "--only", name, "--json", str(out)]
+        if quick:
+            cmd.append("--quick")
+        proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, check=False)
+        if out.exists():
+            section: dict[str, Any] = json.loads(out.read_text(encoding="utf-8"))["sections"][name]
+            return section
+        return {"error": f"the section's process exited with code {proc.returncode}"}
+
+
 def flatten(data: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
     rows: list[tuple[str, Any]] = []
     for key, value in data.items():
@@ -109,7 +131,10 @@ def run(args: argparse.Namespace) -> int:
     failed = False
     for name in names:
         print(f"== {name}", file=sys.stderr, flush=True)
-        out = run_section(SECTIONS[name], args.quick)
+        if len(names) > 1:
+            out = run_section_isolated(name, args.quick)
+        else:
+            out = run_section(SECTIONS[name], args.quick)
         results["sections"][name] = out
         failed |= "error" in out
         width = max((len(k) for k, _ in flatten(out)), default=0)
