@@ -133,13 +133,11 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "")
         _check_limits(key, coerced, fields[name].metadata)
         kwargs[name] = coerced
     try:
-        obj = cls(**kwargs)
+        return cls(**kwargs)
     except ConfigError:
-        raise
+        raise  # a __post_init__ check already names its key; don't prefix it twice
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{prefix or '<root>'}: {exc}") from exc
-    # Defaults are validated too, so a bad default in code is caught by the tests.
-    return obj
 
 
 def to_mapping(obj: Any) -> Any:
