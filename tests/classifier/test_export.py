@@ -121,3 +121,19 @@ def test_parity_bound_scales_with_the_logits(tmp_path: Path) -> None:
     assert par["logit_scale"] > 1.0
     assert par["tolerance"] == pytest.approx(1e-4 * par["logit_scale"])
     assert par["max_rel_diff"] == pytest.approx(par["max_abs_diff"] / par["logit_scale"])
+
+
+def test_mirror_averaged_vinenet_exports_its_symmetry(tmp_path: Path) -> None:
+    from vinenav.classifier.models import build_model
+
+    model = build_model("efficientnet_lite0", verbose=False).eval()
+    model.mirror_average = True
+    side = export_onnx(model, tmp_path / "m.onnx", (48, 64), {**SIDECAR, "mirror_average": True})
+    assert side["parity"]["class_agreement"] == 1.0
+    assert json.loads((tmp_path / "m.json").read_text())["mirror_average"] is True
+    clf = OnnxClassifier(tmp_path / "m.onnx")
+    x = random_inputs((48, 64), n=2, seed=3)
+    out = clf.logits_from_tensor(x)
+    mirrored = clf.logits_from_tensor(np.ascontiguousarray(x[:, :, :, ::-1]))
+    # A mirrored frame swaps left and right (LABELS order: left, center, right).
+    np.testing.assert_allclose(mirrored, out[:, [2, 1, 0]], atol=1e-4)

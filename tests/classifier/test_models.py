@@ -111,3 +111,30 @@ def test_checkpoint_errors(tmp_path: Path) -> None:
     save_file({"a": torch.zeros(1)}, str(tmp_path / "other.safetensors"))
     with pytest.raises(ValueError, match="not a vinenav classifier checkpoint"):
         load_checkpoint(tmp_path / "other.safetensors")
+
+
+def test_mirror_averaged_model_is_exactly_mirror_symmetric(tmp_path: Path) -> None:
+    model = build_model("efficientnet_lite0", verbose=False).eval()
+    model.mirror_average = True
+    x = torch.rand(3, 3, 48, 64)
+    with torch.no_grad():
+        out = model(x)
+        mirrored = model(torch.flip(x, dims=[3]))
+        single = model.head(model.trunk(x))
+        single_m = model.head(model.trunk(torch.flip(x, dims=[3])))
+    # Mirrored frame: left and right swap, centre stays (columns in LABELS order l, c, r).
+    torch.testing.assert_close(mirrored, out[:, [2, 1, 0]], atol=1e-5, rtol=0)
+    # The average of the frame's and its mirror image's (swapped) logits.
+    torch.testing.assert_close(out, (single + single_m[:, [2, 1, 0]]) / 2, atol=1e-5, rtol=0)
+    # Training runs one pass (batch of 3 in, 3 out, no averaging).
+    model.train()
+    assert model(x).shape == (3, 3)
+    model.eval()
+    save_checkpoint(tmp_path / "run", model, (48, 64), 0.2)
+    assert load_checkpoint(tmp_path / "run").model.mirror_average is True
+
+
+def test_mirror_average_needs_the_three_classes() -> None:
+    model = build_model("efficientnet_lite0", num_classes=5, verbose=False)
+    with pytest.raises(ValueError, match="mirror averaging needs the 3 classes"):
+        model.mirror_average = True

@@ -65,6 +65,16 @@ def test_tiny_run_loss_falls_and_writes_outputs(
     assert again == quick(data, out)
 
 
+def test_mirror_average_and_colour_reach_the_checkpoint(
+    tiny_dataset: Callable[..., Path], tmp_path: Path
+) -> None:
+    data = tiny_dataset(per_class=4)
+    train(quick(data, tmp_path / "run", epochs=1, mirror_average=True, colour=0.4, mirror=True))
+    ck = load_checkpoint(tmp_path / "run")
+    assert ck.model.mirror_average is True
+    assert ck.training["colour"] == 0.4
+
+
 def test_same_seed_same_model(tiny_dataset: Callable[..., Path], tmp_path: Path) -> None:
     data = tiny_dataset(per_class=4)
     a = train(quick(data, tmp_path / "a", epochs=1))

@@ -75,7 +75,7 @@ def test_empty_file_gives_the_defaults(tmp_path: Path) -> None:
         ),
         (
             "colour: {}\n",
-            r"colour: unknown key \(known keys: camera, cnn, control, detector, obstacle, "
+            r"colour: unknown key \(known keys: camera, cnn, control, detector, lane, obstacle, "
             r"planner\)",
         ),
         (

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vinenav.core.planner import FrameError, Planner
-from vinenav.core.settings import ControlConfig, PlannerConfig, VinenavConfig
+from vinenav.core.settings import ControlConfig, LaneConfig, PlannerConfig, VinenavConfig
 from vinenav.core.synthetic import corridor_frame
 from vinenav.core.types import LABELS, Source
 
@@ -34,12 +34,14 @@ class FixedClassifier:
         return np.asarray(self.probs)
 
 
-def config(mode: str = "dual", **control: float) -> VinenavConfig:
+def config(mode: str = "dual", lane_gain: float = 0.0, **control: float) -> VinenavConfig:
+    """The planner config; lane centring off unless asked (these tests check the paper's law)."""
     base = VinenavConfig()
     return dataclasses.replace(
         base,
         planner=PlannerConfig(mode=mode),
         control=dataclasses.replace(base.control, **control),
+        lane=LaneConfig(gain_rad_s_per_m=lane_gain),
     )
 
 

@@ -26,11 +26,13 @@ MIRROR = {"left": "right", "center": "center", "right": "left"}
 
 @dataclass(frozen=True)
 class Augment:
-    """Random zoom (scale in [1 - zoom, 1 + zoom]) and brightness (gain in [1 - b, 1 + b])."""
+    """Random zoom (scale in [1 - zoom, 1 + zoom]), brightness (gain in [1 - b, 1 + b]) and
+    colour (hue turned by up to +-90 deg x colour, saturation gain in [1 - c, 1 + c])."""
 
     zoom: float = 0.2
     brightness: float = 0.2
     mirror: bool = False  # horizontal flip with left <-> right swapped
+    colour: float = 0.0  # other soils and leaf colours than the training vineyard's
 
     def __call__(self, rgb: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
         """The augmented image and whether it was mirrored."""
@@ -41,11 +43,24 @@ class Augment:
         if self.brightness > 0:
             gain = float(rng.uniform(1.0 - self.brightness, 1.0 + self.brightness))
             rgb = np.clip(rgb.astype(np.float32) * gain, 0, 255).astype(np.uint8)
+        if self.colour > 0:
+            hue = float(rng.uniform(-90.0, 90.0)) * self.colour
+            sat = float(rng.uniform(1.0 - self.colour, 1.0 + self.colour))
+            rgb = shift_colour(rgb, hue, sat)
         mirrored = bool(self.mirror and rng.random() < 0.5)
         if mirrored:
             rgb = np.ascontiguousarray(rgb[:, ::-1])
         assert rgb.shape[:2] == (h, w)
         return rgb, mirrored
+
+
+def shift_colour(rgb: np.ndarray, hue_deg: float, saturation_gain: float) -> np.ndarray:
+    """Turn the hue by ``hue_deg`` and scale the saturation; greys stay grey."""
+    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV).astype(np.float32)
+    # OpenCV's 8-bit hue runs 0-180 for 0-360 deg.
+    hsv[..., 0] = np.mod(np.rint(hsv[..., 0] + hue_deg / 2.0), 180.0)
+    hsv[..., 1] = np.clip(np.rint(hsv[..., 1] * saturation_gain), 0.0, 255.0)
+    return cv2.cvtColor(hsv.astype(np.uint8), cv2.COLOR_HSV2RGB)
 
 
 def _zoom(rgb: np.ndarray, scale: float, rng: np.random.Generator) -> np.ndarray:

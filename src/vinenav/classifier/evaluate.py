@@ -26,7 +26,9 @@ class Predictor(Protocol):
 class TorchPredictor:
     """A checkpoint's model on the CPU, fed by the shared preprocessing."""
 
-    def __init__(self, path: str | Path, threads: int = 0) -> None:
+    def __init__(
+        self, path: str | Path, threads: int = 0, mirror_average: bool | None = None
+    ) -> None:
         import torch
 
         from vinenav.classifier.models import load_checkpoint
@@ -34,9 +36,12 @@ class TorchPredictor:
         if threads:
             torch.set_num_threads(threads)
         self.ck = load_checkpoint(path)
+        if mirror_average is not None:
+            self.ck.model.mirror_average = mirror_average
         # Channels-last runs depthwise convolutions several times faster on CPUs.
         self.ck.model.to(memory_format=torch.channels_last)
-        self.name = f"{self.ck.arch} (torch, {path})"
+        mirrored = ", mirror-averaged" if self.ck.model.mirror_average else ""
+        self.name = f"{self.ck.arch} (torch, {path}{mirrored})"
 
     def predict_batch(self, rgbs: Sequence[np.ndarray]) -> np.ndarray:
         import torch
@@ -61,13 +66,19 @@ class OnnxPredictor:
         return self.clf.predict_batch(list(rgbs))
 
 
-def load_predictor(model: str | Path, threads: int = 0) -> Predictor:
+def load_predictor(
+    model: str | Path, threads: int = 0, mirror_average: bool | None = None
+) -> Predictor:
+    """ONNX for .onnx files, else a torch checkpoint (``mirror_average``: override its flag;
+    an ONNX model's averaging is in its graph and cannot be changed)."""
     path = Path(model)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such model")
     if path.suffix == ".onnx":
+        if mirror_average is not None:
+            raise ValueError(f"{path}: mirror averaging of an ONNX model is fixed at export")
         return OnnxPredictor(path, threads or 1)
-    return TorchPredictor(path, threads)
+    return TorchPredictor(path, threads, mirror_average)
 
 
 def predict_split(
@@ -93,10 +104,11 @@ def evaluate(
     split: str = "test",
     out: str | Path | None = None,
     threads: int = 0,
+    mirror_average: bool | None = None,
 ) -> dict[str, Any]:
     """Table 2 for ``model`` on ``data``'s ``split``; writes report.json/.md and
     confusion.png into ``out`` when given."""
-    predictor = load_predictor(model, threads)
+    predictor = load_predictor(model, threads, mirror_average)
     y, probs, domains = predict_split(predictor, data, split)
     pred = probs.argmax(axis=1)
     cm = confusion_matrix(y, pred, len(LABELS))

@@ -158,8 +158,12 @@ def export_checkpoint(
     calib_method: str = "minmax",
     opset: int = DEFAULT_OPSET,
     progress: bool = True,
+    mirror_average: bool | None = None,
 ) -> dict[str, Any]:
     """Every requested artefact of a trained checkpoint, each with its sidecar.
+
+    ``mirror_average`` (None: as the checkpoint says) exports models that average each
+    frame's logits with its mirror image's, left and right swapped (see VineNet).
 
     Writes ``NAME.onnx`` (fp32) and, as asked, ``NAME_fp16``, ``NAME_int8`` and per
     pruning ratio R ``NAME_prunedRR`` (+ ``_int8``), plus ``export.json`` (the summary,
@@ -176,6 +180,8 @@ def export_checkpoint(
     from vinenav.classifier.quantize import convert_fp16, load_images, quantize_int8
 
     ck = load_checkpoint(checkpoint)
+    if mirror_average is not None:
+        ck.model.mirror_average = mirror_average
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     size = ck.input_size
@@ -204,6 +210,7 @@ def export_checkpoint(
         "std": std,
         "training": ck.training,
         "data_hash": ck.data_hash,
+        "mirror_average": bool(ck.model.mirror_average),
     }
     rows: list[dict[str, Any]] = []
 

@@ -36,12 +36,31 @@ HEAD_WIDTH = 256
 CHECKPOINT_NAME = "model.safetensors"
 
 
-class VineNet(nn.Module):
-    """timm trunk (global average pooling, no classifier) + Dense 256 + ReLU + Dropout + Dense."""
+#: Class index of each class's mirror image (left <-> right) in :data:`LABELS` order.
+MIRROR_ORDER: list[int] = [
+    LABELS.index({"left": "right", "right": "left"}.get(c, c)) for c in LABELS
+]
 
-    def __init__(self, arch: str, trunk: nn.Module, num_classes: int, dropout: float) -> None:
+
+class VineNet(nn.Module):
+    """timm trunk (global average pooling, no classifier) + Dense 256 + ReLU + Dropout + Dense.
+
+    With ``mirror_average`` on, inference (eval mode) averages the logits of the frame and of
+    its mirror image with left and right swapped: an exactly mirror-symmetric classifier (a
+    left view mirrored is a right view) at twice the compute. Training always runs one pass.
+    """
+
+    def __init__(
+        self,
+        arch: str,
+        trunk: nn.Module,
+        num_classes: int,
+        dropout: float,
+        mirror_average: bool = False,
+    ) -> None:
         super().__init__()
         self.arch = arch
+        self.num_classes = num_classes
         self.trunk = trunk
         width = int(getattr(trunk, "num_features"))  # noqa: B009 - timm attribute
         self.head = nn.Sequential(
@@ -51,8 +70,25 @@ class VineNet(nn.Module):
             nn.Linear(HEAD_WIDTH, num_classes),
         )
         self.frozen: list[nn.Module] = []
+        self.mirror_average = mirror_average
+
+    @property
+    def mirror_average(self) -> bool:
+        return self._mirror_average
+
+    @mirror_average.setter
+    def mirror_average(self, on: bool) -> None:
+        if on and self.num_classes != len(LABELS):
+            raise ValueError(
+                f"mirror averaging needs the {len(LABELS)} classes {LABELS}, not {self.num_classes}"
+            )
+        self._mirror_average = bool(on)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self._mirror_average and not self.training:
+            n = x.shape[0]
+            both = self.head(self.trunk(torch.cat([x, torch.flip(x, dims=[3])])))
+            return (both[:n] + both[n:, MIRROR_ORDER]) / 2
         return self.head(self.trunk(x))
 
     def train(self, mode: bool = True) -> VineNet:
@@ -224,6 +260,7 @@ def save_checkpoint(
         "dropout": json.dumps(float(dropout)),
         "training": json.dumps(training or {}),
         "data_hash": data_hash,
+        "mirror_average": json.dumps(bool(model.mirror_average)),
     }
     state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
     save_file(state, str(path), metadata=meta)
@@ -261,6 +298,7 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
             f"{file}: tensors do not match {meta['arch']} "
             f"(missing {len(missing)}, unexpected {len(unexpected)})"
         )
+    model.mirror_average = bool(json.loads(meta.get("mirror_average", "false")))
     model.eval()
     metrics_file = file.parent / "metrics.json"
     metrics = json.loads(metrics_file.read_text()) if metrics_file.exists() else {}

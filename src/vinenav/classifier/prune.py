@@ -61,15 +61,23 @@ def prune_channels(
     keep = output_layer(model)
     model.eval()
     x = torch.zeros(1, 3, int(input_size[0]), int(input_size[1]))
-    pruner = tp.pruner.BasePruner(
-        model,
-        x,
-        importance=tp.importance.GroupMagnitudeImportance(p=2),
-        pruning_ratio=ratio,
-        ignored_layers=[keep],
-        round_to=round_to,
-    )
-    pruner.step()
+    # The dependency graph is traced through one plain pass (no mirror-averaging batch).
+    mirror = bool(getattr(model, "mirror_average", False))
+    if mirror:
+        model.mirror_average = False  # type: ignore[assignment]
+    try:
+        pruner = tp.pruner.BasePruner(
+            model,
+            x,
+            importance=tp.importance.GroupMagnitudeImportance(p=2),
+            pruning_ratio=ratio,
+            ignored_layers=[keep],
+            round_to=round_to,
+        )
+        pruner.step()
+    finally:
+        if mirror:
+            model.mirror_average = True  # type: ignore[assignment]
     macs1, params1 = count_macs_params(model, input_size)
     if isinstance(getattr(model, "frozen", None), list):
         model.frozen = []  # type: ignore[assignment]  # VineNet: fine-tune every layer

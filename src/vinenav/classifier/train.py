@@ -66,6 +66,18 @@ class TrainConfig:
     zoom: float = spec(0.2, "zoom augmentation: scale in [1 - zoom, 1 + zoom]", ge=0.0, lt=1.0)
     brightness: float = spec(0.2, "brightness augmentation: gain in [1 - b, 1 + b]", ge=0.0, lt=1.0)
     mirror: bool = spec(False, "also mirror images, swapping left and right")
+    mirror_average: bool = spec(
+        False,
+        "the saved model averages each frame's logits with its mirror image's (left/right "
+        "swapped) at inference: exactly mirror-symmetric, twice the compute",
+    )
+    colour: float = spec(
+        0.0,
+        "colour augmentation: hue turned by up to +-90 deg x c, saturation gain in [1 - c, 1 + c]"
+        " (0 = off = paper)",
+        ge=0.0,
+        le=1.0,
+    )
     input_size: tuple[int, int] = spec((224, 224), "network input (height, width)")
     freeze_blocks: int = spec(0, "freeze the stem and this many stages (-1: whole trunk)", ge=-1)
     seed: int = spec(0, "seed of initialisation, shuffling, augmentation and splitting")
@@ -141,10 +153,11 @@ def _model(cfg: TrainConfig, verbose: bool) -> tuple[VineNet, TrainConfig]:
         ck = load_checkpoint(cfg.finetune)
         if verbose:
             print(f"[train] fine-tuning {ck.arch} from {cfg.finetune}")
+        ck.model.mirror_average = ck.model.mirror_average or cfg.mirror_average
         return ck.model, replace(cfg, arch=ck.arch, dropout=ck.dropout)
-    return build_model(
-        cfg.arch, dropout=cfg.dropout, pretrained=cfg.pretrained, verbose=verbose
-    ), cfg
+    model = build_model(cfg.arch, dropout=cfg.dropout, pretrained=cfg.pretrained, verbose=verbose)
+    model.mirror_average = cfg.mirror_average
+    return model, cfg
 
 
 def _evaluate(
@@ -195,7 +208,7 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
             f"{len(val_items)} val; input {cfg.input_size[0]}x{cfg.input_size[1]}; "
             f"{trainable:,} trainable parameters; {world.size} process(es) on {world.device}"
         )
-    augment = Augment(cfg.zoom, cfg.brightness, cfg.mirror)
+    augment = Augment(cfg.zoom, cfg.brightness, cfg.mirror, cfg.colour)
     train_ds: ImageDataset | CachedFeatures
     val_ds: ImageDataset | CachedFeatures
     train_ds = ImageDataset(train_items, cfg.input_size, augment=augment, seed=cfg.seed)

@@ -24,13 +24,25 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--json", help="write the report as JSON here")
     p.add_argument("--out", help="folder for report.json, report.md and confusion.png")
     p.add_argument("--threads", type=int, default=0, help="CPU threads (0: default)")
+    p.add_argument(
+        "--mirror-average",
+        action="store_true",
+        default=None,
+        help="torch checkpoints: average each frame with its mirror image, left/right swapped",
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from vinenav.classifier.evaluate import evaluate, markdown
+    from vinenav.cli.main import CliError
 
-    result = evaluate(args.model, args.data, args.split, args.out, args.threads)
+    try:
+        result = evaluate(
+            args.model, args.data, args.split, args.out, args.threads, args.mirror_average
+        )
+    except ValueError as exc:
+        raise CliError(str(exc)) from exc
     print(markdown(result))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

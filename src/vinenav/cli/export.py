@@ -60,6 +60,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument("--name", default="model", help="file stem of the artefacts (default model)")
     p.add_argument("--opset", type=int, default=17, help="ONNX opset (default 17)")
+    p.add_argument(
+        "--mirror-average",
+        action="store_true",
+        default=None,
+        help="models average each frame with its mirror image, left/right swapped (2x compute)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -93,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
         calib_method=args.calib_method,
         opset=args.opset,
         progress=not args.json,
+        mirror_average=args.mirror_average,
     )
     if args.evaluate:
         from vinenav.classifier.export import measure_variants

@@ -32,6 +32,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--mirror", action="store_true", default=None, help="mirror with left/right swap"
     )
+    p.add_argument("--colour", type=float, help="hue/saturation augmentation strength (0..1)")
+    p.add_argument(
+        "--mirror-average",
+        action="store_true",
+        default=None,
+        help="the model averages each frame with its mirror image at inference",
+    )
     p.add_argument("--input-size", type=int, nargs=2, metavar=("H", "W"))
     p.add_argument("--freeze-blocks", type=int, help="freeze stem + N stages (-1: whole trunk)")
     p.add_argument("--seed", type=int)
@@ -70,6 +77,8 @@ FLAGS = [
     "zoom",
     "brightness",
     "mirror",
+    "colour",
+    "mirror_average",
     "input_size",
     "freeze_blocks",
     "seed",

@@ -14,6 +14,7 @@ import numpy as np
 
 from vinenav.core.control import class_command, control_law
 from vinenav.core.detector import detect_window
+from vinenav.core.lane import LaneEstimate, centring_rad_s, estimate_lane
 from vinenav.core.obstacle import check_obstacle, obstacle_intrinsics
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.shaping import CommandShaper
@@ -77,6 +78,7 @@ class Planner:
         self.mode = config.planner.mode
         self.shaper = CommandShaper(config.control)
         self.last_detection: Detection | None = None
+        self.last_lane: LaneEstimate | None = None
         if classifier is not None and tuple(classifier.labels) != LABELS:
             raise ValueError(f"classifier labels {tuple(classifier.labels)} differ from {LABELS}")
 
@@ -126,11 +128,30 @@ class Planner:
             self.last_detection = det
             if det.window is not None:
                 lin, ang = control_law(det.window.d_px, depth_mm.shape[1], cfg.control)
-                return Command(lin, ang, Source.DEPTH, det.reason, det.window.d_px, det.window)
+                ang, reason = self._centre(depth_mm, ang, det.reason)
+                return Command(lin, ang, Source.DEPTH, reason, det.window.d_px, det.window)
             why = det.reason
             if self.mode == "depth":
                 return Command.stop(why)
         return self._backup(rgb, why)
+
+    def _centre(self, depth_mm: np.ndarray, angular: float, reason: str) -> tuple[float, str]:
+        """Add the lane-centring term (off when its gain is 0), within the angular limit."""
+        cfg = self.config
+        self.last_lane = None
+        if cfg.lane.gain_rad_s_per_m == 0.0:
+            return angular, reason
+        intr = obstacle_intrinsics(cfg.camera)
+        lane = estimate_lane(
+            depth_mm, cfg.lane, intr, cfg.obstacle.camera_height_m, cfg.obstacle.camera_pitch_deg
+        )
+        self.last_lane = lane
+        if lane is None:
+            return angular, f"{reason}; lane walls not seen"
+        limit = cfg.control.max_angular_rad_s
+        total = angular + centring_rad_s(lane, cfg.lane)
+        total = min(max(total, -limit), limit)
+        return total, f"{reason}; lane centre {lane.centre_m:+.2f} m at {lane.range_m:.1f} m"
 
     def _backup(self, rgb: np.ndarray | None, why: str) -> Command:
         if self.classifier is None:

@@ -123,6 +123,62 @@ class ControlConfig:
 
 
 @dataclass(frozen=True)
+class LaneConfig:
+    """Lane centring: a steering term from the canopy walls seen in the near-field depth.
+
+    The paper's law steers at the row end, whose image position hardly moves when the robot
+    is off the lane centre but parallel to it; this term measures the walls' lateral position
+    a few metres ahead (metric back-projection, as the obstacle check) and steers towards the
+    middle between them. ``gain_rad_s_per_m`` = 0 turns it off (the paper's controller).
+    """
+
+    gain_rad_s_per_m: float = spec(
+        2.0, "angular velocity per metre of lane-centre offset ahead (0 = off = paper)", ge=0.0
+    )
+    min_range_m: float = spec(1.5, "walls are looked for from this depth ...", gt=0.0)
+    max_range_m: float = spec(5.0, "... to this depth", gt=0.0, le=20.0)
+    min_height_m: float = spec(0.3, "wall points are at least this high above the ground", ge=0.0)
+    max_height_m: float = spec(1.6, "and at most this high", gt=0.0, le=5.0)
+    inner_percentile: float = spec(
+        80.0,
+        "a wall's inner edge: this percentile of its points' distance towards the lane centre",
+        gt=0.0,
+        lt=100.0,
+    )
+    min_points: int = spec(
+        30, "each wall needs this many points (on the downsampled grid) or the term is off", ge=1
+    )
+    bin_m: float = spec(0.5, "the walls' direction: edges measured per depth bin this deep", gt=0.0)
+    min_bin_points: int = spec(8, "a depth bin needs this many points of its wall", ge=1)
+    max_slope_disagreement: float = spec(
+        0.08,
+        "the two walls' edge lines must agree in slope (tan) within this, or the direction is "
+        "not trusted and the term steers at the walls' centre where they are seen",
+        ge=0.0,
+    )
+    lookahead_m: float = spec(
+        1.5,
+        "steer towards the lane centre this far ahead (the walls' centre moved along their "
+        "direction); shorter corrects an offset sooner, longer damps more",
+        ge=0.0,
+    )
+    max_offset_m: float = spec(0.6, "the measured offset is clamped to +- this", gt=0.0)
+    downsample: int = spec(4, "wall points come from every n-th row and column", ge=1, le=16)
+
+    def __post_init__(self) -> None:
+        if self.min_range_m >= self.max_range_m:
+            raise ConfigError(
+                f"lane.min_range_m: {self.min_range_m} must be below max_range_m "
+                f"({self.max_range_m})"
+            )
+        if self.min_height_m >= self.max_height_m:
+            raise ConfigError(
+                f"lane.min_height_m: {self.min_height_m} must be below max_height_m "
+                f"({self.max_height_m})"
+            )
+
+
+@dataclass(frozen=True)
 class ObstacleConfig:
     """Obstacle stop: enough near pixels inside the robot's corridor, above the ground (metric)."""
 
@@ -186,6 +242,7 @@ class VinenavConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
+    lane: LaneConfig = field(default_factory=LaneConfig)
     obstacle: ObstacleConfig = field(default_factory=ObstacleConfig)
     cnn: CnnControlConfig = field(default_factory=CnnControlConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)

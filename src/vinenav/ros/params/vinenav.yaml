@@ -35,6 +35,20 @@ vinenav:
       smoothing_alpha: 1.0  # exponential filter weight of the newest command (1 = no smoothing) (> 0.0; <= 1.0)
       max_linear_accel_m_s2: 0.0  # linear acceleration limit, 0 = none (>= 0.0)
       max_angular_accel_rad_s2: 0.0  # angular acceleration limit, 0 = none (>= 0.0)
+    lane:
+      gain_rad_s_per_m: 2.0  # angular velocity per metre of lane-centre offset ahead (0 = off = paper) (>= 0.0)
+      min_range_m: 1.5  # walls are looked for from this depth ... (> 0.0)
+      max_range_m: 5.0  # ... to this depth (> 0.0; <= 20.0)
+      min_height_m: 0.3  # wall points are at least this high above the ground (>= 0.0)
+      max_height_m: 1.6  # and at most this high (> 0.0; <= 5.0)
+      inner_percentile: 80.0  # a wall's inner edge: this percentile of its points' distance towards the lane centre (> 0.0; < 100.0)
+      min_points: 30  # each wall needs this many points (on the downsampled grid) or the term is off (>= 1)
+      bin_m: 0.5  # the walls' direction: edges measured per depth bin this deep (> 0.0)
+      min_bin_points: 8  # a depth bin needs this many points of its wall (>= 1)
+      max_slope_disagreement: 0.08  # the two walls' edge lines must agree in slope (tan) within this, or the direction is not trusted and the term steers at the walls' centre where they are seen (>= 0.0)
+      lookahead_m: 1.5  # steer towards the lane centre this far ahead (the walls' centre moved along their direction); shorter corrects an offset sooner, longer damps more (>= 0.0)
+      max_offset_m: 0.6  # the measured offset is clamped to +- this (> 0.0)
+      downsample: 4  # wall points come from every n-th row and column (>= 1; <= 16)
     obstacle:
       enabled: true  # check for obstacles before anything else
       near_mm: 800  # pixels nearer than this count as obstacle (> 0)

@@ -1,0 +1,168 @@
+"""Lane centring from the near-field depth: where the middle between the canopy walls lies.
+
+Valid depth pixels (u, v, z) on a downsampled grid are back-projected as in the obstacle
+check: lateral x = (u - cx) z / fx (right positive), height above the ground
+h + z sin(pitch) - (v - cy) z / fy cos(pitch). Points between ``min_range_m`` and
+``max_range_m`` deep and between ``min_height_m`` and ``max_height_m`` high are canopy,
+trunks or posts. Those left of the camera (x < 0) are the left wall, the others the right
+wall; each wall's inner edge is the ``inner_percentile`` of its points' distance towards the
+middle (a percentile, so that single leaves sticking into the lane do not count). The lane
+centre ahead is the mean of the two edges, in metres right of the camera's optical axis.
+
+Heading error shows up too: turned left by theta, the walls a distance z ahead appear
+shifted right by z tan(theta), so steering towards the measured centre is a pure-pursuit
+step towards the lane centre a few metres ahead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from vinenav.core.settings import Intrinsics, LaneConfig
+
+
+@dataclass(frozen=True)
+class LaneEstimate:
+    """The walls' inner edges (m right of the optical axis) about ``range_m`` ahead."""
+
+    left_m: float
+    right_m: float
+    range_m: float
+    #: tan of the heading error from the walls' edge lines (> 0 turned left: the walls run off
+    #: to the right); None when the two walls' lines disagree (sparse canopy, gaps).
+    slope: float | None = None
+
+    @property
+    def centre_m(self) -> float:
+        """The lane centre ``range_m`` ahead, right of the optical axis."""
+        return (self.left_m + self.right_m) / 2.0
+
+    @property
+    def width_m(self) -> float:
+        return self.right_m - self.left_m
+
+    def centre_at(self, z_m: float) -> float:
+        """The lane centre ``z_m`` ahead, moved along the walls from ``range_m`` (without a
+        slope, the centre at ``range_m``: a pure-pursuit target that far ahead)."""
+        if self.slope is None:
+            return self.centre_m
+        return self.centre_m + (z_m - self.range_m) * self.slope
+
+
+@lru_cache(maxsize=16)
+def _sampling(
+    shape: tuple[int, int], intr: Intrinsics, cfg: LaneConfig, height_m: float, pitch_deg: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[slice, slice]]:
+    """Per sampled column (u - cx) / fx; per sampled row the depths (mm) whose points lie in
+    the range and height bands; and the sampling. Computed once per frame size and config.
+
+    A row's ray has height h + z (sin p - ky cos p) above the ground, linear in z, so each
+    band is an interval of z and a pixel's test is two integer comparisons.
+    """
+    rows_px, cols_px = shape
+    sx, sy = cols_px / intr.width, rows_px / intr.height
+    step = cfg.downsample
+    rows, cols = slice(step // 2, rows_px, step), slice(step // 2, cols_px, step)
+    kx = (np.arange(cols_px, dtype=np.float64)[cols] - intr.cx * sx) / (intr.fx * sx)
+    ky = (np.arange(rows_px, dtype=np.float64)[rows] - intr.cy * sy) / (intr.fy * sy)
+    pitch = math.radians(pitch_deg)
+    rise = math.sin(pitch) - ky * math.cos(pitch)  # metres of height per metre of depth
+    lo = np.full(ky.shape, cfg.min_range_m)
+    hi = np.full(ky.shape, cfg.max_range_m)
+    for target, is_min in ((cfg.min_height_m, True), (cfg.max_height_m, False)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z_at = (target - height_m) / rise  # depth where the ray crosses that height
+        # Above the minimum / below the maximum: beyond z_at when rising towards it, else before.
+        beyond = rise > 0 if is_min else rise < 0
+        flat_ok = (height_m >= target) if is_min else (height_m <= target)
+        lo = np.where(beyond, np.maximum(lo, z_at), lo)
+        hi = np.where(~beyond & (rise != 0), np.minimum(hi, z_at), hi)
+        hi = np.where((rise == 0) & (not flat_ok), -1.0, hi)
+    lo_mm = np.clip(np.ceil(lo * 1000.0), 1, 65535).astype(np.uint16)
+    hi_mm = np.clip(np.floor(hi * 1000.0), 0, 65535).astype(np.uint16)
+    for a in (kx, lo_mm, hi_mm):
+        a.setflags(write=False)
+    return kx, lo_mm[:, None], hi_mm[:, None], (rows, cols)
+
+
+def estimate_lane(
+    depth_mm: np.ndarray,
+    cfg: LaneConfig,
+    intrinsics: Intrinsics,
+    camera_height_m: float,
+    camera_pitch_deg: float,
+) -> LaneEstimate | None:
+    """The walls' edge lines, or None when they are not seen well enough to fit them."""
+    shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
+    kx, lo_mm, hi_mm, (rows, cols) = _sampling(
+        shape, intrinsics, cfg, float(camera_height_m), float(camera_pitch_deg)
+    )
+    sample = depth_mm[rows, cols]
+    r, c = np.nonzero((sample >= lo_mm) & (sample <= hi_mm))
+    zk = sample[r, c] * 1e-3
+    x = zk * kx[c]
+    left, right = x < 0.0, x > 0.0
+    if np.count_nonzero(left) < cfg.min_points or np.count_nonzero(right) < cfg.min_points:
+        return None
+    p = cfg.inner_percentile
+    z_ref = float(np.median(zk))
+    slope = _common_slope(
+        _edge_slope(zk[left], x[left], p, cfg),
+        _edge_slope(zk[right], x[right], 100.0 - p, cfg),
+        cfg.max_slope_disagreement,
+    )
+    # Points moved along the walls' direction to z_ref, so the percentile is the edge there.
+    xs = x if slope is None else x - slope * (zk - z_ref)
+    # Inner edge = nearest the middle: the high end of the left points, the low end of the right.
+    return LaneEstimate(
+        float(np.percentile(xs[left], p)), float(np.percentile(xs[right], 100.0 - p)), z_ref, slope
+    )
+
+
+def _edge_slope(z: np.ndarray, x: np.ndarray, q: float, cfg: LaneConfig) -> float | None:
+    """Slope dx/dz of one wall's inner edge: a line through its per-depth-bin percentiles.
+
+    Vectorised (one sort for all bins): per-bin numpy percentile calls cost more than the rest
+    of the planner together.
+    """
+    bins = np.floor((z - cfg.min_range_m) / cfg.bin_m).astype(np.int64)
+    order = np.lexsort((x, bins))
+    xs = x[order]
+    counts = np.bincount(bins)
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    full = np.flatnonzero(counts >= cfg.min_bin_points)
+    if full.size < 3:
+        return None
+    n, first = counts[full], starts[full]
+    # Linear interpolation between order statistics, as numpy's default percentile.
+    pos = (n - 1) * (q / 100.0)
+    lo = np.floor(pos).astype(np.int64)
+    hi = np.minimum(lo + 1, n - 1)
+    frac = pos - lo
+    edge = xs[first + lo] * (1.0 - frac) + xs[first + hi] * frac
+    zc = np.bincount(bins, weights=z)[full] / n
+    spread = float(zc.max() - zc.min())
+    if spread < 2 * cfg.bin_m:
+        return None
+    zd = zc - zc.mean()
+    return float(np.dot(zd, edge - edge.mean()) / np.dot(zd, zd))
+
+
+def _common_slope(left: float | None, right: float | None, tolerance: float) -> float | None:
+    """The walls are parallel: their mean slope if both exist and agree within ``tolerance``."""
+    if left is None or right is None or abs(left - right) > tolerance:
+        return None
+    return (left + right) / 2.0
+
+
+def centring_rad_s(estimate: LaneEstimate | None, cfg: LaneConfig) -> float:
+    """The angular term (REP 103: > 0 turns left) towards the lane centre ``lookahead_m`` ahead."""
+    if estimate is None or cfg.gain_rad_s_per_m == 0.0:
+        return 0.0
+    centre = estimate.centre_at(cfg.lookahead_m)
+    offset = min(max(centre, -cfg.max_offset_m), cfg.max_offset_m)
+    return -cfg.gain_rad_s_per_m * offset  # centre to the right (offset > 0): turn right
