@@ -4,10 +4,11 @@
 #   1. 5,000 labelled frames over the five vineyard presets (data/synth, 180x240),
 #   2. the paper's random 70/15/15 split (seed 0),
 #   3. transfer learning from the offline ImageNet EfficientNet-Lite0 weights at 120x160:
-#      stem + blocks 0-5 frozen and their outputs cached for 3 augmented copies (zoom,
+#      stem + blocks 0-3 frozen and their outputs cached for 3 augmented copies (zoom,
 #      brightness, mirroring with left/right swapped), 8 epochs of RMSprop on the rest,
 #   4. evaluation of the checkpoint on the test split (Table 2),
-#   5. export to ONNX (fp32, fp16, static int8) with the edge tools, evaluation of each,
+#   5. export to ONNX (fp32, fp16, static int8) with the edge tools, mirror-averaged (each
+#      frame's logits averaged with its mirror image's, left/right swapped), evaluation of each,
 #   6. the int8 model (fp16 if int8 loses accuracy) copied into the package.
 # Usage: scripts/make_default_model.sh [--skip-data]   (env THREADS=2, SKIP_TRAIN=1 to re-export)
 set -euo pipefail
@@ -26,13 +27,16 @@ fi
 
 if [ -z "${SKIP_TRAIN:-}" ]; then  # SKIP_TRAIN=1: export an existing runs/default
   $PY -m vinenav train --data "$DATA" --out "$RUN" --arch efficientnet_lite0 --pretrained imagenet \
-    --input-size 120 160 --freeze-blocks 6 --cache-copies 3 --epochs 8 --batch-size 64 \
+    --input-size 120 160 --freeze-blocks 4 --cache-copies 3 --epochs 8 --batch-size 64 \
     --lr 3e-4 --zoom 0.15 --brightness 0.3 --mirror --seed 0 --threads "$THREADS"
 fi
 $PY -m vinenav evaluate "$RUN" --data "$DATA" --split test --out "$RUN/eval" \
   --json "$RUN/eval/report.json" --threads "$THREADS"
+$PY -m vinenav evaluate "$RUN" --data "$DATA" --split test --mirror-average \
+  --out "$RUN/eval_mirror" --json "$RUN/eval_mirror/report.json" --threads "$THREADS"
 
-$PY -m vinenav export "$RUN" --out "$RUN/export" --name default --fp16 --int8 --calib 200
+$PY -m vinenav export "$RUN" --out "$RUN/export" --name default --fp16 --int8 --calib 200 \
+  --mirror-average
 for m in "$RUN"/export/default*.onnx; do
   n=$(basename "$m" .onnx)
   $PY -m vinenav evaluate "$m" --data "$DATA" --split test --out "$RUN/eval_$n" \
@@ -45,7 +49,7 @@ run = Path(sys.argv[1])
 acc = {p.parent.name[5:]: json.loads(p.read_text())["report"]["accuracy"]
        for p in run.glob("eval_default*/report.json")}
 print("[default] test accuracy:", acc)
-ref = json.loads((run / "eval" / "report.json").read_text())["report"]["accuracy"]
+ref = json.loads((run / "eval_mirror" / "report.json").read_text())["report"]["accuracy"]
 pick = next((n for n in ("default_int8", "default_fp16") if n in acc and acc[n] >= ref - 0.005),
             "default_fp16")
 dest = Path("src/vinenav/data/models")

@@ -51,3 +51,11 @@ def test_mirror_flips_columns_and_says_so() -> None:
         )
         assert (out[0, 2, 0] == 255) == mirrored
         assert (out[0, 0, 0] == 255) == (not mirrored)
+
+
+def test_pruning_fine_tune_reuses_the_checkpoints_augmentation() -> None:
+    from vinenav.classifier.export import training_augment
+
+    aug = training_augment({"zoom": 0.1, "mirror": True, "colour": 0.5, "epochs": 3})
+    assert aug == Augment(zoom=0.1, brightness=0.2, mirror=True, colour=0.5)
+    assert training_augment({}) == Augment()

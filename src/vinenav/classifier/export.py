@@ -143,6 +143,19 @@ def _variant_row(path: Path, side: Mapping[str, Any], macs: int | None) -> dict[
     }
 
 
+def training_augment(training: dict[str, Any]) -> Any:
+    """The augmentation the checkpoint was trained with (defaults for keys it lacks)."""
+    from vinenav.classifier.data import Augment
+
+    base = Augment()
+    return Augment(
+        zoom=float(training.get("zoom", base.zoom)),
+        brightness=float(training.get("brightness", base.brightness)),
+        mirror=bool(training.get("mirror", base.mirror)),
+        colour=float(training.get("colour", base.colour)),
+    )
+
+
 def export_checkpoint(
     checkpoint: str | Path,
     out_dir: str | Path,
@@ -252,6 +265,7 @@ def export_checkpoint(
                 seed=seed,
                 progress=progress,
                 freeze=finetune_freeze,
+                augment=training_augment(ck.training),
             )
         tag = f"{name}_pruned{round(ratio * 100):02d}"
         path = out / f"{tag}.onnx"

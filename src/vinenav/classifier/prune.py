@@ -108,16 +108,18 @@ def fine_tune(
     progress: bool = True,
     bn_batches: int = 8,
     freeze: int = 0,
+    augment: Any = None,
 ) -> dict[str, Any]:
-    """A short recovery fine-tune on the training split.
+    """A recovery fine-tune on the training split.
 
     First ``bn_batches`` forward passes re-estimate the batch-norm statistics (pruning
     changed every layer's input, so the stored ones are off; this costs no gradients),
     then ``steps`` Adam steps with cosine decay (0: statistics only). ``freeze`` > 0 keeps
     the stem and that many trunk stages fixed during the steps (a VineNet; the backward
     pass through the high-resolution stages is the costly part on a CPU). Uses the
-    trainer's data pipeline (same preprocessing; zoom/brightness augmentation for the
-    steps, none for the statistics). Returns the mean loss of the first and last tenth
+    trainer's data pipeline (same preprocessing; ``augment``, an
+    :class:`~vinenav.classifier.data.Augment`, for the steps, by default the paper's zoom and
+    brightness; none for the statistics). Returns the mean loss of the first and last tenth
     of the steps.
     """
     from torch.utils.data import DataLoader, RandomSampler
@@ -145,7 +147,8 @@ def fine_tune(
         recalibrate_bn(model, (x for x, _ in loader(None, bn_batches)))
     losses: list[float] = [float("nan")]
     if steps > 0:
-        losses = _train_steps(model, loader(Augment(), steps), steps, lr, freeze, progress)
+        aug = Augment() if augment is None else augment
+        losses = _train_steps(model, loader(aug, steps), steps, lr, freeze, progress)
     tenth = max(1, len(losses) // 10)
     return {
         "steps": steps,

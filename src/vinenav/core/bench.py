@@ -1,9 +1,10 @@
 """The "depth" benchmark section: speed and accuracy of detector + control law.
 
-Speed: median and p99 time of ``detect_window`` + ``control_law`` on 640 x 480 noisy synthetic
-frames, one thread. Accuracy: over random scenes (offset, yaw, sky, row-end distance, holes,
-invalid pixels, noise), the share of frames whose window column lies in the lane interval
-(:func:`lane_interval`), for this detector and for the paper's plain version.
+Speed: median and p99 time of the planner's depth path (``detect_window`` + ``control_law``
++ the lane-centring term) on 640 x 480 noisy synthetic frames, one thread; also without the
+lane term (the paper's path). Accuracy: over random scenes (offset, yaw, sky, row-end
+distance, holes, invalid pixels, noise), the share of frames whose window column lies in the
+lane interval (:func:`lane_interval`), for this detector and for the paper's plain version.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from tqdm import tqdm
 
 from vinenav.core.control import control_law
 from vinenav.core.detector import detect_window
+from vinenav.core.lane import centring_rad_s, estimate_lane
 from vinenav.core.settings import DetectorConfig, Intrinsics, VinenavConfig
 from vinenav.core.synthetic import RowScene, lane_centre_column, render, vanishing_column
 
@@ -111,16 +113,22 @@ def accuracy(
     }
 
 
-def time_depth_path(frames: list[np.ndarray], cfg: VinenavConfig, repeats: int) -> dict[str, float]:
-    """Median / p99 milliseconds of detector + control law per frame."""
+def time_depth_path(
+    frames: list[np.ndarray], cfg: VinenavConfig, repeats: int, lane: bool = True
+) -> dict[str, float]:
+    """Median / p99 milliseconds of detector + control law (+ lane centring) per frame."""
     times = np.empty(repeats)
     width = frames[0].shape[1]
+    intr, ob = cfg.camera.depth, cfg.obstacle  # the frames are rendered with these
     for i in range(repeats):
         depth = frames[i % len(frames)]
         t0 = time.perf_counter()
         det = detect_window(depth, cfg.detector, cfg.camera.max_depth_mm)
         if det.window is not None:
             control_law(det.window.d_px, width, cfg.control)
+            if lane:
+                est = estimate_lane(depth, cfg.lane, intr, ob.camera_height_m, ob.camera_pitch_deg)
+                centring_rad_s(est, cfg.lane)
         times[i] = time.perf_counter() - t0
     ms = times * 1e3
     median = float(np.median(ms))
@@ -159,6 +167,7 @@ def bench_depth(
         "threads": 1,
         "downsample": cfg.detector.downsample,
         **time_depth_path(frames, cfg, repeats),
+        "without_lane_centring": time_depth_path(frames, cfg, repeats, lane=False),
         "opencv_threshold_contours": time_plain_opencv(frames, max(200, repeats // 5)),
     }
     scenes = [random_scene(rng) for _ in range(accuracy_frames)]

@@ -146,10 +146,10 @@ class LaneConfig:
         lt=100.0,
     )
     min_points: int = spec(
-        30, "each wall needs this many points (on the downsampled grid) or the term is off", ge=1
+        8, "each wall needs this many points (on the downsampled grid) or the term is off", ge=1
     )
     bin_m: float = spec(0.5, "the walls' direction: edges measured per depth bin this deep", gt=0.0)
-    min_bin_points: int = spec(8, "a depth bin needs this many points of its wall", ge=1)
+    min_bin_points: int = spec(3, "a depth bin needs this many points of its wall", ge=1)
     max_slope_disagreement: float = spec(
         0.08,
         "the two walls' edge lines must agree in slope (tan) within this, or the direction is "
@@ -163,7 +163,9 @@ class LaneConfig:
         ge=0.0,
     )
     max_offset_m: float = spec(0.6, "the measured offset is clamped to +- this", gt=0.0)
-    downsample: int = spec(4, "wall points come from every n-th row and column", ge=1, le=16)
+    downsample: int = spec(
+        8, "wall points come from every n-th row and column (walls are metres wide)", ge=1, le=16
+    )
 
     def __post_init__(self) -> None:
         if self.min_range_m >= self.max_range_m:

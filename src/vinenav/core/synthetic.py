@@ -153,7 +153,7 @@ def render(
     ex, ey = scene.lateral_offset_m, scene.camera_height_m
     inf = np.float32(np.inf)
 
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # rays along a wall
         t_ground = np.where(dy < 0, ey / -dy, inf)
         t_wall = np.full(dx.shape, inf, dtype=np.float32)
         kind = np.zeros(dx.shape, dtype=np.uint8)  # 0 sky 1 ground 2 canopy 3 far canopy 4 box
