@@ -65,6 +65,19 @@ def test_offset_and_heading_together() -> None:
     assert est.centre_at(1.5) == pytest.approx(-0.332, abs=0.005)
 
 
+def test_an_obstacle_in_the_lane_is_not_a_wall() -> None:
+    # A box 0.7 m wide and 1.2 m high 2.5 m ahead, 0.1 m right of the centre: its points lie
+    # within 0.45 m of the axis (min_wall_offset_m), so the walls and the term are unchanged
+    # and the robot does not swerve round it (the obstacle stop handles it). Counted as wall,
+    # its faces at -0.25 / +0.45 m would become the "edges".
+    box = RowScene(obstacle_m=(0.1, 2.5, 0.7, 1.2))
+    est = lane_of(box)
+    assert (est.left_m, est.right_m) == pytest.approx((-0.95, 0.95), abs=0.005)
+    assert centring_rad_s(est, CFG) == pytest.approx(0.0, abs=0.01)
+    fooled = lane_of(box, cfg=LaneConfig(min_wall_offset_m=0.0))
+    assert fooled.width_m < 0.6
+
+
 def test_one_wall_missing_gives_no_estimate_and_no_term() -> None:
     depth, _ = render(RowScene(), INTR)
     depth[:, : INTR.width // 2] = 0  # nothing valid on the left half

@@ -4,10 +4,12 @@ Valid depth pixels (u, v, z) on a downsampled grid are back-projected as in the 
 check: lateral x = (u - cx) z / fx (right positive), height above the ground
 h + z sin(pitch) - (v - cy) z / fy cos(pitch). Points between ``min_range_m`` and
 ``max_range_m`` deep and between ``min_height_m`` and ``max_height_m`` high are canopy,
-trunks or posts. Those left of the camera (x < 0) are the left wall, the others the right
-wall; each wall's inner edge is the ``inner_percentile`` of its points' distance towards the
-middle (a percentile, so that single leaves sticking into the lane do not count). The lane
-centre ahead is the mean of the two edges, in metres right of the camera's optical axis.
+trunks or posts. Those more than ``min_wall_offset_m`` left of the camera's optical axis are
+the left wall, those as far right the right wall; nearer the axis lie an obstacle in the lane
+or the row end, not walls (the robot must not swerve round what the obstacle stop handles).
+Each wall's inner edge is the ``inner_percentile`` of its points' distance towards the middle
+(a percentile, so that single leaves sticking into the lane do not count). The lane centre
+ahead is the mean of the two edges, in metres right of the camera's optical axis.
 
 Heading error shows up too: turned left by theta, the walls a distance z ahead appear
 shifted right by z tan(theta), so steering towards the measured centre is a pure-pursuit
@@ -105,7 +107,7 @@ def estimate_lane(
     r, c = np.nonzero((sample >= lo_mm) & (sample <= hi_mm))
     zk = sample[r, c] * 1e-3
     x = zk * kx[c]
-    left, right = x < 0.0, x > 0.0
+    left, right = x <= -cfg.min_wall_offset_m, x >= cfg.min_wall_offset_m
     if np.count_nonzero(left) < cfg.min_points or np.count_nonzero(right) < cfg.min_points:
         return None
     p = cfg.inner_percentile

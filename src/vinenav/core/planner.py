@@ -1,5 +1,8 @@
 """The dual-layer local planner: obstacle stop -> depth window -> CNN backup -> stop.
 
+On the depth path the paper's control law gets the lane-centring term of
+:mod:`vinenav.core.lane` (``lane.gain_rad_s_per_m`` = 0: the paper's controller alone).
+
 numpy/OpenCV only: the classifier is injected (an ONNX Runtime one in production, a test
 double in the unit tests), so importing the planner never loads torch, ROS or onnxruntime.
 """

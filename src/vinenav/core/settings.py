@@ -139,6 +139,12 @@ class LaneConfig:
     max_range_m: float = spec(5.0, "... to this depth", gt=0.0, le=20.0)
     min_height_m: float = spec(0.3, "wall points are at least this high above the ground", ge=0.0)
     max_height_m: float = spec(1.6, "and at most this high", gt=0.0, le=5.0)
+    min_wall_offset_m: float = spec(
+        0.45,
+        "points nearer than this to the optical axis are not walls (an obstacle in the lane, "
+        "the row end): the robot must not swerve round what the obstacle stop handles",
+        ge=0.0,
+    )
     inner_percentile: float = spec(
         80.0,
         "a wall's inner edge: this percentile of its points' distance towards the lane centre",

@@ -41,14 +41,15 @@ vinenav:
       max_range_m: 5.0  # ... to this depth (> 0.0; <= 20.0)
       min_height_m: 0.3  # wall points are at least this high above the ground (>= 0.0)
       max_height_m: 1.6  # and at most this high (> 0.0; <= 5.0)
+      min_wall_offset_m: 0.45  # points nearer than this to the optical axis are not walls (an obstacle in the lane, the row end): the robot must not swerve round what the obstacle stop handles (>= 0.0)
       inner_percentile: 80.0  # a wall's inner edge: this percentile of its points' distance towards the lane centre (> 0.0; < 100.0)
-      min_points: 30  # each wall needs this many points (on the downsampled grid) or the term is off (>= 1)
+      min_points: 8  # each wall needs this many points (on the downsampled grid) or the term is off (>= 1)
       bin_m: 0.5  # the walls' direction: edges measured per depth bin this deep (> 0.0)
-      min_bin_points: 8  # a depth bin needs this many points of its wall (>= 1)
+      min_bin_points: 3  # a depth bin needs this many points of its wall (>= 1)
       max_slope_disagreement: 0.08  # the two walls' edge lines must agree in slope (tan) within this, or the direction is not trusted and the term steers at the walls' centre where they are seen (>= 0.0)
       lookahead_m: 1.5  # steer towards the lane centre this far ahead (the walls' centre moved along their direction); shorter corrects an offset sooner, longer damps more (>= 0.0)
       max_offset_m: 0.6  # the measured offset is clamped to +- this (> 0.0)
-      downsample: 4  # wall points come from every n-th row and column (>= 1; <= 16)
+      downsample: 8  # wall points come from every n-th row and column (walls are metres wide) (>= 1; <= 16)
     obstacle:
       enabled: true  # check for obstacles before anything else
       near_mm: 800  # pixels nearer than this count as obstacle (> 0)
