@@ -71,3 +71,10 @@ def test_errors(tiny_dataset: Callable[..., Path], tmp_path: Path) -> None:
     ck = always_center(tmp_path / "run")
     with pytest.raises(ValueError, match="no samples in split 'val'"):
         evaluate(ck, data, "val")  # 2 per class: 0.15 * 2 rounds to 0 val samples
+
+
+def test_mirror_averaging_of_an_onnx_model_cannot_be_switched(tmp_path: Path) -> None:
+    model = tmp_path / "m.onnx"
+    model.write_bytes(b"not read: refused before loading")
+    with pytest.raises(ValueError, match=r"m\.onnx: mirror averaging of an ONNX model is fixed"):
+        load_predictor(model, mirror_average=True)
