@@ -111,7 +111,7 @@ def estimate_lane(
     if np.count_nonzero(left) < cfg.min_points or np.count_nonzero(right) < cfg.min_points:
         return None
     p = cfg.inner_percentile
-    z_ref = float(np.median(zk))
+    z_ref = _percentile(zk, 50.0)
     slope = _common_slope(
         _edge_slope(zk[left], x[left], p, cfg),
         _edge_slope(zk[right], x[right], 100.0 - p, cfg),
@@ -120,35 +120,44 @@ def estimate_lane(
     # Points moved along the walls' direction to z_ref, so the percentile is the edge there.
     xs = x if slope is None else x - slope * (zk - z_ref)
     # Inner edge = nearest the middle: the high end of the left points, the low end of the right.
-    return LaneEstimate(
-        float(np.percentile(xs[left], p)), float(np.percentile(xs[right], 100.0 - p)), z_ref, slope
-    )
+    return LaneEstimate(_percentile(xs[left], p), _percentile(xs[right], 100.0 - p), z_ref, slope)
+
+
+def _percentile(a: np.ndarray, q: float) -> float:
+    """numpy's default (linear) percentile through one partition: np.percentile's overhead is
+    most of this module's time at a few thousand points."""
+    pos = (a.size - 1) * (q / 100.0)
+    lo = int(math.floor(pos))
+    hi = min(lo + 1, a.size - 1)
+    part = np.partition(a, (lo, hi))
+    return float(part[lo] + (part[hi] - part[lo]) * (pos - lo))
+
+
+#: Sort key spacing per depth bin: far more than any lateral offset (metres).
+_BIN_KEY_M = 1000.0
 
 
 def _edge_slope(z: np.ndarray, x: np.ndarray, q: float, cfg: LaneConfig) -> float | None:
     """Slope dx/dz of one wall's inner edge: a line through its per-depth-bin percentiles.
 
-    Vectorised (one sort for all bins): per-bin numpy percentile calls cost more than the rest
-    of the planner together.
+    One sort for all bins (by bin, then x), vectorised order statistics and a closed-form
+    least-squares slope: per-bin numpy calls would cost more than the rest of the planner.
     """
-    bins = np.floor((z - cfg.min_range_m) / cfg.bin_m).astype(np.int64)
-    order = np.lexsort((x, bins))
-    xs = x[order]
+    bins = ((z - cfg.min_range_m) / cfg.bin_m).astype(np.int64)  # z >= min_range_m: floor
     counts = np.bincount(bins)
-    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
     full = np.flatnonzero(counts >= cfg.min_bin_points)
     if full.size < 3:
         return None
-    n, first = counts[full], starts[full]
+    xs = np.sort(bins * _BIN_KEY_M + x) - np.repeat(np.arange(counts.size), counts) * _BIN_KEY_M
+    n = counts[full]
+    first = (np.cumsum(counts) - counts)[full]
     # Linear interpolation between order statistics, as numpy's default percentile.
     pos = (n - 1) * (q / 100.0)
-    lo = np.floor(pos).astype(np.int64)
+    lo = pos.astype(np.int64)
     hi = np.minimum(lo + 1, n - 1)
-    frac = pos - lo
-    edge = xs[first + lo] * (1.0 - frac) + xs[first + hi] * frac
+    edge = xs[first + lo] + (xs[first + hi] - xs[first + lo]) * (pos - lo)
     zc = np.bincount(bins, weights=z)[full] / n
-    spread = float(zc.max() - zc.min())
-    if spread < 2 * cfg.bin_m:
+    if zc[-1] - zc[0] < 2 * cfg.bin_m:  # bins ascend, and so do their mean depths
         return None
     zd = zc - zc.mean()
     return float(np.dot(zd, edge - edge.mean()) / np.dot(zd, zd))
