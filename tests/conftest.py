@@ -11,6 +11,21 @@ processes and never meet this.
 from __future__ import annotations
 
 import contextlib
+from pathlib import Path
+
+import pytest
+
+#: A config with the paper's controller alone (no lane centring): tests that check the
+#: parabolic law's hand-worked values on toy corridor frames use it.
+PAPER_LAW_YAML = "lane:\n  gain_rad_s_per_m: 0.0\n"
+
+
+@pytest.fixture
+def paper_law(tmp_path: Path) -> Path:
+    """A YAML config file: the paper's control law without the lane-centring term."""
+    path = tmp_path / "paper_law.yaml"
+    path.write_text(PAPER_LAW_YAML)
+    return path
 
 
 def pytest_configure() -> None:

@@ -42,12 +42,18 @@ def frames(n: int) -> list[tuple[float, np.ndarray, np.ndarray]]:
     ],
 )
 def test_replay_writes_commands_as_bag_csv_and_video(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], family: BagFamily, name: str, bag_out: str
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    family: BagFamily,
+    name: str,
+    bag_out: str,
+    paper_law: Path,
 ) -> None:
     bag = tmp_path / name
     write_frames_bag(bag, family, frames(3))
     out = tmp_path / "out"
-    assert main(["replay", str(bag), "--out", str(out), "--model", "none"]) == 0
+    args = ["replay", str(bag), "--out", str(out), "--model", "none", "--config", str(paper_law)]
+    assert main(args) == 0
     assert f"{family} bag" in capsys.readouterr().out
     # d = +16 px of a 64-px frame: (16/32)^2 = 0.25 -> 0.75 m/s, -0.25 rad/s (right); then mirrored.
     rows = read_commands_csv(out / "commands.csv")
@@ -110,14 +116,15 @@ def test_faulty_frames_become_stops_with_reasons(tmp_path: Path) -> None:
     assert not (out / "overlay.mp4").exists()
 
 
-def test_a_realsense_recording_replays(tmp_path: Path) -> None:
+def test_a_realsense_recording_replays(tmp_path: Path, paper_law: Path) -> None:
     pytest.importorskip("pyrealsense2")
     from vinenav.io.realsense import record_synthetic
 
     rec = tmp_path / "d435i.db3"
     record_synthetic(rec, [(d, c) for _, d, c in frames(2)])
     out = tmp_path / "out"
-    assert main(["replay", str(rec), "--out", str(out), "--model", "none"]) == 0
+    args = ["replay", str(rec), "--out", str(out), "--model", "none", "--config", str(paper_law)]
+    assert main(args) == 0
     rows = read_commands_csv(out / "commands.csv")
     # The camera clock: frame n at n/30 s.
     assert [(round(r.stamp, 4), r.angular) for r in rows] == [(0.0, -0.25), (0.0333, 0.25)]

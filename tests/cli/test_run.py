@@ -26,14 +26,17 @@ def corridor(window_x: int) -> np.ndarray:
 RGB = np.full((H, W, 3), 90, np.uint8)
 
 
-def test_realsense_recording_to_stdout(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_realsense_recording_to_stdout(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], paper_law: Path
+) -> None:
     pytest.importorskip("pyrealsense2")
     from vinenav.io.realsense import record_synthetic
 
     rec = tmp_path / "walk.db3"
     # Window 8 px left of the centre: (8/32)^2 = 1/16 -> 0.9375 m/s and +0.0625 rad/s (left).
     record_synthetic(rec, [(corridor(24), RGB), (corridor(24), RGB), (corridor(32), RGB)])
-    assert main(["run", "--source", "bag", str(rec), "--model", "none"]) == 0
+    args = ["run", "--source", "bag", str(rec), "--model", "none", "--config", str(paper_law)]
+    assert main(args) == 0
     captured = capsys.readouterr()
     assert captured.out.splitlines() == [
         "stamp,linear,angular,source,reason,d_px",
@@ -44,7 +47,9 @@ def test_realsense_recording_to_stdout(tmp_path: Path, capsys: pytest.CaptureFix
     assert "3 frames, 0 stops" in captured.err
 
 
-def test_a_ros_bag_plays_through_rosbags_with_a_frame_limit(tmp_path: Path) -> None:
+def test_a_ros_bag_plays_through_rosbags_with_a_frame_limit(
+    tmp_path: Path, paper_law: Path
+) -> None:
     bag = tmp_path / "rec.bag"
     write_frames_bag(bag, BagFamily.ROS1, [(1.0 + i, corridor(48), RGB) for i in range(4)])
     csv = tmp_path / "cmds.csv"
@@ -61,6 +66,8 @@ def test_a_ros_bag_plays_through_rosbags_with_a_frame_limit(tmp_path: Path) -> N
                 str(csv),
                 "--model",
                 "none",
+                "--config",
+                str(paper_law),
             ]
         )
         == 0

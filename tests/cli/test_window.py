@@ -26,9 +26,11 @@ def frames(tmp_path: Path) -> tuple[Path, Path]:
     return right, blank
 
 
-def test_json_lines(frames: tuple[Path, Path], capsys: pytest.CaptureFixture[str]) -> None:
+def test_json_lines(
+    frames: tuple[Path, Path], capsys: pytest.CaptureFixture[str], paper_law: Path
+) -> None:
     right, blank = frames
-    assert cli.main(["window", str(right), str(blank), "--json"]) == 0
+    assert cli.main(["window", str(right), str(blank), "--json", "--config", str(paper_law)]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert [json.loads(line) for line in lines] == [
         {
@@ -57,9 +59,11 @@ def test_json_lines(frames: tuple[Path, Path], capsys: pytest.CaptureFixture[str
     ]
 
 
-def test_human_output(frames: tuple[Path, Path], capsys: pytest.CaptureFixture[str]) -> None:
+def test_human_output(
+    frames: tuple[Path, Path], capsys: pytest.CaptureFixture[str], paper_law: Path
+) -> None:
     right, blank = frames
-    assert cli.main(["window", str(right), str(blank)]) == 0
+    assert cli.main(["window", str(right), str(blank), "--config", str(paper_law)]) == 0
     out = capsys.readouterr().out.splitlines()
     assert (
         out[0]
@@ -83,7 +87,10 @@ def test_config_is_applied(
     frames: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     config = tmp_path / "c.yaml"
-    config.write_text("control:\n  max_linear_m_s: 0.5\n  max_angular_rad_s: 2.0\n")
+    config.write_text(
+        "control:\n  max_linear_m_s: 0.5\n  max_angular_rad_s: 2.0\n"
+        "lane:\n  gain_rad_s_per_m: 0.0\n"
+    )
     assert cli.main(["window", str(frames[0]), "--json", "--config", str(config)]) == 0
     command = json.loads(capsys.readouterr().out)["command"]
     assert (command["linear"], command["angular"]) == (0.4296875, -0.28125)

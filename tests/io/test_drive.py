@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from vinenav.core.planner import Planner
-from vinenav.core.settings import VinenavConfig
+from vinenav.core.settings import LaneConfig, VinenavConfig
 from vinenav.core.types import Command, Source
 from vinenav.io.commands import CSV_COLUMNS, CommandLog, read_commands_csv
 from vinenav.io.drive import drive
@@ -26,7 +26,8 @@ def test_the_corridor_frames_steer_by_the_parabolic_law(make_frames: Frames) -> 
     # linear = 1 - 0.25 = 0.75 m/s and angular = -0.25 rad/s (turn right); mirrored on the left.
     frames = [Frame(t, d, c) for t, d, c in make_frames(2)]
     seen: list[Command] = []
-    stats = drive(frames, Planner(VinenavConfig()), lambda f, c: seen.append(c))
+    paper = VinenavConfig(lane=LaneConfig(gain_rad_s_per_m=0.0))  # the law alone
+    stats = drive(frames, Planner(paper), lambda f, c: seen.append(c))
     assert [(c.d_px, c.linear_m_s, c.angular_rad_s) for c in seen] == [
         (16.0, 0.75, -0.25),
         (-16.0, 0.75, 0.25),
