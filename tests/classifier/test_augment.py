@@ -54,8 +54,6 @@ def test_mirror_flips_columns_and_says_so() -> None:
 
 
 def test_pruning_fine_tune_reuses_the_checkpoints_augmentation() -> None:
-    from vinenav.classifier.export import training_augment
-
-    aug = training_augment({"zoom": 0.1, "mirror": True, "colour": 0.5, "epochs": 3})
+    aug = Augment.from_training({"zoom": 0.1, "mirror": True, "colour": 0.5, "epochs": 3})
     assert aug == Augment(zoom=0.1, brightness=0.2, mirror=True, colour=0.5)
-    assert training_augment({}) == Augment()
+    assert Augment.from_training({}) == Augment()

@@ -7,9 +7,10 @@ from (seed, epoch, index), so a run is reproducible whatever the worker layout.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -33,6 +34,18 @@ class Augment:
     brightness: float = 0.2
     mirror: bool = False  # horizontal flip with left <-> right swapped
     colour: float = 0.0  # other soils and leaf colours than the training vineyard's
+
+    @classmethod
+    def from_training(cls, training: Mapping[str, Any]) -> Augment:
+        """The augmentation of a training configuration (a checkpoint's ``training``
+        mapping); defaults for the keys it lacks."""
+        base = cls()
+        return cls(
+            zoom=float(training.get("zoom", base.zoom)),
+            brightness=float(training.get("brightness", base.brightness)),
+            mirror=bool(training.get("mirror", base.mirror)),
+            colour=float(training.get("colour", base.colour)),
+        )
 
     def __call__(self, rgb: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
         """The augmented image and whether it was mirrored."""

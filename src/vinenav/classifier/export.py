@@ -143,19 +143,6 @@ def _variant_row(path: Path, side: Mapping[str, Any], macs: int | None) -> dict[
     }
 
 
-def training_augment(training: dict[str, Any]) -> Any:
-    """The augmentation the checkpoint was trained with (defaults for keys it lacks)."""
-    from vinenav.classifier.data import Augment
-
-    base = Augment()
-    return Augment(
-        zoom=float(training.get("zoom", base.zoom)),
-        brightness=float(training.get("brightness", base.brightness)),
-        mirror=bool(training.get("mirror", base.mirror)),
-        colour=float(training.get("colour", base.colour)),
-    )
-
-
 def export_checkpoint(
     checkpoint: str | Path,
     out_dir: str | Path,
@@ -188,6 +175,7 @@ def export_checkpoint(
     import copy
     import json
 
+    from vinenav.classifier.data import Augment
     from vinenav.classifier.models import load_checkpoint
     from vinenav.classifier.prune import count_macs_params, fine_tune, prune_channels
     from vinenav.classifier.quantize import convert_fp16, load_images, quantize_int8
@@ -265,7 +253,7 @@ def export_checkpoint(
                 seed=seed,
                 progress=progress,
                 freeze=finetune_freeze,
-                augment=training_augment(ck.training),
+                augment=Augment.from_training(ck.training),
             )
         tag = f"{name}_pruned{round(ratio * 100):02d}"
         path = out / f"{tag}.onnx"

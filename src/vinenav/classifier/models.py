@@ -17,6 +17,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from vinenav.classifier.data import MIRROR
 from vinenav.classifier.preprocess import IMAGENET_MEAN, IMAGENET_STD
 from vinenav.core.types import LABELS
 
@@ -37,9 +38,7 @@ CHECKPOINT_NAME = "model.safetensors"
 
 
 #: Class index of each class's mirror image (left <-> right) in :data:`LABELS` order.
-MIRROR_ORDER: list[int] = [
-    LABELS.index({"left": "right", "right": "left"}.get(c, c)) for c in LABELS
-]
+MIRROR_ORDER: list[int] = [LABELS.index(MIRROR[c]) for c in LABELS]
 
 
 class VineNet(nn.Module):

@@ -24,7 +24,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from vinenav.core.settings import Intrinsics, LaneConfig
+from vinenav.core.settings import Intrinsics, LaneConfig, scaled
 
 
 @dataclass(frozen=True)
@@ -66,11 +66,11 @@ def _sampling(
     band is an interval of z and a pixel's test is two integer comparisons.
     """
     rows_px, cols_px = shape
-    sx, sy = cols_px / intr.width, rows_px / intr.height
+    frame = scaled(intr, cols_px, rows_px)
     step = cfg.downsample
     rows, cols = slice(step // 2, rows_px, step), slice(step // 2, cols_px, step)
-    kx = (np.arange(cols_px, dtype=np.float64)[cols] - intr.cx * sx) / (intr.fx * sx)
-    ky = (np.arange(rows_px, dtype=np.float64)[rows] - intr.cy * sy) / (intr.fy * sy)
+    kx = (np.arange(cols_px, dtype=np.float64)[cols] - frame.cx) / frame.fx
+    ky = (np.arange(rows_px, dtype=np.float64)[rows] - frame.cy) / frame.fy
     pitch = math.radians(pitch_deg)
     rise = math.sin(pitch) - ky * math.cos(pitch)  # metres of height per metre of depth
     lo = np.full(ky.shape, cfg.min_range_m)

@@ -28,7 +28,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from vinenav.core.settings import CameraConfig, Intrinsics, ObstacleConfig
+from vinenav.core.settings import CameraConfig, Intrinsics, ObstacleConfig, scaled
 
 #: ``min_pixels`` is given for a frame of this many pixels and scaled by area.
 REFERENCE_PIXELS = 640 * 480
@@ -65,10 +65,8 @@ def depth_limits_mm(
     bracket is positive (rays pointing below the clearance plane). With z an integer number of
     millimetres, z < t is z < ceil(t). Computed once per frame size, intrinsics and config.
     """
-    height, width = shape
-    sx, sy = width / intr.width, height / intr.height
-    fx, fy = intr.fx * sx, intr.fy * sy
-    cx, cy = intr.cx * sx, intr.cy * sy
+    frame = scaled(intr, shape[1], shape[0])
+    fx, fy, cx, cy = frame.fx, frame.fy, frame.cx, frame.cy
     bounds = roi_bounds(shape, cfg)
     r0, r1, c0, c1 = bounds
     big = 65536.0

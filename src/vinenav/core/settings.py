@@ -5,7 +5,7 @@ Units are in the names (``_mm``, ``_m_s``, ``_rad_s``, ``_px``). Fractions are o
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from vinenav.core.config import ConfigError, from_mapping, read_yaml, spec
@@ -21,6 +21,20 @@ class Intrinsics:
     fy: float = spec(387.342498779297, "focal length y in pixels", gt=0)
     cx: float = spec(321.910675048828, "principal point x in pixels")
     cy: float = spec(236.759078979492, "principal point y in pixels")
+
+
+def scaled(intr: Intrinsics, width: int, height: int) -> Intrinsics:
+    """Intrinsics of the same lens when the image is resized (squashed) to width x height."""
+    sx, sy = width / intr.width, height / intr.height
+    return replace(
+        intr,
+        width=width,
+        height=height,
+        fx=intr.fx * sx,
+        fy=intr.fy * sy,
+        cx=intr.cx * sx,
+        cy=intr.cy * sy,
+    )
 
 
 def _depth_intrinsics() -> Intrinsics:
@@ -174,16 +188,11 @@ class LaneConfig:
     )
 
     def __post_init__(self) -> None:
-        if self.min_range_m >= self.max_range_m:
-            raise ConfigError(
-                f"lane.min_range_m: {self.min_range_m} must be below max_range_m "
-                f"({self.max_range_m})"
-            )
-        if self.min_height_m >= self.max_height_m:
-            raise ConfigError(
-                f"lane.min_height_m: {self.min_height_m} must be below max_height_m "
-                f"({self.max_height_m})"
-            )
+        for low, high in (("min_range_m", "max_range_m"), ("min_height_m", "max_height_m")):
+            if getattr(self, low) >= getattr(self, high):
+                raise ConfigError(
+                    f"lane.{low}: {getattr(self, low)} must be below {high} ({getattr(self, high)})"
+                )
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ RealSense's, recovered from the z-buffer with the model's explicit znear/zfar.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -19,26 +19,12 @@ from vinenav.sim import gl  # noqa: F401  (sets MUJOCO_GL before mujoco loads)
 
 import mujoco  # noqa: E402  isort: skip
 
-from vinenav.core.settings import CameraConfig, Intrinsics  # noqa: E402
+from vinenav.core.settings import CameraConfig, Intrinsics, scaled  # noqa: E402
 
 #: Lateral offset of the D435i's colour imager from the depth origin (left IR imager).
 COLOR_BASELINE_M = 0.015
 _PIXEL_PITCH = 1.0e-5  # arbitrary sensor pitch (m); only ratios matter to MuJoCo
 _HIDDEN = 5  # geom group switched off in the renderer: culled geoms go here
-
-
-def scaled(intr: Intrinsics, width: int, height: int) -> Intrinsics:
-    """Intrinsics of the same lens when the image is resized (squashed) to width x height."""
-    sx, sy = width / intr.width, height / intr.height
-    return replace(
-        intr,
-        width=width,
-        height=height,
-        fx=intr.fx * sx,
-        fy=intr.fy * sy,
-        cx=intr.cx * sx,
-        cy=intr.cy * sy,
-    )
 
 
 def camera_axes(yaw: float, pitch: float, roll: float = 0.0) -> np.ndarray:
