@@ -61,10 +61,10 @@ if [ "${ORACLE:-1}" = 1 ]; then
   # Control: the same frames with the simulator's true labels, fine-tuned the same way.
   if [ ! -f "$OUT/model_A_oracle/model.safetensors" ]; then
     step "control: fine-tune on the same frames with their true labels"
-    .venv/bin/python -m vinenav.learn.experiment --oracle "$DATA/${B}_auto" "$DATA/${B}_oracle"
+    .venv/bin/python -m vinenav.experiments.field_report --oracle "$DATA/${B}_auto" "$DATA/${B}_oracle"
     $V train --finetune "$OUT/model_A" --data "$DATA/${B}_oracle" --replay "$DATA/$A" --replay-share "$SHARE" \
       --epochs "$FT_EPOCHS" --input-size "$SIZE" "$SIZE" --out "$OUT/model_A_oracle" --threads "$THREADS" --seed 0
   fi
   [ -f "$OUT/oracle_after.json" ] || $V evaluate "$OUT/model_A_oracle" --data "$DATA/${B}_test" --json "$OUT/oracle_after.json" --threads "$THREADS"
 fi
-.venv/bin/python -m vinenav.learn.experiment "$OUT" "$DATA/${B}_auto"
+.venv/bin/python -m vinenav.experiments.field_report "$OUT" "$DATA/${B}_auto"

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Rebuilds the bundled default CNN model (src/vinenav/data/models/default.onnx + .json)
+# Rebuilds the bundled default CNN model (src/vinenav/assets/models/default.onnx + .json)
 # from simulator data, on CPUs:
 #   1. 5,000 labelled frames over the five vineyard presets (data/synth, 180x240),
 #   2. the paper's random 70/15/15 split (seed 0),
@@ -52,7 +52,7 @@ print("[default] test accuracy:", acc)
 ref = json.loads((run / "eval_mirror" / "report.json").read_text())["report"]["accuracy"]
 pick = next((n for n in ("default_int8", "default_fp16") if n in acc and acc[n] >= ref - 0.005),
             "default_fp16")
-dest = Path("src/vinenav/data/models")
+dest = Path("src/vinenav/assets/models")
 dest.mkdir(parents=True, exist_ok=True)
 shutil.copyfile(run / "export" / f"{pick}.onnx", dest / "default.onnx")
 side = json.loads((run / "export" / f"{pick}.json").read_text())

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from vinenav.cli.main import main
-from vinenav.dataset import read_manifest
+from vinenav.datasets.layout import read_manifest
 
 
 def test_refusals(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

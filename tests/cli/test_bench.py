@@ -40,8 +40,8 @@ def test_missing_module_is_skipped(
 def test_failing_section_is_reported(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    # vinenav.core.bench.paper_detector needs an argument: calling it bare raises TypeError.
-    monkeypatch.setitem(bench.SECTIONS, "broken", "vinenav.core.bench:paper_detector")
+    # vinenav.bench.depth.paper_detector needs an argument: calling it bare raises TypeError.
+    monkeypatch.setitem(bench.SECTIONS, "broken", "vinenav.bench.depth:paper_detector")
     assert cli.main(["bench", "--only", "broken"]) == 1
     captured = capsys.readouterr()
     assert "error  TypeError:" in captured.out

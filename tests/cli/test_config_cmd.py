@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from vinenav.cli import main as cli
-from vinenav.core.config import from_mapping, to_mapping
+from vinenav.config import from_mapping, to_mapping
 from vinenav.core.settings import VinenavConfig
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from vinenav.cli.main import main
-from vinenav.dataset import Sample, read_manifest, write_manifest
+from vinenav.datasets.layout import Sample, read_manifest, write_manifest
 
 
 def write_video(path: Path, sharp: set[int], n: int = 12) -> None:

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import torch
 
-from vinenav.classifier.models import build_model, save_checkpoint
 from vinenav.cli.main import main
-from vinenav.dataset import Sample, write_manifest
+from vinenav.datasets.layout import Sample, write_manifest
+from vinenav.training.models import build_model, save_checkpoint
 
 pytestmark = pytest.mark.train
 torch.set_num_threads(1)

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import torch
 
-from vinenav.classifier.explain import feature_maps, gradcam
-from vinenav.classifier.models import build_model, load_checkpoint, save_checkpoint
 from vinenav.cli.main import main
+from vinenav.training.explain import feature_maps, gradcam
+from vinenav.training.models import build_model, load_checkpoint, save_checkpoint
 
 pytestmark = pytest.mark.train
 torch.set_num_threads(1)

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import torch
 
-from vinenav.classifier.models import build_model, save_checkpoint
-from vinenav.classifier.runtime import OnnxClassifier
 from vinenav.cli.main import main
-from vinenav.dataset import Sample, write_manifest
+from vinenav.cnn.runtime import OnnxClassifier
+from vinenav.datasets.layout import Sample, write_manifest
+from vinenav.training.models import build_model, save_checkpoint
 
 pytestmark = pytest.mark.train
 torch.set_num_threads(1)

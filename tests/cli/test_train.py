@@ -12,7 +12,7 @@ import torch
 import yaml
 
 from vinenav.cli.main import main
-from vinenav.dataset import Sample, random_split, write_manifest
+from vinenav.datasets.layout import Sample, random_split, write_manifest
 
 pytestmark = pytest.mark.train
 torch.set_num_threads(1)

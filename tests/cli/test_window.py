@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from vinenav.cli import main as cli
-from vinenav.core.synthetic import corridor_frame
+from vinenav.synthetic.scenes import corridor_frame
 
 
 def png(path: Path, image: np.ndarray) -> Path:

@@ -13,8 +13,8 @@ import pytest
 
 from vinenav.core.planner import Planner
 from vinenav.core.settings import Intrinsics, VinenavConfig
-from vinenav.core.synthetic import RowScene, render
 from vinenav.core.types import Source
+from vinenav.synthetic.scenes import RowScene, render
 
 # Half the D435i resolution (and focal length): the same field of view, 4x fewer rays.
 CAM = Intrinsics(width=320, height=240, fx=193.67, fy=193.67, cx=160.96, cy=118.38)

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from vinenav.core.control import control_law
 from vinenav.core.detector import detect_window, robust_max
 from vinenav.core.settings import ControlConfig, DetectorConfig
-from vinenav.core.synthetic import corridor_frame
+from vinenav.synthetic.scenes import corridor_frame
 
 CFG = DetectorConfig()
 SHAPE = (480, 640)

@@ -10,11 +10,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vinenav.core.config import ConfigError, from_mapping
+from vinenav.config import ConfigError, from_mapping
 from vinenav.core.lane import LaneEstimate, centring_rad_s, estimate_lane
 from vinenav.core.planner import Planner
 from vinenav.core.settings import CameraConfig, Intrinsics, LaneConfig, VinenavConfig
-from vinenav.core.synthetic import RowScene, render
+from vinenav.synthetic.scenes import RowScene, render
 
 INTR = CameraConfig().color
 CFG = LaneConfig()

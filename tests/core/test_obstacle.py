@@ -14,7 +14,7 @@ import pytest
 
 from vinenav.core.obstacle import check_obstacle, min_pixels_for, obstacle_intrinsics, roi_bounds
 from vinenav.core.settings import ObstacleConfig, VinenavConfig
-from vinenav.core.synthetic import RowScene, render
+from vinenav.synthetic.scenes import RowScene, render
 
 CFG = ObstacleConfig()
 INTR = obstacle_intrinsics(VinenavConfig().camera)  # aligned: the colour intrinsics

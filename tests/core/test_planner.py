@@ -9,8 +9,8 @@ import pytest
 
 from vinenav.core.planner import FrameError, Planner
 from vinenav.core.settings import ControlConfig, LaneConfig, PlannerConfig, VinenavConfig
-from vinenav.core.synthetic import corridor_frame
 from vinenav.core.types import LABELS, Source
+from vinenav.synthetic.scenes import corridor_frame
 
 SHAPE = (480, 640)
 RGB = np.zeros((*SHAPE, 3), np.uint8)

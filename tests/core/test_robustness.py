@@ -3,7 +3,7 @@
 Expected column: any point of the lane centre line beyond the near edge of the far field is
 a correct aim, so the window centre must lie between the column of the lane centre at that
 distance and the lane's vanishing point (both from the camera geometry, see
-``vinenav.core.bench.lane_interval``). The near edge is taken at 0.8 x the threshold distance
+``vinenav.bench.depth.lane_interval``). The near edge is taken at 0.8 x the threshold distance
 (0.8 x 0.5 x 8 m = 3.2 m: depth noise of sigma 0.01 z^2 = 0.16 m at 4 m lets a little nearer
 depth in). The margin is 8 px: the 4x coarser mask moves each region edge by up to 4 px, and
 noise moves the threshold contour on the canopy walls by a few more.
@@ -16,11 +16,11 @@ import math
 
 import pytest
 
-from vinenav.core.bench import lane_interval, paper_detector
+from vinenav.bench.depth import lane_interval, paper_detector
 from vinenav.core.control import control_law
 from vinenav.core.detector import detect_window
 from vinenav.core.settings import VinenavConfig
-from vinenav.core.synthetic import RowScene, render
+from vinenav.synthetic.scenes import RowScene, render
 
 CONFIG = VinenavConfig()
 INTR = CONFIG.camera.depth

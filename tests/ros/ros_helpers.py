@@ -1,6 +1,6 @@
 """Frames and message bytes for the ROS tests, built without the code under test.
 
-Frames come from vinenav.core.synthetic's ray-cast vineyard lane at 160 x 120 so every
+Frames come from vinenav.synthetic.scenes's ray-cast vineyard lane at 160 x 120 so every
 test stays fast. Geometry gives the expected sign: :func:`row_end_side` projects the row's
 vanishing point; where it lies right of the image centre (d > 0) the robot must turn right
 (angular.z < 0, REP 103), and left where it lies left.
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from vinenav.core.settings import Intrinsics
-from vinenav.core.synthetic import RowScene, render, vanishing_column
+from vinenav.synthetic.scenes import RowScene, render, vanishing_column
 
 W, H = 160, 120
 INTR = Intrinsics(width=W, height=H, fx=96.8, fy=96.8, cx=80.0, cy=60.0)
@@ -117,7 +117,7 @@ def tiny_model(folder: Path) -> Path:
     import onnx
     from onnx import TensorProto, helper
 
-    from vinenav.classifier.sidecar import write_sidecar
+    from vinenav.cnn.sidecar import write_sidecar
 
     scale = helper.make_tensor("scale", TensorProto.FLOAT, [1], [10.0])
     graph = helper.make_graph(

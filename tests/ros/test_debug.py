@@ -20,7 +20,7 @@ def test_debug_image_on_the_colour_frame() -> None:
 
 
 def test_debug_image_falls_back_to_depth_when_sizes_differ() -> None:
-    pytest.importorskip("vinenav.core.overlay")
+    pytest.importorskip("vinenav.viz.overlay")
     rgb = np.full((96, 128, 3), 100, np.uint8)
     depth = np.full((48, 64), 3000, np.uint16)
     out = debug_image(rgb, CMD, depth)

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from vinenav.core.config import ConfigError
+from vinenav.config import ConfigError
 from vinenav.ros.params import (
     PARAMS_FILE,
     ParamState,

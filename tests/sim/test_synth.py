@@ -8,7 +8,7 @@ from pathlib import Path
 import cv2
 import pytest
 
-from vinenav.dataset import read_manifest
+from vinenav.datasets.layout import read_manifest
 from vinenav.sim.synth import YawRanges, generate_dataset
 
 pytestmark = pytest.mark.sim

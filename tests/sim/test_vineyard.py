@@ -103,7 +103,7 @@ def test_view_culling_changes_no_pixel() -> None:
 
 
 def test_render_bench_reports_every_figure() -> None:
-    from vinenav.sim.bench import bench_render
+    from vinenav.bench.render import bench_render
 
     out = bench_render(quick=True)
     assert out["frames"] == 10 and out["geoms"] > 1000

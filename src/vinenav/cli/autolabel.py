@@ -39,10 +39,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 def run(args: argparse.Namespace) -> int:
     from vinenav.cli.main import CliError
-    from vinenav.core.config import from_mapping, read_yaml
+    from vinenav.config import from_mapping, read_yaml
     from vinenav.core.settings import load_config
-    from vinenav.learn.autolabel import AutoLabelConfig
-    from vinenav.learn.field import collect
+    from vinenav.datasets.autolabel import AutoLabelConfig
+    from vinenav.experiments.field_learning import collect
     from vinenav.sim.vineyard import PRESETS
 
     if args.vineyard not in PRESETS:

@@ -24,10 +24,10 @@ from typing import Any
 from vinenav.cli.main import COMMANDS, CliError
 
 SECTIONS: dict[str, str] = {
-    "depth": "vinenav.core.bench:bench_depth",
-    "render": "vinenav.sim.bench:bench_render",
-    "cnn": "vinenav.classifier.bench:bench_cnn",
-    "pipeline": "vinenav.classifier.bench:bench_pipeline",
+    "depth": "vinenav.bench.depth:bench_depth",
+    "render": "vinenav.bench.render:bench_render",
+    "cnn": "vinenav.bench.cnn:bench_cnn",
+    "pipeline": "vinenav.bench.cnn:bench_pipeline",
 }
 
 

@@ -8,7 +8,7 @@ from vinenav.cli.main import CliError
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    from vinenav.classifier.models import ARCHS
+    from vinenav.training.models import ARCHS
 
     p = sub.add_parser(
         "compare",
@@ -42,8 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
-    from vinenav.classifier.compare import compare, table_markdown
-    from vinenav.classifier.train import load_train_config
+    from vinenav.training.compare import compare, table_markdown
+    from vinenav.training.train import load_train_config
 
     weights = {}
     for item in args.weights:

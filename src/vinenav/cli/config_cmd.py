@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from vinenav.cli.main import COMMANDS
-from vinenav.core.config import dump_yaml
+from vinenav.config import dump_yaml
 from vinenav.core.settings import load_config
 
 

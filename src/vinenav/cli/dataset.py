@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run_video(args: argparse.Namespace) -> int:
-    from vinenav.classifier.video import frames_from_video
+    from vinenav.datasets.video import frames_from_video
 
     samples = frames_from_video(args.video, args.label, args.out, args.every, args.domain)
     print(f"[dataset] {args.video}: kept {len(samples)} frames as '{args.label}' in {args.out}")
@@ -70,8 +70,8 @@ def run_synth(args: argparse.Namespace) -> int:
 
 
 def run_split(args: argparse.Namespace) -> int:
-    from vinenav.classifier.splits import share_domain_split
-    from vinenav.dataset import random_split, read_manifest, write_manifest
+    from vinenav.datasets.layout import random_split, read_manifest, write_manifest
+    from vinenav.datasets.splits import share_domain_split
 
     samples = read_manifest(args.dir)
     if not samples:

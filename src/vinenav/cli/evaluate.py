@@ -34,8 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
-    from vinenav.classifier.evaluate import evaluate, markdown
     from vinenav.cli.main import CliError
+    from vinenav.training.evaluate import evaluate, markdown
 
     try:
         result = evaluate(

@@ -21,9 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
-    from vinenav.classifier.data import load_split
-    from vinenav.classifier.explain import explain_image
-    from vinenav.classifier.models import load_checkpoint
+    from vinenav.training.data import load_split
+    from vinenav.training.explain import explain_image
+    from vinenav.training.models import load_checkpoint
 
     images = [Path(p) for p in args.images]
     if args.data:

@@ -82,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(f"--prune must be between 0 and 1 (exclusive), got {ratio}")
     if args.finetune_steps < 0:
         raise CliError(f"--finetune-steps must be >= 0, got {args.finetune_steps}")
-    from vinenav.classifier.export import export_checkpoint, format_summary
+    from vinenav.training.export import export_checkpoint, format_summary
 
     summary = export_checkpoint(
         args.checkpoint,
@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
         mirror_average=args.mirror_average,
     )
     if args.evaluate:
-        from vinenav.classifier.export import measure_variants
+        from vinenav.training.export import measure_variants
 
         data = args.data or summary["data"]
         if data is None:

@@ -93,7 +93,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("ERROR: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # noqa: BLE001 - the CLI promises one line, no traceback
-        from vinenav.core.config import ConfigError
+        from vinenav.config import ConfigError
 
         if isinstance(exc, (ConfigError, FileNotFoundError, ValueError, OSError)):
             print(f"ERROR: {exc}", file=sys.stderr)

@@ -64,7 +64,7 @@ def make_planner(config_path: Path | None, model: str | None) -> Planner:
     spec = cfg.planner.model if model is None else model
     classifier = None
     if cfg.planner.mode != "depth":
-        from vinenav.classifier.runtime import load_classifier
+        from vinenav.cnn.runtime import load_classifier
 
         classifier = load_classifier(spec)
     return Planner(cfg, classifier)

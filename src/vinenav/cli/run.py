@@ -80,9 +80,9 @@ def open_source(args: argparse.Namespace) -> Any:
             return RealSenseLive(args.width, args.height, args.fps)
         except RealSenseError as exc:
             raise CliError(str(exc)) from exc
-    from vinenav.core.config import from_mapping
-    from vinenav.io.simsource import SimSource
+    from vinenav.config import from_mapping
     from vinenav.sim.config import SimConfig
+    from vinenav.sim.source import SimSource
 
     overrides: dict[str, Any] = {}
     if args.vineyard is not None:

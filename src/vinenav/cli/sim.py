@@ -11,7 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from vinenav.core.config import ConfigError, from_mapping, read_yaml, to_mapping
+from vinenav.config import ConfigError, from_mapping, read_yaml, to_mapping
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import Classifier
 
@@ -77,7 +77,7 @@ def _load_classifier(spec: str, mode: str) -> tuple[Classifier | None, str | Non
     if spec == "none":
         return None, "no CNN model (model: none)"
     try:
-        from vinenav.classifier.runtime import load_classifier
+        from vinenav.cnn.runtime import load_classifier
 
         clf = load_classifier(spec)
     except Exception as exc:  # noqa: BLE001 - any failure means: no backup layer

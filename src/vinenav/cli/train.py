@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from vinenav.classifier.models import ARCHS
+from vinenav.training.models import ARCHS
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -95,7 +95,7 @@ FLAGS = [
 
 
 def run(args: argparse.Namespace) -> int:
-    from vinenav.classifier.train import load_train_config, train
+    from vinenav.training.train import load_train_config, train
 
     overrides = {k: getattr(args, k) for k in FLAGS}
     cfg = load_train_config(args.config, overrides)

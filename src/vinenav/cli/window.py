@@ -11,9 +11,9 @@ import cv2
 import numpy as np
 
 from vinenav.cli.main import COMMANDS, CliError
-from vinenav.core.overlay import draw_overlay, write_rgb
 from vinenav.core.planner import FrameError, Planner
 from vinenav.core.settings import VinenavConfig, load_config
+from vinenav.viz.overlay import draw_overlay, write_rgb
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]

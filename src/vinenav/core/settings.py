@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from vinenav.core.config import ConfigError, from_mapping, read_yaml, spec
+from vinenav.config import ConfigError, from_mapping, read_yaml, spec
 
 
 @dataclass(frozen=True)

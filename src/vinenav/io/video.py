@@ -11,9 +11,9 @@ from vinenav.core.types import Command
 
 
 def draw_overlay(rgb: np.ndarray, depth: np.ndarray | None, cmd: Command) -> np.ndarray:
-    """The frame (RGB) with the planner's decision drawn on it (vinenav.core.overlay if present)."""
+    """The frame (RGB) with the planner's decision drawn on it (vinenav.viz.overlay if present)."""
     try:
-        from vinenav.core.overlay import draw_overlay as core_overlay
+        from vinenav.viz.overlay import draw_overlay as core_overlay
     except ImportError:  # the core's drawing is optional; fall back to a plain one
         core_overlay = None  # type: ignore[assignment]
     if core_overlay is not None and depth is not None:

@@ -1,6 +1,6 @@
 """Settings of the ROS nodes (topics, message types, pairing, watchdog), apart from the planner's.
 
-Loaded with :func:`vinenav.core.config.from_mapping` like every vinenav configuration; the
+Loaded with :func:`vinenav.config.from_mapping` like every vinenav configuration; the
 nodes expose them as parameters under ``ros.`` next to the planner's own sections.
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from vinenav.core.config import spec
+from vinenav.config import spec
 
 #: Fields that need a new subscription, publisher or timer: set at start-up, refused later.
 STARTUP_ONLY: frozenset[str] = frozenset(

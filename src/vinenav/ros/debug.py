@@ -1,6 +1,6 @@
 """The debug image: the colour frame with the window, the centre line and the command drawn.
 
-Drawn by :func:`vinenav.core.overlay.draw_overlay` (the same picture as ``vinenav window
+Drawn by :func:`vinenav.viz.overlay.draw_overlay` (the same picture as ``vinenav window
 --overlay``) when the core has it, else by the small fallback here.
 """
 
@@ -24,7 +24,7 @@ def debug_image(
 ) -> np.ndarray:
     """``cmd`` drawn on a copy of ``rgb`` (on the colourised depth if their sizes differ)."""
     try:
-        from vinenav.core.overlay import draw_overlay
+        from vinenav.viz.overlay import draw_overlay
     except ImportError:
         return _fallback(rgb, cmd, depth_mm.shape[:2])
     same = rgb.shape[:2] == depth_mm.shape[:2]

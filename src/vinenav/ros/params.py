@@ -1,7 +1,7 @@
 """The configuration as flat ROS parameters (``control.max_linear_m_s``, ``ros.cmd_type``...).
 
 Parameters are declared from the dataclasses' fields, with their help texts and limits as
-descriptions, and every change goes through :func:`vinenav.core.config.from_mapping`, so
+descriptions, and every change goes through :func:`vinenav.config.from_mapping`, so
 a bad value is refused with the same message a bad YAML file gets.
 """
 
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from vinenav.core.config import ConfigError, from_mapping, read_yaml
+from vinenav.config import ConfigError, from_mapping, read_yaml
 from vinenav.core.settings import VinenavConfig
 from vinenav.ros.config import STARTUP_ONLY, RosConfig
 

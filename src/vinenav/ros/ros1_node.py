@@ -24,7 +24,7 @@ from geometry_msgs.msg import Twist, TwistStamped
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
-from vinenav.core.config import ConfigError
+from vinenav.config import ConfigError
 from vinenav.ros.convert import ImageFields, rgb_to_fields, split_stamp, state_json
 from vinenav.ros.params import (
     NODE_NAME,

@@ -52,7 +52,7 @@ class Health:
 
 
 def default_loader(spec: str) -> Classifier | None:
-    from vinenav.classifier.runtime import load_classifier
+    from vinenav.cnn.runtime import load_classifier
 
     return load_classifier(spec)
 

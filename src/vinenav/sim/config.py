@@ -1,6 +1,6 @@
 """Simulator settings: the vineyard, the robot, the camera mount, the sensor and the episodes.
 
-Loaded with :func:`vinenav.core.config.from_mapping` like every vinenav config, from the
+Loaded with :func:`vinenav.config.from_mapping` like every vinenav config, from the
 ``sim:`` section of a YAML file (the other sections configure the planner).
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from vinenav.core.config import spec
+from vinenav.config import spec
 from vinenav.core.settings import CameraConfig
 from vinenav.sim.sensor import SensorConfig
 from vinenav.sim.vineyard import PRESETS

@@ -71,7 +71,7 @@ def overlay_frame(
     rgb: np.ndarray, depth: np.ndarray, cmd: Command, max_depth_mm: int
 ) -> np.ndarray:
     """Colour | depth with the window and the command, small (for the animation)."""
-    from vinenav.core.overlay import draw_overlay
+    from vinenav.viz.overlay import draw_overlay
 
     left = draw_overlay(depth, cmd, max_depth_mm, rgb=rgb)
     right = draw_overlay(depth, cmd, max_depth_mm)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from vinenav.core.config import spec
+from vinenav.config import spec
 from vinenav.sim.camera import depth_to_mm
 
 

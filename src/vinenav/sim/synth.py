@@ -21,7 +21,7 @@ from tqdm import tqdm
 
 from vinenav.core.settings import CameraConfig
 from vinenav.core.types import LABELS
-from vinenav.dataset import MANIFEST, Sample, append_manifest, write_manifest
+from vinenav.datasets.layout import MANIFEST, Sample, append_manifest, write_manifest
 from vinenav.sim.camera import CameraPose, RgbdCamera
 from vinenav.sim.sensor import ColorJitter, SensorConfig, apply_rgb
 from vinenav.sim.vineyard import PRESETS, Vineyard, generate

@@ -1,0 +1,186 @@
+"""The "depth" benchmark section: speed and accuracy of detector + control law.
+
+Speed: median and p99 time of the planner's depth path (``detect_window`` + ``control_law``
++ the lane-centring term) on 640 x 480 noisy synthetic frames, one thread; also without the
+lane term (the paper's path). Accuracy: over random scenes (offset, yaw, sky, row-end
+distance, holes, invalid pixels, noise), the share of frames whose window column lies in the
+lane interval (:func:`lane_interval`), for this detector and for the paper's plain version.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from vinenav.core.control import control_law
+from vinenav.core.detector import detect_window
+from vinenav.core.lane import centring_rad_s, estimate_lane
+from vinenav.core.settings import DetectorConfig, Intrinsics, VinenavConfig
+from vinenav.synthetic.scenes import RowScene, lane_centre_column, render, vanishing_column
+
+
+def paper_detector(cfg: DetectorConfig) -> DetectorConfig:
+    """The paper's plain Algorithm 1: full-resolution mask, no sky cut, no hole test."""
+    return dataclasses.replace(
+        cfg,
+        downsample=1,
+        sky_cut=False,
+        min_border_ratio=0.0,
+        column_profile=0.0,
+        max_width_fraction=1.0,
+    )
+
+
+def lane_interval(
+    scene: RowScene, intr: Intrinsics, near_m: float, margin_px: float
+) -> tuple[float, float]:
+    """Columns that steer the robot into the lane, widened by ``margin_px``.
+
+    Any point of the lane centre line beyond the near edge of the far field (``near_m``) is a
+    correct aim: from the lane centre at ``near_m`` (corrects the offset soonest) to the
+    vanishing point (corrects only the heading). The detector sees the lane between those, so
+    its window centre must lie between them.
+    """
+    a = lane_centre_column(scene, intr, near_m)
+    b = vanishing_column(scene, intr)
+    return min(a, b) - margin_px, max(a, b) + margin_px
+
+
+def random_scene(rng: np.random.Generator, **overrides: Any) -> RowScene:
+    """A scene drawn from the ranges the issue asks the detector to handle."""
+    values: dict[str, Any] = {
+        "lateral_offset_m": float(rng.uniform(-0.35, 0.35)),
+        "yaw_deg": float(rng.uniform(-20.0, 20.0)),
+        "row_end_m": float(rng.uniform(10.0, 60.0)),
+        "sky": str(rng.choice(["far", "invalid"])),
+        "beyond": str(rng.choice(["far", "invalid"])),
+        "holes": int(rng.integers(0, 8)),
+        "invalid_fraction": float(rng.uniform(0.0, 0.05)),
+        "noise_k": 0.01,
+    }
+    values.update(overrides)
+    return RowScene(**values)
+
+
+def _near_edge_m(cfg: DetectorConfig, max_depth_mm: int) -> float:
+    return cfg.far_ratio * max_depth_mm / 1000.0
+
+
+def accuracy(
+    cfg: DetectorConfig,
+    intr: Intrinsics,
+    max_depth_mm: int,
+    scenes: list[RowScene],
+    seed: int = 0,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Share of ``scenes`` whose window centre lies in the lane interval (overall and by sky),
+    and how far outside it the others fell (px beyond the margin)."""
+    margin = 8.0  # px: a 4x coarser mask and sensor noise move a region edge by a few pixels
+    near_m = 0.8 * _near_edge_m(cfg, max_depth_mm)  # noise lets a little nearer depth in
+    found, misses = 0, []
+    hits_by_sky: dict[str, list[bool]] = {"far": [], "invalid": []}
+    for i, scene in enumerate(tqdm(scenes, desc="accuracy", disable=not progress, leave=False)):
+        depth, _ = render(scene, intr, seed + i)
+        det = detect_window(depth, cfg, max_depth_mm)
+        hit = False
+        if det.window is not None:
+            found += 1
+            lo, hi = lane_interval(scene, intr, near_m, margin)
+            col = det.window.center_x
+            hit = lo <= col <= hi
+            if not hit:
+                misses.append(max(lo - col, col - hi))
+        hits_by_sky[scene.sky].append(hit)
+    hits = sum(sum(v) for v in hits_by_sky.values())
+    return {
+        "frames": len(scenes),
+        "found": found,
+        "in_lane": hits,
+        "in_lane_fraction": hits / len(scenes) if scenes else math.nan,
+        **{
+            f"in_lane_fraction_sky_{sky}": sum(v) / len(v) if v else math.nan
+            for sky, v in hits_by_sky.items()
+        },
+        "outside_median_px": float(np.median(misses)) if misses else 0.0,
+        "outside_max_px": float(np.max(misses)) if misses else 0.0,
+    }
+
+
+def time_depth_path(
+    frames: list[np.ndarray], cfg: VinenavConfig, repeats: int, lane: bool = True
+) -> dict[str, float]:
+    """Median / p99 milliseconds of detector + control law (+ lane centring) per frame."""
+    times = np.empty(repeats)
+    width = frames[0].shape[1]
+    intr, ob = cfg.camera.depth, cfg.obstacle  # the frames are rendered with these
+    for i in range(repeats):
+        depth = frames[i % len(frames)]
+        t0 = time.perf_counter()
+        det = detect_window(depth, cfg.detector, cfg.camera.max_depth_mm)
+        if det.window is not None:
+            control_law(det.window.d_px, width, cfg.control)
+            if lane:
+                est = estimate_lane(depth, cfg.lane, intr, ob.camera_height_m, ob.camera_pitch_deg)
+                centring_rad_s(est, cfg.lane)
+        times[i] = time.perf_counter() - t0
+    ms = times * 1e3
+    median = float(np.median(ms))
+    return {"median_ms": median, "p99_ms": float(np.percentile(ms, 99)), "fps": 1e3 / median}
+
+
+def time_plain_opencv(frames: list[np.ndarray], repeats: int) -> dict[str, float]:
+    """Reference: a bare OpenCV threshold + external contours + bounding boxes per frame, to
+    compare this machine with the issue's ~0.25 ms."""
+    times = np.empty(repeats)
+    for i in range(repeats):
+        depth = frames[i % len(frames)]
+        t0 = time.perf_counter()
+        mask = (depth > 4000).view(np.uint8)
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        if contours:
+            max((cv2.boundingRect(c) for c in contours), key=lambda r: r[2] * r[3])
+        times[i] = time.perf_counter() - t0
+    median = float(np.median(times * 1e3))
+    return {"median_ms": median, "p99_ms": float(np.percentile(times * 1e3, 99))}
+
+
+def bench_depth(
+    repeats: int = 5000, accuracy_frames: int = 200, quick: bool = False
+) -> dict[str, Any]:
+    """The ``vinenav bench`` "depth" section (one thread)."""
+    if quick:
+        repeats, accuracy_frames = min(repeats, 300), min(accuracy_frames, 6)
+    cv2.setNumThreads(1)
+    cfg = VinenavConfig()
+    intr = cfg.camera.depth
+    rng = np.random.default_rng(2)
+    frames = [render(random_scene(rng), intr, i)[0] for i in range(20)]
+    result: dict[str, Any] = {
+        "frame": f"{intr.width}x{intr.height} uint16 synthetic rows, noise 0.01 z^2, 0-5 % invalid",
+        "threads": 1,
+        "downsample": cfg.detector.downsample,
+        **time_depth_path(frames, cfg, repeats),
+        "without_lane_centring": time_depth_path(frames, cfg, repeats, lane=False),
+        "opencv_threshold_contours": time_plain_opencv(frames, max(200, repeats // 5)),
+    }
+    scenes = [random_scene(rng) for _ in range(accuracy_frames)]
+    max_mm = cfg.camera.max_depth_mm
+    result["accuracy"] = accuracy(cfg.detector, intr, max_mm, scenes, 100, progress=True)
+    result["accuracy_paper_plain"] = accuracy(
+        paper_detector(cfg.detector), intr, max_mm, scenes, 100, progress=True
+    )
+    # Harder than the issue asks: bare trunks up to 0.2 m let the next lane show through.
+    trunks = ((-1, 0.0, 60.0, 0.0, 0.2), (1, 0.0, 60.0, 0.0, 0.2))
+    scenes = [random_scene(rng, hole_boxes=trunks) for _ in range(max(1, accuracy_frames // 4))]
+    result["accuracy_trunks_0.2m"] = accuracy(cfg.detector, intr, max_mm, scenes, 500)
+    result["accuracy_trunks_0.2m_paper_plain"] = accuracy(
+        paper_detector(cfg.detector), intr, max_mm, scenes, 500
+    )
+    return result

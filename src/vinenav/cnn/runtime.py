@@ -1,0 +1,280 @@
+"""Torch-free inference: an ONNX model + its JSON sidecar behind the Classifier protocol.
+
+This is what runs on the robot. It imports numpy, OpenCV (through preprocess) and
+onnxruntime only: never torch (tests/classifier/test_no_torch.py checks it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from vinenav.cnn.preprocess import check_rgb, resize_rgb
+from vinenav.cnn.sidecar import ModelError, read_sidecar, sidecar_path
+from vinenav.core.types import LABELS
+
+__all__ = [
+    "DEFAULT_MODEL",
+    "ModelError",
+    "OnnxClassifier",
+    "load_classifier",
+    "onnx_logits",
+    "resolve_providers",
+]
+
+#: The bundled model (INT8 or FP16, <= 10 MB) with its sidecar ``default.json``.
+DEFAULT_MODEL: Path = Path(__file__).resolve().parent.parent / "assets" / "models" / "default.onnx"
+
+# Short names accepted on the command line / in configs -> ONNX Runtime provider names.
+PROVIDER_ALIASES: dict[str, str] = {
+    "cpu": "CPUExecutionProvider",
+    "cuda": "CUDAExecutionProvider",
+    "tensorrt": "TensorrtExecutionProvider",
+    "trt": "TensorrtExecutionProvider",
+    "openvino": "OpenVINOExecutionProvider",
+}
+
+
+def resolve_providers(
+    providers: Sequence[str], available: Sequence[str]
+) -> list[str | tuple[str, dict[str, Any]]]:
+    """Provider names (or aliases) to ONNX Runtime's provider list, CPU last as fallback.
+
+    TensorRT runs in FP16 (the paper's TensorRT path); a provider this build of
+    ONNX Runtime lacks is an error rather than a silent fall back to the CPU.
+    """
+    if isinstance(providers, str):
+        providers = [providers]
+    names: list[str] = []
+    for p in providers:
+        name = PROVIDER_ALIASES.get(p.lower(), p)
+        if name not in available:
+            raise ModelError(
+                f"execution provider {p!r} is not available in this onnxruntime build "
+                f"(available: {', '.join(available)}); install onnxruntime-gpu / "
+                "onnxruntime-openvino for CUDA, TensorRT or OpenVINO"
+            )
+        if name not in names:
+            names.append(name)
+    if not names:
+        raise ModelError("no execution provider given (use e.g. CPUExecutionProvider)")
+    if "CPUExecutionProvider" not in names:
+        names.append("CPUExecutionProvider")
+    out: list[str | tuple[str, dict[str, Any]]] = []
+    for name in names:
+        if name == "TensorrtExecutionProvider":
+            out.append((name, {"trt_fp16_enable": True}))
+        else:
+            out.append(name)
+    return out
+
+
+def _blob_params(size_hw: Sequence[int], mean: Sequence[float], std: Sequence[float]) -> Any:
+    """OpenCV blob parameters for (x / 255 - mean) / std = (x - 255 mean) / (255 std), NCHW."""
+    p = cv2.dnn.Image2BlobParams()
+    p.scalefactor = (*(1.0 / (255.0 * float(s)) for s in std), 0.0)
+    p.mean = (*(255.0 * float(m) for m in mean), 0.0)
+    p.size = (int(size_hw[1]), int(size_hw[0]))
+    p.swapRB = False
+    p.ddepth = cv2.CV_32F  # datalayout defaults to NCHW
+    return p
+
+
+class OnnxClassifier:
+    """A :class:`vinenav.core.types.Classifier` backed by ONNX Runtime.
+
+    Preprocessing (input size, mean, std) comes from the sidecar ``NAME.json`` next
+    to ``NAME.onnx``. The constructor checks the sidecar against the graph and runs
+    one warm-up frame, so a broken model fails here and not inside the control loop.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        providers: Sequence[str] = ("CPUExecutionProvider",),
+        threads: int = 1,
+    ) -> None:
+        import onnxruntime as ort  # heavy; only when a model is actually loaded
+
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise ModelError(f"{self.path}: model file not found")
+        if threads < 1:
+            raise ModelError(f"{self.path}: threads must be >= 1, got {threads}")
+        self.sidecar: dict[str, Any] = read_sidecar(self.path)
+        provider_list = resolve_providers(providers, ort.get_available_providers())
+
+        opts = ort.SessionOptions()
+        # One thread by default: the planner shares a small CPU with the camera driver.
+        opts.intra_op_num_threads = threads
+        opts.inter_op_num_threads = 1
+        opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        opts.log_severity_level = 3
+        try:
+            self._session = ort.InferenceSession(
+                str(self.path), sess_options=opts, providers=provider_list
+            )
+        except Exception as exc:  # noqa: BLE001 - ORT raises several private types
+            raise ModelError(f"{self.path}: not a loadable ONNX model ({exc})") from exc
+
+        inputs = self._session.get_inputs()
+        outputs = self._session.get_outputs()
+        if len(inputs) != 1 or len(outputs) < 1:
+            raise ModelError(
+                f"{self.path}: expected one input and one output, "
+                f"got {len(inputs)} input(s) and {len(outputs)} output(s)"
+            )
+        self._input_name: str = inputs[0].name
+        self._output_name: str = outputs[0].name
+        self._input_dtype = np.float16 if inputs[0].type == "tensor(float16)" else np.float32
+        self._blob_params = _blob_params(self.input_size, self.sidecar["mean"], self.sidecar["std"])
+        self._check_graph(inputs[0].shape, outputs[0].shape)
+        h, w = self.input_size
+        self._check_output(self.logits_from_tensor(np.zeros((1, 3, h, w), np.float32)))
+
+    # -- Classifier protocol --------------------------------------------------
+    @property
+    def labels(self) -> tuple[str, ...]:
+        return LABELS
+
+    def predict(self, rgb: np.ndarray) -> np.ndarray:
+        """RGB H x W x 3 uint8 -> probabilities (3,) over LABELS."""
+        return self.probabilities_from_logits(self.logits(rgb))
+
+    # -- extras ---------------------------------------------------------------
+    @property
+    def input_size(self) -> tuple[int, int]:
+        size = self.sidecar["input_size"]
+        return int(size[0]), int(size[1])
+
+    @property
+    def precision(self) -> str:
+        return str(self.sidecar["precision"])
+
+    @property
+    def providers(self) -> list[str]:
+        """Providers the session actually uses, in priority order."""
+        return list(self._session.get_providers())
+
+    def preprocess(self, rgb: np.ndarray) -> np.ndarray:
+        """The 1 x 3 x H x W input this model gets for ``rgb`` (sidecar's size/mean/std).
+
+        :func:`vinenav.cnn.preprocess.preprocess` (same resize, same arithmetic),
+        with the normalisation done by OpenCV's blob kernel in one pass: 0.1 ms instead
+        of 1 ms at 224 x 224, equal within float rounding (tests check 1e-5).
+        """
+        check_rgb(rgb)
+        small = np.ascontiguousarray(resize_rgb(rgb, self.input_size))
+        return cv2.dnn.blobFromImageWithParams(small, self._blob_params)
+
+    def logits(self, rgb: np.ndarray) -> np.ndarray:
+        """The graph's raw output (3,) for one frame."""
+        return self.logits_from_tensor(self.preprocess(rgb))[0]
+
+    def logits_from_tensor(self, x: np.ndarray) -> np.ndarray:
+        """Run the graph on a preprocessed N x 3 x H x W batch -> N x 3 float32."""
+        out = self._session.run(
+            [self._output_name], {self._input_name: x.astype(self._input_dtype, copy=False)}
+        )[0]
+        return np.asarray(out, dtype=np.float32).reshape(x.shape[0], -1)
+
+    def probabilities_from_logits(self, out: np.ndarray) -> np.ndarray:
+        out = np.asarray(out, dtype=np.float64)
+        if self.sidecar["output"] == "probabilities":
+            return out.astype(np.float32)
+        z = np.exp(out - out.max(axis=-1, keepdims=True))
+        return (z / z.sum(axis=-1, keepdims=True)).astype(np.float32)
+
+    def predict_batch(self, rgbs: Sequence[np.ndarray]) -> np.ndarray:
+        """Probabilities (N, 3) for several frames (one graph run per frame: batch-1 graphs)."""
+        return (
+            np.stack([self.predict(rgb) for rgb in rgbs]) if rgbs else np.zeros((0, 3), np.float32)
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"OnnxClassifier({str(self.path)!r}, precision={self.precision!r}, "
+            f"input_size={self.input_size}, providers={self.providers})"
+        )
+
+    # -- checks ---------------------------------------------------------------
+    def _check_graph(self, in_shape: Sequence[Any], out_shape: Sequence[Any]) -> None:
+        where = f"{self.path} (sidecar {sidecar_path(self.path).name})"
+        if len(in_shape) != 4:
+            raise ModelError(f"{where}: graph input must be N x 3 x H x W, got {list(in_shape)}")
+        if isinstance(in_shape[1], int) and in_shape[1] != 3:
+            raise ModelError(f"{where}: graph input has {in_shape[1]} channels, expected 3")
+        h, w = self.input_size
+        gh, gw = in_shape[2], in_shape[3]
+        if (isinstance(gh, int) and gh != h) or (isinstance(gw, int) and gw != w):
+            raise ModelError(
+                f"{where}: input size mismatch: the graph takes {gh}x{gw}, the sidecar says {h}x{w}"
+            )
+        n = out_shape[-1] if len(out_shape) else None
+        if isinstance(n, int) and n != len(LABELS):
+            raise ModelError(
+                f"{where}: class count mismatch: the graph outputs {n} classes, "
+                f"the sidecar has {len(LABELS)} labels"
+            )
+
+    def _check_output(self, out: np.ndarray) -> None:
+        if out.shape != (1, len(LABELS)):
+            raise ModelError(
+                f"{self.path}: class count mismatch: the graph outputs {out.shape[-1]} classes, "
+                f"the sidecar has {len(LABELS)} labels"
+            )
+        if not np.all(np.isfinite(out)):
+            raise ModelError(f"{self.path}: the graph outputs non-finite values")
+
+
+def onnx_logits(path: str | Path, x: np.ndarray, threads: int = 1) -> np.ndarray:
+    """Raw outputs (N, K) of the graph at ``path`` for a preprocessed batch, on the CPU.
+
+    For export checks, before a sidecar exists; runs one sample at a time so fixed
+    batch-1 graphs work too.
+    """
+    import onnxruntime as ort
+
+    path = Path(path)
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = threads
+    opts.inter_op_num_threads = 1
+    opts.log_severity_level = 3
+    try:
+        sess = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+    except Exception as exc:  # noqa: BLE001 - ORT raises several private types
+        raise ModelError(f"{path}: not a loadable ONNX model ({exc})") from exc
+    inp = sess.get_inputs()[0]
+    dtype = np.float16 if inp.type == "tensor(float16)" else np.float32
+    rows = [
+        np.asarray(sess.run(None, {inp.name: x[i : i + 1].astype(dtype)})[0], np.float32)
+        for i in range(x.shape[0])
+    ]
+    return np.concatenate(rows).reshape(x.shape[0], -1)
+
+
+def load_classifier(
+    spec: str | Path,
+    providers: Sequence[str] = ("CPUExecutionProvider",),
+    threads: int = 1,
+) -> OnnxClassifier | None:
+    """``"default"`` -> the bundled model, ``"none"`` (or "") -> no CNN backup, else a path."""
+    text = str(spec).strip()
+    if text.lower() in ("none", ""):
+        return None
+    if text.lower() == "default":
+        if not DEFAULT_MODEL.is_file():
+            raise ModelError(
+                f"{DEFAULT_MODEL}: the bundled default model is missing "
+                "(reinstall vinenav, or pass a model path or 'none')"
+            )
+        return OnnxClassifier(DEFAULT_MODEL, providers=providers, threads=threads)
+    path = Path(text).expanduser()
+    if path.suffix.lower() != ".onnx":
+        raise ModelError(f"{path}: expected an .onnx model file, 'default' or 'none'")
+    return OnnxClassifier(path, providers=providers, threads=threads)

@@ -1,0 +1,185 @@
+"""Field learning in the simulator: the robot drives a vineyard with its depth layer and
+labels its own camera frames, each checked against the simulator's ground truth.
+
+To give the CNN all three classes the camera must sometimes look away from the row end, so
+the drive has deliberate heading perturbations: every few seconds the command is replaced by
+a short turn to a random side (ended early once the row end nears the image edge, using only
+what the robot sees), and the depth layer then steers back (labelling the frames on
+the way as ``left``/``right``, and ``center`` once it is straight again). The truth of a frame
+is the class of the camera's yaw relative to the row under the data set's own definition:
+``center`` within the simulator data set's centre half-width (7 deg,
+:class:`vinenav.sim.synth.YawRanges`), ``left``/``right`` beyond it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from vinenav.config import spec
+from vinenav.core.planner import Planner
+from vinenav.core.settings import VinenavConfig
+from vinenav.core.types import LABELS, Command, Source
+from vinenav.datasets.autolabel import AutoLabelConfig, AutoLabeler, truth_label
+from vinenav.datasets.writer import AutoLabelWriter, split_for_finetuning
+
+PERTURBATION = "heading perturbation"
+
+
+@dataclass(frozen=True)
+class PerturbConfig:
+    """Deliberate turns away from the row end, so side views occur."""
+
+    every_s: tuple[float, float] = spec((1.5, 3.5), "gap between perturbations, drawn uniformly")
+    duration_s: tuple[float, float] = spec(
+        (0.3, 0.9), "length of one perturbation, drawn uniformly"
+    )
+    rate_rad_s: float = spec(0.6, "turn rate during a perturbation", gt=0.0, le=2.0)
+    linear_m_s: float = spec(0.2, "forward speed during a perturbation", ge=0.0, le=1.0)
+    max_stops: int = spec(5, "consecutive stops (window lost) before a new episode", ge=1)
+    max_d_fraction: float = spec(
+        0.35,
+        "a turn ends once the row end is this far off-centre (fraction of the width)",
+        gt=0.0,
+        le=0.5,
+    )
+
+
+@dataclass
+class CollectReport:
+    domain: str
+    steps: int = 0
+    episodes: int = 0
+    labels: Counter[str] = field(default_factory=Counter)
+    wrong: Counter[str] = field(default_factory=Counter)
+    reasons: Counter[str] = field(default_factory=Counter)
+    outcomes: Counter[str] = field(default_factory=Counter)
+    boundary_deg: float = 0.0
+    yaw_abs_deg: list[float] = field(default_factory=list)
+
+    @property
+    def labelled(self) -> int:
+        return sum(self.labels.values())
+
+    def as_dict(self) -> dict[str, Any]:
+        n = self.labelled
+        return {
+            "domain": self.domain,
+            "steps": self.steps,
+            "episodes": self.episodes,
+            "labelled": n,
+            "labels": {k: self.labels.get(k, 0) for k in LABELS},
+            "wrong": {k: self.wrong.get(k, 0) for k in LABELS},
+            "wrong_share": sum(self.wrong.values()) / n if n else None,
+            "wrong_share_by_label": {
+                k: self.wrong[k] / self.labels[k] for k in LABELS if self.labels.get(k)
+            },
+            "truth_boundary_deg": self.boundary_deg,
+            "median_abs_yaw_deg": float(np.median(self.yaw_abs_deg)) if self.yaw_abs_deg else None,
+            "decisions": dict(self.reasons),
+            "episode_outcomes": dict(self.outcomes),
+        }
+
+
+def collect(
+    out_dir: str | Path,
+    vineyard: str,
+    n_labels: int,
+    seed: int = 0,
+    image_scale: float = 0.5,
+    planner_config: VinenavConfig | None = None,
+    label_config: AutoLabelConfig | None = None,
+    perturb: PerturbConfig | None = None,
+    max_steps: int | None = None,
+    progress: bool = True,
+    truth_boundary_deg: float | None = None,
+) -> CollectReport:
+    """Drive ``vineyard`` until ``n_labels`` frames are auto-labelled into ``out_dir``."""
+    from vinenav.sim.config import SimConfig
+    from vinenav.sim.env import VineyardEnv
+    from vinenav.sim.synth import YawRanges
+
+    if truth_boundary_deg is None:
+        truth_boundary_deg = float(YawRanges().center[1])
+
+    if n_labels <= 0:
+        raise ValueError(f"number of labels {n_labels} must be positive")
+    cfg = planner_config or VinenavConfig()
+    # Only the depth layer labels, so only it drives: a CNN could not be judged here.
+    cfg = replace(cfg, planner=replace(cfg.planner, mode="depth"))
+    lcfg = label_config or AutoLabelConfig()
+    pcfg = perturb or PerturbConfig()
+    sim_cfg = SimConfig(vineyard=vineyard, image_scale=image_scale, row_length_m=0.0)
+    limit = max_steps if max_steps is not None else 40 * n_labels
+    rng = np.random.default_rng(seed)
+    env = VineyardEnv(sim_cfg)
+    planner = Planner(cfg)
+    labeler = AutoLabeler(lcfg)
+    writer = AutoLabelWriter(out_dir, domain=vineyard)
+    report = CollectReport(domain=vineyard)
+    bar = tqdm(total=n_labels, desc=f"autolabel {vineyard}", unit="label", disable=not progress)
+    try:
+        obs, info = env.reset(seed=seed)
+        report.boundary_deg = truth_boundary_deg
+        report.episodes = 1
+        next_turn = float(rng.uniform(*pcfg.every_s))
+        turn_until, turn_sign, stops = -1.0, 1.0, 0
+        while report.labelled < n_labels and report.steps < limit:
+            t = float(info["time_s"])
+            cmd = planner.step(obs["depth"], obs["rgb"], t)
+            decision = labeler.offer(obs["rgb"], cmd, t)
+            report.reasons[decision.reason] += 1
+            if decision.label is not None and decision.d_px is not None:
+                yaw = math.degrees(float(info["heading_error_rad"]))
+                truth = truth_label(yaw, report.boundary_deg)
+                writer.add(
+                    obs["rgb"],
+                    decision.label,
+                    t,
+                    decision.d_px,
+                    round(yaw, 3),
+                    truth == decision.label,
+                )
+                report.labels[decision.label] += 1
+                report.yaw_abs_deg.append(abs(yaw))
+                if truth != decision.label:
+                    report.wrong[decision.label] += 1
+                bar.update()
+            if t >= next_turn:
+                turn_until = t + float(rng.uniform(*pcfg.duration_s))
+                turn_sign = float(rng.choice((-1.0, 1.0)))
+                next_turn = turn_until + float(rng.uniform(*pcfg.every_s))
+            # A turn ends early once the row end nears the image edge or is lost: beyond the
+            # field of view the depth layer only finds gaps in the canopy, and labels go wrong.
+            width = obs["rgb"].shape[1]
+            if t < turn_until and (cmd.d_px is None or abs(cmd.d_px) > pcfg.max_d_fraction * width):
+                turn_until = t
+            if t < turn_until:
+                drive = Command(
+                    pcfg.linear_m_s, turn_sign * pcfg.rate_rad_s, Source.STOP, PERTURBATION
+                )
+            else:
+                drive = cmd
+            stops = stops + 1 if cmd.is_stop else 0
+            obs, _r, terminated, truncated, info = env.step(drive)
+            report.steps += 1
+            if terminated or truncated or stops >= pcfg.max_stops:
+                report.outcomes[str(info.get("outcome") or "window lost")] += 1
+                obs, info = env.reset()
+                planner.reset()
+                labeler.reset()
+                report.episodes += 1
+                next_turn = float(rng.uniform(*pcfg.every_s))
+                turn_until, stops = -1.0, 0
+    finally:
+        bar.close()
+        env.close()
+    if report.labelled:
+        split_for_finetuning(out_dir, seed)
+    return report

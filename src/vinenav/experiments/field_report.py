@@ -1,0 +1,155 @@
+"""The field-learning figures: accuracy on the new vineyard before and after fine-tuning on
+the robot's own labels, the old vineyard's accuracy (forgetting), and the wrong-label share.
+
+``python -m vinenav.experiments.field_report RUN_DIR AUTO_DIR`` reads the ``vinenav evaluate`` JSON
+reports in RUN_DIR (``before.json``, ``after.json``; ``old_before.json``/``old_after.json`` and
+``oracle_after.json`` if present) and AUTO_DIR/autolabel.json, and writes
+RUN_DIR/field_learning.json and .png. ``python -m vinenav.experiments.field_report --oracle AUTO_DIR
+OUT_DIR`` copies the auto-labelled frames relabelled with the simulator's truth: fine-tuned on
+the same frames, it shows what the wrong labels cost.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vinenav.core.types import LABELS
+from vinenav.datasets.autolabel import truth_label
+from vinenav.datasets.layout import read_manifest, write_manifest
+
+
+def accuracy(confusion: list[list[int]]) -> float:
+    """Share of the diagonal of a confusion matrix (rows: truth)."""
+    cm = np.asarray(confusion, dtype=np.int64)
+    if cm.ndim != 2 or cm.shape[0] != cm.shape[1] or cm.sum() == 0:
+        raise ValueError(f"not a non-empty square confusion matrix: shape {cm.shape}")
+    return float(np.trace(cm) / cm.sum())
+
+
+def recall(confusion: list[list[int]]) -> dict[str, float]:
+    cm = np.asarray(confusion, dtype=np.float64)
+    rows = cm.sum(axis=1)
+    return {k: float(cm[i, i] / rows[i]) if rows[i] else float("nan") for i, k in enumerate(LABELS)}
+
+
+def oracle_copy(
+    auto_dir: str | Path, out_dir: str | Path, boundary_deg: float = 7.0
+) -> dict[str, int]:
+    """The auto-labelled frames with their true labels (from ``yaw_deg``), same splits."""
+    src, dst = Path(auto_dir), Path(out_dir)
+    if dst.exists():
+        shutil.rmtree(dst)
+    samples = []
+    for s in read_manifest(src):
+        if s.yaw_deg is None:
+            raise ValueError(f"{src}: {s.path} has no yaw_deg, so no truth to relabel it with")
+        label = truth_label(s.yaw_deg, boundary_deg)
+        rel = f"{label}/{Path(s.path).name}"
+        (dst / label).mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(src / s.path, dst / rel)
+        samples.append(replace(s, path=rel, label=label, source="sim", correct=True))
+    write_manifest(dst, samples)
+    return {k: sum(s.label == k for s in samples) for k in LABELS}
+
+
+def _read(path: Path) -> dict[str, Any] | None:
+    return json.loads(path.read_text(encoding="utf-8")) if path.exists() else None
+
+
+def summarise(run_dir: str | Path, auto_dir: str | Path) -> dict[str, Any]:
+    run, auto = Path(run_dir), Path(auto_dir)
+    before, after = _read(run / "before.json"), _read(run / "after.json")
+    if before is None or after is None:
+        raise FileNotFoundError(
+            f"{run}: before.json and after.json (vinenav evaluate --json) needed"
+        )
+    labels = _read(auto / "autolabel.json")
+    if labels is None:
+        raise FileNotFoundError(f"{auto / 'autolabel.json'}: no auto-label report")
+    out: dict[str, Any] = {
+        "new_vineyard": labels["domain"],
+        "test_frames": before["n"],
+        "accuracy_before": accuracy(before["confusion"]),
+        "accuracy_after": accuracy(after["confusion"]),
+        "recall_before": recall(before["confusion"]),
+        "recall_after": recall(after["confusion"]),
+        "auto_labels": labels["labelled"],
+        "auto_labels_by_class": labels["labels"],
+        "wrong_auto_label_share": labels["wrong_share"],
+        "wrong_share_by_label": labels["wrong_share_by_label"],
+        "truth_boundary_deg": labels["truth_boundary_deg"],
+        "confusion_before": before["confusion"],
+        "confusion_after": after["confusion"],
+    }
+    old_before, old_after = _read(run / "old_before.json"), _read(run / "old_after.json")
+    if old_before is not None and old_after is not None:
+        out["old_accuracy_before"] = accuracy(old_before["confusion"])
+        out["old_accuracy_after"] = accuracy(old_after["confusion"])
+    oracle = _read(run / "oracle_after.json")
+    if oracle is not None:  # the same frames, fine-tuned with their true labels
+        out["accuracy_oracle"] = accuracy(oracle["confusion"])
+        out["recall_oracle"] = recall(oracle["confusion"])
+    (run / "field_learning.json").write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+    plot(out, run / "field_learning.png")
+    return out
+
+
+def plot(summary: dict[str, Any], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.5))
+    names = ["all", *LABELS]
+    b = [summary["accuracy_before"], *(summary["recall_before"][k] for k in LABELS)]
+    a = [summary["accuracy_after"], *(summary["recall_after"][k] for k in LABELS)]
+    x = np.arange(len(names))
+    bars = [(b, "before"), (a, "after (auto-labels)")]
+    if "accuracy_oracle" in summary:
+        o = [summary["accuracy_oracle"], *(summary["recall_oracle"][k] for k in LABELS)]
+        bars.append((o, "after (true labels)"))
+    width = 0.8 / len(bars)
+    for i, (vals, name) in enumerate(bars):
+        ax1.bar(x + (i - (len(bars) - 1) / 2) * width, vals, width, label=name)
+    ax1.set_xticks(x, ["accuracy", *(f"recall {k}" for k in LABELS)], fontsize=8)
+    ax1.set_ylim(0, 1)
+    ax1.set_title(f"CNN on '{summary['new_vineyard']}' ({summary['test_frames']} test frames)")
+    ax1.legend(fontsize=8)
+    counts = summary["auto_labels_by_class"]
+    wrong = summary["wrong_share_by_label"]
+    ax2.bar(LABELS, [counts[k] for k in LABELS], color="tab:green", label="auto-labels")
+    ax2.bar(LABELS, [counts[k] * wrong.get(k, 0.0) for k in LABELS], color="tab:red", label="wrong")
+    ax2.set_title(f"auto-labels: {100 * (summary['wrong_auto_label_share'] or 0):.1f} % wrong")
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) == 3 and args[0] == "--oracle":
+        print(json.dumps(oracle_copy(args[1], args[2])))
+        return 0
+    if len(args) != 2:
+        print(
+            "usage: python -m vinenav.experiments.field_report RUN_DIR AUTO_DIR\n"
+            "       python -m vinenav.experiments.field_report --oracle AUTO_DIR OUT_DIR",
+            file=sys.stderr,
+        )
+        return 2
+    out = summarise(args[0], args[1])
+    print(json.dumps({k: v for k, v in out.items() if not k.startswith("confusion")}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,180 @@
+"""Data-set samples as torch tensors, with the paper's zoom and brightness augmentation.
+
+Every image goes through :func:`vinenav.cnn.preprocess.preprocess`, the same
+function inference uses, after augmentation in uint8 RGB. Augmentation randomness comes
+from (seed, epoch, index), so a run is reproducible whatever the worker layout.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from vinenav.cnn.preprocess import IMAGENET_MEAN, IMAGENET_STD, preprocess
+from vinenav.core.types import LABELS
+from vinenav.datasets.layout import Sample, random_split, read_manifest
+
+#: Mirroring swaps what the camera looks at: a left view mirrored is a right view.
+MIRROR = {"left": "right", "center": "center", "right": "left"}
+
+
+@dataclass(frozen=True)
+class Augment:
+    """Random zoom (scale in [1 - zoom, 1 + zoom]), brightness (gain in [1 - b, 1 + b]) and
+    colour (hue turned by up to +-90 deg x colour, saturation gain in [1 - c, 1 + c])."""
+
+    zoom: float = 0.2
+    brightness: float = 0.2
+    mirror: bool = False  # horizontal flip with left <-> right swapped
+    colour: float = 0.0  # other soils and leaf colours than the training vineyard's
+
+    @classmethod
+    def from_training(cls, training: Mapping[str, Any]) -> Augment:
+        """The augmentation of a training configuration (a checkpoint's ``training``
+        mapping); defaults for the keys it lacks."""
+        base = cls()
+        return cls(
+            zoom=float(training.get("zoom", base.zoom)),
+            brightness=float(training.get("brightness", base.brightness)),
+            mirror=bool(training.get("mirror", base.mirror)),
+            colour=float(training.get("colour", base.colour)),
+        )
+
+    def __call__(self, rgb: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
+        """The augmented image and whether it was mirrored."""
+        h, w = rgb.shape[:2]
+        if self.zoom > 0:
+            scale = float(rng.uniform(1.0 - self.zoom, 1.0 + self.zoom))
+            rgb = _zoom(rgb, scale, rng)
+        if self.brightness > 0:
+            gain = float(rng.uniform(1.0 - self.brightness, 1.0 + self.brightness))
+            rgb = np.clip(rgb.astype(np.float32) * gain, 0, 255).astype(np.uint8)
+        if self.colour > 0:
+            hue = float(rng.uniform(-90.0, 90.0)) * self.colour
+            sat = float(rng.uniform(1.0 - self.colour, 1.0 + self.colour))
+            rgb = shift_colour(rgb, hue, sat)
+        mirrored = bool(self.mirror and rng.random() < 0.5)
+        if mirrored:
+            rgb = np.ascontiguousarray(rgb[:, ::-1])
+        assert rgb.shape[:2] == (h, w)
+        return rgb, mirrored
+
+
+def shift_colour(rgb: np.ndarray, hue_deg: float, saturation_gain: float) -> np.ndarray:
+    """Turn the hue by ``hue_deg`` and scale the saturation; greys stay grey."""
+    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV).astype(np.float32)
+    # OpenCV's 8-bit hue runs 0-180 for 0-360 deg.
+    hsv[..., 0] = np.mod(np.rint(hsv[..., 0] + hue_deg / 2.0), 180.0)
+    hsv[..., 1] = np.clip(np.rint(hsv[..., 1] * saturation_gain), 0.0, 255.0)
+    return cv2.cvtColor(hsv.astype(np.uint8), cv2.COLOR_HSV2RGB)
+
+
+def _zoom(rgb: np.ndarray, scale: float, rng: np.random.Generator) -> np.ndarray:
+    """Zoom in (crop a random window of 1/scale) or out (shrink and pad by reflection)."""
+    h, w = rgb.shape[:2]
+    if scale >= 1.0:
+        ch, cw = max(1, round(h / scale)), max(1, round(w / scale))
+        y = int(rng.integers(0, h - ch + 1))
+        x = int(rng.integers(0, w - cw + 1))
+        return cv2.resize(rgb[y : y + ch, x : x + cw], (w, h), interpolation=cv2.INTER_LINEAR)
+    sh, sw = max(1, round(h * scale)), max(1, round(w * scale))
+    small = cv2.resize(rgb, (sw, sh), interpolation=cv2.INTER_AREA)
+    top = (h - sh) // 2
+    left = (w - sw) // 2
+    return cv2.copyMakeBorder(small, top, h - sh - top, left, w - sw - left, cv2.BORDER_REFLECT_101)
+
+
+def read_rgb(path: str | Path) -> np.ndarray:
+    """An image file as H x W x 3 uint8 RGB."""
+    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise FileNotFoundError(f"{path}: cannot read image")
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+@dataclass(frozen=True)
+class Item:
+    path: Path
+    label: int
+
+
+def items_of(root: str | Path, samples: Sequence[Sample]) -> list[Item]:
+    root = Path(root)
+    return [Item(root / s.path, LABELS.index(s.label)) for s in samples]
+
+
+def load_split(root: str | Path, split: str, seed: int = 0) -> list[Sample]:
+    """The samples of ``split``; a data set without any split column is split 70/15/15."""
+    samples = read_manifest(root)
+    if not samples:
+        raise ValueError(f"{root}: the manifest has no samples")
+    if all(s.split == "" for s in samples):
+        print(f"[data] {root}: no split in the manifest, splitting 70/15/15 with seed {seed}")
+        samples = random_split(samples, seed)
+    chosen = [s for s in samples if s.split == split]
+    return chosen
+
+
+class ImageDataset(Dataset[tuple[torch.Tensor, int]]):
+    """Items as (3 x H x W float32 tensor, class index)."""
+
+    def __init__(
+        self,
+        items: Sequence[Item],
+        size_hw: Sequence[int],
+        mean: Sequence[float] = IMAGENET_MEAN,
+        std: Sequence[float] = IMAGENET_STD,
+        augment: Augment | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.items = list(items)
+        self.size_hw = (int(size_hw[0]), int(size_hw[1]))
+        self.mean = tuple(mean)
+        self.std = tuple(std)
+        self.augment = augment
+        self.seed = seed
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def __getitem__(self, index: int) -> tuple[torch.Tensor, int]:
+        item = self.items[index]
+        rgb = read_rgb(item.path)
+        label = item.label
+        if self.augment is not None:
+            rng = np.random.default_rng((self.seed, self.epoch, index))
+            rgb, mirrored = self.augment(rgb, rng)
+            if mirrored:
+                label = LABELS.index(MIRROR[LABELS[label]])
+        x = preprocess(rgb, self.size_hw, self.mean, self.std)[0]
+        return torch.from_numpy(x), label
+
+
+def replay_mix(new: Sequence[Item], old: Sequence[Item], share: float, seed: int) -> list[Item]:
+    """``new`` plus old items drawn without replacement so they make ``share`` of the result."""
+    if not 0.0 <= share < 1.0:
+        raise ValueError(f"replay share must be in [0, 1), got {share}")
+    if not new:
+        raise ValueError("fine-tuning needs new training samples, found none")
+    want = round(share / (1.0 - share) * len(new))
+    rng = np.random.default_rng(seed)
+    take = rng.permutation(len(old))[: min(want, len(old))]
+    if want > len(old):
+        print(f"[data] replay: wanted {want} old samples, only {len(old)} available")
+    return list(new) + [old[int(i)] for i in take]
+
+
+def class_counts(items: Sequence[Item]) -> dict[str, int]:
+    counts = np.bincount([i.label for i in items], minlength=len(LABELS))
+    return {name: int(c) for name, c in zip(LABELS, counts, strict=True)}

@@ -1,0 +1,176 @@
+"""Evaluation: the paper's Table 2 and a confusion matrix for a torch checkpoint or an
+ONNX model (through the runtime's OnnxClassifier, so int8/fp16 models are measured by the
+code that runs them on the robot)."""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from vinenav.core.types import LABELS
+from vinenav.training.data import load_split, read_rgb
+from vinenav.training.metrics import confusion_matrix, report, report_markdown
+
+
+class Predictor(Protocol):
+    name: str
+
+    def predict_batch(self, rgbs: Sequence[np.ndarray]) -> np.ndarray: ...
+
+
+class TorchPredictor:
+    """A checkpoint's model on the CPU, fed by the shared preprocessing."""
+
+    def __init__(
+        self, path: str | Path, threads: int = 0, mirror_average: bool | None = None
+    ) -> None:
+        import torch
+
+        from vinenav.training.models import load_checkpoint
+
+        if threads:
+            torch.set_num_threads(threads)
+        self.ck = load_checkpoint(path)
+        if mirror_average is not None:
+            self.ck.model.mirror_average = mirror_average
+        # Channels-last runs depthwise convolutions several times faster on CPUs.
+        self.ck.model.to(memory_format=torch.channels_last)
+        mirrored = ", mirror-averaged" if self.ck.model.mirror_average else ""
+        self.name = f"{self.ck.arch} (torch, {path}{mirrored})"
+
+    def predict_batch(self, rgbs: Sequence[np.ndarray]) -> np.ndarray:
+        import torch
+
+        from vinenav.cnn.preprocess import preprocess
+
+        ck = self.ck
+        x = np.concatenate([preprocess(r, ck.input_size, ck.mean, ck.std) for r in rgbs])
+        t = torch.from_numpy(x).contiguous(memory_format=torch.channels_last)
+        with torch.inference_mode():
+            return torch.softmax(ck.model(t), dim=1).numpy()
+
+
+class OnnxPredictor:
+    def __init__(self, path: str | Path, threads: int = 1) -> None:
+        from vinenav.cnn.runtime import OnnxClassifier
+
+        self.clf = OnnxClassifier(path, threads=max(1, threads))
+        self.name = f"{path} (onnx, {self.clf.precision})"
+
+    def predict_batch(self, rgbs: Sequence[np.ndarray]) -> np.ndarray:
+        return self.clf.predict_batch(list(rgbs))
+
+
+def load_predictor(
+    model: str | Path, threads: int = 0, mirror_average: bool | None = None
+) -> Predictor:
+    """ONNX for .onnx files, else a torch checkpoint (``mirror_average``: override its flag;
+    an ONNX model's averaging is in its graph and cannot be changed)."""
+    path = Path(model)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such model")
+    if path.suffix == ".onnx":
+        if mirror_average is not None:
+            raise ValueError(f"{path}: mirror averaging of an ONNX model is fixed at export")
+        return OnnxPredictor(path, threads or 1)
+    return TorchPredictor(path, threads, mirror_average)
+
+
+def predict_split(
+    predictor: Predictor, data: str | Path, split: str, batch: int = 32, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """True labels, predicted probabilities and domains of one split."""
+    from tqdm import tqdm
+
+    samples = load_split(data, split, seed)
+    if not samples:
+        raise ValueError(f"{data}: no samples in split {split!r}")
+    y = np.array([LABELS.index(s.label) for s in samples])
+    probs = []
+    for i in tqdm(range(0, len(samples), batch), desc=f"evaluate {split}", unit="batch"):
+        chunk = samples[i : i + batch]
+        probs.append(predictor.predict_batch([read_rgb(Path(data) / s.path) for s in chunk]))
+    return y, np.concatenate(probs), [s.domain for s in samples]
+
+
+def evaluate(
+    model: str | Path,
+    data: str | Path,
+    split: str = "test",
+    out: str | Path | None = None,
+    threads: int = 0,
+    mirror_average: bool | None = None,
+) -> dict[str, Any]:
+    """Table 2 for ``model`` on ``data``'s ``split``; writes report.json/.md and
+    confusion.png into ``out`` when given."""
+    predictor = load_predictor(model, threads, mirror_average)
+    y, probs, domains = predict_split(predictor, data, split)
+    pred = probs.argmax(axis=1)
+    cm = confusion_matrix(y, pred, len(LABELS))
+    result: dict[str, Any] = {
+        "model": str(model),
+        "predictor": predictor.name,
+        "data": str(data),
+        "split": split,
+        "n": int(len(y)),
+        "labels": list(LABELS),
+        "confusion": cm.tolist(),
+        "report": report(cm, LABELS),
+        "per_domain": per_domain_accuracy(y, pred, domains),
+    }
+    if out is not None:
+        write_outputs(result, Path(out))
+    return result
+
+
+def per_domain_accuracy(y: np.ndarray, pred: np.ndarray, domains: Sequence[str]) -> dict[str, Any]:
+    hits: dict[str, list[bool]] = defaultdict(list)
+    for t, p, d in zip(y, pred, domains, strict=True):
+        hits[d or "-"].append(bool(t == p))
+    return {d: {"accuracy": float(np.mean(h)), "n": len(h)} for d, h in sorted(hits.items())}
+
+
+def markdown(result: dict[str, Any]) -> str:
+    title = f"{result['model']} on {result['data']} ({result['split']}, n={result['n']})"
+    md = report_markdown(result["report"], title)
+    if len(result["per_domain"]) > 1:
+        md += "\n| domain | accuracy | n |\n|---|---:|---:|\n"
+        for d, row in result["per_domain"].items():
+            md += f"| {d} | {row['accuracy']:.4f} | {row['n']} |\n"
+    return md
+
+
+def write_outputs(result: dict[str, Any], out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+    (out / "report.md").write_text(markdown(result), encoding="utf-8")
+    plot_confusion(np.asarray(result["confusion"]), LABELS, out / "confusion.png", result["split"])
+
+
+def plot_confusion(cm: np.ndarray, labels: Sequence[str], path: Path, title: str = "") -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = cm.sum(axis=1, keepdims=True)
+    share = np.divide(cm, rows, out=np.zeros(cm.shape), where=rows != 0)
+    fig, ax = plt.subplots(figsize=(4.2, 3.8))
+    ax.imshow(share, cmap="Blues", vmin=0, vmax=1)
+    for i in range(cm.shape[0]):
+        for j in range(cm.shape[1]):
+            colour = "white" if share[i, j] > 0.5 else "black"
+            ax.text(j, i, f"{cm[i, j]}\n{share[i, j]:.1%}", ha="center", va="center", color=colour)
+    ax.set_xticks(range(len(labels)), labels)
+    ax.set_yticks(range(len(labels)), labels)
+    ax.set(
+        xlabel="predicted", ylabel="true", title=f"confusion ({title})" if title else "confusion"
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

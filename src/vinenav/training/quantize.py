@@ -1,0 +1,194 @@
+"""Reduced-precision variants of an fp32 ONNX model: FP16 and INT8 (static, QDQ).
+
+ONNX -> ONNX, no torch: the inputs for calibration and agreement checks are data-set
+images read through :mod:`vinenav.datasets.layout` and the shared :func:`preprocess`, so the
+quantiser sees exactly what the robot feeds the model.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import warnings
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from vinenav.cnn.preprocess import preprocess
+from vinenav.cnn.runtime import onnx_logits
+from vinenav.cnn.sidecar import read_sidecar, write_sidecar
+from vinenav.core.types import LABELS
+from vinenav.datasets.layout import random_split, read_manifest
+
+CALIBRATION_METHODS: tuple[str, ...] = ("minmax", "percentile", "entropy")
+#: Op types left in float by default: the fully connected head (see quantize_int8).
+KEEP_FP32_OPS: tuple[str, ...] = ("Gemm", "MatMul")
+
+
+class QuantizeError(ValueError):
+    """Quantisation could not run (no data, bad model)."""
+
+
+def load_images(
+    data_dir: str | Path,
+    split: str,
+    n: int,
+    size_hw: tuple[int, int] | list[int],
+    mean: list[float],
+    std: list[float],
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Up to ``n`` preprocessed images of ``split`` (random, seeded) and their class indices.
+
+    A manifest without splits is split 70/15/15 with ``seed`` (as training does).
+    """
+    root = Path(data_dir)
+    samples = read_manifest(root)
+    if samples and all(s.split == "" for s in samples):
+        samples = random_split(samples, seed)
+    chosen = [s for s in samples if s.split == split]
+    if not chosen:
+        raise QuantizeError(f"{root}: no '{split}' images in the manifest")
+    rng = np.random.default_rng(seed)
+    pick = rng.permutation(len(chosen))[: max(1, n)]
+    xs, ys = [], []
+    for i in sorted(int(j) for j in pick):
+        s = chosen[i]
+        bgr = cv2.imread(str(root / s.path), cv2.IMREAD_COLOR)
+        if bgr is None:
+            raise QuantizeError(f"{root / s.path}: cannot read image")
+        xs.append(preprocess(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), size_hw, mean, std)[0])
+        ys.append(LABELS.index(s.label))
+    return np.stack(xs).astype(np.float32), np.asarray(ys, np.int64)
+
+
+def agreement(reference: np.ndarray, other: np.ndarray) -> dict[str, float]:
+    """Max absolute logit difference and top-class agreement of two N x K outputs."""
+    diff = float(np.max(np.abs(reference.astype(np.float64) - other.astype(np.float64))))
+    agree = float(np.mean(reference.argmax(axis=1) == other.argmax(axis=1)))
+    return {"max_abs_diff": diff, "class_agreement": agree, "n": int(reference.shape[0])}
+
+
+def _check_src(src: Path) -> dict[str, Any]:
+    if not src.is_file():
+        raise QuantizeError(f"{src}: model file not found")
+    side = read_sidecar(src)
+    if side["precision"] != "fp32":
+        raise QuantizeError(f"{src}: expected an fp32 model, its sidecar says {side['precision']}")
+    return side
+
+
+def convert_fp16(src: str | Path, dst: str | Path, check_inputs: np.ndarray) -> dict[str, Any]:
+    """fp32 -> fp16 weights and activations, fp32 input/output kept (drop-in replacement)."""
+    import onnx
+    from onnxconverter_common import float16
+
+    src, dst = Path(src), Path(dst)
+    side = _check_src(src)
+    model = onnx.load(str(src))
+    with warnings.catch_warnings():
+        # "number truncated to 1e-07": tiny weights flush to fp16's smallest normal; expected.
+        warnings.simplefilter("ignore", UserWarning)
+        half = float16.convert_float_to_float16(model, keep_io_types=True)
+    onnx.save(half, str(dst))
+    parity = agreement(onnx_logits(src, check_inputs), onnx_logits(dst, check_inputs))
+    write_sidecar(
+        dst, {**side, "precision": "fp16", "parity": {**parity, "reference": "onnx fp32"}}
+    )
+    return read_sidecar(dst)
+
+
+class _Batches:
+    """onnxruntime's CalibrationDataReader protocol over an N x 3 x H x W array."""
+
+    def __init__(self, name: str, x: np.ndarray) -> None:
+        self.name = name
+        self.x = x
+        self._it: Iterator[int] = iter(range(x.shape[0]))
+
+    def get_next(self) -> dict[str, np.ndarray] | None:
+        i = next(self._it, None)
+        return None if i is None else {self.name: self.x[i : i + 1]}
+
+    def rewind(self) -> None:
+        self._it = iter(range(self.x.shape[0]))
+
+
+def quantize_int8(
+    src: str | Path,
+    dst: str | Path,
+    calibration: np.ndarray,
+    check_inputs: np.ndarray,
+    per_channel: bool = True,
+    method: str = "minmax",
+    keep_fp32: Sequence[str] = KEEP_FP32_OPS,
+) -> dict[str, Any]:
+    """Static INT8 quantisation (QDQ, per-channel s8 weights, u8 activations) of ``src``.
+
+    u8 activations x s8 weights is the combination x86 CPUs run fastest (VNNI/AVX2).
+    Nodes of the ``keep_fp32`` op types stay float: the fully connected head is < 0.5 %
+    of the compute but carries the widest range (a trained net's logits reach hundreds;
+    quantising it cost 3.5 accuracy points on data/synth, keeping it float none).
+    The sidecar records the calibration set size and the class agreement with fp32.
+    """
+    import onnx
+    import onnxruntime as ort
+    from onnxruntime.quantization import (
+        CalibrationMethod,
+        QuantFormat,
+        QuantType,
+        quantize_static,
+    )
+    from onnxruntime.quantization.shape_inference import quant_pre_process
+
+    src, dst = Path(src), Path(dst)
+    side = _check_src(src)
+    if method not in CALIBRATION_METHODS:
+        raise QuantizeError(
+            f"calibration method {method!r} is not one of {', '.join(CALIBRATION_METHODS)}"
+        )
+    if calibration.ndim != 4 or calibration.shape[0] < 1:
+        raise QuantizeError(f"calibration needs N x 3 x H x W images, got {calibration.shape}")
+    methods = {
+        "minmax": CalibrationMethod.MinMax,
+        "percentile": CalibrationMethod.Percentile,
+        "entropy": CalibrationMethod.Entropy,
+    }
+    name = ort.InferenceSession(str(src), providers=["CPUExecutionProvider"]).get_inputs()[0].name
+    with tempfile.TemporaryDirectory(prefix="vinenav-quant-") as tmp:
+        pre = Path(tmp) / "pre.onnx"
+        # Folds constants and infers shapes so every Conv/MatMul gets a QDQ pair.
+        quant_pre_process(str(src), str(pre), skip_symbolic_shape=True)
+        keep = [n.name for n in onnx.load(str(pre)).graph.node if n.op_type in keep_fp32]
+        quantize_static(
+            str(pre),
+            str(dst),
+            _Batches(name, calibration.astype(np.float32)),
+            quant_format=QuantFormat.QDQ,
+            per_channel=per_channel,
+            activation_type=QuantType.QUInt8,
+            weight_type=QuantType.QInt8,
+            calibrate_method=methods[method],
+            nodes_to_exclude=keep,
+        )
+    parity = agreement(onnx_logits(src, check_inputs), onnx_logits(dst, check_inputs))
+    write_sidecar(
+        dst,
+        {
+            **side,
+            "precision": "int8",
+            "parity": {**parity, "reference": "onnx fp32"},
+            "quantization": {
+                "format": "QDQ",
+                "per_channel": per_channel,
+                "activations": "uint8",
+                "weights": "int8",
+                "calibration_images": int(calibration.shape[0]),
+                "calibration_method": method,
+                "kept_fp32": keep,
+            },
+        },
+    )
+    return read_sidecar(dst)

@@ -1,0 +1,304 @@
+"""OnnxClassifier / load_classifier on tiny hand-built ONNX graphs (no torch needed).
+
+The graph averages each input channel over the image and multiplies by a 3 x K matrix,
+so for a uniform frame the logits are known by hand from the sidecar's mean/std.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import onnx
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from onnx import TensorProto, helper
+
+from vinenav.cnn.preprocess import preprocess
+from vinenav.cnn.runtime import (
+    DEFAULT_MODEL,
+    ModelError,
+    OnnxClassifier,
+    load_classifier,
+    resolve_providers,
+)
+from vinenav.core.types import LABELS, Classifier
+
+
+def channel_mean_model(
+    path: Path,
+    size_hw: tuple[int, int] | None = (8, 8),
+    n_classes: int = 3,
+    weight: np.ndarray | None = None,
+) -> Path:
+    """ONNX graph: logits = mean_hw(x) @ weight (identity by default)."""
+    w = np.eye(3, n_classes, dtype=np.float32) if weight is None else weight.astype(np.float32)
+    h, wd = size_hw if size_hw is not None else ("H", "W")
+    graph = helper.make_graph(
+        [
+            helper.make_node("ReduceMean", ["input"], ["m"], axes=[2, 3], keepdims=0),
+            helper.make_node("MatMul", ["m", "W"], ["logits"]),
+        ],
+        "channel_mean",
+        [helper.make_tensor_value_info("input", TensorProto.FLOAT, ["N", 3, h, wd])],
+        [helper.make_tensor_value_info("logits", TensorProto.FLOAT, ["N", n_classes])],
+        [helper.make_tensor("W", TensorProto.FLOAT, w.shape, w.flatten().tolist())],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    model.ir_version = 8
+    onnx.save(model, str(path))
+    return path
+
+
+def write_json(path: Path, data: object) -> None:
+    path.write_text(json.dumps(data), encoding="utf-8")
+
+
+def sidecar(**overrides: object) -> dict[str, object]:
+    base: dict[str, object] = {
+        "labels": list(LABELS),
+        "input_size": [8, 8],
+        "mean": [0.5, 0.25, 0.0],
+        "std": [0.5, 0.25, 1.0],
+        "arch": "channel_mean",
+        "precision": "fp32",
+        "pruned_ratio": 0.0,
+    }
+    base.update(overrides)
+    return base
+
+
+@pytest.fixture
+def model(tmp_path: Path) -> Path:
+    path = channel_mean_model(tmp_path / "m.onnx")
+    write_json(tmp_path / "m.json", sidecar())
+    return path
+
+
+def test_sidecar_drives_preprocessing(model: Path) -> None:
+    clf = OnnxClassifier(model)
+    white = np.full((16, 20, 3), 255, np.uint8)
+    # (1 - mean) / std per channel: (1-0.5)/0.5, (1-0.25)/0.25, (1-0)/1
+    np.testing.assert_allclose(clf.logits(white), [1.0, 3.0, 1.0], atol=1e-6)
+    # softmax([1, 3, 1]) = e / (2e + e^3), e^3 / (2e + e^3)
+    np.testing.assert_allclose(clf.predict(white), [0.106507, 0.786986, 0.106507], atol=1e-5)
+    assert clf.predict(white).dtype == np.float32
+
+
+def test_other_mean_std_gives_matching_input(tmp_path: Path) -> None:
+    channel_mean_model(tmp_path / "a.onnx")
+    write_json(tmp_path / "a.json", sidecar(mean=[0.0, 0.0, 0.0], std=[1.0, 1.0, 1.0]))
+    channel_mean_model(tmp_path / "b.onnx")
+    write_json(tmp_path / "b.json", sidecar(mean=[0.2, 0.4, 0.6], std=[0.1, 0.2, 0.4]))
+    grey = np.full((8, 8, 3), 51, np.uint8)  # 51 / 255 = 0.2
+    a = OnnxClassifier(tmp_path / "a.onnx")
+    b = OnnxClassifier(tmp_path / "b.onnx")
+    np.testing.assert_allclose(a.logits(grey), [0.2, 0.2, 0.2], atol=1e-6)
+    # (0.2-0.2)/0.1, (0.2-0.4)/0.2, (0.2-0.6)/0.4
+    np.testing.assert_allclose(b.logits(grey), [0.0, -1.0, -1.0], atol=1e-6)
+    assert b.preprocess(grey).shape == (1, 3, 8, 8)
+
+
+def test_implements_classifier_protocol(model: Path) -> None:
+    clf = OnnxClassifier(model)
+    assert isinstance(clf, Classifier)
+    assert clf.labels == ("left", "center", "right")
+    assert clf.input_size == (8, 8)
+    assert clf.precision == "fp32"
+    assert clf.providers == ["CPUExecutionProvider"]
+
+
+def test_predict_batch_and_class_order(tmp_path: Path) -> None:
+    # Only the red channel feeds "right" (column 2); blue feeds "left".
+    w = np.array([[0, 0, 5], [0, 0, 0], [5, 0, 0]], np.float32)
+    channel_mean_model(tmp_path / "m.onnx", weight=w)
+    write_json(tmp_path / "m.json", sidecar(mean=[0, 0, 0], std=[1, 1, 1]))
+    clf = OnnxClassifier(tmp_path / "m.onnx")
+    red = np.zeros((8, 8, 3), np.uint8)
+    red[..., 0] = 255
+    blue = np.zeros((8, 8, 3), np.uint8)
+    blue[..., 2] = 255
+    probs = clf.predict_batch([red, blue])
+    assert probs.shape == (2, 3)
+    assert [LABELS[i] for i in probs.argmax(axis=1)] == ["right", "left"]
+    np.testing.assert_allclose(probs.sum(axis=1), [1.0, 1.0], atol=1e-6)
+
+
+def test_probability_output_is_not_softmaxed_twice(tmp_path: Path) -> None:
+    w = np.eye(3, dtype=np.float32) * 0.5
+    channel_mean_model(tmp_path / "m.onnx", weight=w)
+    write_json(tmp_path / "m.json", sidecar(mean=[0, 0, 0], std=[1, 1, 1], output="probabilities"))
+    clf = OnnxClassifier(tmp_path / "m.onnx")
+    np.testing.assert_allclose(clf.predict(np.full((8, 8, 3), 255, np.uint8)), [0.5] * 3, atol=1e-6)
+
+
+def test_dynamic_spatial_graph_accepts_sidecar_size(tmp_path: Path) -> None:
+    channel_mean_model(tmp_path / "m.onnx", size_hw=None)
+    write_json(tmp_path / "m.json", sidecar(input_size=[12, 10]))
+    clf = OnnxClassifier(tmp_path / "m.onnx")
+    assert clf.preprocess(np.zeros((30, 40, 3), np.uint8)).shape == (1, 3, 12, 10)
+
+
+def test_bad_rgb_is_a_value_error(model: Path) -> None:
+    clf = OnnxClassifier(model)
+    with pytest.raises(ValueError, match="must be uint8"):
+        clf.predict(np.zeros((8, 8, 3), np.float32))
+    with pytest.raises(ValueError, match=r"H x W x 3"):
+        clf.predict(np.zeros((8, 8), np.uint8))
+
+
+# -- bad model files ------------------------------------------------------------
+
+
+def test_missing_model_file(tmp_path: Path) -> None:
+    with pytest.raises(ModelError, match=r"nope\.onnx: model file not found"):
+        OnnxClassifier(tmp_path / "nope.onnx")
+
+
+def test_corrupt_model_file(tmp_path: Path) -> None:
+    (tmp_path / "bad.onnx").write_bytes(b"\x08\x07 this is not a protobuf \xff\xfe")
+    write_json(tmp_path / "bad.json", sidecar())
+    with pytest.raises(ModelError, match=r"bad\.onnx: not a loadable ONNX model"):
+        OnnxClassifier(tmp_path / "bad.onnx")
+
+
+def test_missing_sidecar(tmp_path: Path) -> None:
+    channel_mean_model(tmp_path / "m.onnx")
+    with pytest.raises(ModelError, match=r"m\.json: sidecar not found"):
+        OnnxClassifier(tmp_path / "m.onnx")
+
+
+def test_sidecar_not_json(tmp_path: Path) -> None:
+    channel_mean_model(tmp_path / "m.onnx")
+    (tmp_path / "m.json").write_text("{labels: oops", encoding="utf-8")
+    with pytest.raises(ModelError, match=r"m\.json: sidecar is not valid JSON"):
+        OnnxClassifier(tmp_path / "m.onnx")
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (
+            {"labels": ["right", "center", "left"]},
+            r"'labels' must be \['left', 'center', 'right'\]",
+        ),
+        ({"input_size": [224]}, r"'input_size' must be \[height, width\]"),
+        ({"input_size": [0, 8]}, r"'input_size' must be \[height, width\]"),
+        ({"mean": [0.5, 0.5]}, r"'mean' must be a list of 3 numbers"),
+        ({"std": [0.5, 0.0, 0.5]}, r"'std' must be positive"),
+        ({"precision": "int4"}, r"'precision' must be one of fp32, fp16, int8"),
+        ({"pruned_ratio": 1.5}, r"'pruned_ratio' must be a number in \[0, 1\)"),
+    ],
+)
+def test_invalid_sidecar_values(tmp_path: Path, overrides: dict[str, object], message: str) -> None:
+    channel_mean_model(tmp_path / "m.onnx")
+    write_json(tmp_path / "m.json", sidecar(**overrides))
+    with pytest.raises(ModelError, match=r"m\.json: " + message):
+        OnnxClassifier(tmp_path / "m.onnx")
+
+
+def test_sidecar_missing_keys(tmp_path: Path) -> None:
+    channel_mean_model(tmp_path / "m.onnx")
+    write_json(tmp_path / "m.json", {"labels": list(LABELS), "input_size": [8, 8]})
+    with pytest.raises(ModelError, match=r"m\.json: sidecar lacks the key\(s\) mean, std"):
+        OnnxClassifier(tmp_path / "m.onnx")
+
+
+def test_sidecar_input_size_does_not_match_graph(tmp_path: Path) -> None:
+    channel_mean_model(tmp_path / "m.onnx", size_hw=(8, 8))
+    write_json(tmp_path / "m.json", sidecar(input_size=[224, 224]))
+    with pytest.raises(
+        ModelError,
+        match=r"m\.onnx .*input size mismatch: the graph takes 8x8, the sidecar says 224x224",
+    ):
+        OnnxClassifier(tmp_path / "m.onnx")
+
+
+def test_class_count_does_not_match_graph(tmp_path: Path) -> None:
+    channel_mean_model(tmp_path / "m.onnx", n_classes=4)
+    write_json(tmp_path / "m.json", sidecar())
+    with pytest.raises(ModelError, match=r"m\.onnx .*graph outputs 4 classes, the sidecar has 3"):
+        OnnxClassifier(tmp_path / "m.onnx")
+
+
+def test_unavailable_provider_is_a_clear_error(model: Path) -> None:
+    with pytest.raises(ModelError, match=r"'NoSuchExecutionProvider' is not available .*CPUEx"):
+        OnnxClassifier(model, providers=("NoSuchExecutionProvider",))
+
+
+def test_resolve_providers_aliases_and_fallback() -> None:
+    avail = ["TensorrtExecutionProvider", "CUDAExecutionProvider", "CPUExecutionProvider"]
+    assert resolve_providers(["tensorrt", "cuda"], avail) == [
+        ("TensorrtExecutionProvider", {"trt_fp16_enable": True}),
+        "CUDAExecutionProvider",
+        "CPUExecutionProvider",
+    ]
+    assert resolve_providers(["cpu"], avail) == ["CPUExecutionProvider"]
+    with pytest.raises(ModelError, match=r"'openvino' is not available"):
+        resolve_providers(["openvino"], avail)
+    with pytest.raises(ModelError, match="no execution provider given"):
+        resolve_providers([], avail)
+
+
+def test_threads_must_be_positive(model: Path) -> None:
+    with pytest.raises(ModelError, match=r"m\.onnx: threads must be >= 1, got 0"):
+        OnnxClassifier(model, threads=0)
+
+
+# -- load_classifier ---------------------------------------------------------------
+
+
+def test_load_classifier_none_and_path(model: Path) -> None:
+    assert load_classifier("none") is None
+    assert load_classifier("None") is None
+    clf = load_classifier(str(model))
+    assert isinstance(clf, OnnxClassifier)
+    assert clf.path == model
+
+
+def test_load_classifier_rejects_non_onnx(tmp_path: Path) -> None:
+    with pytest.raises(ModelError, match=r"model\.pt: expected an \.onnx model file"):
+        load_classifier(tmp_path / "model.pt")
+
+
+def test_load_classifier_default_is_the_bundled_model() -> None:
+    assert DEFAULT_MODEL.parts[-3:] == ("assets", "models", "default.onnx")
+    if DEFAULT_MODEL.is_file():
+        clf = load_classifier("default")
+        assert isinstance(clf, OnnxClassifier)
+        assert clf.labels == LABELS
+    else:
+        with pytest.raises(ModelError, match="bundled default model is missing"):
+            load_classifier("default")
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    h=st.integers(1, 120),
+    w=st.integers(1, 120),
+    size=st.tuples(st.integers(4, 64), st.integers(4, 64)),
+    mean=st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3),
+    std=st.lists(st.floats(0.05, 2.0), min_size=3, max_size=3),
+    seed=st.integers(0, 2**16),
+)
+def test_runtime_preprocess_equals_the_shared_preprocess(
+    tmp_path_factory: pytest.TempPathFactory,
+    h: int,
+    w: int,
+    size: tuple[int, int],
+    mean: list[float],
+    std: list[float],
+    seed: int,
+) -> None:
+    tmp = tmp_path_factory.mktemp("pp")
+    channel_mean_model(tmp / "m.onnx", size_hw=None)
+    write_json(tmp / "m.json", sidecar(input_size=list(size), mean=mean, std=std))
+    clf = OnnxClassifier(tmp / "m.onnx")
+    rgb = np.random.default_rng(seed).integers(0, 256, (h, w, 3), dtype=np.uint8)
+    fast = clf.preprocess(rgb)
+    ref = preprocess(rgb, size, mean, std)
+    assert fast.shape == ref.shape == (1, 3, *size)
+    assert fast.dtype == np.float32 and fast.flags.c_contiguous
+    np.testing.assert_allclose(fast, ref, atol=1e-5, rtol=0)

@@ -1,0 +1,94 @@
+"""The field-learning summary, from evaluation and auto-label reports written here."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from vinenav.experiments.field_report import accuracy, main, recall, summarise
+
+
+def test_accuracy_and_recall_of_a_confusion_matrix() -> None:
+    cm = [[8, 2, 0], [1, 9, 0], [0, 5, 5]]  # rows: truth left, center, right
+    assert accuracy(cm) == pytest.approx(22 / 30)
+    assert recall(cm) == pytest.approx({"left": 0.8, "center": 0.9, "right": 0.5})
+    with pytest.raises(
+        ValueError, match=r"not a non-empty square confusion matrix: shape \(1, 2\)"
+    ):
+        accuracy([[1, 2]])
+
+
+def write(path: Path, data: dict[str, object]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data))
+
+
+def test_summary_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run, auto = tmp_path / "run", tmp_path / "auto"
+    write(run / "before.json", {"n": 30, "confusion": [[4, 6, 0], [0, 10, 0], [0, 8, 2]]})
+    write(run / "after.json", {"n": 30, "confusion": [[9, 1, 0], [0, 10, 0], [0, 2, 8]]})
+    write(run / "old_before.json", {"n": 3, "confusion": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})
+    write(run / "old_after.json", {"n": 3, "confusion": [[1, 0, 0], [0, 1, 0], [0, 1, 0]]})
+    write(run / "oracle_after.json", {"n": 30, "confusion": [[10, 0, 0], [0, 10, 0], [0, 1, 9]]})
+    write(
+        auto / "autolabel.json",
+        {
+            "domain": "dormant",
+            "labelled": 20,
+            "labels": {"left": 8, "center": 6, "right": 6},
+            "wrong_share": 0.1,
+            "wrong_share_by_label": {"left": 0.125, "center": 0.0, "right": 1 / 6},
+            "truth_boundary_deg": 7.0,
+        },
+    )
+    assert main([str(run), str(auto)]) == 0
+    out = json.loads((run / "field_learning.json").read_text())
+    assert out["accuracy_before"] == pytest.approx(16 / 30)
+    assert out["accuracy_after"] == pytest.approx(27 / 30)
+    assert out["recall_after"]["right"] == pytest.approx(0.8)
+    assert (out["old_accuracy_before"], out["old_accuracy_after"]) == (1.0, pytest.approx(2 / 3))
+    assert (out["new_vineyard"], out["wrong_auto_label_share"]) == ("dormant", 0.1)
+    assert out["accuracy_oracle"] == pytest.approx(29 / 30)
+    assert (run / "field_learning.png").stat().st_size > 1000
+    assert '"accuracy_after": 0.9' in capsys.readouterr().out
+
+
+def test_missing_reports_are_named(tmp_path: Path) -> None:
+    with pytest.raises(
+        FileNotFoundError, match=r"before.json and after.json \(vinenav evaluate --json\)"
+    ):
+        summarise(tmp_path, tmp_path)
+    write(tmp_path / "before.json", {"n": 1, "confusion": [[1, 0, 0], [0, 0, 0], [0, 0, 0]]})
+    write(tmp_path / "after.json", {"n": 1, "confusion": [[1, 0, 0], [0, 0, 0], [0, 0, 0]]})
+    with pytest.raises(FileNotFoundError, match=r"autolabel.json: no auto-label report"):
+        summarise(tmp_path, tmp_path / "auto")
+    assert main(["only-one"]) == 2
+
+
+def test_oracle_copy_relabels_with_the_truth(tmp_path: Path) -> None:
+    import numpy as np
+
+    from vinenav.datasets.layout import read_manifest
+    from vinenav.datasets.writer import AutoLabelWriter
+    from vinenav.experiments.field_report import oracle_copy
+
+    img = np.zeros((4, 4, 3), np.uint8)
+    w = AutoLabelWriter(tmp_path / "auto", domain="dormant")
+    w.add(img, "left", 0.0, 70.0, yaw_deg=-20.0, correct=False)  # truly looking right
+    w.add(img, "center", 1.0, 2.0, yaw_deg=3.0, correct=True)
+    assert oracle_copy(tmp_path / "auto", tmp_path / "oracle") == {
+        "left": 0,
+        "center": 1,
+        "right": 1,
+    }
+    rows = read_manifest(tmp_path / "oracle")
+    assert [(r.path, r.label, r.correct) for r in rows] == [
+        ("right/auto_dormant_000000.png", "right", True),
+        ("center/auto_dormant_000001.png", "center", True),
+    ]
+    assert (tmp_path / "oracle" / rows[0].path).is_file()
+    w.add(img, "right", 2.0, -70.0)  # no truth
+    with pytest.raises(ValueError, match=r"auto_dormant_000002.png has no yaw_deg"):
+        oracle_copy(tmp_path / "auto", tmp_path / "oracle")
