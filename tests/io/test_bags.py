@@ -163,9 +163,10 @@ def test_a_frame_out_of_order_is_a_stop_reason(tmp_path: Path, make_frames: Fram
     bag = BagFrames(path)
     got = list(bag)
     assert got[0].ok and got[0].stamp_s == pytest.approx(t1)  # ns resolution in the bag
+    # the ROS node's reasons, word for word (one pairer, policy "fault")
     assert [f.error for f in got[1:]] == [
-        "depth frame out of order (100.000 s < 100.033 s)",
-        "color frame out of order (100.000 s < 100.033 s)",
+        "depth frame out of order: stamp 100.000000 s is not after the previous 100.033333 s",
+        "color frame out of order: stamp 100.000000 s is not after the previous 100.033333 s",
     ]
     assert bag.pairer.stats.out_of_order == 2
 

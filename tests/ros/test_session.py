@@ -10,8 +10,8 @@ from ros_helpers import H, Raw, W, depth_raw, lane, rgb_raw, row_end_side, solid
 
 from vinenav.core.types import Source
 from vinenav.ros.convert import ImageFields
-from vinenav.ros.params import ParamState
-from vinenav.ros.session import ERROR, OK, WARN, Output, PlannerSession
+from vinenav.ros.params import ParamState, param_specs
+from vinenav.ros.session import ERROR, OK, WARN, Health, Output, PlannerSession
 
 
 class Log(list[tuple[str, str]]):
@@ -22,9 +22,15 @@ class Log(list[tuple[str, str]]):
         return [t for lv, t in self if lv == level]
 
 
+def node_params(**params: object) -> ParamState:
+    """Every parameter, as a node declares them, with these changed (no model by default)."""
+    return ParamState(
+        {**{p.name: p.default for p in param_specs()}, "planner.model": "none", **params}
+    )
+
+
 def make(log: Log, **params: object) -> PlannerSession:
-    state = ParamState({"planner.model": "none", **params})
-    return PlannerSession(state.config, 0.0, log, config_error=state.error)
+    return PlannerSession(node_params(**params), 0.0, log)
 
 
 def img(raw: Raw, stamp: float) -> ImageFields:
@@ -37,7 +43,7 @@ def feed(
     s: PlannerSession, depth: Raw, colour: Raw, stamp: float, now: float = 0.1
 ) -> Output | None:
     first = s.on_image("depth", img(depth, stamp), now)
-    second = s.on_image("colour", img(colour, stamp), now)
+    second = s.on_image("color", img(colour, stamp), now)
     return first if second is None else second
 
 
@@ -108,7 +114,7 @@ def test_wrong_colour_encoding() -> None:
     log = Log()
     _, c = lane_pair(0.0)
     bad = Raw("rgba8", c.height, c.width, c.width * 4, c.data + bytes(c.width * c.height))
-    out = make(log).on_image("colour", img(bad, 1.0), 0.1)
+    out = make(log).on_image("color", img(bad, 1.0), 0.1)
     check_fault(out, log, r"colour image: encoding 'rgba8' is not supported")
 
 
@@ -124,7 +130,7 @@ def test_wrong_size() -> None:
     log = Log()
     _, c = lane_pair(0.0)
     bad = Raw(c.encoding, c.height, c.width, c.step, c.data[:-30])
-    out = make(log).on_image("colour", img(bad, 1.0), 0.1)
+    out = make(log).on_image("color", img(bad, 1.0), 0.1)
     n = W * 3 * H
     check_fault(
         out, log, rf"colour image: {n - 30} bytes of data, expected step {W * 3} x height {H} = {n}"
@@ -283,9 +289,113 @@ class _OtherLabels:
 
 def test_a_model_the_planner_refuses_stops_with_the_reason() -> None:
     log = Log()
-    cfg = ParamState({"planner.model": "other.onnx"}).config
-    s = PlannerSession(cfg, 0.0, log, loader=lambda _spec: _OtherLabels())
+    params = ParamState({"planner.model": "other.onnx"})
+    s = PlannerSession(params, 0.0, log, loader=lambda _spec: _OtherLabels())
     assert s.model_error is not None
     assert s.model_error.startswith("model 'other.onnx' refused: classifier labels ('a', 'b', 'c')")
     out = feed(s, *lane_pair(15.0), stamp=1.0)
     assert out is not None and out.command.is_stop and out.command.reason == s.model_error
+
+
+def test_a_parameter_change_applies_and_is_logged() -> None:
+    log = Log()
+    s = make(log)
+    first = feed(s, *lane_pair(0.0), stamp=1.0)
+    assert s.apply_params({"control.max_linear_m_s": 0.5}) is None
+    assert log.texts("info")[-1] == 'parameters set: {"control.max_linear_m_s": 0.5}'
+    second = feed(s, *lane_pair(0.0), stamp=1.1)
+    assert first is not None and second is not None
+    assert second.command.linear_m_s == pytest.approx(first.command.linear_m_s / 2)
+    assert s.config.planner.control.max_linear_m_s == 0.5
+    assert s.apply_params({"control.max_linear_m_s": 1}) is None  # an int for a float is fine
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "reason"),
+    [
+        ("control.max_linear_m_s", 5.0, "control.max_linear_m_s: 5.0 is above the maximum 2.0"),
+        ("ros.watchdog_timeout_s", "soon", "ros.watchdog_timeout_s: expected a number, got 'soon'"),
+        (
+            "ros.cmd_topic",
+            "/elsewhere",
+            "ros.cmd_topic: can only be set at start-up (restart the node)",
+        ),
+    ],
+)
+def test_a_refused_parameter_change_says_why_and_changes_nothing(
+    name: str, value: object, reason: str
+) -> None:
+    log = Log()
+    s = make(log)
+    before = dict(s.params.flat)
+    assert s.apply_params({name: value}) == reason
+    assert log.texts("warn") == [f"parameter change refused: {reason}"]
+    assert s.params.flat == before and s.config_error is None
+
+
+def test_parameters_that_are_not_vinenavs_are_left_to_the_middleware() -> None:
+    log = Log()
+    s = make(log)
+    log.clear()
+    assert s.apply_params({"use_sim_time": True}) is None
+    assert log == []
+
+
+def test_started_with_a_bad_value_a_change_elsewhere_keeps_it_stopped_the_fix_drives() -> None:
+    log = Log()
+    s = make(log, **{"control.max_linear_m_s": 9.0})
+    bad = "control.max_linear_m_s: 9.0 is above the maximum 2.0"
+    assert s.config_error == bad
+    assert log.texts("error") == [f"invalid configuration, the robot stays stopped: {bad}"]
+    # accepted, so the bad value can be fixed in steps, but still stopped
+    assert s.apply_params({"control.max_angular_rad_s": 1.0}) is None
+    out = feed(s, *lane_pair(0.0), stamp=1.0)
+    assert out is not None and out.command.reason == bad
+    assert s.apply_params({"control.max_linear_m_s": 0.8}) is None
+    assert s.config_error is None
+    out = feed(s, *lane_pair(0.0), stamp=1.1)
+    assert out is not None and out.command.source is Source.DEPTH
+
+
+def test_a_config_error_of_the_node_stops_until_a_valid_change() -> None:
+    # e.g. ROS 1's unreadable --params-file; the parameters themselves are fine
+    log = Log()
+    s = PlannerSession(node_params(), 0.0, log, config_error="x: gone")
+    out = feed(s, *lane_pair(0.0), stamp=1.0)
+    assert out is not None and out.command.reason == "x: gone"
+    assert s.health(1.0) == Health(ERROR, "invalid configuration: x: gone", s.health(1.0).values)
+    assert s.apply_params({"control.max_linear_m_s": 0.8}) is None
+    out = feed(s, *lane_pair(0.0), stamp=1.1)
+    assert out is not None and out.command.source is Source.DEPTH
+
+
+def test_a_colour_frame_out_of_order_stops_with_the_streams_name() -> None:
+    log = Log()
+    s = make(log)
+    d, c = lane_pair(0.0)
+    assert feed(s, d, c, stamp=2.0) is not None
+    out = s.on_image("color", img(c, 2.0), 0.2)  # a duplicate
+    check_fault(
+        out,
+        log,
+        r"^color frame out of order: stamp 2.000000 s is not after the previous 2.000000 s",
+    )
+    assert out is not None and out.stamp_s == 2.0
+    values = dict(s.health(0.3).values)
+    assert (values["color frames"], values["pairs"], values["faults"]) == ("2", "1", "1")
+
+
+def test_a_non_finite_command_never_leaves_the_session() -> None:
+    # The planner's own guard (core.planner._with): a classifier output of inf makes the
+    # CNN branch refuse, so no infinity reaches Twist.
+    class _Inf:
+        labels = ("left", "center", "right")
+
+        def predict(self, rgb: np.ndarray) -> np.ndarray:
+            return np.array([np.inf, 0.0, 0.0])
+
+    params = ParamState({"planner.model": "inf.onnx"})
+    s = PlannerSession(params, 0.0, Log(), loader=lambda _spec: _Inf())
+    out = feed(s, *solid((255, 0, 0)), stamp=1.0)
+    assert out is not None and out.command.is_stop
+    assert out.command.reason.endswith("classifier output invalid: [inf, 0.0, 0.0]")

@@ -8,7 +8,7 @@ from vinenav.ros.watchdog import Watchdog
 def fed(now: float) -> Watchdog:
     w = Watchdog(0.5, started_s=0.0)
     w.feed("depth", now)
-    w.feed("colour", now)
+    w.feed("color", now)
     w.paired(now)
     return w
 
@@ -32,30 +32,30 @@ def test_fresh_frames() -> None:
 
 def test_stale_depth_named() -> None:
     w = fed(1.0)
-    w.feed("colour", 1.6)
+    w.feed("color", 1.6)
     assert w.check(1.7) == "watchdog: newest depth frame is 0.70 s old (timeout 0.50 s)"
 
 
-def test_stale_colour_named() -> None:
+def test_stale_color_named() -> None:
     w = fed(1.0)
     w.feed("depth", 1.6)
-    assert w.check(1.7) == "watchdog: newest colour frame is 0.70 s old (timeout 0.50 s)"
+    assert w.check(1.7) == "watchdog: newest color frame is 0.70 s old (timeout 0.50 s)"
 
 
 def test_streams_that_never_pair() -> None:
     w = fed(1.0)
     w.feed("depth", 2.0)
-    w.feed("colour", 2.0)
+    w.feed("color", 2.0)
     reason = w.check(2.1)
     assert reason is not None
-    assert reason.startswith("watchdog: no depth/colour pair for 1.10 s (timeout 0.50 s)")
+    assert reason.startswith("watchdog: no depth/color pair for 1.10 s (timeout 0.50 s)")
 
 
 def test_recovers_when_fed() -> None:
     w = fed(1.0)
     assert w.check(2.0) is not None
     w.feed("depth", 2.0)
-    w.feed("colour", 2.0)
+    w.feed("color", 2.0)
     w.paired(2.0)
     assert w.check(2.1) is None and w.expired is False
 
@@ -63,5 +63,5 @@ def test_recovers_when_fed() -> None:
 def test_errors() -> None:
     with pytest.raises(ValueError, match=r"timeout_s must be positive, got -1"):
         Watchdog(-1, started_s=0.0)
-    with pytest.raises(ValueError, match=r"unknown stream 'ir' \(depth or colour\)"):
+    with pytest.raises(ValueError, match=r"unknown stream 'ir' \(depth or color\)"):
         Watchdog(1.0, started_s=0.0).feed("ir", 0.0)

@@ -32,7 +32,8 @@ from vinenav.io.images import (
     rgb_from_compressed,
     rgb_from_image,
 )
-from vinenav.io.sources import Frame, TimestampPairer
+from vinenav.io.pairing import Pairer, Stream
+from vinenav.io.sources import Frame
 
 IMAGE = "sensor_msgs/Image"
 COMPRESSED = "sensor_msgs/CompressedImage"
@@ -144,7 +145,7 @@ class BagFrames:
         self.path = Path(path)
         self.family = bag_family(self.path)
         self.tolerance_s = tolerance_s
-        self.pairer = TimestampPairer(tolerance_s)
+        self.pairer = Pairer(tolerance_s, on_out_of_order="fault")
         self.info = self._inspect(depth_topic, color_topic)
 
     def _reader(self) -> Any:
@@ -235,10 +236,11 @@ class BagFrames:
 
     def __iter__(self) -> Iterator[Frame]:
         info = self.info
-        kinds = {info.depth_topic: "depth", info.color_topic: "color"}
+        kinds: dict[str, Stream] = {info.depth_topic: "depth", info.color_topic: "color"}
         meta_topics = {_metadata_topic(t): t for t in kinds} if info.realsense else {}
-        pending: dict[str, tuple[float, np.ndarray]] = {}
-        self.pairer = TimestampPairer(self.tolerance_s)
+        pending: dict[Stream, tuple[float, np.ndarray]] = {}
+        # A replay must stop where the node stopped on the same messages: out of order is a fault.
+        self.pairer = Pairer(self.tolerance_s, on_out_of_order="fault")
         try:
             with self._reader() as reader:
                 conns = [
@@ -277,19 +279,13 @@ class BagFrames:
             raise BagError(f"{self.path}: cannot read bag ({type(exc).__name__}: {exc})") from exc
         self.pairer.flush()
 
-    def _push(self, kind: str, stamp: float, arr: np.ndarray) -> Iterator[Frame]:
+    def _push(self, kind: Stream, stamp: float, arr: np.ndarray) -> Iterator[Frame]:
         if not np.isfinite(stamp):
             yield Frame(0.0, None, None, error=f"{kind} frame without a timestamp")
             return
-        last = self.pairer.last_stamp(kind)
-        if stamp < last:  # the node would stop on it too: say so instead of skipping silently
-            self.pairer.stats.out_of_order += 1
-            yield Frame(
-                stamp, None, None, error=f"{kind} frame out of order ({stamp:.3f} s < {last:.3f} s)"
-            )
-            return
-        for t, depth, rgb in self.pairer.push(kind, stamp, arr):
-            yield Frame(t, depth, rgb)  # type: ignore[arg-type]
+        frame = self.pairer.push(kind, stamp, arr)
+        if frame is not None:
+            yield frame
 
     def feedback(self, command: Command) -> None:
         """A recording does not react to commands."""

@@ -20,7 +20,8 @@ import numpy as np
 
 from vinenav.core.types import Command
 from vinenav.io.align import Pinhole, align_depth_to_color
-from vinenav.io.sources import Frame, TimestampPairer
+from vinenav.io.pairing import Pairer, Stream
+from vinenav.io.sources import Frame
 
 
 class RealSenseError(RuntimeError):
@@ -198,9 +199,11 @@ class RealSensePlayback:
         self.aligned = not self.depth_cam.same_as(self.color_cam)
         self.fps = int(cv.fps()) or 30
         self._profiles = profiles
-        self._queue: queue.Queue[tuple[str, float, np.ndarray, int]] = queue.Queue(maxsize=8)
+        self._queue: queue.Queue[tuple[Stream, float, np.ndarray, int]] = queue.Queue(maxsize=8)
         self._closing = threading.Event()
-        self.pairer = TimestampPairer(0.5 / self.fps)
+        # As the node would: a frame out of order is a stop with its reason, so the SDK and
+        # the rosbags reader (vinenav.io.bags) give the same frames for the same file.
+        self.pairer = Pairer(0.5 / self.fps, on_out_of_order="fault")
 
     def _read_extrinsics(self) -> None:
         # The SDK knows a recording's extrinsics only once its sensors are open.
@@ -222,7 +225,7 @@ class RealSensePlayback:
 
     def _on_frame(self, frame: Any) -> None:
         rs = _rs()
-        kind = "depth" if frame.get_profile().stream_type() == rs.stream.depth else "color"
+        kind: Stream = "depth" if frame.get_profile().stream_type() == rs.stream.depth else "color"
         data = np.array(np.asanyarray(frame.get_data()))  # copy: the SDK reuses its buffer
         if kind == "color" and frame.get_profile().format() == rs.format.bgr8:
             data = np.ascontiguousarray(data[:, :, ::-1])
@@ -267,8 +270,13 @@ class RealSensePlayback:
                         break
                     continue
                 idle_since = time.monotonic()
-                for t, depth, rgb in self.pairer.push(kind, stamp, data):
-                    yield self._to_frame(t, depth, rgb)  # type: ignore[arg-type]
+                pair = self.pairer.push(kind, stamp, data)
+                if pair is None:
+                    continue
+                if pair.depth is None or pair.rgb is None:
+                    yield pair  # out of order: the reason travels to the planner
+                else:
+                    yield self._to_frame(pair.stamp_s, pair.depth, pair.rgb)
         finally:
             self.close()
         self.pairer.flush()

@@ -3,12 +3,12 @@
 A source yields :class:`Frame` objects. A frame that could not be decoded still comes
 out, with ``error`` set, so the caller stops the robot with that reason instead of
 silently skipping time. Closed-loop sources (the simulator) take the planner's command
-back through :meth:`FrameSource.feedback`.
+back through :meth:`FrameSource.feedback`. Recordings pair their two streams with
+:class:`vinenav.io.pairing.Pairer`, the ROS nodes' pairer.
 """
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -41,77 +41,3 @@ class FrameSource(Protocol):
     def feedback(self, command: Command) -> None: ...
 
     def close(self) -> None: ...
-
-
-@dataclass
-class PairStats:
-    pairs: int = 0
-    unpaired_depth: int = 0
-    unpaired_color: int = 0
-    out_of_order: int = 0
-
-
-class TimestampPairer:
-    """Pairs two time-ordered streams (depth, colour) by nearest stamp within a tolerance.
-
-    Streaming, so a long bag never sits in memory: a frame is dropped only once the other
-    stream has moved past it by more than the tolerance. A frame older than the newest one
-    already seen on its stream is out of order and dropped (counted in ``stats``).
-    """
-
-    def __init__(self, tolerance_s: float = 0.02) -> None:
-        if tolerance_s < 0:
-            raise ValueError(f"pairing tolerance {tolerance_s} s must be >= 0")
-        self.tolerance_s = tolerance_s
-        self._depth: deque[tuple[float, object]] = deque()
-        self._color: deque[tuple[float, object]] = deque()
-        self._last = {"depth": -np.inf, "color": -np.inf}
-        self.stats = PairStats()
-
-    def push(self, kind: str, stamp_s: float, item: object) -> list[tuple[float, object, object]]:
-        """Add a depth or colour item; return the ``(depth_stamp, depth, colour)`` pairs made."""
-        if kind not in self._last:
-            raise ValueError(f"stream kind {kind!r} is not 'depth' or 'color'")
-        if stamp_s < self._last[kind]:
-            self.stats.out_of_order += 1
-            return []
-        self._last[kind] = stamp_s
-        (self._depth if kind == "depth" else self._color).append((stamp_s, item))
-        return self._match()
-
-    def last_stamp(self, kind: str) -> float:
-        """The newest stamp accepted on a stream (-inf before the first)."""
-        return float(self._last[kind])
-
-    def _match(self) -> list[tuple[float, object, object]]:
-        out: list[tuple[float, object, object]] = []
-        while self._depth and self._color:
-            (td, d), (tc, c) = self._depth[0], self._color[0]
-            if abs(td - tc) <= self.tolerance_s:
-                # A later colour frame could be nearer: wait for it unless it cannot be.
-                if len(self._color) > 1 and abs(self._color[1][0] - td) < abs(tc - td):
-                    self._color.popleft()
-                    self.stats.unpaired_color += 1
-                    continue
-                if len(self._depth) > 1 and abs(self._depth[1][0] - tc) < abs(td - tc):
-                    self._depth.popleft()
-                    self.stats.unpaired_depth += 1
-                    continue
-                self._depth.popleft()
-                self._color.popleft()
-                self.stats.pairs += 1
-                out.append((td, d, c))
-            elif tc < td:
-                self._color.popleft()
-                self.stats.unpaired_color += 1
-            else:
-                self._depth.popleft()
-                self.stats.unpaired_depth += 1
-        return out
-
-    def flush(self) -> None:
-        """End of stream: whatever is left has no partner."""
-        self.stats.unpaired_depth += len(self._depth)
-        self.stats.unpaired_color += len(self._color)
-        self._depth.clear()
-        self._color.clear()

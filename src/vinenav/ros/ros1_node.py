@@ -25,7 +25,8 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
 from vinenav.config import ConfigError
-from vinenav.ros.convert import ImageFields, rgb_to_fields, split_stamp, state_json
+from vinenav.ros.convert import ImageFields
+from vinenav.ros.messages import command_messages, diagnostics, stamped_commands
 from vinenav.ros.params import (
     NODE_NAME,
     ParamState,
@@ -67,14 +68,13 @@ class Ros1Node:
                 file_error = str(exc)
         given = {**from_file, **flatten_tree(rospy.get_param("~", {}))}
         self._warn_unknown(given, defaults)
-        self._params = ParamState({**defaults, **{k: v for k, v in given.items() if k in defaults}})
+        params = ParamState({**defaults, **{k: v for k, v in given.items() if k in defaults}})
         # Publish the full set, so `rosparam get ~` shows every setting and its value.
-        rospy.set_param("~", nest(self._params.flat))
-        cfg = self._params.config
-        error = file_error or self._params.error
-        self.session = PlannerSession(cfg, time.monotonic(), self._log, config_error=error)
+        rospy.set_param("~", nest(params.flat))
+        self.session = PlannerSession(params, time.monotonic(), self._log, config_error=file_error)
+        cfg = params.config
         ros = cfg.ros
-        cmd_cls = TwistStamped if ros.cmd_type == "twist_stamped" else Twist
+        cmd_cls = TwistStamped if stamped_commands(ros) else Twist
         self._cmd_pub = rospy.Publisher(ros.cmd_topic, cmd_cls, queue_size=10)
         self._state_pub = rospy.Publisher(ros.state_topic, String, queue_size=10)
         self._diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
@@ -82,7 +82,7 @@ class Ros1Node:
         sub = {"queue_size": ros.queue_size, "buff_size": 1 << 24, "tcp_nodelay": True}
         self._subs = [
             rospy.Subscriber(ros.depth_topic, Image, self._on_image, "depth", **sub),
-            rospy.Subscriber(ros.color_topic, Image, self._on_image, "colour", **sub),
+            rospy.Subscriber(ros.color_topic, Image, self._on_image, "color", **sub),
         ]
         # Wall-clock threads, not rospy.Timer: with /use_sim_time and a paused bag, ROS time
         # stands still and the watchdog would never fire.
@@ -129,31 +129,21 @@ class Ros1Node:
             rospy.logwarn_throttle(10.0, f"cannot read parameters: {exc}")
             return
         with self._lock:
-            current = self._params.flat
+            current = self.session.params.flat
             changes = {k: v for k, v in given.items() if k in current and v != current[k]}
-            if not changes:
-                return
-            reason = self._params.propose(changes)
-            if reason is not None:
-                rospy.logwarn(f"parameter change refused: {reason}")
+            if changes and self.session.apply_params(changes) is not None:
                 for name in changes:  # put the accepted value back on the server
-                    rospy.set_param("~" + name.replace(".", "/"), self._params.flat[name])
-                return
-            if self._params.error is None:
-                self.session.reconfigure(self._params.config)
-            else:
-                self.session.config_error = self._params.error
-            rospy.loginfo(f"parameters set: {changes}")
+                    rospy.set_param("~" + name.replace(".", "/"), current[name])
 
     def _on_diagnostics(self) -> None:
         with self._lock:
-            health = self.session.health(time.monotonic())
+            d = diagnostics(self.session.health(time.monotonic()), rospy.get_name())
         status = DiagnosticStatus(
-            level=health.level,
-            name=f"{rospy.get_name().lstrip('/')}: planner",
-            message=health.message[:240],
-            hardware_id="vinenav",
-            values=[KeyValue(key=k, value=v) for k, v in health.values],
+            level=d.level,
+            name=d.name,
+            message=d.message,
+            hardware_id=d.hardware_id,
+            values=[KeyValue(key=k, value=v) for k, v in d.values],
         )
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = rospy.Time.now()
@@ -164,23 +154,22 @@ class Ros1Node:
     def _publish(self, out: Output | None) -> None:
         if out is None:
             return
-        cmd = out.command
-        ros = self.session.config.ros
+        m = command_messages(out, self.session.config.ros)
         twist = Twist()
-        twist.linear.x = float(cmd.linear_m_s)
-        twist.angular.z = float(cmd.angular_rad_s)
-        # split_stamp rounds; rospy.Time.from_sec truncates 2000.1 to 2000.099999999
-        stamp = rospy.Time.now() if out.stamp_s is None else rospy.Time(*split_stamp(out.stamp_s))
-        if ros.cmd_type == "twist_stamped":
+        twist.linear.x, twist.angular.z = m.linear_x, m.angular_z
+        # (sec, nanosec) from split_stamp, which rounds: rospy.Time.from_sec truncates
+        # 2000.1 to 2000.099999999
+        stamp = rospy.Time.now() if m.stamp is None else rospy.Time(*m.stamp)
+        if m.stamped:
             msg = TwistStamped(twist=twist)
             msg.header.stamp = stamp
-            msg.header.frame_id = ros.base_frame
+            msg.header.frame_id = m.frame_id
             self._cmd_pub.publish(msg)
         else:
             self._cmd_pub.publish(twist)
-        self._state_pub.publish(String(data=state_json(cmd, out.stamp_s)))
-        if out.debug_rgb is not None:
-            f = rgb_to_fields(out.debug_rgb)
+        self._state_pub.publish(String(data=m.state))
+        if m.debug is not None:
+            f = m.debug
             img = Image(
                 height=f.height, width=f.width, encoding=f.encoding, step=f.step, data=f.data
             )

@@ -2,13 +2,13 @@
 
 Run it with ``python -m vinenav.ros.ros2_node [--ros-args --params-file vinenav.yaml]``
 or the launch file. It only converts messages; :class:`vinenav.ros.session.PlannerSession`
-decides. SIGINT and SIGTERM publish a zero command before the node goes away.
+decides and :mod:`vinenav.ros.messages` fills the outgoing fields. SIGINT and SIGTERM
+publish a zero command before the node goes away.
 """
 
 from __future__ import annotations
 
 import contextlib
-import json
 import signal
 import sys
 import time
@@ -29,7 +29,8 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
-from vinenav.ros.convert import ImageFields, rgb_to_fields, split_stamp, state_json
+from vinenav.ros.convert import ImageFields
+from vinenav.ros.messages import command_messages, diagnostics, stamped_commands
 from vinenav.ros.params import NODE_NAME, ParamState, param_specs
 from vinenav.ros.session import Output, PlannerSession
 
@@ -66,16 +67,12 @@ class VinenavNode(Node):
                     dynamic_typing=True,
                 ),
             )
-        self._params = ParamState({p.name: self.get_parameter(p.name).value for p in param_specs()})
-        cfg = self._params.config
-        self.session = PlannerSession(
-            cfg, time.monotonic(), self._log, config_error=self._params.error
-        )
+        params = ParamState({p.name: self.get_parameter(p.name).value for p in param_specs()})
+        self.session = PlannerSession(params, time.monotonic(), self._log)
+        cfg = params.config
         ros = cfg.ros
-        if ros.cmd_type == "twist_stamped":
-            self._cmd_pub = self.create_publisher(TwistStamped, ros.cmd_topic, 10)
-        else:
-            self._cmd_pub = self.create_publisher(Twist, ros.cmd_topic, 10)
+        cmd_type = TwistStamped if stamped_commands(ros) else Twist
+        self._cmd_pub = self.create_publisher(cmd_type, ros.cmd_topic, 10)
         self._state_pub = self.create_publisher(String, ros.state_topic, 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._debug_pub = self.create_publisher(Image, ros.debug_image_topic, 2)
@@ -91,7 +88,7 @@ class VinenavNode(Node):
             durability=qos_profile_sensor_data.durability,
         )
         self.create_subscription(Image, ros.depth_topic, self._on_depth, qos)
-        self.create_subscription(Image, ros.color_topic, self._on_colour, qos)
+        self.create_subscription(Image, ros.color_topic, self._on_color, qos)
         # Steady clock: with use_sim_time and a paused bag, a ROS-time timer would never fire.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(ros.watchdog_period_s, self._on_watchdog, clock=steady)
@@ -107,36 +104,26 @@ class VinenavNode(Node):
     def _on_depth(self, msg: Image) -> None:
         self._publish(self.session.on_image("depth", _fields(msg), time.monotonic()))
 
-    def _on_colour(self, msg: Image) -> None:
-        self._publish(self.session.on_image("colour", _fields(msg), time.monotonic()))
+    def _on_color(self, msg: Image) -> None:
+        self._publish(self.session.on_image("color", _fields(msg), time.monotonic()))
 
     def _on_watchdog(self) -> None:
         self._publish(self.session.tick(time.monotonic()))
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        # Others' parameters (use_sim_time...) are rclpy's business, not ours.
-        changes = {p.name: p.value for p in params if p.name in self._params.flat}
-        if not changes:
-            return SetParametersResult(successful=True)
-        reason = self._params.propose(changes)
+        reason = self.session.apply_params({p.name: p.value for p in params})
         if reason is not None:
-            self.get_logger().warning(f"parameter change refused: {reason}")
             return SetParametersResult(successful=False, reason=reason)
-        if self._params.error is None:
-            self.session.reconfigure(self._params.config)
-        else:
-            self.session.config_error = self._params.error
-        self.get_logger().info("parameters set: " + json.dumps(changes, default=str))
         return SetParametersResult(successful=True)
 
     def _on_diagnostics(self) -> None:
-        health = self.session.health(time.monotonic())
+        d = diagnostics(self.session.health(time.monotonic()), self.get_name())
         status = DiagnosticStatus(
-            level=bytes([health.level]),
-            name=f"{self.get_name()}: planner",
-            message=health.message[:240],
-            hardware_id="vinenav",
-            values=[KeyValue(key=k, value=v) for k, v in health.values],
+            level=bytes([d.level]),
+            name=d.name,
+            message=d.message,
+            hardware_id=d.hardware_id,
+            values=[KeyValue(key=k, value=v) for k, v in d.values],
         )
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
@@ -147,31 +134,29 @@ class VinenavNode(Node):
     def _publish(self, out: Output | None) -> None:
         if out is None:
             return
-        cmd = out.command
-        ros = self.session.config.ros
+        m = command_messages(out, self.session.config.ros)
         twist = Twist()
-        twist.linear.x = float(cmd.linear_m_s)
-        twist.angular.z = float(cmd.angular_rad_s)
-        if ros.cmd_type == "twist_stamped":
+        twist.linear.x, twist.angular.z = m.linear_x, m.angular_z
+        if m.stamped:
             msg = TwistStamped(twist=twist)
-            self._stamp(msg.header, out.stamp_s)
-            msg.header.frame_id = ros.base_frame
+            self._stamp(msg.header, m.stamp)
+            msg.header.frame_id = m.frame_id
             self._cmd_pub.publish(msg)
         else:
             self._cmd_pub.publish(twist)
-        self._state_pub.publish(String(data=state_json(cmd, out.stamp_s)))
-        if out.debug_rgb is not None:
-            f = rgb_to_fields(out.debug_rgb)
+        self._state_pub.publish(String(data=m.state))
+        if m.debug is not None:
+            f = m.debug
             img = Image(height=f.height, width=f.width, encoding=f.encoding, step=f.step)
             img.data = f.data
-            self._stamp(img.header, out.stamp_s)
+            self._stamp(img.header, m.stamp)
             self._debug_pub.publish(img)
 
-    def _stamp(self, header: Any, stamp_s: float | None) -> None:
-        if stamp_s is None:
+    def _stamp(self, header: Any, stamp: tuple[int, int] | None) -> None:
+        if stamp is None:
             header.stamp = self.get_clock().now().to_msg()
         else:
-            header.stamp.sec, header.stamp.nanosec = split_stamp(stamp_s)
+            header.stamp.sec, header.stamp.nanosec = stamp
 
     def publish_stop(self, reason: str) -> None:
         self._publish(self.session.stop(reason))

@@ -1,18 +1,22 @@
 """What a node does between messages, without ROS: decode, pair, plan, guard, report.
 
 Both nodes (ROS 1 and ROS 2) copy each message into :class:`ImageFields`, hand it to
-:meth:`PlannerSession.on_image` and publish the :class:`Output` that comes back; a timer
-calls :meth:`PlannerSession.tick` for the watchdog. Every fault becomes a stop command
-with its reason, logged once per second at most; nothing here raises into a callback.
+:meth:`PlannerSession.on_image` and publish the :class:`Output` that comes back
+(:mod:`vinenav.ros.messages` says what goes in which field); a timer calls
+:meth:`PlannerSession.tick` for the watchdog. Parameter changes go through
+:meth:`PlannerSession.apply_params` and diagnostics come from :meth:`PlannerSession.health`.
+Every fault becomes a stop command with its reason, logged once per second at most;
+nothing here raises into a callback.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,10 +24,11 @@ import numpy as np
 
 from vinenav.core.planner import Planner
 from vinenav.core.types import Classifier, Command, Source
+from vinenav.io.pairing import Pairer, Stream
+from vinenav.io.sources import Frame
 from vinenav.ros.convert import ImageFields, MessageError, color_to_rgb, depth_to_mm
 from vinenav.ros.debug import debug_image
-from vinenav.ros.pairing import Frame, FramePairer, Pair, PairingError, Stream
-from vinenav.ros.params import NodeConfig
+from vinenav.ros.params import NodeConfig, ParamState
 from vinenav.ros.watchdog import Watchdog
 
 #: log(level, text) with level "debug" | "info" | "warn" | "error"
@@ -60,7 +65,7 @@ def default_loader(spec: str) -> Classifier | None:
 @dataclass
 class _Counters:
     depth: int = 0
-    colour: int = 0
+    color: int = 0
     pairs: int = 0
     faults: int = 0
     stops: int = 0
@@ -73,11 +78,15 @@ class _Counters:
 
 
 class PlannerSession:
-    """The planner behind a node: one per node, fed from its callbacks (one at a time)."""
+    """The planner behind a node: one per node, fed from its callbacks (one at a time).
+
+    ``params`` are the node's parameters as the middleware holds them; ``config_error``
+    (e.g. an unreadable parameter file) keeps the robot stopped like a bad parameter does.
+    """
 
     def __init__(
         self,
-        config: NodeConfig,
+        params: ParamState,
         now_s: float,
         log: LogFn,
         loader: Loader = default_loader,
@@ -85,19 +94,23 @@ class PlannerSession:
     ) -> None:
         self._log = log
         self._loader = loader
-        self._config = config
-        self.config_error = config_error
+        self.params = params
+        self._config = config = params.config
+        self.config_error = config_error or params.error
         self.model_error: str | None = None
         self._classifier: Classifier | None = None
         self._count = _Counters(window_start_s=now_s)
         self._last: Command | None = None
-        self._pairer = FramePairer(config.ros.pair_slop_s)
+        # The robot must not act on a time base that jumped: out of order is a stop.
+        self._pairer = Pairer(config.ros.pair_slop_s, on_out_of_order="fault")
         self.watchdog = Watchdog(config.ros.watchdog_timeout_s, started_s=now_s)
         self._load_model()
         self._planner = self._make_planner()
-        if config_error:
+        if self.config_error:
             self._say(
-                "config", "error", f"invalid configuration, the robot stays stopped: {config_error}"
+                "config",
+                "error",
+                f"invalid configuration, the robot stays stopped: {self.config_error}",
             )
 
     # -- configuration --------------------------------------------------------------------
@@ -105,6 +118,26 @@ class PlannerSession:
     @property
     def config(self) -> NodeConfig:
         return self._config
+
+    def apply_params(self, changes: Mapping[str, Any]) -> str | None:
+        """A parameter change from the middleware, by flat dotted name (names that are not
+        vinenav's, such as ``use_sim_time``, are the middleware's business and ignored):
+        the reason it was refused, or None once it applies. Both outcomes are logged."""
+        ours = {k: v for k, v in changes.items() if k in self.params.flat}
+        if not ours:
+            return None
+        reason = self.params.propose(ours)
+        if reason is not None:
+            self._say("params", "warn", f"parameter change refused: {reason}", throttle=False)
+            return reason
+        if self.params.error is None:
+            self.reconfigure(self.params.config)
+        else:  # accepted, but an older bad value still keeps the robot stopped
+            self.config_error = self.params.error
+        self._say(
+            "params", "info", "parameters set: " + json.dumps(ours, default=str), throttle=False
+        )
+        return None
 
     def reconfigure(self, config: NodeConfig) -> None:
         """Run with a new (validated) configuration from now on."""
@@ -168,18 +201,18 @@ class PlannerSession:
         if stream == "depth":
             self._count.depth += 1
         else:
-            self._count.colour += 1
-        try:
-            pair = self._pairer.push(Frame(stream, img.stamp_s, array))
-        except PairingError as exc:
-            return self._fault(stream, str(exc), img)
+            self._count.color += 1
+        pair = self._pairer.push(stream, img.stamp_s, array)
+        if pair is not None and pair.error:
+            return self._fault(stream, pair.error, img)
         self.watchdog.feed(stream, now_s)
         if pair is None:
             return None
         return self._plan(pair, now_s)
 
-    def _plan(self, pair: Pair, now_s: float) -> Output:
-        depth, rgb = pair.depth.image, pair.colour.image
+    def _plan(self, pair: Frame, now_s: float) -> Output:
+        depth, rgb = pair.depth, pair.rgb
+        assert depth is not None and rgb is not None  # a pair without error has both
         if self._config.planner.camera.aligned and depth.shape[:2] != rgb.shape[:2]:
             return self._fault(
                 "size",
@@ -196,14 +229,8 @@ class PlannerSession:
         blocked = self.config_error or self.model_error
         if blocked:
             cmd = Command.stop(blocked)
-        else:
-            t0 = time.perf_counter()
+        else:  # Planner.step never raises and never gives a non-finite command
             cmd = self._planner.step(depth, rgb, stamp_s=pair.stamp_s)
-            if not (math.isfinite(cmd.linear_m_s) and math.isfinite(cmd.angular_rad_s)):
-                cmd = Command.stop(
-                    f"planner gave a non-finite command ({cmd.linear_m_s}, {cmd.angular_rad_s})",
-                    elapsed_s=time.perf_counter() - t0,
-                )
         self._note(cmd)
         debug = None
         if self._config.ros.publish_debug_image:
@@ -279,7 +306,7 @@ class PlannerSession:
         last = self._last
         values: list[tuple[str, Any]] = [
             ("depth frames", c.depth),
-            ("colour frames", c.colour),
+            ("color frames", c.color),
             ("pairs", c.pairs),
             ("pair rate (Hz)", f"{c.rate_hz:.1f}"),
             ("faults", c.faults),

@@ -14,7 +14,7 @@ class Watchdog:
     timeout_s: float
     started_s: float
     depth_s: float | None = None
-    colour_s: float | None = None
+    color_s: float | None = None
     pair_s: float | None = None
     expired: bool = field(default=False, init=False)
 
@@ -23,13 +23,13 @@ class Watchdog:
             raise ValueError(f"timeout_s must be positive, got {self.timeout_s}")
 
     def feed(self, stream: str, now_s: float) -> None:
-        """A frame of ``stream`` ("depth" or "colour") arrived."""
+        """A frame of ``stream`` ("depth" or "color") arrived."""
         if stream == "depth":
             self.depth_s = now_s
-        elif stream == "colour":
-            self.colour_s = now_s
+        elif stream == "color":
+            self.color_s = now_s
         else:
-            raise ValueError(f"unknown stream {stream!r} (depth or colour)")
+            raise ValueError(f"unknown stream {stream!r} (depth or color)")
 
     def paired(self, now_s: float) -> None:
         """A depth/colour pair reached the planner."""
@@ -43,7 +43,7 @@ class Watchdog:
 
     def _reason(self, now_s: float) -> str | None:
         t = self.timeout_s
-        for name, seen in (("depth", self.depth_s), ("colour", self.colour_s)):
+        for name, seen in (("depth", self.depth_s), ("color", self.color_s)):
             if seen is None:
                 waited = now_s - self.started_s
                 if waited > t:
@@ -57,7 +57,7 @@ class Watchdog:
         since = now_s - (self.pair_s if self.pair_s is not None else self.started_s)
         if since > t:
             return (
-                f"watchdog: no depth/colour pair for {since:.2f} s (timeout {t:.2f} s); "
+                f"watchdog: no depth/color pair for {since:.2f} s (timeout {t:.2f} s); "
                 "are their stamps within ros.pair_slop_s?"
             )
         return None

@@ -1,0 +1,71 @@
+"""What the nodes publish, as plain data: the command, the state text, the debug image and the
+diagnostics status, without importing ROS.
+
+Every choice is made here (Twist or TwistStamped, which stamp, which frame id, what the
+diagnostics say); a node only copies these fields into its middleware's messages.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from vinenav.ros.config import RosConfig
+from vinenav.ros.convert import ImageFields, rgb_to_fields, split_stamp, state_json
+from vinenav.ros.session import Health, Output
+
+#: diagnostic_msgs/DiagnosticStatus messages are meant for one line in a monitor
+MESSAGE_CHARS = 240
+
+
+def stamped_commands(ros: RosConfig) -> bool:
+    """True: geometry_msgs/TwistStamped commands (frame_id ``ros.base_frame``); False: Twist."""
+    return ros.cmd_type == "twist_stamped"
+
+
+@dataclass(frozen=True)
+class CommandMessages:
+    """One :class:`Output`, ready to publish: the command, the state and the debug image."""
+
+    linear_x: float  # Twist.linear.x, m/s
+    angular_z: float  # Twist.angular.z, rad/s (REP 103: positive turns left)
+    stamped: bool  # TwistStamped with a header, else a bare Twist
+    stamp: tuple[int, int] | None  # (sec, nanosec) of the frames; None: the node's clock now
+    frame_id: str  # the TwistStamped header's frame_id
+    state: str  # std_msgs/String for the state topic (JSON)
+    debug: ImageFields | None  # sensor_msgs/Image rgb8, stamped like the command
+
+
+def command_messages(out: Output, ros: RosConfig) -> CommandMessages:
+    cmd = out.command
+    return CommandMessages(
+        linear_x=float(cmd.linear_m_s),
+        angular_z=float(cmd.angular_rad_s),
+        stamped=stamped_commands(ros),
+        stamp=None if out.stamp_s is None else split_stamp(out.stamp_s),
+        frame_id=ros.base_frame,
+        state=state_json(cmd, out.stamp_s),
+        debug=None if out.debug_rgb is None else rgb_to_fields(out.debug_rgb),
+    )
+
+
+@dataclass(frozen=True)
+class Diagnostics:
+    """The fields of one diagnostic_msgs/DiagnosticStatus (the level as an int: ROS 2's
+    message wants it as one byte)."""
+
+    level: int
+    name: str
+    message: str
+    hardware_id: str
+    values: list[tuple[str, str]]
+
+
+def diagnostics(health: Health, node_name: str) -> Diagnostics:
+    """The planner's status on /diagnostics, named after the node (``vinenav: planner``)."""
+    return Diagnostics(
+        level=health.level,
+        name=f"{node_name.lstrip('/')}: planner",
+        message=health.message[:MESSAGE_CHARS],
+        hardware_id="vinenav",
+        values=list(health.values),
+    )

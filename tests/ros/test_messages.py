@@ -1,0 +1,63 @@
+"""What the nodes publish, as plain data (no middleware)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from vinenav.core.types import Command, Source
+from vinenav.ros.config import RosConfig
+from vinenav.ros.messages import (
+    MESSAGE_CHARS,
+    command_messages,
+    diagnostics,
+    stamped_commands,
+)
+from vinenav.ros.session import ERROR, WARN, Health, Output
+
+
+def test_twist_stamped_carries_the_frames_stamp_and_the_base_frame() -> None:
+    cmd = Command(0.4, -0.25, Source.DEPTH, "window found", d_px=12.0)
+    m = command_messages(Output(cmd, stamp_s=2000.1), RosConfig())
+    assert stamped_commands(RosConfig()) and m.stamped
+    assert (m.linear_x, m.angular_z, m.frame_id) == (0.4, -0.25, "base_link")
+    assert m.stamp == (2000, 100_000_000)  # rounded, not 99_999_999
+    state = json.loads(m.state)
+    assert (state["stamp"], state["source"], state["linear"], state["angular"]) == (
+        2000.1,
+        "depth",
+        0.4,
+        -0.25,
+    )
+    assert m.debug is None
+
+
+def test_a_bare_twist_and_a_stop_stamped_now() -> None:
+    ros = RosConfig(cmd_type="twist", base_frame="chassis")
+    m = command_messages(Output(Command.stop("watchdog: stale")), ros)
+    assert not stamped_commands(ros) and not m.stamped
+    assert (m.linear_x, m.angular_z, m.stamp) == (0.0, 0.0, None)  # None: the node's clock
+    assert json.loads(m.state)["reason"] == "watchdog: stale"
+
+
+def test_the_debug_image_is_rgb8() -> None:
+    rgb = np.zeros((2, 3, 3), np.uint8)
+    rgb[1, 2] = (10, 20, 30)
+    m = command_messages(Output(Command.stop("x"), 1.0, debug_rgb=rgb), RosConfig())
+    assert m.debug is not None
+    assert (m.debug.encoding, m.debug.height, m.debug.width, m.debug.step) == ("rgb8", 2, 3, 9)
+    assert bytes(m.debug.data)[-3:] == b"\x0a\x14\x1e"
+
+
+def test_diagnostics_are_named_after_the_node_and_kept_to_one_line() -> None:
+    d = diagnostics(Health(WARN, "stale", [("pairs", "3")]), "/vinenav")
+    assert (d.level, d.name, d.message, d.hardware_id, d.values) == (
+        WARN,
+        "vinenav: planner",
+        "stale",
+        "vinenav",
+        [("pairs", "3")],
+    )
+    long = diagnostics(Health(ERROR, "x" * 300, []), "vinenav_b")
+    assert long.name == "vinenav_b: planner" and long.message == "x" * MESSAGE_CHARS
