@@ -11,9 +11,16 @@ suites.
 
 from __future__ import annotations
 
+import itertools
+import os
+import re
+import signal
 import socket
+import subprocess
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -22,6 +29,10 @@ from vinenav.synthetic.scenes import RowScene, render, vanishing_column
 
 W, H = 160, 120
 INTR = Intrinsics(width=W, height=H, fx=96.8, fy=96.8, cx=80.0, cy=60.0)
+#: the RealSense driver's topics, the nodes' defaults
+DEPTH = "/camera/camera/aligned_depth_to_color/image_raw"
+COLOR = "/camera/camera/color/image_raw"
+_ms = itertools.count(1_000_000, 100)  # frame stamps in ms, 100 ms apart, never reused
 
 
 @dataclass(frozen=True)
@@ -155,3 +166,107 @@ def solid(rgb: tuple[int, int, int]) -> tuple[Raw, Raw]:
     colour = np.empty((H, W, 3), np.uint8)
     colour[:] = rgb
     return depth_raw(depth), rgb_raw(colour)
+
+
+def start_process(cmd: list[str], log_path: Path) -> subprocess.Popen[bytes]:
+    out = open(log_path, "wb")  # noqa: SIM115 - lives as long as the process
+    return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=os.environ.copy())
+
+
+def stop_process(proc: subprocess.Popen[bytes], sig: int = signal.SIGTERM) -> int:
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        return proc.wait(timeout=15)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.wait()
+
+
+class DriverBase:
+    """What the node contract needs of a middleware, written once: a subclass publishes
+    (:meth:`send`), waits (:meth:`spin_until`) and reads a command's stamp (:meth:`cmd_stamp`);
+    its subscriptions fill ``states``, ``cmds``, ``logs`` (rosout) and ``diags``."""
+
+    #: log level name -> the middleware's rosout level
+    levels: dict[str, int]
+    #: the node's logger name on rosout
+    log_name: str
+
+    def __init__(self) -> None:
+        self.cmds: list[Any] = []
+        self.states: list[dict[str, Any]] = []
+        self.logs: list[Any] = []
+        self.diags: list[Any] = []
+        self.debug: list[Any] = []
+
+    def spin_until(self, pred: Callable[[], bool], timeout: float = 8.0) -> bool:
+        raise NotImplementedError
+
+    def send(self, stream: str, raw: Raw, ms: int) -> None:
+        raise NotImplementedError
+
+    @staticmethod
+    def cmd_stamp(cmd: Any) -> tuple[int, int]:
+        raise NotImplementedError
+
+    def send_pair(self, depth: Raw, color: Raw) -> int:
+        ms = next(_ms)
+        self.send("depth", depth, ms)
+        self.send("color", color, ms)
+        return ms
+
+    def _state(self, ms: int) -> dict[str, Any] | None:
+        return next(
+            (
+                s
+                for s in list(self.states)
+                if s["stamp"] is not None and abs(s["stamp"] - ms / 1000) < 1e-6
+            ),
+            None,
+        )
+
+    def answered(self, ms: int, timeout: float) -> bool:
+        return self.spin_until(lambda: self._state(ms) is not None, timeout)
+
+    def state_for(self, ms: int) -> dict[str, Any]:
+        assert self.answered(ms, 8.0), f"no state for stamp {ms} ms"
+        found = self._state(ms)
+        assert found is not None
+        return found
+
+    def cmd_for(self, ms: int) -> Any:
+        key = (ms // 1000, (ms % 1000) * 1_000_000)
+
+        def find() -> Any:
+            return next((c for c in list(self.cmds) if self.cmd_stamp(c) == key), None)
+
+        assert self.spin_until(lambda: find() is not None, 5.0), f"no command for {ms} ms"
+        return find()
+
+    def logged(self, pattern: str, level: str | None = None, since: int = 0) -> bool:
+        """Whether the node logged a line matching ``pattern`` (at ``level``: "info", "warn"...)
+        among its rosout messages from number ``since`` on."""
+        rx, want = re.compile(pattern), None if level is None else self.levels[level]
+        return self.spin_until(
+            lambda: any(
+                m.name == self.log_name and rx.search(m.msg) and want in (None, m.level)
+                for m in list(self.logs)[since:]
+            ),
+            5.0,
+        )
+
+    def planner_status(self, since: int = 0) -> Any:
+        """The newest "<node>: planner" diagnostics status among those from number ``since`` on."""
+        for arr in reversed(list(self.diags)[since:]):
+            for st in arr.status:
+                if st.name == f"{self.log_name.lstrip('/')}: planner":
+                    return st
+        return None
+
+    def wait_answering(self) -> None:
+        # Connected both ways only once a frame gets its answer: send until then.
+        for _ in range(30):
+            if self.answered(self.send_pair(*lane_pair(0.0)), 1.0):
+                return
+        raise AssertionError("the node never answered a frame")

@@ -1,0 +1,183 @@
+"""The ROS 2 side of the node contract (tests/ros/test_node.py): starts a node process from the
+launch file's command line and plays camera driver and consumer with rclpy.
+
+Runs under Fast DDS inside ``unshare -n`` (loopback only) with
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, as scripts/test.sh does. Imported only where rclpy is.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import time
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist, TwistStamped
+from rcl_interfaces.msg import Log
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+from ros_helpers import COLOR, DEPTH, DriverBase, Raw, start_process, stop_process
+from sensor_msgs.msg import Image
+from std_msgs.msg import String
+
+LAUNCH = Path(__file__).resolve().parents[2] / "src/vinenav/ros/launch/vinenav.launch.py"
+
+
+def launch_module() -> Any:
+    spec = importlib.util.spec_from_file_location("vinenav_launch", LAUNCH)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+class Driver(DriverBase):
+    """Publishes camera frames to one node process; records what it publishes."""
+
+    middleware = "ros2"
+    #: how rclpy refuses a read-only (start-up only) parameter, before vinenav sees it
+    startup_only_refusal = r"read-only"
+    levels = {"debug": Log.DEBUG, "info": Log.INFO, "warn": Log.WARN, "error": Log.ERROR}
+
+    def __init__(self, proc: Any, name: str, prefix: str, twist_stamped: bool) -> None:
+        super().__init__()
+        self.proc, self.log_name = proc, name
+        self.node = rclpy.create_node(f"vinenav_test_{name}")
+        qos = qos_profile_sensor_data
+        self.pubs = {
+            "depth": self.node.create_publisher(Image, prefix + DEPTH, qos),
+            "color": self.node.create_publisher(Image, prefix + COLOR, qos),
+        }
+        cmd_type = TwistStamped if twist_stamped else Twist
+        self.cmd_sub = self.node.create_subscription(
+            cmd_type, prefix + "/cmd_vel", self.cmds.append, 50
+        )
+        self.state_sub = self.node.create_subscription(
+            String, prefix + "/vinenav/state", lambda m: self.states.append(json.loads(m.data)), 50
+        )
+        # transient local: the log lines from before this subscription matched arrive too
+        rosout_qos = QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(Log, "/rosout", self.logs.append, rosout_qos)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, 10)
+        self.debug_sub = self.node.create_subscription(
+            Image, prefix + "/vinenav/debug_image", self.debug.append, 5
+        )
+        self.params = AsyncParameterClient(self.node, name)
+
+    def close(self) -> None:
+        stop_process(self.proc)
+        self.node.destroy_node()
+
+    def spin_until(self, pred: Callable[[], bool], timeout: float = 8.0) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if pred():
+                return True
+            rclpy.spin_once(self.node, timeout_sec=0.02)
+        return pred()
+
+    def wait_ready(self) -> None:
+        ok = self.spin_until(
+            lambda: (
+                self.proc.poll() is not None
+                or (
+                    all(p.get_subscription_count() > 0 for p in self.pubs.values())
+                    and self.cmd_sub.get_publisher_count() > 0
+                    and self.state_sub.get_publisher_count() > 0
+                )
+            ),
+            30.0,
+        )
+        assert ok and self.proc.poll() is None, "the node did not come up"
+        self.wait_answering()
+
+    def debug_ready(self) -> bool:
+        return self.spin_until(lambda: self.debug_sub.get_publisher_count() > 0)
+
+    def send(self, stream: str, raw: Raw, ms: int) -> None:
+        msg = Image(
+            height=raw.height,
+            width=raw.width,
+            encoding=raw.encoding,
+            step=raw.step,
+            is_bigendian=int(raw.is_bigendian),
+        )
+        msg.data = raw.data
+        msg.header.stamp.sec, msg.header.stamp.nanosec = ms // 1000, (ms % 1000) * 1_000_000
+        msg.header.frame_id = "camera_color_optical_frame"
+        self.pubs[stream].publish(msg)
+
+    @staticmethod
+    def cmd_stamp(cmd: Any) -> tuple[int, int]:
+        return (cmd.header.stamp.sec, cmd.header.stamp.nanosec)
+
+    def set_param(self, name: str, value: Any) -> str | None:
+        """Through the node's parameter service: None once taken, else the reason given."""
+        assert self.params.wait_for_services(timeout_sec=10.0)
+        future = self.params.set_parameters([Parameter(name, value=value)])
+        assert self.spin_until(future.done, 10.0)
+        (result,) = future.result().results
+        return None if result.successful else str(result.reason)
+
+    def get_param(self, name: str) -> Any:
+        assert self.params.wait_for_services(timeout_sec=10.0)
+        future = self.params.get_parameters([name])
+        assert self.spin_until(future.done, 10.0)
+        return parameter_value_to_python(future.result().values[0])
+
+
+class Middleware:
+    name = "ros2"
+    lossless = False  # images go with sensor-data QoS: best effort
+
+    def start_node(
+        self,
+        log_path: Path,
+        name: str = "vinenav",
+        prefix: str = "",
+        overrides: Mapping[str, Any] | None = None,
+        twist_stamped: bool = True,
+    ) -> Driver:
+        """A node process from the launch file's command line (the shipped parameter file, then
+        ``overrides`` by dotted name; every topic under ``prefix``) and a driver talking to it."""
+        topics = {
+            "ros.depth_topic": DEPTH,
+            "ros.color_topic": COLOR,
+            "ros.cmd_topic": "/cmd_vel",
+            "ros.state_topic": "/vinenav/state",
+            "ros.debug_image_topic": "/vinenav/debug_image",
+        }
+        params = {k: prefix + t for k, t in topics.items()} if prefix else {}
+        cmd = launch_module().node_command(overrides={**params, **(overrides or {})}, name=name)
+        driver = Driver(start_process(cmd, log_path), name, prefix, twist_stamped)
+        try:
+            driver.wait_ready()
+        except BaseException:
+            driver.close()
+            raise
+        return driver
+
+    def bench_env(self) -> dict[str, str]:
+        # Another domain, so a node of the tests does not answer the bench's frames too.
+        domain = (int(os.environ.get("ROS_DOMAIN_ID", "0")) + 50) % 100
+        return {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+
+
+@contextmanager
+def middleware() -> Iterator[Middleware]:
+    assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST", (
+        "run the ROS 2 tests inside `unshare -n` with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST "
+        "(scripts/test.sh does)"
+    )
+    rclpy.init()
+    try:
+        yield Middleware()
+    finally:
+        rclpy.shutdown()

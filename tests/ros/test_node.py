@@ -1,0 +1,263 @@
+"""The node contract, once, against both middlewares: a real node process, this test as the
+camera driver and the consumer.
+
+The ``middleware`` fixture runs every test for ROS 2 (marker ``ros2``: the main suite, .venv,
+rclpy under Fast DDS in ``unshare -n``) and for ROS 1 (marker ``ros1``: the ros1 suite,
+.venv-ros1, Debian's rospy with a private rosmaster); scripts/test.sh picks one per suite
+by marker. The drivers (tests/ros/ros2_driver.py, ros1_driver.py) differ only in how they
+talk; what a node must do is written here. Middleware-specific checks (rclpy's parameter
+descriptors, the rosmaster's parameter tree, ROS 1's --params-file) live in
+test_ros2_node.py and test_ros1_node.py.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from ros_helpers import (
+    FAULTS,
+    H,
+    W,
+    depth_raw,
+    lane_pair,
+    rgb_raw,
+    row_end_side,
+    solid,
+    tiny_model,
+    wall,
+)
+
+
+@pytest.fixture(
+    scope="module",
+    params=[
+        pytest.param("ros2", marks=pytest.mark.ros2),
+        pytest.param("ros1", marks=pytest.mark.ros1),
+    ],
+)
+def middleware(request: pytest.FixtureRequest) -> Any:
+    """ros2_driver.Middleware or ros1_driver.Middleware (session fixtures in conftest.py)."""
+    return request.getfixturevalue(request.param)
+
+
+@pytest.fixture(scope="module")
+def node(middleware: Any, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
+    """A node in dual mode without a model (the depth layer drives, else it stops), with the
+    shipped parameter file."""
+    log = tmp_path_factory.mktemp(middleware.name) / "node.log"
+    driver = middleware.start_node(log, overrides={"planner.model": "none"})
+    try:
+        yield driver
+    finally:
+        driver.close()
+
+
+@pytest.mark.parametrize("yaw", [15.0, -15.0])
+def test_turns_towards_the_row_end(node: Any, yaw: float) -> None:
+    ms = node.send_pair(*lane_pair(yaw))
+    state = node.state_for(ms)
+    assert state["source"] == "depth"
+    # row end right of the centre (d > 0) -> turn right (angular.z < 0, REP 103)
+    side = row_end_side(yaw)
+    assert np.sign(state["d_px"]) == side
+    cmd = node.cmd_for(ms)
+    assert np.sign(cmd.twist.angular.z) == -side
+    assert 0.0 < cmd.twist.linear.x < 1.0
+    assert cmd.header.frame_id == "base_link"
+    assert (cmd.twist.linear.x, cmd.twist.angular.z) == (state["linear"], state["angular"])
+
+
+def test_bgr8_colour_is_accepted(node: Any) -> None:
+    state = node.state_for(node.send_pair(*lane_pair(-15.0, "bgr8")))
+    assert state["source"] == "depth"
+    assert np.sign(state["angular"]) == -row_end_side(-15.0)
+
+
+def test_obstacle_stops(node: Any) -> None:
+    depth, rgb = wall()
+    ms = node.send_pair(depth_raw(depth), rgb_raw(rgb))
+    assert node.state_for(ms)["source"] == "obstacle"
+    cmd = node.cmd_for(ms)
+    assert (cmd.twist.linear.x, cmd.twist.angular.z) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("fault", list(FAULTS))
+def test_bad_input_stops_with_a_logged_reason(node: Any, fault: str) -> None:
+    make, pattern = FAULTS[fault]
+    ms = node.send_pair(*make(*lane_pair(15.0)))
+    state = node.state_for(ms)
+    assert re.search(pattern, state["reason"]), state
+    assert state["source"] == "stop"
+    cmd = node.cmd_for(ms)
+    assert (cmd.twist.linear.x, cmd.twist.angular.z) == (0.0, 0.0)
+    assert node.logged(pattern + r".*zero velocity", level="warn")
+    # the node lives on: the next good pair drives again
+    assert node.state_for(node.send_pair(*lane_pair(15.0)))["source"] == "depth"
+
+
+def test_frames_out_of_order(node: Any) -> None:
+    d, c = lane_pair(15.0)
+    first = node.send_pair(d, c)
+    node.state_for(first)
+    late = first - 50  # older than the frame before it
+    node.send("depth", d, late)
+    state = node.state_for(late)
+    assert re.match(
+        rf"depth frame out of order: stamp {late / 1000:.6f} s is not after the previous "
+        rf"{first / 1000:.6f} s$",
+        state["reason"],
+    )
+    assert node.cmd_for(late).twist.linear.x == 0.0
+    assert node.logged(r"depth frame out of order.*zero velocity", level="warn")
+    # the streams restart from the new stamps: the next pair drives again
+    assert node.state_for(node.send_pair(d, c))["source"] == "depth"
+
+
+def test_watchdog_stops_when_the_camera_stops(node: Any) -> None:
+    assert node.state_for(node.send_pair(*lane_pair(0.0)))["source"] == "depth"
+    seen = len(node.states)
+    # no more frames: within the 0.5 s timeout (+ a 0.1 s check period) a zero must come
+    t0 = time.monotonic()
+    assert node.spin_until(
+        lambda: any(s["reason"].startswith("watchdog:") for s in node.states[seen:]), 3.0
+    )
+    assert time.monotonic() - t0 >= 0.4  # not before the timeout
+    wd = next(s for s in node.states[seen:] if s["reason"].startswith("watchdog:"))
+    assert re.match(
+        r"watchdog: newest (depth|color) frame is 0\.\d\d s old \(timeout 0\.50 s\)", wd["reason"]
+    )
+    assert (wd["linear"], wd["angular"], wd["stamp"]) == (0.0, 0.0, None)
+    assert node.logged(r"watchdog: newest", level="warn")
+    # the camera comes back: commands flow again
+    assert node.state_for(node.send_pair(*lane_pair(0.0)))["source"] == "depth"
+
+
+def test_parameter_change_takes_effect_and_bad_values_are_refused(node: Any) -> None:
+    name = "control.max_linear_m_s"
+    frames = lane_pair(0.0)
+    before = node.state_for(node.send_pair(*frames))
+    assert node.set_param(name, 0.5) is None
+    assert node.logged(rf'parameters set: \{{"{name}": 0.5\}}', level="info")
+    after = node.state_for(node.send_pair(*frames))
+    # v = v_max (1 - d^2/(w/2)^2): the same frame at half v_max gives half the speed
+    assert after["linear"] == pytest.approx(before["linear"] / 2)
+
+    above = f"{name}: 5.0 is above the maximum 2.0"
+    assert node.set_param(name, 5.0) == above
+    assert node.logged(rf"parameter change refused: {above}", level="warn")
+    assert node.spin_until(lambda: node.get_param(name) == 0.5, 3.0)  # the accepted value
+    wrong_type = "ros.watchdog_timeout_s: expected a number, got 'soon'"
+    assert node.set_param("ros.watchdog_timeout_s", "soon") == wrong_type
+    startup = node.set_param("ros.cmd_topic", "/elsewhere")
+    assert startup is not None and re.search(node.startup_only_refusal, startup), startup
+    assert node.spin_until(lambda: node.get_param("ros.cmd_topic") == "/cmd_vel", 3.0)
+    still = node.state_for(node.send_pair(*frames))
+    assert still["linear"] == pytest.approx(after["linear"])  # the refused values never applied
+    assert node.set_param(name, 1) is None  # an int for a float is fine (back to the default)
+
+
+def test_cnn_backup_after_loading_a_model_at_run_time(node: Any, tmp_path: Path) -> None:
+    pytest.importorskip("onnx")  # to build the model (.venv-ros1 has only onnxruntime)
+    assert node.set_param("planner.model", str(tiny_model(tmp_path))) is None
+    try:
+        for colour, angular, label in (((255, 0, 0), -0.5, "left"), ((0, 0, 255), 0.5, "right")):
+            ms = node.send_pair(*solid(colour))
+            state = node.state_for(ms)
+            # no valid depth -> the CNN: camera at the left side -> turn right (cnn.left)
+            assert (state["source"], state["linear"], state["angular"]) == ("cnn", 0.3, angular)
+            assert max(state["probabilities"], key=state["probabilities"].get) == label
+            assert node.cmd_for(ms).twist.angular.z == angular
+    finally:
+        assert node.set_param("planner.model", "none") is None
+
+
+def test_diagnostics(node: Any) -> None:
+    node.send_pair(*lane_pair(0.0))
+    seen = len(node.diags)  # only diagnostics published during this test
+    assert node.spin_until(lambda: node.planner_status(seen) is not None, 5.0)
+    status = node.planner_status(seen)
+    values = {kv.key: kv.value for kv in status.values}
+    assert int(values["pairs"]) >= 1 and int(values["color frames"]) >= 1
+    assert values["mode"] == "dual" and values["model"] == "none"
+    assert status.hardware_id == "vinenav"
+
+
+def test_missing_model_twist_debug_image_and_shutdown(middleware: Any, tmp_path: Path) -> None:
+    """Remapped topics, Twist, a model that is not there, the debug image, then SIGINT."""
+    missing = tmp_path / "no_such_model.onnx"
+    overrides = {
+        "planner.model": str(missing),
+        "ros.cmd_type": "twist",
+        "ros.publish_debug_image": True,
+    }
+    driver = middleware.start_node(
+        tmp_path / "node_b.log", "vinenav_b", "/b", overrides, twist_stamped=False
+    )
+    try:
+        assert driver.debug_ready()
+        state = driver.state_for(driver.send_pair(*lane_pair(15.0)))
+        assert state["source"] == "stop"
+        assert state["reason"].startswith(f"model '{missing}' unavailable: ")
+        assert driver.spin_until(lambda: bool(driver.cmds) and bool(driver.debug))
+        assert (driver.cmds[-1].linear.x, driver.cmds[-1].angular.z) == (0.0, 0.0)
+        img = driver.debug[-1]
+        assert (img.encoding, img.height, img.width, img.step) == ("rgb8", H, W, 3 * W)
+        # a frame, then SIGINT: the last command must be a zero with the reason
+        driver.send_pair(*lane_pair(0.0))
+        seen = len(driver.states)
+        driver.proc.send_signal(signal.SIGINT)
+        assert driver.spin_until(
+            lambda: any(s["reason"] == "shutdown (SIGINT)" for s in driver.states[seen:]), 10.0
+        )
+        assert driver.proc.wait(timeout=15) == 0
+        assert (driver.cmds[-1].linear.x, driver.cmds[-1].angular.z) == (0.0, 0.0)
+    finally:
+        driver.close()
+
+
+def test_started_with_a_bad_value_stays_up_stopped_until_fixed(
+    middleware: Any, tmp_path: Path
+) -> None:
+    overrides = {"control.max_linear_m_s": 9.0, "planner.model": "none"}
+    driver = middleware.start_node(tmp_path / "node_c.log", "vinenav_c", "/c", overrides)
+    try:
+        state = driver.state_for(driver.send_pair(*lane_pair(0.0)))
+        assert (state["source"], state["reason"]) == (
+            "stop",
+            "control.max_linear_m_s: 9.0 is above the maximum 2.0",
+        )
+        assert driver.logged(r"invalid configuration, the robot stays stopped", level="error")
+        assert driver.set_param("control.max_linear_m_s", 0.8) is None
+        assert driver.state_for(driver.send_pair(*lane_pair(0.0)))["source"] == "depth"
+    finally:
+        driver.close()
+
+
+def test_bench_writes_its_json(middleware: Any, tmp_path: Path) -> None:
+    out = tmp_path / "bench.json"
+    cmd = [sys.executable, "-m", "vinenav.bench.middleware", "--middleware", middleware.name]
+    cmd += ["--frames", "12", "--size", "160x120", "--out", str(out)]
+    subprocess.run(cmd, check=True, capture_output=True, timeout=120, env=middleware.bench_env())
+    result = json.loads(out.read_text())
+    assert (result["middleware"], result["size"], result["frames_sent"]) == (
+        middleware.name,
+        [160, 120],
+        12,
+    )
+    if middleware.lossless:
+        assert result["commands_received"] == 12
+    else:  # best effort: a frame may be lost, not most
+        assert result["commands_received"] >= 10
+    assert result["sources"]["depth"] >= 1  # the lane frames drive on the depth layer
+    assert sum(result["sources"].values()) == result["commands_received"]
+    assert 0 < result["latency_ms"]["median"] <= result["latency_ms"]["p95"]
