@@ -49,7 +49,7 @@ if [ -x /usr/bin/python3 ] && /usr/bin/python3 -c 'import rospy' 2>/dev/null; th
   fi
   stamp1=.venv-ros1/.vinenav-installed
   if [ "$(cat "$stamp1" 2>/dev/null)" != "$want" ]; then
-    .venv-ros1/bin/pip install -q -e ".[runtime]" pytest==9.2.0 hypothesis==6.170.15
+    .venv-ros1/bin/pip install -q -e ".[runtime]" onnx==1.23.2 pytest==9.2.0 hypothesis==6.170.15
     echo "$want" > "$stamp1"
   fi
 fi
