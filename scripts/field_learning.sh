@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Learning from the field, in the simulator (issue 6, item 5):
+# Learning from the field, in the simulator:
 #   a CNN trained on vineyard type A is deployed on type B; the robot drives B with its depth
 #   layer and labels its own frames; the CNN is fine-tuned on them (with a replay share of A).
 # Reports the accuracy on B before and after, A's accuracy before and after (forgetting), and
@@ -61,10 +61,10 @@ if [ "${ORACLE:-1}" = 1 ]; then
   # Control: the same frames with the simulator's true labels, fine-tuned the same way.
   if [ ! -f "$OUT/model_A_oracle/model.safetensors" ]; then
     step "control: fine-tune on the same frames with their true labels"
-    .venv/bin/python -m vinenav.experiments.field_report --oracle "$DATA/${B}_auto" "$DATA/${B}_oracle"
+    $V experiment field --oracle "$DATA/${B}_auto" "$DATA/${B}_oracle"
     $V train --finetune "$OUT/model_A" --data "$DATA/${B}_oracle" --replay "$DATA/$A" --replay-share "$SHARE" \
       --epochs "$FT_EPOCHS" --input-size "$SIZE" "$SIZE" --out "$OUT/model_A_oracle" --threads "$THREADS" --seed 0
   fi
   [ -f "$OUT/oracle_after.json" ] || $V evaluate "$OUT/model_A_oracle" --data "$DATA/${B}_test" --json "$OUT/oracle_after.json" --threads "$THREADS"
 fi
-.venv/bin/python -m vinenav.experiments.field_report "$OUT" "$DATA/${B}_auto"
+$V experiment field "$OUT" "$DATA/${B}_auto"

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from vinenav.bench.depth import accuracy, lane_interval, paper_detector, random_scene
+from vinenav.core.detector import detect_window
 from vinenav.core.settings import DetectorConfig, Intrinsics
-from vinenav.synthetic.scenes import RowScene
+from vinenav.synthetic.scenes import RowScene, render
 
 CAM = Intrinsics(width=200, height=100, fx=100.0, fy=100.0, cx=100.0, cy=50.0)
 
@@ -24,19 +25,28 @@ def test_lane_interval_spans_lane_centre_to_vanishing_point() -> None:
     assert hi == pytest.approx(100.5 + 100 * math.tan(math.radians(5)))
 
 
-def test_paper_detector_switches_the_additions_off() -> None:
-    plain = paper_detector(DetectorConfig())
-    assert (plain.downsample, plain.sky_cut, plain.min_border_ratio) == (1, False, 0.0)
-    assert plain.far_ratio == DetectorConfig().far_ratio
+def test_the_paper_detector_lets_a_far_sky_into_the_window() -> None:
+    # Sky beyond range reads as far field: the paper's plain Algorithm 1 joins it to the row
+    # end, so the window reaches the top row; this detector's sky cut keeps it below.
+    depth, _ = render(RowScene(sky="far"), Intrinsics(), 0)
+    ours = detect_window(depth, DetectorConfig(), 8000).window
+    plain = detect_window(depth, paper_detector(DetectorConfig()), 8000).window
+    assert ours is not None and plain is not None
+    assert plain.y == 0 and ours.y > 0
+    assert plain.area > ours.area
 
 
-def test_random_scenes_stay_in_the_issue_ranges() -> None:
-    rng = np.random.default_rng(0)
-    for _ in range(50):
-        s = random_scene(rng)
-        assert abs(s.lateral_offset_m) <= 0.35 and abs(s.yaw_deg) <= 20
-        assert 10 <= s.row_end_m <= 60 and 0 <= s.invalid_fraction <= 0.05
-    assert random_scene(rng, holes=0).holes == 0
+def test_random_scenes_are_reproducible_and_overridable() -> None:
+    # The accuracy figures are the same in every run (and in the section's own process)
+    # because the scenes come from a seeded generator only.
+    rng_a, rng_b = np.random.default_rng(7), np.random.default_rng(7)
+    first = [random_scene(rng_a) for _ in range(3)]
+    assert first == [random_scene(rng_b) for _ in range(3)]
+    assert first[0] != first[1]
+    drawn = [random_scene(np.random.default_rng(s)) for s in range(40)]
+    assert {s.sky for s in drawn} == {"far", "invalid"}
+    assert min(s.yaw_deg for s in drawn) < 0 < max(s.yaw_deg for s in drawn)
+    assert random_scene(np.random.default_rng(0), holes=0, sky="far").holes == 0
 
 
 def test_accuracy_counts_hits_and_no_windows() -> None:

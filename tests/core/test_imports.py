@@ -14,10 +14,15 @@ MODULES = (
     "vinenav.core.shaping",
     "vinenav.viz.overlay",
     "vinenav.synthetic.scenes",
+    "vinenav.bench",
     "vinenav.bench.depth",
+    "vinenav.bench.runner",
+    "vinenav.bench.timing",
     "vinenav.cli.window",
     "vinenav.cli.config_cmd",
     "vinenav.cli.bench",
+    "vinenav.cli.samples",
+    "vinenav.cli.experiment",
 )
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from vinenav.experiments.field_report import accuracy, main, recall, summarise
+from vinenav.experiments.field_report import accuracy, recall, summarise
 
 
 def test_accuracy_and_recall_of_a_confusion_matrix() -> None:
@@ -25,7 +25,7 @@ def write(path: Path, data: dict[str, object]) -> None:
     path.write_text(json.dumps(data))
 
 
-def test_summary_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_summary_json_and_plot(tmp_path: Path) -> None:
     run, auto = tmp_path / "run", tmp_path / "auto"
     write(run / "before.json", {"n": 30, "confusion": [[4, 6, 0], [0, 10, 0], [0, 8, 2]]})
     write(run / "after.json", {"n": 30, "confusion": [[9, 1, 0], [0, 10, 0], [0, 2, 8]]})
@@ -43,8 +43,9 @@ def test_summary_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str
             "truth_boundary_deg": 7.0,
         },
     )
-    assert main([str(run), str(auto)]) == 0
+    returned = summarise(run, auto)
     out = json.loads((run / "field_learning.json").read_text())
+    assert out == returned
     assert out["accuracy_before"] == pytest.approx(16 / 30)
     assert out["accuracy_after"] == pytest.approx(27 / 30)
     assert out["recall_after"]["right"] == pytest.approx(0.8)
@@ -52,7 +53,6 @@ def test_summary_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert (out["new_vineyard"], out["wrong_auto_label_share"]) == ("dormant", 0.1)
     assert out["accuracy_oracle"] == pytest.approx(29 / 30)
     assert (run / "field_learning.png").stat().st_size > 1000
-    assert '"accuracy_after": 0.9' in capsys.readouterr().out
 
 
 def test_missing_reports_are_named(tmp_path: Path) -> None:
@@ -64,7 +64,6 @@ def test_missing_reports_are_named(tmp_path: Path) -> None:
     write(tmp_path / "after.json", {"n": 1, "confusion": [[1, 0, 0], [0, 0, 0], [0, 0, 0]]})
     with pytest.raises(FileNotFoundError, match=r"autolabel.json: no auto-label report"):
         summarise(tmp_path, tmp_path / "auto")
-    assert main(["only-one"]) == 2
 
 
 def test_oracle_copy_relabels_with_the_truth(tmp_path: Path) -> None:

@@ -384,7 +384,7 @@ def test_missing_model_twist_debug_image_and_shutdown(master: str, tmp_path: Pat
 
 def test_bench_writes_its_json(ros_home: str, tmp_path: Path) -> None:
     out = tmp_path / "bench.json"
-    cmd = [sys.executable, "-m", "vinenav.bench.middleware", "--middleware", "ros1"]
+    cmd = [sys.executable, "-m", "vinenav", "bench", "middleware", "--middleware", "ros1"]
     cmd += ["--frames", "12"]
     subprocess.run(
         [*cmd, "--size", "160x120", "--out", str(out)], check=True, capture_output=True, timeout=120

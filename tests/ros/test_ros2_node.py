@@ -422,7 +422,8 @@ def test_missing_model_twist_debug_image_and_shutdown(ros_context: None, tmp_pat
 
 def test_bench_writes_its_json(ros_home: str, tmp_path: Path) -> None:
     out = tmp_path / "bench.json"
-    cmd = [sys.executable, "-m", "vinenav.bench.middleware", "--frames", "12", "--size", "160x120"]
+    cmd = [sys.executable, "-m", "vinenav", "bench", "middleware", "--frames", "12"]
+    cmd += ["--size", "160x120"]
     # Another domain, so the module's node does not answer the bench's frames too.
     env = {
         **os.environ,

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from vinenav.cli import main as cli
-from vinenav.synthetic.samples import SAMPLES, main
+from vinenav.synthetic.samples import SAMPLES
 
 
 def test_samples_through_vinenav_window(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main([str(tmp_path / "s")]) == 0
+    assert cli.main(["samples", str(tmp_path / "s")]) == 0
     paths = capsys.readouterr().out.split()
     assert [Path(p).name for p in paths] == [f"{name}_depth.png" for name in SAMPLES]
     depth = cv2.imread(paths[0], cv2.IMREAD_UNCHANGED)

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 
 from vinenav.core.types import Command, Source, Window
-from vinenav.viz.overlay import RED, colorize_depth, draw_overlay, write_rgb
+from vinenav.viz.overlay import RED, colorize_depth, debug_image, draw_overlay, montage, write_rgb
 
 SHAPE = (240, 320)
 
@@ -56,3 +57,39 @@ def test_stop_draws_on_a_given_rgb_image() -> None:
     )
     assert image is not rgb and (rgb == 90).all()  # the input is left untouched
     assert (image != 90).any()
+
+
+DEBUG_WIN = Window(x=20, y=10, w=16, h=8, area=128, d_px=-12.0)
+DEBUG_CMD = Command(0.9, 0.1, Source.DEPTH, "window found", d_px=-12.0, window=DEBUG_WIN)
+
+
+def test_debug_image_draws_on_a_copy_of_the_colour_frame() -> None:
+    rgb = np.full((48, 64, 3), 100, np.uint8)
+    depth = np.full((48, 64), 3000, np.uint16)
+    out = debug_image(rgb, DEBUG_CMD, depth)
+    assert out.shape == (48, 64, 3) and out.dtype == np.uint8
+    assert np.array_equal(out, draw_overlay(depth, DEBUG_CMD, rgb=rgb))
+    assert (rgb == 100).all()  # the frame itself is left untouched
+
+
+def test_debug_image_on_the_depth_when_the_sizes_differ() -> None:
+    # The window is in depth pixels: drawn on the colourised depth, not on the larger colour.
+    rgb = np.full((96, 128, 3), 100, np.uint8)
+    depth = np.full((48, 64), 3000, np.uint16)
+    out = debug_image(rgb, DEBUG_CMD, depth, 8000)
+    assert np.array_equal(out, draw_overlay(depth, DEBUG_CMD, 8000))
+
+
+def test_montage_scales_tiles_into_a_grid() -> None:
+    tiles = [(f"t{i}", np.full((60, 80, 3), 40 * i, np.uint8)) for i in range(5)]
+    grid = montage(tiles, columns=2, width=40)
+    # 80 x 60 scaled to width 40 -> 40 x 30; 5 tiles in 2 columns -> 3 rows
+    assert grid.shape == (90, 80, 3)
+    assert tuple(grid[2, 42]) == (40, 40, 40)  # tile 1: row 0, column 1 (above its caption)
+    assert tuple(grid[62, 2]) == (160, 160, 160)  # tile 4: row 2, column 0
+    assert (grid[60:, 40:] == 0).all()  # the empty cell stays black
+
+
+def test_montage_needs_a_picture() -> None:
+    with pytest.raises(ValueError, match="a montage needs at least one picture"):
+        montage([])

@@ -1,31 +1,24 @@
-"""The ``vinenav bench`` sections "cnn" and "pipeline" (one thread throughout).
+"""The ``vinenav bench`` section "cnn" (one thread throughout), and the accuracy/latency
+trade-off of exported variants (``vinenav export --evaluate``).
 
 cnn: per architecture, the latency of torch eager fp32 (what a user would otherwise
 run), ONNX Runtime fp32 / fp16 / int8 and pruned + int8, plus preprocessing.
-pipeline: the planner's worst case (a 640 x 480 frame pair whose depth fails, so the
-INT8 CNN decides) and the resident memory of a fresh torch-free runtime process.
-Untrained (randomly initialised) networks are used for the cnn section: speed does not
-depend on the weights.
+Untrained (randomly initialised) networks are used: speed does not depend on the weights.
 """
 
 from __future__ import annotations
 
 import functools
 import json
-import os
-import resource
-import subprocess
-import sys
 import tempfile
-import textwrap
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 
+from vinenav.bench.timing import time_ms
 from vinenav.cnn.preprocess import IMAGENET_MEAN, IMAGENET_STD, preprocess
 
 BENCH_ARCHS: tuple[str, ...] = ("mobilenetv1_100", "efficientnet_lite0")
@@ -38,33 +31,8 @@ VARIANTS: tuple[str, ...] = (
 )
 
 
-def time_ms(fn: Callable[[], object], repeats: int, warmup: int = 5) -> dict[str, float]:
-    """Median, p99 and mean wall time of ``fn()`` in milliseconds, and median thread CPU time.
-
-    With one thread everything runs on the calling thread, so its CPU time is the work
-    itself, without the time other processes on a shared machine held the core.
-    """
-    for _ in range(warmup):
-        fn()
-    wall = np.empty(repeats)
-    cpu = np.empty(repeats)
-    for i in range(repeats):
-        c0 = time.thread_time()
-        t0 = time.perf_counter()
-        fn()
-        wall[i] = time.perf_counter() - t0
-        cpu[i] = time.thread_time() - c0
-    ms = wall * 1e3
-    return {
-        "median_ms": float(np.median(ms)),
-        "p99_ms": float(np.percentile(ms, 99)),
-        "mean_ms": float(ms.mean()),
-        "cpu_median_ms": float(np.median(cpu) * 1e3),
-        "repeats": repeats,
-    }
-
-
-def _one_thread() -> None:
+def one_thread() -> None:
+    """torch and OpenCV on the calling thread only."""
     import torch
 
     torch.set_num_threads(1)
@@ -136,7 +104,7 @@ def bench_cnn(
 
     from vinenav.cnn.runtime import OnnxClassifier
 
-    _one_thread()
+    one_thread()
     h, w = input_size
     rng = np.random.default_rng(0)
     frame = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
@@ -211,135 +179,62 @@ def build_variants_probe(tmp: Path, input_size: tuple[int, int]) -> Any:
     return OnnxClassifier(path)
 
 
-def _int8_model(tmp: Path) -> Path:
-    """The bundled model when it is INT8, else an untrained INT8 mobilenetv1_100."""
-    from vinenav.cnn.runtime import DEFAULT_MODEL
-    from vinenav.cnn.sidecar import ModelError, read_sidecar
-
-    try:
-        if read_sidecar(DEFAULT_MODEL)["precision"] == "int8" and DEFAULT_MODEL.is_file():
-            return DEFAULT_MODEL
-    except ModelError:
-        pass
-    return Path(build_variants("mobilenetv1_100", tmp)["files"]["onnx_int8"])
-
-
-def worst_case_frames(planner: Any, seed: int = 0) -> tuple[np.ndarray, np.ndarray, str]:
-    """A 640 x 480 (depth, rgb) pair whose depth layer fails late, so the CNN decides.
-
-    Sunlight washes out part of the depth map (RowScene.washout); among a few such
-    frames the one is taken whose rejection costs the detector the most work.
-    """
-    from vinenav.core.settings import VinenavConfig
-    from vinenav.core.types import Source
-    from vinenav.synthetic.scenes import RowScene, render
-
-    intr = VinenavConfig().camera.depth
-    best: tuple[float, np.ndarray, np.ndarray, str] | None = None
-    for i, washout in enumerate((0.5, 0.7, 0.8, 0.9, 0.95, 1.0)):
-        scene = RowScene(washout=washout, yaw_deg=8.0, noise_k=0.01, holes=4)
-        depth, rgb = render(scene, intr, seed + i)
-        cmd = planner.step(depth, rgb)
-        if cmd.source is not Source.CNN and not (cmd.probabilities and cmd.is_stop):
-            continue
-        cost = time_ms(functools.partial(planner.step, depth, rgb), 20, warmup=2)["median_ms"]
-        if best is None or cost > best[0]:
-            best = (cost, depth, rgb, cmd.reason)
-    if best is None:
-        # Nothing valid at all: the detector's cheapest failure, still a CNN frame.
-        depth = np.zeros((intr.height, intr.width), np.uint16)
-        rgb = render(RowScene(), intr, seed)[1]
-        return depth, rgb, planner.step(depth, rgb).reason
-    return best[1], best[2], best[3]
-
-
-MEMORY_SCRIPT = """
-import json, resource, sys, time
-import numpy as np
-from vinenav.core.planner import Planner
-from vinenav.core.settings import VinenavConfig
-from vinenav.cnn.runtime import OnnxClassifier
-planner = Planner(VinenavConfig(), classifier=OnnxClassifier(sys.argv[1], threads=1))
-rng = np.random.default_rng(0)
-depth = np.zeros((480, 640), np.uint16)
-rgb = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
-for _ in range(int(sys.argv[2])):
-    cmd = planner.step(depth, rgb)
-status = {}
-for line in open("/proc/self/status"):
-    key, _, value = line.partition(":")
-    if key in ("VmRSS", "VmHWM"):
-        status[key] = int(value.split()[0]) / 1024
-print(json.dumps({
-    "vmrss_mb": status["VmRSS"],
-    "peak_rss_mb": status["VmHWM"],
-    "torch_imported": "torch" in sys.modules,
-    "last_source": str(cmd.source),
-}))
-"""
-
-
-def runtime_memory(model: str | Path, frames: int = 200) -> dict[str, Any]:
-    """Resident memory of a fresh process that loads planner + model and runs ``frames``.
-
-    VmRSS (now) and VmHWM (peak) from /proc: ru_maxrss would also count the pages the
-    child shared with this (torch-laden) parent between fork and exec.
-    """
-    done = subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(MEMORY_SCRIPT), str(model), str(frames)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-        env={**os.environ, "OMP_NUM_THREADS": "1"},
-    )
-    if done.returncode != 0:
-        raise RuntimeError(f"runtime memory probe failed: {done.stderr.strip()[-500:]}")
-    out: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
-    out["frames"] = frames
-    return out
-
-
-def bench_pipeline(
-    repeats: int = 500,
-    memory_frames: int = 200,
-    model: str | Path | None = None,
-    quick: bool = False,
+def measure_variants(
+    summary: dict[str, Any],
+    data: str | Path,
+    split: str = "test",
+    repeats: int = 50,
+    out_dir: str | Path | None = None,
 ) -> dict[str, Any]:
-    """The "pipeline" section: planner worst case with an INT8 model, and runtime memory."""
-    if quick:
-        repeats, memory_frames = min(repeats, 50), min(memory_frames, 20)
+    """Accuracy on ``split`` (``vinenav evaluate``'s code, through the runtime) and one-thread
+    latency of every variant in an export summary; adds them to ``summary`` and writes the
+    trade-off plot ``tradeoff.png`` next to ``export.json``."""
     from vinenav.cnn.runtime import OnnxClassifier
-    from vinenav.core.planner import Planner
-    from vinenav.core.settings import VinenavConfig
+    from vinenav.training.evaluate import evaluate
+    from vinenav.training.export import random_inputs
 
-    _one_thread()
-    with tempfile.TemporaryDirectory(prefix="vinenav-bench-") as tmp:
-        path = Path(model) if model is not None else _int8_model(Path(tmp))
-        clf = OnnxClassifier(path, threads=1)
-        planner = Planner(VinenavConfig(), classifier=clf)
-        depth, rgb, reason = worst_case_frames(planner)
-        cnn_only = time_ms(lambda: clf.predict(rgb), repeats)
-        timing = time_ms(lambda: planner.step(depth, rgb), repeats)
-        memory = runtime_memory(path, memory_frames)
-        bundled = path.name == "default.onnx"
-    return {
-        "threads": 1,
-        "frame": "640x480 depth uint16 + rgb uint8, sunlight wash-out: depth layer fails",
-        "fallback_reason": reason,
-        "model": {
-            "file": path.name if bundled else "untrained mobilenetv1_100 int8",
-            "arch": clf.sidecar["arch"],
-            "precision": clf.precision,
-            "pruned_ratio": clf.sidecar["pruned_ratio"],
-            "input": f"{clf.input_size[0]}x{clf.input_size[1]}",
-        },
-        "worst_case": {
-            **timing,
-            "fps": 1e3 / timing["median_ms"],
-            "fps_cpu": 1e3 / timing["cpu_median_ms"],
-        },
-        "cnn_predict_640x480": cnn_only,
-        "memory": memory,
-        "bench_process_maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-    }
+    rows = summary["variants"]
+    for r in rows:
+        result = evaluate(r["file"], data, split, threads=1)
+        r["accuracy"] = float(result["report"]["accuracy"])
+        r["eval_n"] = int(result["n"])
+        clf = OnnxClassifier(r["file"], threads=1)
+        h, w = clf.input_size
+        x = random_inputs((h, w), n=1)
+        r["latency_ms"] = time_ms(functools.partial(clf.logits_from_tensor, x), repeats)
+    ref = next(r for r in rows if r["precision"] == "fp32" and r["pruned_ratio"] == 0.0)
+    for r in rows:
+        r["accuracy_drop_points"] = 100.0 * (ref["accuracy"] - r["accuracy"])
+        r["macs_reduction"] = 1.0 - r["macs"] / ref["macs"]
+    summary["evaluated_on"] = {"data": str(data), "split": split}
+    out = Path(out_dir) if out_dir is not None else Path(ref["file"]).parent
+    summary["tradeoff_png"] = str(plot_tradeoff(rows, out / "tradeoff.png"))
+    (out / "export.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary
+
+
+def plot_tradeoff(rows: Sequence[Mapping[str, Any]], path: Path) -> Path:
+    """Accuracy against MACs and against latency, one marker per precision."""
+    from vinenav.viz.figure import figure
+
+    with figure(path, 1, 2, figsize=(10, 4), dpi=120) as (fig, axes):
+        for prec, marker in (("fp32", "o"), ("fp16", "s"), ("int8", "^")):
+            sel = sorted(
+                (r for r in rows if r["precision"] == prec), key=lambda r: r["pruned_ratio"]
+            )
+            if not sel:
+                continue
+            acc = [100.0 * r["accuracy"] for r in sel]
+            axes[0].plot([r["macs"] / 1e6 for r in sel], acc, marker=marker, label=prec)
+            latency = [r["latency_ms"]["median_ms"] for r in sel]
+            axes[1].plot(latency, acc, marker=marker, label=prec)
+            for r, a in zip(sel, acc, strict=True):
+                axes[0].annotate(f"{r['pruned_ratio']:.0%}", (r["macs"] / 1e6, a), fontsize=7)
+        axes[0].set_xlabel("MMACs per frame")
+        axes[1].set_xlabel("median latency, 1 thread [ms]")
+        for ax in axes:
+            ax.set_ylabel("test accuracy [%]")
+            ax.grid(alpha=0.3)
+            ax.legend()
+        fig.suptitle("Pruning ratio / precision trade-off (labels: share of channels pruned)")
+    return path

@@ -1,26 +1,28 @@
-"""The "depth" benchmark section: speed and accuracy of detector + control law.
+"""The "depth" benchmark section: speed of the planner's depth layer, accuracy of the detector.
 
-Speed: median and p99 time of the planner's depth path (``detect_window`` + ``control_law``
-+ the lane-centring term) on 640 x 480 noisy synthetic frames, one thread; also without the
-lane term (the paper's path). Accuracy: over random scenes (offset, yaw, sky, row-end
-distance, holes, invalid pixels, noise), the share of frames whose window column lies in the
-lane interval (:func:`lane_interval`), for this detector and for the paper's plain version.
+Speed: median and p99 time of :meth:`Planner.step` in depth mode (frame check, obstacle check,
+detector, control law, lane-centring term, command shaping) on 640 x 480 noisy synthetic
+frames, one thread; also without the lane term (the paper's law). Accuracy: over random
+scenes (offset, yaw, sky, row-end distance, holes, invalid pixels, noise), the share of frames
+whose window column lies in the lane interval (:func:`lane_interval`), for this detector and
+for the paper's plain version.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
-import time
 from typing import Any
 
 import cv2
 import numpy as np
 from tqdm import tqdm
 
-from vinenav.core.control import control_law
+from vinenav.bench.timing import measure
 from vinenav.core.detector import detect_window
-from vinenav.core.lane import centring_rad_s, estimate_lane
+from vinenav.core.obstacle import obstacle_intrinsics
+from vinenav.core.planner import Planner
 from vinenav.core.settings import DetectorConfig, Intrinsics, VinenavConfig
 from vinenav.synthetic.scenes import RowScene, lane_centre_column, render, vanishing_column
 
@@ -53,7 +55,7 @@ def lane_interval(
 
 
 def random_scene(rng: np.random.Generator, **overrides: Any) -> RowScene:
-    """A scene drawn from the ranges the issue asks the detector to handle."""
+    """A scene drawn from the ranges the detector is specified to handle."""
     values: dict[str, Any] = {
         "lateral_offset_m": float(rng.uniform(-0.35, 0.35)),
         "yaw_deg": float(rng.uniform(-20.0, 20.0)),
@@ -116,39 +118,31 @@ def accuracy(
 def time_depth_path(
     frames: list[np.ndarray], cfg: VinenavConfig, repeats: int, lane: bool = True
 ) -> dict[str, float]:
-    """Median / p99 milliseconds of detector + control law (+ lane centring) per frame."""
-    times = np.empty(repeats)
-    width = frames[0].shape[1]
-    intr, ob = cfg.camera.depth, cfg.obstacle  # the frames are rendered with these
-    for i in range(repeats):
-        depth = frames[i % len(frames)]
-        t0 = time.perf_counter()
-        det = detect_window(depth, cfg.detector, cfg.camera.max_depth_mm)
-        if det.window is not None:
-            control_law(det.window.d_px, width, cfg.control)
-            if lane:
-                est = estimate_lane(depth, cfg.lane, intr, ob.camera_height_m, ob.camera_pitch_deg)
-                centring_rad_s(est, cfg.lane)
-        times[i] = time.perf_counter() - t0
-    ms = times * 1e3
-    median = float(np.median(ms))
-    return {"median_ms": median, "p99_ms": float(np.percentile(ms, 99)), "fps": 1e3 / median}
+    """Median / p99 milliseconds and frames/s of the :class:`Planner` itself in depth mode
+    (frame check, obstacle check, detector, control law, lane centring unless ``lane`` is
+    False, command shaping) per frame."""
+    if not lane:
+        cfg = dataclasses.replace(cfg, lane=dataclasses.replace(cfg.lane, gain_rad_s_per_m=0.0))
+    cfg = dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, mode="depth"))
+    planner = Planner(cfg)
+    frame = itertools.cycle(frames).__next__
+    timing = measure(lambda: planner.step(frame()), repeats)
+    return {"median_ms": timing.median_ms, "p99_ms": timing.p99_ms, "fps": timing.fps}
 
 
 def time_plain_opencv(frames: list[np.ndarray], repeats: int) -> dict[str, float]:
     """Reference: a bare OpenCV threshold + external contours + bounding boxes per frame, to
-    compare this machine with the issue's ~0.25 ms."""
-    times = np.empty(repeats)
-    for i in range(repeats):
-        depth = frames[i % len(frames)]
-        t0 = time.perf_counter()
-        mask = (depth > 4000).view(np.uint8)
+    compare this machine with the paper's ~0.25 ms."""
+    frame = itertools.cycle(frames).__next__
+
+    def threshold_contours() -> None:
+        mask = (frame() > 4000).view(np.uint8)
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         if contours:
             max((cv2.boundingRect(c) for c in contours), key=lambda r: r[2] * r[3])
-        times[i] = time.perf_counter() - t0
-    median = float(np.median(times * 1e3))
-    return {"median_ms": median, "p99_ms": float(np.percentile(times * 1e3, 99))}
+
+    timing = measure(threshold_contours, repeats)
+    return {"median_ms": timing.median_ms, "p99_ms": timing.p99_ms}
 
 
 def bench_depth(
@@ -161,7 +155,9 @@ def bench_depth(
     cfg = VinenavConfig()
     intr = cfg.camera.depth
     rng = np.random.default_rng(2)
-    frames = [render(random_scene(rng), intr, i)[0] for i in range(20)]
+    # Rendered with the intrinsics the planner reads its depth frame with (colour's: aligned).
+    seen = obstacle_intrinsics(cfg.camera)
+    frames = [render(random_scene(rng), seen, i)[0] for i in range(20)]
     result: dict[str, Any] = {
         "frame": f"{intr.width}x{intr.height} uint16 synthetic rows, noise 0.01 z^2, 0-5 % invalid",
         "threads": 1,
@@ -176,7 +172,7 @@ def bench_depth(
     result["accuracy_paper_plain"] = accuracy(
         paper_detector(cfg.detector), intr, max_mm, scenes, 100, progress=True
     )
-    # Harder than the issue asks: bare trunks up to 0.2 m let the next lane show through.
+    # Harder than specified: bare trunks up to 0.2 m let the next lane show through.
     trunks = ((-1, 0.0, 60.0, 0.0, 0.2), (1, 0.0, 60.0, 0.0, 0.2))
     scenes = [random_scene(rng, hole_boxes=trunks) for _ in range(max(1, accuracy_frames // 4))]
     result["accuracy_trunks_0.2m"] = accuracy(cfg.detector, intr, max_mm, scenes, 500)

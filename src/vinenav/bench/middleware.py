@@ -1,7 +1,7 @@
 """Benchmark a node through the middleware: frames in at a fixed rate, commands out.
 
-    python -m vinenav.bench.middleware --middleware ros2 --out runs/ros/bench_ros2.json
-    python -m vinenav.bench.middleware --middleware ros1 --out runs/ros/bench_ros1.json
+    vinenav bench middleware --middleware ros2 --out runs/ros/bench_ros2.json
+    .venv-ros1/bin/python -m vinenav bench middleware --middleware ros1 --out bench_ros1.json
 
 Starts the node as its own process (ROS 1: and a private rosmaster on 127.0.0.1), publishes
 synthetic 640 x 480 depth + colour pairs, and measures, per pair, the time from publishing
@@ -11,7 +11,6 @@ ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (run it inside ``unshare -n`` as the tes
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
@@ -21,13 +20,14 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from tqdm import tqdm
 
+from vinenav.bench.timing import Timing
 from vinenav.core.settings import Intrinsics
 from vinenav.synthetic.scenes import RowScene, render
 
@@ -47,22 +47,62 @@ def frames(width: int, height: int, n: int = 8) -> list[tuple[bytes, bytes]]:
     return out
 
 
-def _percentiles(values: list[float]) -> dict[str, float | None]:
-    if not values:
+@dataclass(frozen=True)
+class MiddlewareBench:
+    """One run of the middleware benchmark."""
+
+    middleware: Literal["ros2", "ros1"] = "ros2"
+    frames: int = 300  # frame pairs to send
+    rate_hz: float = 30.0  # pairs per second
+    width_px: int = 640
+    height_px: int = 480
+    mode: Literal["dual", "depth", "cnn"] = "dual"
+    model: str = "none"  # 'default', a path or 'none'
+    out: Path | None = None  # the JSON file; default runs/ros/bench_MIDDLEWARE.json
+    fastdds_profile: Path | None = None  # ROS 2: Fast DDS XML profile for node and driver
+    reliable: bool = False  # ROS 2: reliable image subscriptions
+
+    def __post_init__(self) -> None:
+        if self.middleware not in ("ros2", "ros1"):
+            raise ValueError(f"middleware must be 'ros2' or 'ros1', got {self.middleware!r}")
+        if self.frames < 1:
+            raise ValueError(f"frames must be >= 1, got {self.frames}")
+        if not self.rate_hz > 0:
+            raise ValueError(f"rate must be > 0 Hz, got {self.rate_hz:g}")
+        if self.width_px < 2 or self.height_px < 2:
+            raise ValueError(f"size must be at least 2x2, got {self.width_px}x{self.height_px}")
+        if self.fastdds_profile is not None and not self.fastdds_profile.is_file():
+            raise FileNotFoundError(f"{self.fastdds_profile}: no such file")
+
+    @property
+    def out_path(self) -> Path:
+        return self.out or Path("runs/ros") / f"bench_{self.middleware}.json"
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"WIDTHxHEIGHT"`` -> (width, height)."""
+    w, sep, h = text.lower().partition("x")
+    if not sep or not w.isdigit() or not h.isdigit():
+        raise ValueError(f"size must be WIDTHxHEIGHT, e.g. 640x480, got {text!r}")
+    return int(w), int(h)
+
+
+def _latency_ms(seconds: list[float]) -> dict[str, float | None]:
+    if not seconds:
         return {"median": None, "p95": None, "max": None}
-    a = np.asarray(values) * 1000.0
+    t = Timing.of_seconds(seconds)
     return {
-        "median": round(float(np.median(a)), 3),
-        "p95": round(float(np.percentile(a, 95)), 3),
-        "max": round(float(a.max()), 3),
+        "median": round(t.median_ms, 3),
+        "p95": round(t.percentile_ms(95), 3),
+        "max": round(t.max_ms, 3),
     }
 
 
 class _Ros2:
     def __init__(self, reliable: bool = False) -> None:
         if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST":
-            raise SystemExit(
-                "ERROR: set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and run inside `unshare -n`"
+            raise RuntimeError(
+                "set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and run inside `unshare -n`"
             )
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
@@ -182,8 +222,14 @@ class _Ros1:
         self.master.wait(timeout=10)
 
 
-def run(args: argparse.Namespace) -> dict[str, Any]:
-    w, h = (int(v) for v in args.size.lower().split("x"))
+def run(args: MiddlewareBench) -> dict[str, Any]:
+    """Run the benchmark; writes its JSON (and the latency histogram beside it) and returns
+    the record."""
+    if args.fastdds_profile is not None:  # read by the middleware of this process and the node's
+        os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(args.fastdds_profile.resolve())
+    out = args.out_path
+    out.parent.mkdir(parents=True, exist_ok=True)
+    w, h = args.width_px, args.height_px
     pairs = frames(w, h)
     mw: _Ros1 | _Ros2 = _Ros2(args.reliable) if args.middleware == "ros2" else _Ros1()
     sent: dict[int, float] = {}
@@ -208,16 +254,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     overrides = {"planner.model": args.model, "planner.mode": args.mode}
     if args.reliable:
         overrides["ros.image_reliability"] = "reliable"
-    log = open(args.out.with_suffix(".node.log"), "wb")  # noqa: SIM115
+    log = open(out.with_suffix(".node.log"), "wb")  # noqa: SIM115
     proc = subprocess.Popen(mw.node_cmd(overrides), stdout=log, stderr=subprocess.STDOUT)
     try:
         end = time.monotonic() + 60
         while not mw.ready() and proc.poll() is None and time.monotonic() < end:
             time.sleep(0.05)
         if not mw.ready():
-            raise SystemExit(f"ERROR: the node did not come up (see {log.name})")
+            raise RuntimeError(f"the node did not come up (see {log.name})")
         time.sleep(0.5)
-        period = 1.0 / args.rate
+        period = 1.0 / args.rate_hz
         t_next = time.perf_counter()
         start = t_next
         for i in tqdm(range(args.frames), desc=f"{args.middleware} frames", unit="pair"):
@@ -241,20 +287,20 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         log.close()
     latencies = [got[ms] - t for ms, t in sent.items() if ms in got]
     title = (
-        f"{args.middleware} node, {w}x{h} at {args.rate:g} Hz: {len(latencies)}/{len(sent)} "
+        f"{args.middleware} node, {w}x{h} at {args.rate_hz:g} Hz: {len(latencies)}/{len(sent)} "
         "commands"
     )
-    png = plot_latency([x * 1000 for x in latencies], args.out.with_suffix(".png"), title)
-    return {
+    png = plot_latency([x * 1000 for x in latencies], out.with_suffix(".png"), title)
+    result = {
         "plot": str(png) if png else None,
         "middleware": args.middleware,
         "size": [w, h],
-        "rate_hz_requested": args.rate,
+        "rate_hz_requested": args.rate_hz,
         "frames_sent": len(sent),
         "commands_received": len(latencies),
         "dropped_fraction": round(1 - len(latencies) / max(1, len(sent)), 4),
         "command_rate_hz": round(len(latencies) / duration, 2),
-        "latency_ms": _percentiles(latencies),
+        "latency_ms": _latency_ms(latencies),
         "sources": sources,
         "stop_reasons": reasons,
         "mode": args.mode,
@@ -270,69 +316,26 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}",
     }
+    out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    return result
 
 
 def plot_latency(latencies_ms: list[float], path: Path, title: str) -> Path | None:
     """A histogram of the latencies next to the JSON; None where matplotlib is missing
     (.venv-ros1 has no matplotlib)."""
-    try:
-        import matplotlib
+    from vinenav.viz.figure import figure
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+    try:
+        import matplotlib  # noqa: F401
     except ImportError:
         return None
-    fig, ax = plt.subplots(figsize=(6, 3.2))
-    ax.hist(latencies_ms, bins=40, color="#3a7", edgecolor="black", linewidth=0.3)
-    if latencies_ms:
-        med = float(np.median(latencies_ms))
-        ax.axvline(med, color="black", linestyle="--", label=f"median {med:.1f} ms")
-        ax.legend()
-    ax.set_xlabel("frame published -> state received (ms)")
-    ax.set_ylabel("frame pairs")
-    ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    with figure(path, figsize=(6, 3.2)) as (_, ax):
+        ax.hist(latencies_ms, bins=40, color="#3a7", edgecolor="black", linewidth=0.3)
+        if latencies_ms:
+            med = float(np.median(latencies_ms))
+            ax.axvline(med, color="black", linestyle="--", label=f"median {med:.1f} ms")
+            ax.legend()
+        ax.set_xlabel("frame published -> state received (ms)")
+        ax.set_ylabel("frame pairs")
+        ax.set_title(title, fontsize=9)
     return path
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        prog="python -m vinenav.bench.middleware", description=__doc__.splitlines()[0]
-    )
-    p.add_argument("--middleware", choices=("ros2", "ros1"), default="ros2")
-    p.add_argument("--frames", type=int, default=300, help="frame pairs to send (default 300)")
-    p.add_argument("--rate", type=float, default=30.0, help="pairs per second (default 30)")
-    p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT (default 640x480)")
-    p.add_argument("--mode", default="dual", choices=("dual", "depth", "cnn"))
-    p.add_argument("--model", default="none", help="'default', a path or 'none' (default none)")
-    p.add_argument(
-        "--out", type=Path, default=None, help="JSON file (default runs/ros/bench_MW.json)"
-    )
-    p.add_argument(
-        "--fastdds-profile",
-        type=Path,
-        default=None,
-        help="ROS 2: Fast DDS XML profile for the node and the driver "
-        "(e.g. src/vinenav/ros/params/fastdds_large_images.xml)",
-    )
-    p.add_argument("--reliable", action="store_true", help="ROS 2: reliable image subscriptions")
-    args = p.parse_args(argv)
-    if args.fastdds_profile is not None:
-        if not args.fastdds_profile.is_file():
-            p.error(f"{args.fastdds_profile}: no such file")
-        os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(args.fastdds_profile.resolve())
-    if args.frames < 1 or args.rate <= 0:
-        p.error("--frames must be >= 1 and --rate > 0")
-    args.out = args.out or Path("runs/ros") / f"bench_{args.middleware}.json"
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    result = run(args)
-    args.out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
-    print(json.dumps(result, indent=2))
-    print(f"wrote {args.out}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

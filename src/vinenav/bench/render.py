@@ -7,12 +7,13 @@ environment step (render + sensor model), in the default vineyard on a path alon
 
 from __future__ import annotations
 
+import itertools
 import math
-import time
 from typing import Any
 
 import numpy as np
 
+from vinenav.bench.timing import measure
 from vinenav.sim import gl
 from vinenav.sim.camera import CameraPose, RgbdCamera
 from vinenav.sim.config import SimConfig
@@ -36,11 +37,10 @@ def _poses(vy: Any, n: int) -> list[CameraPose]:
 
 
 def _fps(cam: RgbdCamera, poses: list[CameraPose]) -> float:
-    cam.render(poses[0])  # warm-up: first frame uploads textures
-    start = time.perf_counter()
-    for p in poses:
-        cam.render(p)
-    return len(poses) / (time.perf_counter() - start)
+    """Frames per second over the poses (throughput); the first, untimed frame uploads the
+    textures."""
+    pose = itertools.cycle(poses).__next__
+    return round(measure(lambda: cam.render(pose()), len(poses), warmup=1).mean_fps, 2)
 
 
 def bench_render(quick: bool = False) -> dict[str, Any]:
@@ -55,23 +55,19 @@ def bench_render(quick: bool = False) -> dict[str, Any]:
         "frames": n,
     }
     with RgbdCamera(model, aligned=True) as cam:
-        out["aligned_640x480_fps"] = round(_fps(cam, poses), 2)
+        out["aligned_640x480_fps"] = _fps(cam, poses)
     with RgbdCamera(model, aligned=False) as cam:
-        out["separate_640x480_fps"] = round(_fps(cam, poses), 2)
+        out["separate_640x480_fps"] = _fps(cam, poses)
     with RgbdCamera(model, color_size=(224, 224), depth=False) as cam:
-        out["color_224x224_fps"] = round(_fps(cam, poses), 2)
+        out["color_224x224_fps"] = _fps(cam, poses)
     shadowed = generate(DEFAULT_PRESET, 0, length_m=20.0, shadows=True)
     with RgbdCamera(mujoco.MjModel.from_xml_string(shadowed.xml), aligned=True) as cam:
-        out["aligned_shadows_640x480_fps"] = round(_fps(cam, poses[: max(4, n // 4)]), 2)
+        out["aligned_shadows_640x480_fps"] = _fps(cam, poses[: max(4, n // 4)])
     # A whole environment step: physics, collision, render, depth noise, colour jitter.
     from vinenav.core.types import Command, Source
 
     with VineyardEnv(SimConfig(row_length_m=20.0)) as env:
         env.reset(seed=0, options={"pose": (1.0, 0.0, 0.0)})
         cmd = Command(0.5, 0.0, Source.DEPTH, "bench")
-        env.step(cmd)
-        start = time.perf_counter()
-        for _ in range(n):
-            env.step(cmd)
-        out["env_step_fps"] = round(n / (time.perf_counter() - start), 2)
+        out["env_step_fps"] = round(measure(lambda: env.step(cmd), n, warmup=1).mean_fps, 2)
     return out

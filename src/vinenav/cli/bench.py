@@ -1,111 +1,60 @@
-"""``vinenav bench``: speed (and accuracy) figures as JSON, one thread.
+"""``vinenav bench``: speed (and accuracy) figures as JSON, one thread; ``vinenav bench
+middleware``: a node's latency through ROS 2 or ROS 1.
 
-Sections are ``"name": "module:function"``; each function returns a JSON-able dict and may
-take ``quick: bool`` (fewer repeats). A section whose module is missing (its extra is not
-installed, or it is not written yet) is skipped with a note.
+The sections are :data:`vinenav.bench.SECTIONS`; running them is :mod:`vinenav.bench.runner`.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
-import importlib
-import inspect
 import json
 import math
-import os
-import platform
-import subprocess
-import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
+from vinenav.bench import SECTIONS
 from vinenav.cli.main import COMMANDS, CliError
-
-SECTIONS: dict[str, str] = {
-    "depth": "vinenav.bench.depth:bench_depth",
-    "render": "vinenav.bench.render:bench_render",
-    "cnn": "vinenav.bench.cnn:bench_cnn",
-    "pipeline": "vinenav.bench.cnn:bench_pipeline",
-}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    listing = "; ".join(f"{s.name}: {s.summary}" for s in SECTIONS.values())
     p = subparsers.add_parser(
         "bench",
         help=COMMANDS["bench"][1],
-        description="Run benchmark sections on one thread and print a table; "
-        f"sections: {', '.join(SECTIONS)}.",
+        description=f"Run benchmark sections on one thread and print a table. Sections: "
+        f"{listing}. 'vinenav bench middleware --help' for the node latency benchmark.",
     )
     p.add_argument("--json", type=Path, metavar="OUT", help="also write the results here")
     p.add_argument("--only", metavar="SECTIONS", help="comma-separated sections (default: all)")
     p.add_argument("--quick", action="store_true", help="fewer repeats (a smoke test)")
     p.set_defaults(func=run)
-
-
-def machine() -> dict[str, Any]:
-    import cv2
-    import numpy as np
-
-    return {
-        "machine": platform.machine(),
-        "system": platform.platform(),
-        "cpus": os.cpu_count(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "opencv": cv2.__version__,
-        "when": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-    }
-
-
-def selected(only: str | None) -> list[str]:
-    if only is None:
-        return list(SECTIONS)
-    names = [n.strip() for n in only.split(",") if n.strip()]
-    unknown = [n for n in names if n not in SECTIONS]
-    if unknown or not names:
-        raise CliError(
-            f"unknown bench section {', '.join(repr(n) for n in unknown) or repr(only)} "
-            f"(known: {', '.join(SECTIONS)})"
-        )
-    return names
-
-
-def run_section(target: str, quick: bool) -> dict[str, Any]:
-    module_name, _, func_name = target.partition(":")
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        return {"skipped": f"{module_name} unavailable ({exc.name} not installed or not built)"}
-    func = getattr(module, func_name, None)
-    if func is None:
-        return {"skipped": f"{target} not found"}
-    kwargs = {"quick": True} if quick and "quick" in inspect.signature(func).parameters else {}
-    try:
-        return dict(func(**kwargs))
-    except Exception as exc:  # noqa: BLE001 - one broken section must not hide the others
-        return {"error": f"{type(exc).__name__}: {exc}"}
-
-
-def run_section_isolated(name: str, quick: bool) -> dict[str, Any]:
-    """Run one section in a fresh interpreter.
-
-    Each section then starts from the same clean process (no warm caches or threads from
-    the others), and libraries that cannot share a process cannot crash each other:
-    Mesa's llvmpipe (the render section) and Triton (loaded by torch) both bring an LLVM,
-    and Triton's loaded after Mesa's segfaults.
-    """
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "section.json"
-        cmd = [sys.executable, "-m", "vinenav", "bench", "--only", name, "--json", str(out)]
-        if quick:
-            cmd.append("--quick")
-        proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, check=False)
-        if out.exists():
-            section: dict[str, Any] = json.loads(out.read_text(encoding="utf-8"))["sections"][name]
-            return section
-        return {"error": f"the section's process exited with code {proc.returncode}"}
+    sub = p.add_subparsers(dest="bench_command", metavar="middleware")
+    m = sub.add_parser(
+        "middleware",
+        help="a node's latency through the middleware (frames in, commands out)",
+        description="Start the node as its own process, publish synthetic depth + colour pairs "
+        "at a fixed rate and measure, per pair, the time from publishing to the node's state "
+        "message. ROS 2 needs ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (run inside unshare -n); "
+        "ROS 1: run with the ROS 1 interpreter (.venv-ros1/bin/python -m vinenav ...).",
+    )
+    m.add_argument("--middleware", choices=("ros2", "ros1"), default="ros2")
+    m.add_argument("--frames", type=int, default=300, help="frame pairs to send (default 300)")
+    m.add_argument("--rate", type=float, default=30.0, help="pairs per second (default 30)")
+    m.add_argument("--size", default="640x480", help="WIDTHxHEIGHT (default 640x480)")
+    m.add_argument("--mode", default="dual", choices=("dual", "depth", "cnn"))
+    m.add_argument("--model", default="none", help="'default', a path or 'none' (default none)")
+    m.add_argument(
+        "--out", type=Path, default=None, help="JSON file (default runs/ros/bench_MW.json)"
+    )
+    m.add_argument(
+        "--fastdds-profile",
+        type=Path,
+        default=None,
+        help="ROS 2: Fast DDS XML profile for the node and the driver "
+        "(e.g. src/vinenav/ros/params/fastdds_large_images.xml)",
+    )
+    m.add_argument("--reliable", action="store_true", help="ROS 2: reliable image subscriptions")
+    m.set_defaults(func=run_middleware)
 
 
 def flatten(data: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
@@ -125,26 +74,45 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
+def print_section(name: str, record: dict[str, Any]) -> None:
+    rows = flatten(record)
+    width = max((len(k) for k, _ in rows), default=0)
+    print(f"[{name}]")
+    for key, value in rows:
+        print(f"  {key:<{width}}  {_fmt(value)}", flush=True)
+
+
 def run(args: argparse.Namespace) -> int:
-    names = selected(args.only)
-    results: dict[str, Any] = {"machine": machine(), "sections": {}}
-    failed = False
-    for name in names:
-        print(f"== {name}", file=sys.stderr, flush=True)
-        if len(names) > 1:
-            out = run_section_isolated(name, args.quick)
-        else:
-            out = run_section(SECTIONS[name], args.quick)
-        results["sections"][name] = out
-        failed |= "error" in out
-        width = max((len(k) for k, _ in flatten(out)), default=0)
-        print(f"[{name}]")
-        for key, value in flatten(out):
-            print(f"  {key:<{width}}  {_fmt(value)}")
+    from vinenav.bench.runner import run_sections, select
+
+    results = run_sections(select(args.only), args.quick, on_record=print_section)
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=2, default=str) + "\n", encoding="utf-8")
         print(f"wrote {args.json}")
-    if failed:
+    if any("error" in record for record in results["sections"].values()):
         raise CliError("some bench sections failed (see 'error' above)")
+    return 0
+
+
+def run_middleware(args: argparse.Namespace) -> int:
+    from vinenav.bench.middleware import MiddlewareBench, parse_size
+    from vinenav.bench.middleware import run as bench_middleware
+
+    width, height = parse_size(args.size)
+    options = MiddlewareBench(
+        middleware=args.middleware,
+        frames=args.frames,
+        rate_hz=args.rate,
+        width_px=width,
+        height_px=height,
+        mode=args.mode,
+        model=args.model,
+        out=args.out,
+        fastdds_profile=args.fastdds_profile,
+        reliable=args.reliable,
+    )
+    result = bench_middleware(options)
+    print(json.dumps(result, indent=2))
+    print(f"wrote {options.out_path}")
     return 0

@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
         mirror_average=args.mirror_average,
     )
     if args.evaluate:
-        from vinenav.training.export import measure_variants
+        from vinenav.bench.cnn import measure_variants
 
         data = args.data or summary["data"]
         if data is None:

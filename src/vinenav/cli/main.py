@@ -19,7 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "window": ("vinenav.cli.window", "find the row-end window in depth PNGs; compute commands"),
     "config": ("vinenav.cli.config_cmd", "print the resolved configuration as YAML"),
     "bench": ("vinenav.cli.bench", "benchmark the planner pipeline on one thread"),
-    "demo": ("vinenav.cli.demo", "run the planner over a generated sample sequence"),
+    "samples": ("vinenav.cli.samples", "write the synthetic sample frames (depth + colour PNGs)"),
     "sim": ("vinenav.cli.sim", "closed-loop evaluation in the MuJoCo vineyard simulator"),
     "dataset": ("vinenav.cli.dataset", "build labelled image data sets (from video or simulator)"),
     "train": ("vinenav.cli.train", "train or fine-tune the CNN backup"),
@@ -30,6 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "replay": ("vinenav.cli.replay", "run the planner over a recorded bag or RealSense recording"),
     "run": ("vinenav.cli.run", "run the planner live on a RealSense, a recording or the simulator"),
     "autolabel": ("vinenav.cli.autolabel", "label simulator frames from the depth layer"),
+    "experiment": ("vinenav.cli.experiment", "experiments: the field-learning summary"),
 }
 
 

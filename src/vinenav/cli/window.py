@@ -13,7 +13,7 @@ import numpy as np
 from vinenav.cli.main import COMMANDS, CliError
 from vinenav.core.planner import FrameError, Planner
 from vinenav.core.settings import VinenavConfig, load_config
-from vinenav.viz.overlay import draw_overlay, write_rgb
+from vinenav.viz.overlay import draw_overlay, montage, write_rgb
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -89,20 +89,3 @@ def run(args: argparse.Namespace) -> int:
     if args.montage is not None:
         write_rgb(args.montage, montage(tiles))
     return 0
-
-
-def montage(tiles: list[tuple[str, np.ndarray]], columns: int = 4, width: int = 320) -> np.ndarray:
-    """The overlays in a grid of ``columns``, each scaled to ``width`` and captioned."""
-    scaled = []
-    for name, image in tiles:
-        h = round(image.shape[0] * width / image.shape[1])
-        tile = cv2.resize(image, (width, h), interpolation=cv2.INTER_AREA)
-        cv2.putText(tile, name[:40], (4, h - 24), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
-        scaled.append(tile)
-    height = max(t.shape[0] for t in scaled)
-    rows = -(-len(scaled) // columns)
-    grid = np.zeros((rows * height, min(columns, len(scaled)) * width, 3), np.uint8)
-    for i, tile in enumerate(scaled):
-        r, c = divmod(i, columns)
-        grid[r * height : r * height + tile.shape[0], c * width : (c + 1) * width] = tile
-    return grid

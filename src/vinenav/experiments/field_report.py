@@ -1,19 +1,18 @@
 """The field-learning figures: accuracy on the new vineyard before and after fine-tuning on
 the robot's own labels, the old vineyard's accuracy (forgetting), and the wrong-label share.
 
-``python -m vinenav.experiments.field_report RUN_DIR AUTO_DIR`` reads the ``vinenav evaluate`` JSON
-reports in RUN_DIR (``before.json``, ``after.json``; ``old_before.json``/``old_after.json`` and
-``oracle_after.json`` if present) and AUTO_DIR/autolabel.json, and writes
-RUN_DIR/field_learning.json and .png. ``python -m vinenav.experiments.field_report --oracle AUTO_DIR
-OUT_DIR`` copies the auto-labelled frames relabelled with the simulator's truth: fine-tuned on
-the same frames, it shows what the wrong labels cost.
+``vinenav experiment field RUN_DIR AUTO_DIR`` (:func:`summarise`) reads the ``vinenav evaluate``
+JSON reports in RUN_DIR (``before.json``, ``after.json``; ``old_before.json``/``old_after.json``
+and ``oracle_after.json`` if present) and AUTO_DIR/autolabel.json, and writes
+RUN_DIR/field_learning.json and .png. ``vinenav experiment field --oracle AUTO_DIR OUT_DIR``
+(:func:`oracle_copy`) copies the auto-labelled frames relabelled with the simulator's truth:
+fine-tuned on the same frames, it shows what the wrong labels cost.
 """
 
 from __future__ import annotations
 
 import json
 import shutil
-import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -102,54 +101,29 @@ def summarise(run_dir: str | Path, auto_dir: str | Path) -> dict[str, Any]:
 
 
 def plot(summary: dict[str, Any], path: Path) -> None:
-    import matplotlib
+    from vinenav.viz.figure import figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.5))
-    names = ["all", *LABELS]
-    b = [summary["accuracy_before"], *(summary["recall_before"][k] for k in LABELS)]
-    a = [summary["accuracy_after"], *(summary["recall_after"][k] for k in LABELS)]
-    x = np.arange(len(names))
-    bars = [(b, "before"), (a, "after (auto-labels)")]
-    if "accuracy_oracle" in summary:
-        o = [summary["accuracy_oracle"], *(summary["recall_oracle"][k] for k in LABELS)]
-        bars.append((o, "after (true labels)"))
-    width = 0.8 / len(bars)
-    for i, (vals, name) in enumerate(bars):
-        ax1.bar(x + (i - (len(bars) - 1) / 2) * width, vals, width, label=name)
-    ax1.set_xticks(x, ["accuracy", *(f"recall {k}" for k in LABELS)], fontsize=8)
-    ax1.set_ylim(0, 1)
-    ax1.set_title(f"CNN on '{summary['new_vineyard']}' ({summary['test_frames']} test frames)")
-    ax1.legend(fontsize=8)
-    counts = summary["auto_labels_by_class"]
-    wrong = summary["wrong_share_by_label"]
-    ax2.bar(LABELS, [counts[k] for k in LABELS], color="tab:green", label="auto-labels")
-    ax2.bar(LABELS, [counts[k] * wrong.get(k, 0.0) for k in LABELS], color="tab:red", label="wrong")
-    ax2.set_title(f"auto-labels: {100 * (summary['wrong_auto_label_share'] or 0):.1f} % wrong")
-    ax2.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) == 3 and args[0] == "--oracle":
-        print(json.dumps(oracle_copy(args[1], args[2])))
-        return 0
-    if len(args) != 2:
-        print(
-            "usage: python -m vinenav.experiments.field_report RUN_DIR AUTO_DIR\n"
-            "       python -m vinenav.experiments.field_report --oracle AUTO_DIR OUT_DIR",
-            file=sys.stderr,
-        )
-        return 2
-    out = summarise(args[0], args[1])
-    print(json.dumps({k: v for k, v in out.items() if not k.startswith("confusion")}, indent=2))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    with figure(path, 1, 2, figsize=(9, 3.5)) as (_, (ax1, ax2)):
+        names = ["all", *LABELS]
+        b = [summary["accuracy_before"], *(summary["recall_before"][k] for k in LABELS)]
+        a = [summary["accuracy_after"], *(summary["recall_after"][k] for k in LABELS)]
+        x = np.arange(len(names))
+        bars = [(b, "before"), (a, "after (auto-labels)")]
+        if "accuracy_oracle" in summary:
+            o = [summary["accuracy_oracle"], *(summary["recall_oracle"][k] for k in LABELS)]
+            bars.append((o, "after (true labels)"))
+        width = 0.8 / len(bars)
+        for i, (vals, name) in enumerate(bars):
+            ax1.bar(x + (i - (len(bars) - 1) / 2) * width, vals, width, label=name)
+        ax1.set_xticks(x, ["accuracy", *(f"recall {k}" for k in LABELS)], fontsize=8)
+        ax1.set_ylim(0, 1)
+        ax1.set_title(f"CNN on '{summary['new_vineyard']}' ({summary['test_frames']} test frames)")
+        ax1.legend(fontsize=8)
+        counts = summary["auto_labels_by_class"]
+        wrong = summary["wrong_share_by_label"]
+        ax2.bar(LABELS, [counts[k] for k in LABELS], color="tab:green", label="auto-labels")
+        wrong_counts = [counts[k] * wrong.get(k, 0.0) for k in LABELS]
+        ax2.bar(LABELS, wrong_counts, color="tab:red", label="wrong")
+        share = 100 * (summary["wrong_auto_label_share"] or 0)
+        ax2.set_title(f"auto-labels: {share:.1f} % wrong")
+        ax2.legend(fontsize=8)

@@ -21,10 +21,10 @@ import numpy as np
 from vinenav.core.planner import Planner
 from vinenav.core.types import Classifier, Command, Source
 from vinenav.ros.convert import ImageFields, MessageError, color_to_rgb, depth_to_mm
-from vinenav.ros.debug import debug_image
 from vinenav.ros.pairing import Frame, FramePairer, Pair, PairingError, Stream
 from vinenav.ros.params import NodeConfig
 from vinenav.ros.watchdog import Watchdog
+from vinenav.viz.overlay import debug_image
 
 #: log(level, text) with level "debug" | "info" | "warn" | "error"
 LogFn = Callable[[str, str], None]

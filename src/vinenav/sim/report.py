@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from vinenav.sim.evaluate import EpisodeLog
+from vinenav.viz.figure import figure
 
 _KIND_STYLE = {0: ("#3a7d2c", 6, "canopy"), 1: ("#6b4423", 10, "trunk"), 2: ("#7f7f7f", 14, "post")}
 _OUTCOME_MARK = {
@@ -21,73 +22,59 @@ _OUTCOME_MARK = {
 }
 
 
-def _pyplot():  # type: ignore[no-untyped-def]
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_trajectories(logs: list[EpisodeLog], path: Path, max_panels: int = 4) -> Path:
     """Top-down view of the first episodes, each over its own vineyard's geometry."""
-    plt = _pyplot()
+    from matplotlib.patches import Circle
+
     shown = logs[:max_panels]
-    fig, axes = plt.subplots(len(shown), 1, figsize=(12, 2.6 * len(shown)), squeeze=False)
-    for ax, log in zip(axes[:, 0], shown, strict=True):
-        g = log.geometry
-        circles, kinds = g["circles"], g["kinds"]
-        lane = g["spacing_m"] * 1.6
-        cl = g["centerline"]
-        for kind, (colour, size, label) in _KIND_STYLE.items():
-            sel = kinds == kind
-            sel &= np.abs(circles[:, 1] - np.interp(circles[:, 0], cl[:, 0], cl[:, 1])) < lane
-            ax.scatter(
-                circles[sel, 0], circles[sel, 1], s=size, c=colour, alpha=0.5, lw=0, label=label
+    size_in = (12, 2.6 * len(shown))
+    with figure(path, len(shown), 1, figsize=size_in, squeeze=False) as (_, axes):
+        for ax, log in zip(axes[:, 0], shown, strict=True):
+            g = log.geometry
+            circles, kinds = g["circles"], g["kinds"]
+            lane = g["spacing_m"] * 1.6
+            cl = g["centerline"]
+            for kind, (colour, size, label) in _KIND_STYLE.items():
+                sel = kinds == kind
+                sel &= np.abs(circles[:, 1] - np.interp(circles[:, 0], cl[:, 0], cl[:, 1])) < lane
+                ax.scatter(
+                    circles[sel, 0], circles[sel, 1], s=size, c=colour, alpha=0.5, lw=0, label=label
+                )
+            ax.plot(cl[:, 0], cl[:, 1], "k--", lw=0.8, label="lane centre")
+            for kind, ox, oy, size in g["obstacles"]:
+                ax.add_patch(Circle((ox, oy), max(size[0], size[1]), color="red", alpha=0.8))
+                ax.annotate(kind, (ox, oy + 0.35), ha="center", color="red", fontsize=8)
+            x, y = log.column("x"), log.column("y")
+            ax.plot(x, y, color="#1f5fbf", lw=1.8, label="robot")
+            ax.plot(x[-1], y[-1], _OUTCOME_MARK.get(log.outcome, "o"), color="#1f5fbf", ms=8)
+            ax.set_xlim(-1.0, log.length_m + 1.0)
+            ax.set_ylim(float(cl[:, 1].min()) - lane, float(cl[:, 1].max()) + lane)
+            ax.set_aspect("equal")
+            ax.set_ylabel("y (m)")
+            ax.set_title(
+                f"episode {log.index} (seed {log.seed}, {log.vineyard}): {log.outcome}", fontsize=9
             )
-        ax.plot(cl[:, 0], cl[:, 1], "k--", lw=0.8, label="lane centre")
-        for kind, ox, oy, size in g["obstacles"]:
-            ax.add_patch(plt.Circle((ox, oy), max(size[0], size[1]), color="red", alpha=0.8))
-            ax.annotate(kind, (ox, oy + 0.35), ha="center", color="red", fontsize=8)
-        x, y = log.column("x"), log.column("y")
-        ax.plot(x, y, color="#1f5fbf", lw=1.8, label="robot")
-        ax.plot(x[-1], y[-1], _OUTCOME_MARK.get(log.outcome, "o"), color="#1f5fbf", ms=8)
-        ax.set_xlim(-1.0, log.length_m + 1.0)
-        ax.set_ylim(float(cl[:, 1].min()) - lane, float(cl[:, 1].max()) + lane)
-        ax.set_aspect("equal")
-        ax.set_ylabel("y (m)")
-        ax.set_title(
-            f"episode {log.index} (seed {log.seed}, {log.vineyard}): {log.outcome}", fontsize=9
-        )
-    axes[-1, 0].set_xlabel("x along the row (m)")
-    axes[0, 0].legend(loc="upper right", fontsize=7, ncol=5)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+        axes[-1, 0].set_xlabel("x along the row (m)")
+        axes[0, 0].legend(loc="upper right", fontsize=7, ncol=5)
     return path
 
 
 def plot_lateral(logs: list[EpisodeLog], path: Path) -> Path:
     """Lateral offset from the lane centre against the distance driven, every episode."""
-    plt = _pyplot()
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    for log in logs:
-        d = log.column("x") - log.column("x")[0]
-        ax1.plot(d, log.column("lateral"), lw=1.0, alpha=0.8)
-        ax2.plot(d, np.degrees(log.column("heading")), lw=1.0, alpha=0.8)
-    for ax in (ax1, ax2):
-        ax.axhline(0.0, color="k", lw=0.6)
-        ax.grid(alpha=0.3)
-    ax1.axhspan(-0.1, 0.1, color="green", alpha=0.08, label="+-0.10 m")
-    ax1.set_ylabel("lateral offset (m, left +)")
-    ax1.legend(loc="upper right", fontsize=8)
-    ax2.set_ylabel("heading error (deg)")
-    ax2.set_xlabel("distance driven (m)")
-    ax1.set_title(f"{len(logs)} episodes")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    with figure(path, 2, 1, figsize=(9, 6), sharex=True) as (_, (ax1, ax2)):
+        for log in logs:
+            d = log.column("x") - log.column("x")[0]
+            ax1.plot(d, log.column("lateral"), lw=1.0, alpha=0.8)
+            ax2.plot(d, np.degrees(log.column("heading")), lw=1.0, alpha=0.8)
+        for ax in (ax1, ax2):
+            ax.axhline(0.0, color="k", lw=0.6)
+            ax.grid(alpha=0.3)
+        ax1.axhspan(-0.1, 0.1, color="green", alpha=0.08, label="+-0.10 m")
+        ax1.set_ylabel("lateral offset (m, left +)")
+        ax1.legend(loc="upper right", fontsize=8)
+        ax2.set_ylabel("heading error (deg)")
+        ax2.set_xlabel("distance driven (m)")
+        ax1.set_title(f"{len(logs)} episodes")
     return path
 
 

@@ -1,4 +1,4 @@
-"""A fixed set of synthetic row frames on disk: ``python -m vinenav.synthetic.samples OUT_DIR``.
+"""A fixed set of synthetic row frames on disk: ``vinenav samples OUT_DIR``.
 
 Writes ``NAME_depth.png`` (16-bit, mm) and ``NAME_rgb.png`` for the cases the detector must
 handle, so that ``vinenav window OUT_DIR/*_depth.png --overlay DIR`` shows them without a
@@ -7,9 +7,6 @@ script (the README's detector pictures are made this way).
 
 from __future__ import annotations
 
-import argparse
-import sys
-from collections.abc import Sequence
 from pathlib import Path
 
 import cv2
@@ -54,55 +51,32 @@ def write_samples(out_dir: str | Path, intr: Intrinsics | None = None, seed: int
 
 def plot_control_law(path: str | Path, width_px: int = 640) -> Path:
     """The paper's Figure 4: linear and angular velocity against d (needs matplotlib)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
 
     from vinenav.core.control import control_law
+    from vinenav.viz.figure import figure
 
     cfg = VinenavConfig().control
     d = np.linspace(-width_px / 2, width_px / 2, 321)
     lin, ang = np.array([control_law(float(x), width_px, cfg) for x in d]).T
-    fig, ax = plt.subplots(1, 2, figsize=(9, 3.2), constrained_layout=True)
-    for a, y, label in ((ax[0], lin, "linear (m/s)"), (ax[1], ang, "angular (rad/s)")):
-        a.plot(d, y, color="tab:blue")
-        a.axvline(0, color="grey", lw=0.5)
-        a.axhline(0, color="grey", lw=0.5)
-        a.set_xlabel("d = Xw - Xc (px), 640 px frame")
-        a.set_ylabel(label)
-        a.grid(alpha=0.3)
-    ax[1].annotate(
-        "row end right of centre (d > 0)\n-> angular < 0: turn right (REP 103)",
-        xy=(200, float(ang[np.searchsorted(d, 200)])),
-        xytext=(-150, -0.75),
-        arrowprops={"arrowstyle": "->"},
-        fontsize=8,
-    )
-    fig.suptitle("Control law (paper, equations 2 and 3): max 1 m/s, 1 rad/s", fontsize=10)
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    with figure(out, 1, 2, figsize=(9, 3.2), constrained_layout=True, dpi=100, tight=False) as (
+        fig,
+        ax,
+    ):
+        for a, y, label in ((ax[0], lin, "linear (m/s)"), (ax[1], ang, "angular (rad/s)")):
+            a.plot(d, y, color="tab:blue")
+            a.axvline(0, color="grey", lw=0.5)
+            a.axhline(0, color="grey", lw=0.5)
+            a.set_xlabel("d = Xw - Xc (px), 640 px frame")
+            a.set_ylabel(label)
+            a.grid(alpha=0.3)
+        ax[1].annotate(
+            "row end right of centre (d > 0)\n-> angular < 0: turn right (REP 103)",
+            xy=(200, float(ang[np.searchsorted(d, 200)])),
+            xytext=(-150, -0.75),
+            arrowprops={"arrowstyle": "->"},
+            fontsize=8,
+        )
+        fig.suptitle("Control law (paper, equations 2 and 3): max 1 m/s, 1 rad/s", fontsize=10)
     return out
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    prog = "python -m vinenav.synthetic.samples"
-    parser = argparse.ArgumentParser(prog=prog, description=__doc__)
-    parser.add_argument("out_dir", type=Path, help="folder for the PNGs (e.g. runs/samples)")
-    parser.add_argument("--seed", type=int, default=0, help="noise seed")
-    parser.add_argument(
-        "--plot-control", type=Path, metavar="PNG", help="also plot the control law (matplotlib)"
-    )
-    args = parser.parse_args(argv)
-    for path in write_samples(args.out_dir, seed=args.seed):
-        print(path)
-    if args.plot_control is not None:
-        print(plot_control_law(args.plot_control))
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -1,4 +1,4 @@
-"""Analytic vineyard-row frames (numpy only), for tests, the benchmark and the demo.
+"""Analytic vineyard-row frames (numpy only), for tests, the benchmarks and the sample frames.
 
 A pinhole camera (the settings' depth intrinsics) in a lane between two canopy walls is ray
 cast against flat geometry, so every expected value comes from geometry, not from the code

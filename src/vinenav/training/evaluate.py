@@ -153,24 +153,21 @@ def write_outputs(result: dict[str, Any], out: Path) -> None:
 
 
 def plot_confusion(cm: np.ndarray, labels: Sequence[str], path: Path, title: str = "") -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from vinenav.viz.figure import figure
 
     rows = cm.sum(axis=1, keepdims=True)
     share = np.divide(cm, rows, out=np.zeros(cm.shape), where=rows != 0)
-    fig, ax = plt.subplots(figsize=(4.2, 3.8))
-    ax.imshow(share, cmap="Blues", vmin=0, vmax=1)
-    for i in range(cm.shape[0]):
-        for j in range(cm.shape[1]):
-            colour = "white" if share[i, j] > 0.5 else "black"
-            ax.text(j, i, f"{cm[i, j]}\n{share[i, j]:.1%}", ha="center", va="center", color=colour)
-    ax.set_xticks(range(len(labels)), labels)
-    ax.set_yticks(range(len(labels)), labels)
-    ax.set(
-        xlabel="predicted", ylabel="true", title=f"confusion ({title})" if title else "confusion"
-    )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    with figure(path, figsize=(4.2, 3.8)) as (_, ax):
+        ax.imshow(share, cmap="Blues", vmin=0, vmax=1)
+        for i in range(cm.shape[0]):
+            for j in range(cm.shape[1]):
+                colour = "white" if share[i, j] > 0.5 else "black"
+                text = f"{cm[i, j]}\n{share[i, j]:.1%}"
+                ax.text(j, i, text, ha="center", va="center", color=colour)
+        ax.set_xticks(range(len(labels)), labels)
+        ax.set_yticks(range(len(labels)), labels)
+        ax.set(
+            xlabel="predicted",
+            ylabel="true",
+            title=f"confusion ({title})" if title else "confusion",
+        )

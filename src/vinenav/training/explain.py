@@ -60,10 +60,7 @@ def explain_image(
     ck: Checkpoint, image: str | Path, out: str | Path, channels: int = 8
 ) -> list[Path]:
     """Grad-CAM for every class and feature maps of one image; returns the PNGs written."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from vinenav.viz.figure import figure
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -72,36 +69,32 @@ def explain_image(
     with torch.no_grad():
         probs = torch.softmax(ck.model.eval()(_input(ck, rgb)), 1)[0].numpy()
     stem = f"{Path(image).parent.name}_{Path(image).stem}"
-    fig, axes = plt.subplots(1, 1 + len(ck.labels), figsize=(3.2 * (1 + len(ck.labels)), 3))
-    axes[0].imshow(shown)
-    axes[0].set_title(f"{stem}\npredicted {ck.labels[int(probs.argmax())]}", fontsize=9)
-    for k, label in enumerate(ck.labels):
-        heat, _ = gradcam(ck, rgb, k)
-        axes[k + 1].imshow(shown)
-        axes[k + 1].imshow(heat, cmap="jet", alpha=0.45, vmin=0, vmax=1)
-        axes[k + 1].set_title(f"Grad-CAM '{label}' (p={probs[k]:.2f})", fontsize=9)
-    for ax in axes:
-        ax.axis("off")
-    fig.tight_layout()
     cam_path = out / f"{stem}_gradcam.png"
-    fig.savefig(cam_path, dpi=100)
-    plt.close(fig)
+    panels = 1 + len(ck.labels)
+    with figure(cam_path, 1, panels, figsize=(3.2 * panels, 3), dpi=100) as (_, axes):
+        axes[0].imshow(shown)
+        axes[0].set_title(f"{stem}\npredicted {ck.labels[int(probs.argmax())]}", fontsize=9)
+        for k, label in enumerate(ck.labels):
+            heat, _ = gradcam(ck, rgb, k)
+            axes[k + 1].imshow(shown)
+            axes[k + 1].imshow(heat, cmap="jet", alpha=0.45, vmin=0, vmax=1)
+            axes[k + 1].set_title(f"Grad-CAM '{label}' (p={probs[k]:.2f})", fontsize=9)
+        for ax in axes:
+            ax.axis("off")
 
     maps = feature_maps(ck, rgb)
-    fig, axes = plt.subplots(len(maps), channels, figsize=(1.6 * channels, 1.6 * len(maps)))
-    for r, (name, fm) in enumerate(maps.items()):
-        # The most active channels say the most.
-        order = np.argsort(fm.reshape(fm.shape[0], -1).mean(1))[::-1][:channels]
-        for c in range(channels):
-            ax = axes[r, c]
-            if c < len(order):
-                ax.imshow(fm[order[c]], cmap="viridis")
-            ax.axis("off")
-        axes[r, 0].set_title(
-            f"{name}: {fm.shape[0]}x{fm.shape[1]}x{fm.shape[2]}", fontsize=8, loc="left"
-        )
-    fig.tight_layout()
     fm_path = out / f"{stem}_features.png"
-    fig.savefig(fm_path, dpi=100)
-    plt.close(fig)
+    size_in = (1.6 * channels, 1.6 * len(maps))
+    with figure(fm_path, len(maps), channels, figsize=size_in, dpi=100) as (_, axes):
+        for r, (name, fm) in enumerate(maps.items()):
+            # The most active channels say the most.
+            order = np.argsort(fm.reshape(fm.shape[0], -1).mean(1))[::-1][:channels]
+            for c in range(channels):
+                ax = axes[r, c]
+                if c < len(order):
+                    ax.imshow(fm[order[c]], cmap="viridis")
+                ax.axis("off")
+            axes[r, 0].set_title(
+                f"{name}: {fm.shape[0]}x{fm.shape[1]}x{fm.shape[2]}", fontsize=8, loc="left"
+            )
     return [cam_path, fm_path]

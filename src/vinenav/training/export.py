@@ -6,7 +6,6 @@ the sidecar next to it carries preprocessing, provenance and the measured parity
 
 from __future__ import annotations
 
-import functools
 import io
 import warnings
 from collections.abc import Mapping, Sequence
@@ -283,72 +282,6 @@ def export_checkpoint(
     }
     (out / "export.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return summary
-
-
-def measure_variants(
-    summary: dict[str, Any],
-    data: str | Path,
-    split: str = "test",
-    repeats: int = 50,
-    out_dir: str | Path | None = None,
-) -> dict[str, Any]:
-    """Accuracy on ``split`` (``vinenav evaluate``'s code, through the runtime) and one-thread
-    latency of every exported variant; adds them to ``summary`` and writes the trade-off
-    plot ``tradeoff.png`` next to ``export.json``."""
-    import json
-
-    from vinenav.bench.cnn import time_ms
-    from vinenav.cnn.runtime import OnnxClassifier
-    from vinenav.training.evaluate import evaluate
-
-    rows = summary["variants"]
-    for r in rows:
-        result = evaluate(r["file"], data, split, threads=1)
-        r["accuracy"] = float(result["report"]["accuracy"])
-        r["eval_n"] = int(result["n"])
-        clf = OnnxClassifier(r["file"], threads=1)
-        h, w = clf.input_size
-        x = random_inputs((h, w), n=1)
-        r["latency_ms"] = time_ms(functools.partial(clf.logits_from_tensor, x), repeats)
-    ref = next(r for r in rows if r["precision"] == "fp32" and r["pruned_ratio"] == 0.0)
-    for r in rows:
-        r["accuracy_drop_points"] = 100.0 * (ref["accuracy"] - r["accuracy"])
-        r["macs_reduction"] = 1.0 - r["macs"] / ref["macs"]
-    summary["evaluated_on"] = {"data": str(data), "split": split}
-    out = Path(out_dir) if out_dir is not None else Path(ref["file"]).parent
-    summary["tradeoff_png"] = str(plot_tradeoff(rows, out / "tradeoff.png"))
-    (out / "export.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    return summary
-
-
-def plot_tradeoff(rows: Sequence[Mapping[str, Any]], path: Path) -> Path:
-    """Accuracy against MACs and against latency, one marker per precision."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for prec, marker in (("fp32", "o"), ("fp16", "s"), ("int8", "^")):
-        sel = sorted((r for r in rows if r["precision"] == prec), key=lambda r: r["pruned_ratio"])
-        if not sel:
-            continue
-        acc = [100.0 * r["accuracy"] for r in sel]
-        axes[0].plot([r["macs"] / 1e6 for r in sel], acc, marker=marker, label=prec)
-        axes[1].plot([r["latency_ms"]["median_ms"] for r in sel], acc, marker=marker, label=prec)
-        for r, a in zip(sel, acc, strict=True):
-            axes[0].annotate(f"{r['pruned_ratio']:.0%}", (r["macs"] / 1e6, a), fontsize=7)
-    axes[0].set_xlabel("MMACs per frame")
-    axes[1].set_xlabel("median latency, 1 thread [ms]")
-    for ax in axes:
-        ax.set_ylabel("test accuracy [%]")
-        ax.grid(alpha=0.3)
-        ax.legend()
-    fig.suptitle("Pruning ratio / precision trade-off (labels: share of channels pruned)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
 
 
 def format_summary(summary: Mapping[str, Any]) -> str:

@@ -379,22 +379,16 @@ def _finish(
 
 
 def plot_history(history: list[dict[str, float]], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from vinenav.viz.figure import figure
 
     epochs = [h["epoch"] for h in history]
-    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.5))
-    a.plot(epochs, [h["train_loss"] for h in history], "o-", label="train")
-    a.plot(epochs, [h["val_loss"] for h in history], "s-", label="val")
-    a.set(xlabel="epoch", ylabel="cross-entropy", title="loss")
-    b.plot(epochs, [h["train_accuracy"] for h in history], "o-", label="train")
-    b.plot(epochs, [h["val_accuracy"] for h in history], "s-", label="val")
-    b.set(xlabel="epoch", ylabel="accuracy", title="accuracy", ylim=(0, 1.02))
-    for ax in (a, b):
-        ax.grid(alpha=0.3)
-        ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    with figure(path, 1, 2, figsize=(9, 3.5), dpi=100) as (_, (a, b)):
+        a.plot(epochs, [h["train_loss"] for h in history], "o-", label="train")
+        a.plot(epochs, [h["val_loss"] for h in history], "s-", label="val")
+        a.set(xlabel="epoch", ylabel="cross-entropy", title="loss")
+        b.plot(epochs, [h["train_accuracy"] for h in history], "o-", label="train")
+        b.plot(epochs, [h["val_accuracy"] for h in history], "s-", label="val")
+        b.set(xlabel="epoch", ylabel="accuracy", title="accuracy", ylim=(0, 1.02))
+        for ax in (a, b):
+            ax.grid(alpha=0.3)
+            ax.legend()

@@ -1,6 +1,7 @@
 """Debug pictures like the paper's field figures: the window, d and the command on the depth.
 
-Used by ``vinenav window --overlay``, the simulator's report and the ROS debug image.
+Used by ``vinenav window --overlay``/``--montage``, the simulator's report and the ROS debug
+image (:func:`debug_image`).
 All images are RGB (not OpenCV's BGR); write them with :func:`write_rgb`.
 """
 
@@ -63,6 +64,34 @@ def draw_overlay(
     speeds = f"v {command.linear_m_s:.2f} m/s  w {command.angular_rad_s:+.2f} rad/s"
     _text(image, speeds, (6, height - 8), scale, colour)
     return image
+
+
+def debug_image(
+    rgb: np.ndarray, command: Command, depth_mm: np.ndarray, max_depth_mm: int = 8000
+) -> np.ndarray:
+    """The ROS debug picture: :func:`draw_overlay` on a copy of ``rgb``, or on the colourised
+    depth when the two differ in size (the window is in depth pixels)."""
+    same = rgb.shape[:2] == depth_mm.shape[:2]
+    return draw_overlay(depth_mm, command, max_depth_mm, rgb=rgb if same else None)
+
+
+def montage(tiles: list[tuple[str, np.ndarray]], columns: int = 4, width: int = 320) -> np.ndarray:
+    """The pictures in a grid of ``columns``, each scaled to ``width`` and captioned."""
+    if not tiles:
+        raise ValueError("a montage needs at least one picture")
+    scaled = []
+    for name, image in tiles:
+        h = round(image.shape[0] * width / image.shape[1])
+        tile = cv2.resize(image, (width, h), interpolation=cv2.INTER_AREA)
+        cv2.putText(tile, name[:40], (4, h - 24), cv2.FONT_HERSHEY_SIMPLEX, 0.4, WHITE, 1)
+        scaled.append(tile)
+    height = max(t.shape[0] for t in scaled)
+    rows = -(-len(scaled) // columns)
+    grid = np.zeros((rows * height, min(columns, len(scaled)) * width, 3), np.uint8)
+    for i, tile in enumerate(scaled):
+        r, c = divmod(i, columns)
+        grid[r * height : r * height + tile.shape[0], c * width : (c + 1) * width] = tile
+    return grid
 
 
 def _arrow(image: np.ndarray, command: Command, thick: int) -> None:
