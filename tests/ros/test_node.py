@@ -245,7 +245,7 @@ def test_started_with_a_bad_value_stays_up_stopped_until_fixed(
 
 def test_bench_writes_its_json(middleware: Any, tmp_path: Path) -> None:
     out = tmp_path / "bench.json"
-    cmd = [sys.executable, "-m", "vinenav.bench.middleware", "--middleware", middleware.name]
+    cmd = [sys.executable, "-m", "vinenav", "bench", "middleware", "--middleware", middleware.name]
     cmd += ["--frames", "12", "--size", "160x120", "--out", str(out)]
     subprocess.run(cmd, check=True, capture_output=True, timeout=120, env=middleware.bench_env())
     result = json.loads(out.read_text())

@@ -27,9 +27,9 @@ from vinenav.core.types import Classifier, Command, Source
 from vinenav.io.pairing import Pairer, Stream
 from vinenav.io.sources import Frame
 from vinenav.ros.convert import ImageFields, MessageError, color_to_rgb, depth_to_mm
-from vinenav.ros.debug import debug_image
 from vinenav.ros.params import NodeConfig, ParamState
 from vinenav.ros.watchdog import Watchdog
+from vinenav.viz.overlay import debug_image
 
 #: log(level, text) with level "debug" | "info" | "warn" | "error"
 LogFn = Callable[[str, str], None]
