@@ -3,6 +3,9 @@
 # suite in .venv-ros1. Everything runs inside a private network namespace (`unshare -n`)
 # with only loopback up, so DDS discovery and rosmaster never reach another machine.
 # pytest's exit code 5 ("no tests collected") counts as a failure.
+# Arguments go to pytest (paths, -k, -x ...). To select by marker, set MARKERS: it is and-ed with
+# each suite's own expression (a -m argument would replace it, since pytest keeps the last -m):
+#   MARKERS="not slow" bash scripts/test.sh
 set -uo pipefail
 cd "$(dirname "$0")/.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
@@ -30,10 +33,12 @@ run_suite() {  # name python marker-expression
   [ $rc -eq 0 ] || status=1
 }
 
-run_suite main .venv/bin/python "not ros1" "$@"
+with_markers() { echo "$1${MARKERS:+ and ($MARKERS)}"; }
+
+run_suite main .venv/bin/python "$(with_markers "not ros1")" "$@"
 if [ -x .venv-ros1/bin/python ]; then
   # Only tests/ros: the other areas' tests import torch, hypothesis... that .venv-ros1 lacks.
-  run_suite ros1 .venv-ros1/bin/python "ros1" tests/ros "$@"
+  run_suite ros1 .venv-ros1/bin/python "$(with_markers ros1)" tests/ros "$@"
 else
   echo "[test] .venv-ros1 missing: run scripts/install.sh"; status=1
 fi
@@ -42,6 +47,12 @@ if [ $# -eq 0 ]; then  # the whole suite: the code must also be lint- and type-c
   echo "[test] ruff and mypy"
   .venv/bin/ruff check src tests || status=1
   .venv/bin/mypy || status=1
+  # The documentation site: strict (a broken link, a missing page or a results file that cannot
+  # be read fails), offline, into a temporary folder.
+  echo "[test] mkdocs build --strict"
+  site=$(mktemp -d)
+  .venv/bin/mkdocs build --strict --quiet --site-dir "$site" || status=1
+  rm -rf "$site"
 fi
 
 .venv/bin/python - "$reports" <<'PY'

@@ -1,0 +1,735 @@
+"""Generated documentation: the README's results table, the results pages, the references.
+
+Everything a reader could otherwise find out of date is made here from its source:
+
+* results tables from the measurements under ``docs/results/*.json`` (written by
+  ``scripts/measure.py``; a figure without its file reads "not measured yet");
+* the CLI reference from the argparse parsers of ``vinenav``;
+* the configuration reference from ``vinenav config``;
+* the ROS parameter reference from ``src/vinenav/ros/params/vinenav.yaml``;
+* the module list from the docstrings under ``src/vinenav``.
+
+Used three ways: as a mkdocs hook (``mkdocs.yml``: ``hooks``), where every
+``<!-- generated: NAME -->`` line of a page is replaced by NAME's output; from the command line
+(``python scripts/docsgen.py readme`` rewrites the README's table between its markers,
+``--check`` only compares, ``python scripts/docsgen.py show NAME`` prints one block); and from
+the tests (tests/test_readme.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import contextlib
+import io
+import json
+import os
+import re
+import sys
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS_DIR = ROOT / "docs" / "results"
+README = ROOT / "README.md"
+ROS_PARAMS = ROOT / "src" / "vinenav" / "ros" / "params" / "vinenav.yaml"
+NOT_MEASURED = "not measured yet"
+PLACEHOLDER = re.compile(r"^<!-- generated: ([a-z0-9-]+) -->$", re.MULTILINE)
+
+
+class DocsError(Exception):
+    """A results file or a generator input that cannot be turned into a page."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Results files
+
+
+def load_results(directory: Path = RESULTS_DIR) -> dict[str, dict[str, Any]]:
+    """Every ``NAME.json`` under ``directory`` by NAME, each checked for the five keys."""
+    out: dict[str, dict[str, Any]] = {}
+    for path in sorted(directory.glob("*.json")):
+        try:
+            record = json.loads(path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise DocsError(f"{path}: not valid JSON: {exc}") from exc
+        missing = [k for k in ("command", "machine", "date", "commit", "results") if k not in record]
+        if missing:
+            raise DocsError(f"{path}: missing key(s) {', '.join(missing)}")
+        out[path.stem] = record
+    return out
+
+
+def get(record: dict[str, Any], path: str | tuple[str, ...]) -> Any:
+    """``record["results"]`` at a dotted path (or a tuple of keys, for keys with dots in them);
+    a missing key names the file and the path."""
+    parts = tuple(path.split(".")) if isinstance(path, str) else path
+    value: Any = record["results"]
+    for part in parts:
+        if not isinstance(value, dict) or part not in value:
+            where = ".".join(parts)
+            raise DocsError(f"{record.get('_name', '?')}.json: results.{where} not found")
+        value = value[part]
+    return value
+
+
+def _pct(x: float, digits: int = 0) -> str:
+    return f"{100 * x:.{digits}f} %"
+
+
+def _n(x: float, digits: int = 0) -> str:
+    return f"{x:,.{digits}f}"
+
+
+def machine_text(m: Any) -> str:
+    """One line for a ``machine`` entry (a dict from measure.py, or a plain string)."""
+    if not isinstance(m, dict):
+        return str(m)
+    parts = [m.get("cpu") or m.get("arch", "")]
+    if m.get("cores"):
+        parts.append(f"{m['cores']} cores")
+    if m.get("memory_gib"):
+        parts.append(f"{m['memory_gib']:.0f} GiB")
+    if m.get("gpu"):
+        parts.append(f"GPU {m['gpu']}")
+    if m.get("os"):
+        parts.append(str(m["os"]))
+    if m.get("python"):
+        parts.append(f"Python {m['python']}")
+    load = m.get("load_average_before")
+    if load is not None:
+        parts.append(f"load average {load:.1f} before the run")
+    return ", ".join(p for p in parts if p)
+
+
+def commit_text(c: Any) -> str:
+    if isinstance(c, dict):
+        return str(c.get("sha", ""))[:10] + (" (with local changes)" if c.get("dirty") else "")
+    return str(c)[:10]
+
+
+# ---------------------------------------------------------------------------------------------
+# The results at a glance (README and results/index.md)
+
+
+@dataclass(frozen=True)
+class Row:
+    """One figure of the overview: which file it comes from and how it reads."""
+
+    figure: str
+    source: str
+    value: Callable[[dict[str, Any]], str]
+    goal: str = ""
+    met: Callable[[dict[str, Any]], bool] | None = None
+
+
+def _sim_rows(r: dict[str, Any]) -> str:
+    t = get(r, "total")
+    return (
+        f"{t['rows_completed']}/{t['episodes']} rows, {t['collisions']} collisions, "
+        f"lateral RMS {t['lateral_rms_m']:.3f} m"
+    )
+
+
+def _sim_ok(r: dict[str, Any], rms: float | None = None) -> bool:
+    t = get(r, "total")
+    ok = t["rows_completed"] == t["episodes"] and t["collisions"] == 0
+    return ok and (rms is None or t["lateral_rms_m"] <= rms)
+
+
+def _sun(r: dict[str, Any]) -> str:
+    t = get(r, "total")
+    return (
+        f"{t['rows_completed']}/{t['episodes']} rows, {t['collisions']} collisions, "
+        f"CNN drives {_pct(t['source_share']['cnn'])} of frames"
+    )
+
+
+def _obstacle(r: dict[str, Any]) -> str:
+    t = get(r, "total")
+    closest = t.get("min_obstacle_distance_m")
+    near = "" if closest is None else f", closest {closest:.2f} m"
+    return (
+        f"{t['obstacle_stops']}/{t['obstacle_episodes']} stops, "
+        f"{t['collisions']} collisions{near}"
+    )
+
+
+def _obstacle_ok(r: dict[str, Any]) -> bool:
+    t = get(r, "total")
+    return bool(t["obstacle_stops"] == t["obstacle_episodes"] > 0 and t["collisions"] == 0)
+
+
+def _robust(r: dict[str, Any]) -> str:
+    a, p = get(r, "accuracy"), get(r, "accuracy_paper_plain")
+    return (
+        f"{a['in_lane']}/{a['frames']} scenes ({_pct(a['in_lane_fraction'], 1)}); "
+        f"the paper's plain detector {_pct(p['in_lane_fraction'], 1)}"
+    )
+
+
+def _speedups(r: dict[str, Any]) -> list[float]:
+    return [float(a["speedup_vs_torch"]["onnx_int8"]) for a in get(r, "archs").values()]
+
+
+def _int8(r: dict[str, Any]) -> str:
+    archs = get(r, "archs")
+    return ", ".join(f"{a['speedup_vs_torch']['onnx_int8']:.1f}x ({n})" for n, a in archs.items())
+
+
+def _cnn_acc(r: dict[str, Any]) -> str:
+    return f"{get(r, 'report.accuracy'):.4f} on {get(r, 'n')} fresh simulator frames"
+
+
+def _worst(r: dict[str, Any]) -> str:
+    w, m = get(r, "worst_case"), get(r, "memory")
+    return (
+        f"{_n(w['fps'])} frames/s ({w['median_ms']:.2f} ms median); "
+        f"runtime process {m['vmrss_mb']:.0f} MB"
+        + (", torch not imported" if not m.get("torch_imported") else "")
+    )
+
+
+def _worst_ok(r: dict[str, Any]) -> bool:
+    return bool(get(r, "worst_case.fps") >= 200 and get(r, "memory.vmrss_mb") < 300)
+
+
+ROWS: tuple[Row, ...] = (
+    Row(
+        "depth path (detector + control law + lane centring), 640x480, one thread",
+        "bench-depth",
+        lambda r: f"{_n(get(r, 'fps'))} frames/s ({get(r, 'median_ms'):.3f} ms median; "
+        f"{_n(get(r, 'without_lane_centring.fps'))} without lane centring)",
+        ">= 2,000 frames/s",
+        lambda r: get(r, "fps") >= 2000,
+    ),
+    Row(
+        "detector: window in the lane, random rows (offset, yaw, sky, 10-60 m, holes, noise)",
+        "robustness",
+        _robust,
+    ),
+    Row(
+        "simulator, dual mode (depth + CNN), 20 episodes",
+        "sim-dual",
+        _sim_rows,
+        "all rows, 0 collisions, RMS <= 0.10 m",
+        lambda r: _sim_ok(r, 0.10),
+    ),
+    Row("simulator, depth layer only, same seeds", "sim-depth", _sim_rows),
+    Row(
+        "simulator, the paper's control law alone (no lane centring), depth only",
+        "sim-paper-law",
+        _sim_rows,
+    ),
+    Row(
+        "simulator, dual mode, sunlight washes out depth in 30 % of frames",
+        "sim-sunlight30",
+        _sun,
+        "all rows, 0 collisions",
+        _sim_ok,
+    ),
+    Row(
+        "simulator, a person in the lane",
+        "sim-person",
+        _obstacle,
+        "stop every time, 0 collisions",
+        _obstacle_ok,
+    ),
+    Row(
+        "simulator, a box in the lane",
+        "sim-box",
+        _obstacle,
+        "stop every time, 0 collisions",
+        _obstacle_ok,
+    ),
+    Row(
+        "simulator rendering, 640x480 colour + depth",
+        "bench-render",
+        lambda r: f"{get(r, 'aligned_640x480_fps'):.1f} frames/s aligned, "
+        f"{get(r, 'separate_640x480_fps'):.1f} separate",
+        ">= 8 frames/s",
+        lambda r: get(r, "aligned_640x480_fps") >= 8,
+    ),
+    Row(
+        "bundled CNN (INT8, mirror-averaged): accuracy",
+        "cnn-bundled",
+        _cnn_acc,
+        ">= 0.99",
+        lambda r: get(r, "report.accuracy") >= 0.99,
+    ),
+    Row(
+        "CNN INT8 vs torch eager fp32, 224x224, one thread",
+        "bench-cnn",
+        _int8,
+        ">= 4x",
+        lambda r: min(_speedups(r)) >= 4.0,
+    ),
+    Row(
+        "planner worst case (depth fails, CNN decides), one thread",
+        "bench-pipeline",
+        _worst,
+        ">= 200 frames/s, < 300 MB",
+        _worst_ok,
+    ),
+    Row("the first command: `vinenav sim --episodes 3`", "sim-quick", _sim_rows),
+)
+
+
+def overview_table(results: dict[str, dict[str, Any]], link_prefix: str) -> str:
+    """The results-at-a-glance table; ``link_prefix`` leads from the page to docs/results/."""
+    lines = ["| figure | measured | goal | met | from |", "|---|---|---|---|---|"]
+    for row in ROWS:
+        record = results.get(row.source)
+        if record is None:
+            value, met, src = NOT_MEASURED, "", ""
+        else:
+            record = {**record, "_name": row.source}
+            value = row.value(record)
+            met = "" if row.met is None else ("yes" if row.met(record) else "**no**")
+            src = f"[{record['date'][:10]}]({link_prefix}{row.source}.json)"
+        lines.append(f"| {row.figure} | {value} | {row.goal} | {met} | {src} |")
+    return "\n".join(lines)
+
+
+def readme_table(results: dict[str, dict[str, Any]] | None = None) -> str:
+    return overview_table(load_results() if results is None else results, "docs/results/")
+
+
+MARK_START = "<!-- results-table: start (generated by scripts/docsgen.py; do not edit) -->"
+MARK_END = "<!-- results-table: end -->"
+
+
+def with_table(text: str, table: str) -> str:
+    """``text`` with the block between the README's markers replaced by ``table``."""
+    start, end = text.find(MARK_START), text.find(MARK_END)
+    if start < 0 or end < start:
+        raise DocsError(f"README.md: the markers {MARK_START!r} ... {MARK_END!r} are missing")
+    return text[: start + len(MARK_START)] + "\n" + table + "\n" + text[end:]
+
+
+# ---------------------------------------------------------------------------------------------
+# Results pages
+
+
+def provenance(name: str, record: dict[str, Any]) -> str:
+    """Where one file's figures came from, as a short list."""
+    return "\n".join(
+        [
+            f"- [`{name}.json`]({name}.json): `{record['command']}`",
+            f"    - {record['date']}, commit {commit_text(record['commit'])}",
+            f"    - {machine_text(record['machine'])}",
+        ]
+    )
+
+
+def _missing(names: list[str]) -> str:
+    cmd = " ".join(names)
+    return f"*{NOT_MEASURED}*: `bash scripts/measure.sh {cmd}` writes it."
+
+
+SIM_RUNS = (
+    ("sim-quick", "the first command, 3 episodes"),
+    ("sim-dual", "dual mode"),
+    ("sim-depth", "depth only"),
+    ("sim-paper-law", "depth only, paper's law (lane term off)"),
+    ("sim-sunlight30", "dual, sunlight on 30 % of frames"),
+    ("sim-person", "dual, a person in the lane"),
+    ("sim-box", "dual, a box in the lane"),
+)
+
+
+def results_sim(results: dict[str, dict[str, Any]]) -> str:
+    head = (
+        "| run | episodes | rows completed | collisions | lateral RMS (m) | after 5 m | "
+        "lateral max (m) | heading RMS (deg) | frames depth/cnn/obstacle/stop | "
+        "obstacle stops | closest approach (m) | planner Hz |"
+    )
+    lines = [head, "|---" * 12 + "|"]
+    have, missing = [], []
+    for name, label in SIM_RUNS:
+        r = results.get(name)
+        if r is None:
+            missing.append(name)
+            lines.append(f"| {label} | {NOT_MEASURED} |" + " |" * 10)
+            continue
+        have.append(name)
+        t = get({**r, "_name": name}, "total")
+        s = t["source_share"]
+        shares = "/".join(_pct(s[k]) for k in ("depth", "cnn", "obstacle", "stop"))
+        settled = t.get("lateral_rms_settled_m")
+        obst = (
+            f"{t['obstacle_stops']}/{t['obstacle_episodes']}" if t["obstacle_episodes"] else "-"
+        )
+        closest = t.get("min_obstacle_distance_m")
+        lines.append(
+            f"| [{label}]({name}.json) | {t['episodes']} | {t['rows_completed']}/{t['episodes']} | "
+            f"{t['collisions']} | {t['lateral_rms_m']:.3f} | "
+            f"{'-' if settled is None else f'{settled:.3f}'} | {t['lateral_max_m']:.3f} | "
+            f"{t['heading_rms_deg']:.1f} | {shares} | {obst} | "
+            f"{'-' if closest is None else f'{closest:.2f}'} | {t['planner_rate_hz']:.0f} |"
+        )
+    out = ["\n".join(lines), ""]
+    if missing:
+        out += [_missing(missing), ""]
+    out += [provenance(n, results[n]) for n in have]
+    return "\n".join(out)
+
+
+def results_detector(results: dict[str, dict[str, Any]]) -> str:
+    r = results.get("robustness")
+    if r is None:
+        return _missing(["robustness"])
+    r = {**r, "_name": "robustness"}
+    rows = [
+        ("this detector", "accuracy", "accuracy_trunks_0.2m"),
+        ("the paper's plain version", "accuracy_paper_plain", "accuracy_trunks_0.2m_paper_plain"),
+    ]
+    lines = [
+        "| detector | random rows | sky far | sky invalid | bare trunks up to 0.2 m | "
+        "misses: median / max px outside |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, key, trunks in rows:
+        a, t = get(r, (key,)), get(r, (trunks,))
+        lines.append(
+            f"| {label} | **{_pct(a['in_lane_fraction'], 1)}** ({a['in_lane']}/{a['frames']}) | "
+            f"{_pct(a['in_lane_fraction_sky_far'], 1)} | "
+            f"{_pct(a['in_lane_fraction_sky_invalid'], 1)} | "
+            f"{_pct(t['in_lane_fraction'], 1)} ({t['in_lane']}/{t['frames']}) | "
+            f"{a['outside_median_px']:.0f} / {a['outside_max_px']:.0f} |"
+        )
+    return "\n".join(lines) + "\n\n" + provenance("robustness", r)
+
+
+def _ms(t: dict[str, Any]) -> str:
+    return f"{t['median_ms']:.3f} ms / {t['p99_ms']:.3f} ms"
+
+
+def results_bench(results: dict[str, dict[str, Any]]) -> str:
+    out: list[str] = []
+    names = ("bench-depth", "bench-render", "bench-cnn", "bench-pipeline")
+    missing = [n for n in names if n not in results]
+    lines = ["| section | figure | value |", "|---|---|---|"]
+    if "bench-depth" in results:
+        r = {**results["bench-depth"], "_name": "bench-depth"}
+        res, plain = r["results"], get(r, "without_lane_centring")
+        lines += [
+            f"| depth | depth path with lane centring: median / p99 | {_ms(res)} = "
+            f"**{_n(res['fps'])} frames/s** |",
+            f"| depth | the paper's path (no lane centring) | {_ms(plain)} = "
+            f"{_n(plain['fps'])} frames/s |",
+            "| depth | yardstick: bare OpenCV threshold + findContours | "
+            f"{_ms(get(r, 'opencv_threshold_contours'))} |",
+        ]
+    if "bench-render" in results:
+        r = {**results["bench-render"], "_name": "bench-render"}
+        lines += [
+            "| render | 640x480 colour + depth: aligned / separate / aligned with shadows | "
+            f"{get(r, 'aligned_640x480_fps'):.1f} / {get(r, 'separate_640x480_fps'):.1f} / "
+            f"{get(r, 'aligned_shadows_640x480_fps'):.1f} frames/s ({get(r, 'geoms')} geoms) |",
+            f"| render | colour 224x224 (CNN data) | {get(r, 'color_224x224_fps'):.1f} frames/s |",
+            "| render | environment step (render + sensor + robot) | "
+            f"{get(r, 'env_step_fps'):.1f} steps/s |",
+        ]
+    if "bench-pipeline" in results:
+        r = {**results["bench-pipeline"], "_name": "bench-pipeline"}
+        w, m, model = get(r, "worst_case"), get(r, "memory"), get(r, "model")
+        lines += [
+            f"| pipeline | planner worst case ({model['file']}, {model['precision']}, "
+            f"{model['input']}): median / p99 | {_ms(w)} = **{_n(w['fps'])} frames/s** |",
+            f"| pipeline | the CNN's share (predict on 640x480) | "
+            f"{get(r, 'cnn_predict_640x480.median_ms'):.2f} ms |",
+            f"| pipeline | resident memory of a runtime process ({m['frames']} frames) | "
+            f"{m['vmrss_mb']:.0f} MB (peak {m['peak_rss_mb']:.0f} MB), "
+            f"torch imported: {m['torch_imported']} |",
+        ]
+    if len(lines) > 2:
+        out.append("\n".join(lines))
+    if "bench-cnn" in results:
+        r = {**results["bench-cnn"], "_name": "bench-cnn"}
+        variants = ("torch_eager_fp32", "onnx_fp32", "onnx_fp16", "onnx_int8")
+        extra = [k for k in next(iter(get(r, "archs").values()))["speedup_vs_torch"]]
+        variants += tuple(k for k in extra if k not in variants)
+        rows = [
+            f"CNN, {get(r, 'input')}, batch {get(r, 'batch')}, {get(r, 'weights')}:",
+            "",
+            "| arch | variant | median ms | p99 ms | speed-up vs torch | file MB |",
+            "|---|---|---:|---:|---:|---:|",
+        ]
+        for arch, a in get(r, "archs").items():
+            for v in variants:
+                t = a[v]
+                size = f"{t['size_mb']:.1f}" if "size_mb" in t else ""
+                rows.append(
+                    f"| {arch} | {v} | {t['median_ms']:.2f} | {t['p99_ms']:.2f} | "
+                    f"{a['speedup_vs_torch'][v]:.1f}x | {size} |"
+                )
+        pre = get(r, "runtime_preprocess_640x480.median_ms")
+        out.append("\n".join(rows) + f"\n\nPreprocessing 640x480 -> input size: {pre:.2f} ms.")
+    if missing:
+        out.append(_missing(missing))
+    out.append("\n".join(provenance(n, results[n]) for n in names if n in results))
+    return "\n\n".join(o for o in out if o)
+
+
+def results_cnn(results: dict[str, dict[str, Any]]) -> str:
+    r = results.get("cnn-bundled")
+    if r is None:
+        return _missing(["cnn-bundled"])
+    r = {**r, "_name": "cnn-bundled"}
+    rep = get(r, "report")
+    lines = [
+        f"`{get(r, 'predictor')}` on {get(r, 'n')} frames:",
+        "",
+        "| | precision | recall | f1-score | support |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for key, row in rep.items():
+        if isinstance(row, dict):
+            lines.append(
+                f"| {key} | {row['precision']:.4f} | {row['recall']:.4f} | "
+                f"{row['f1']:.4f} | {row['support']} |"
+            )
+    lines.append(f"| accuracy | | | **{rep['accuracy']:.4f}** | {get(r, 'n')} |")
+    dom = get(r, "per_domain")
+    if dom:
+        lines += ["", "| vineyard type | accuracy | frames |", "|---|---:|---:|"]
+        lines += [f"| {d} | {v['accuracy']:.4f} | {v['n']} |" for d, v in dom.items()]
+    cm = get(r, "confusion")
+    labels = get(r, "labels")
+    lines += ["", "Confusion (rows: truth, columns: prediction):", ""]
+    lines += ["| | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
+    lines += [f"| {labels[i]} | " + " | ".join(str(v) for v in row) + " |" for i, row in enumerate(cm)]
+    return "\n".join(lines) + "\n\n" + provenance("cnn-bundled", r)
+
+
+def results_files(results: dict[str, dict[str, Any]]) -> str:
+    if not results:
+        return f"*No results files yet.* {_missing([])}"
+    lines = ["| file | command | date | commit |", "|---|---|---|---|"]
+    for name, r in results.items():
+        lines.append(
+            f"| [`{name}.json`]({name}.json) | `{r['command']}` | {r['date']} | "
+            f"{commit_text(r['commit'])} |"
+        )
+    return "\n".join(lines)
+
+
+def measurements_list() -> str:
+    """Every measurement scripts/measure.py knows, with its command (even unmeasured ones)."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import measure
+    finally:
+        sys.path.pop(0)
+    lines = ["| name | cheap | command |", "|---|---|---|"]
+    for m in measure.MEASUREMENTS:
+        lines.append(f"| `{m.name}` | {'yes' if m.cheap else ''} | `{m.command_text()}` |")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# References
+
+
+@contextlib.contextmanager
+def _this_checkout() -> Iterator[None]:
+    """Import vinenav from this checkout's src/, whatever the environment has installed."""
+    src = str(ROOT / "src")
+    sys.path.insert(0, src)
+    old_columns = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = "102"  # argparse wraps help at COLUMNS - 2
+    try:
+        yield
+    finally:
+        sys.path.remove(src)
+        if old_columns is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = old_columns
+
+
+def _subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    for action in parser._actions:  # argparse has no public way to list subparsers
+        if isinstance(action, argparse._SubParsersAction):
+            return dict(action.choices)
+    return {}
+
+
+def cli_reference() -> str:
+    """``vinenav --help`` and every (sub)command's help, from the parsers themselves."""
+    with _this_checkout():
+        from vinenav.cli.main import build_parser
+
+        parser = build_parser()
+        out = ["## `vinenav`", "", "```text", parser.format_help().rstrip(), "```"]
+
+        def walk(p: argparse.ArgumentParser, depth: int) -> None:
+            for name, sub in _subcommands(p).items():
+                if not sub.add_help:
+                    continue  # a placeholder for a command left out of this build
+                out.extend(
+                    ["", f"{'#' * depth} `{sub.prog}`", "", "```text", sub.format_help().rstrip()]
+                )
+                out.append("```")
+                walk(sub, depth + 1)
+
+        walk(parser, 2)
+    return "\n".join(out)
+
+
+def config_yaml() -> str:
+    """What ``vinenav config`` prints: every key, its default and its comment."""
+    with _this_checkout():
+        from vinenav.cli.main import main
+
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            code = main(["config"])
+    if code != 0:
+        raise DocsError(f"'vinenav config' exited with {code}")
+    return buf.getvalue()
+
+
+_YAML_LINE = re.compile(r"^(?P<indent> *)(?P<key>[A-Za-z0-9_]+):(?P<value>[^#]*?)(?: +# ?(?P<doc>.*))?$")
+
+
+def yaml_keys(text: str, skip: int = 0) -> list[tuple[str, str, str, bool]]:
+    """(dotted key, value, comment, is_section) of a commented YAML file, in file order.
+
+    The files are the project's own (``vinenav config``, the ROS parameter file): two-space
+    indentation, one key per line, a ``# comment`` after it. ``skip`` drops that many outer
+    levels (the ROS file's ``vinenav: ros__parameters:``).
+    """
+    stack: list[str] = []
+    rows = []
+    for n, line in enumerate(text.splitlines(), 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        m = _YAML_LINE.match(line)
+        if m is None:
+            raise DocsError(f"line {n} is not 'key: value  # comment': {line!r}")
+        level = len(m["indent"]) // 2
+        del stack[level:]
+        stack.append(m["key"])
+        value = m["value"].strip()
+        if level >= skip:
+            rows.append((".".join(stack[skip:]), value, (m["doc"] or "").strip(), value == ""))
+    return rows
+
+
+def _key_tables(rows: list[tuple[str, str, str, bool]]) -> str:
+    out: list[str] = []
+    for key, value, doc, is_section in rows:
+        if "." not in key:  # a top-level section: its own table
+            out += ["", f"## `{key}`", ""]
+            if doc:
+                out += [doc, ""]
+            out += ["| key | default | meaning |", "|---|---|---|"]
+        elif is_section:
+            out.append(f"| **`{key}`** | | {_cell(doc)} |")
+        else:
+            out.append(f"| `{key}` | `{_cell(value)}` | {_cell(doc)} |")
+    return "\n".join(out).strip()
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def config_reference() -> str:
+    text = config_yaml()
+    return (
+        _key_tables(yaml_keys(text))
+        + "\n\n## As a file\n\nThe same output, which is itself a valid configuration file:\n\n"
+        + "```yaml\n"
+        + text.rstrip()
+        + "\n```"
+    )
+
+
+def ros_params_reference() -> str:
+    rows = yaml_keys(ROS_PARAMS.read_text(encoding="utf-8"), skip=2)
+    return _key_tables(rows).replace("## `", "### `")
+
+
+def modules_reference() -> str:
+    """Every module under src/vinenav with the first sentence of its docstring (no import)."""
+    base = ROOT / "src" / "vinenav"
+    lines = ["| module | what it holds |", "|---|---|"]
+    for path in sorted(base.rglob("*.py")):
+        rel = path.relative_to(base.parent).with_suffix("")
+        name = ".".join(rel.parts)
+        if path.name == "__init__.py":
+            name = name.removesuffix(".__init__")
+        doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+        first = " ".join(doc.split("\n\n")[0].split())
+        if path.name == "__init__.py" and not first:
+            continue
+        lines.append(f"| `{name}` | {_cell(first)} |")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# The mkdocs hook and the command line
+
+GENERATORS: dict[str, Callable[[], str]] = {
+    "results-overview": lambda: overview_table(load_results(), ""),
+    "results-files": lambda: results_files(load_results()),
+    "results-sim": lambda: results_sim(load_results()),
+    "results-detector": lambda: results_detector(load_results()),
+    "results-bench": lambda: results_bench(load_results()),
+    "results-cnn": lambda: results_cnn(load_results()),
+    "measurements": measurements_list,
+    "cli": cli_reference,
+    "config": config_reference,
+    "ros-params": ros_params_reference,
+    "modules": modules_reference,
+}
+
+
+def expand(markdown: str, where: str = "page") -> str:
+    """``markdown`` with every ``<!-- generated: NAME -->`` line replaced by NAME's output."""
+
+    def one(m: re.Match[str]) -> str:
+        name = m.group(1)
+        if name not in GENERATORS:
+            raise DocsError(f"{where}: unknown generated block {name!r} (known: {', '.join(GENERATORS)})")
+        return GENERATORS[name]()
+
+    return PLACEHOLDER.sub(one, markdown)
+
+
+def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:  # mkdocs hook
+    return expand(markdown, page.file.src_uri)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="what", required=True)
+    r = sub.add_parser("readme", help="rewrite the README's results table from docs/results/")
+    r.add_argument("--check", action="store_true", help="only compare; exit 1 when it differs")
+    s = sub.add_parser("show", help="print one generated block")
+    s.add_argument("name", choices=sorted(GENERATORS))
+    args = parser.parse_args(argv)
+    if args.what == "show":
+        print(GENERATORS[args.name]())
+        return 0
+    text = README.read_text(encoding="utf-8")
+    new = with_table(text, readme_table())
+    if args.check:
+        if new != text:
+            print("README.md: the results table differs from docs/results/; run "
+                  "'python scripts/docsgen.py readme'", file=sys.stderr)
+            return 1
+        return 0
+    if new != text:
+        README.write_text(new, encoding="utf-8")
+        print("README.md: results table rewritten")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,232 @@
+"""Rerun the measured figures and write them to docs/results/NAME.json.
+
+Each measurement is one ``vinenav`` command (with set-up commands before it where it needs
+data); its own JSON output becomes the file's ``results``, and this wrapper adds what makes
+a figure traceable: ``command`` (as a person would type it), ``machine``, ``date`` (UTC) and
+``commit``. Afterwards the README's results table is regenerated (scripts/docsgen.py).
+
+    bash scripts/measure.sh                 # everything (about an hour on 2 cores)
+    bash scripts/measure.sh --cheap         # the quick ones only (about two minutes)
+    bash scripts/measure.sh sim-dual robustness
+    bash scripts/measure.sh --list
+
+Run the expensive ones (bench-*, the 20-episode simulations) on an otherwise idle machine:
+the speeds are only as good as the machine was quiet (its load average is recorded).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import importlib.metadata
+import json
+import os
+import platform
+import shlex
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS_DIR = ROOT / "docs" / "results"
+CNN_DATA = "data/measure/cnn-seed1"  # under /data/, which git ignores
+
+
+def _bench(section: str) -> Callable[[dict[str, Any]], dict[str, Any]]:
+    def pick(out: dict[str, Any]) -> dict[str, Any]:
+        result: dict[str, Any] = out["sections"][section]
+        return result
+
+    return pick
+
+
+def _robustness(out: dict[str, Any]) -> dict[str, Any]:
+    depth = out["sections"]["depth"]
+    return {k: v for k, v in depth.items() if k.startswith("accuracy")}
+
+
+def _without_command(out: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in out.items() if k not in ("command", "machine")}
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One results file: the command (argv after ``vinenav``) that writes JSON to ``--json``."""
+
+    name: str
+    argv: tuple[str, ...]
+    cheap: bool = False
+    setup: tuple[tuple[str, ...], ...] = ()
+    pick: Callable[[dict[str, Any]], dict[str, Any]] = field(default=_without_command)
+    clean: tuple[str, ...] = ()  # folders removed before the set-up runs
+
+    def command_text(self) -> str:
+        steps = [*self.setup, self.argv]
+        return " && ".join("vinenav " + shlex.join(s) for s in steps)
+
+
+SIM = ("sim", "--quiet")
+MEASUREMENTS: tuple[Measurement, ...] = (
+    Measurement("sim-quick", (*SIM, "--episodes", "3"), cheap=True),
+    Measurement("sim-dual", (*SIM, "--episodes", "20", "--seed", "100")),
+    Measurement("sim-depth", (*SIM, "--episodes", "20", "--seed", "100", "--mode", "depth")),
+    Measurement(
+        "sim-paper-law",
+        (*SIM, "--episodes", "20", "--seed", "100", "--mode", "depth")
+        + ("--config", "configs/paper_law.yaml"),
+    ),
+    Measurement("sim-sunlight30", (*SIM, "--episodes", "20", "--seed", "100", "--sunlight", "0.3")),
+    Measurement("sim-person", (*SIM, "--episodes", "20", "--seed", "200", "--obstacle", "person")),
+    Measurement("sim-box", (*SIM, "--episodes", "10", "--seed", "300", "--obstacle", "box")),
+    Measurement("robustness", ("bench", "--only", "depth"), cheap=True, pick=_robustness),
+    Measurement("bench-depth", ("bench", "--only", "depth"), pick=_bench("depth")),
+    Measurement("bench-render", ("bench", "--only", "render"), pick=_bench("render")),
+    Measurement("bench-cnn", ("bench", "--only", "cnn"), pick=_bench("cnn")),
+    Measurement("bench-pipeline", ("bench", "--only", "pipeline"), pick=_bench("pipeline")),
+    Measurement(
+        "cnn-bundled",
+        ("evaluate", "src/vinenav/assets/models/default.onnx", "--data", CNN_DATA),
+        cheap=True,
+        setup=(
+            # Fresh frames: the bundled model was trained on seed 0's.
+            ("dataset", "synth", "--out", CNN_DATA, "--n", "750", "--size", "180", "240")
+            + ("--seed", "1"),
+            ("dataset", "split", CNN_DATA, "--fractions", "0", "0", "1"),
+        ),
+        clean=(CNN_DATA,),
+    ),
+)
+
+
+def _read(path: str) -> str:
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError:
+        return ""
+
+
+def machine() -> dict[str, Any]:
+    """What the figures depend on: CPU, cores, memory, OS, Python, the libraries, the load."""
+    cpu = next(
+        (ln.split(":", 1)[1].strip() for ln in _read("/proc/cpuinfo").splitlines()
+         if ln.startswith("model name")),
+        platform.processor() or platform.machine(),
+    )
+    mem_kib = next(
+        (int(ln.split()[1]) for ln in _read("/proc/meminfo").splitlines()
+         if ln.startswith("MemTotal:")),
+        0,
+    )
+    gpu = ""
+    if shutil.which("nvidia-smi"):
+        done = subprocess.run(
+            ["nvidia-smi", "--query-gpu=name", "--format=csv,noheader"],
+            capture_output=True, text=True, check=False,
+        )
+        gpu = done.stdout.strip().replace("\n", ", ") if done.returncode == 0 else ""
+    versions = {}
+    for dist in ("numpy", "opencv-python-headless", "onnxruntime", "mujoco", "torch"):
+        try:
+            versions[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            continue
+    return {
+        "cpu": cpu,
+        "arch": platform.machine(),
+        "cores": os.cpu_count(),
+        "memory_gib": round(mem_kib / 2**20, 1),
+        "gpu": gpu or None,
+        "os": platform.platform(terse=True),
+        "python": platform.python_version(),
+        "packages": versions,
+        "load_average_before": round(os.getloadavg()[0], 2),
+    }
+
+
+def commit() -> dict[str, Any]:
+    """HEAD, and whether tracked files (other than the results and the README) differ."""
+
+    def git(*args: str) -> str:
+        done = subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=False)
+        return done.stdout.strip() if done.returncode == 0 else ""
+
+    changed = git("status", "--porcelain", "--untracked-files=no", "--", ".",
+                  ":(exclude)docs/results", ":(exclude)README.md")
+    return {"sha": git("rev-parse", "HEAD") or "unknown", "dirty": bool(changed)}
+
+
+def run_one(m: Measurement, python: str) -> dict[str, Any]:
+    """Run ``m`` and return its record (not yet written)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"),
+                                                         os.environ.get("PYTHONPATH", "")])}
+    env.setdefault("MUJOCO_GL", "egl")
+    for folder in m.clean:
+        shutil.rmtree(ROOT / folder, ignore_errors=True)
+    record: dict[str, Any] = {
+        "command": m.command_text(),
+        "machine": machine(),
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "commit": commit(),
+    }
+    start = time.perf_counter()
+    for step in m.setup:
+        subprocess.run([python, "-m", "vinenav", *step], cwd=ROOT, env=env, check=True)
+    with tempfile.TemporaryDirectory(prefix="vinenav-measure-") as tmp:
+        out = Path(tmp) / "out.json"
+        argv = [python, "-m", "vinenav", *m.argv, "--json", str(out)]
+        subprocess.run(argv, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
+        raw = json.loads(out.read_text(encoding="utf-8"))
+    record["results"] = m.pick(raw)
+    record["machine"]["wall_s"] = round(time.perf_counter() - start, 1)
+    return record
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*", help="measurements to run (default: all)")
+    parser.add_argument("--cheap", action="store_true", help="only the quick ones")
+    parser.add_argument("--list", action="store_true", help="list the measurements and exit")
+    parser.add_argument("--python", default=sys.executable, help="interpreter that runs vinenav")
+    args = parser.parse_args(argv)
+    known = {m.name: m for m in MEASUREMENTS}
+    if args.list:
+        for m in MEASUREMENTS:
+            print(f"{m.name:16} {'cheap' if m.cheap else '     '}  {m.command_text()}")
+        return 0
+    unknown = [n for n in args.names if n not in known]
+    if unknown:
+        parser.error(f"unknown measurement(s) {', '.join(unknown)} (known: {', '.join(known)})")
+    chosen = [known[n] for n in args.names] if args.names else list(MEASUREMENTS)
+    if args.cheap:
+        chosen = [m for m in chosen if m.cheap]
+    RESULTS_DIR.mkdir(parents=True, exist_ok=True)
+    failed = []
+    for m in chosen:
+        print(f"[measure] {m.name}: {m.command_text()}", flush=True)
+        try:
+            record = run_one(m, args.python)
+        except (subprocess.CalledProcessError, OSError, KeyError, ValueError) as exc:
+            print(f"[measure] {m.name} FAILED: {exc}", file=sys.stderr)
+            failed.append(m.name)
+            continue
+        path = RESULTS_DIR / f"{m.name}.json"
+        path.write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+        print(f"[measure] wrote {path.relative_to(ROOT)} ({record['machine']['wall_s']} s)")
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import docsgen
+
+    docsgen.main(["readme"])
+    if failed:
+        print(f"[measure] failed: {', '.join(failed)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
