@@ -55,7 +55,9 @@ def load_results(directory: Path = RESULTS_DIR) -> dict[str, dict[str, Any]]:
             record = json.loads(path.read_text(encoding="utf-8"))
         except json.JSONDecodeError as exc:
             raise DocsError(f"{path}: not valid JSON: {exc}") from exc
-        missing = [k for k in ("command", "machine", "date", "commit", "results") if k not in record]
+        missing = [
+            k for k in ("command", "machine", "date", "commit", "results") if k not in record
+        ]
         if missing:
             raise DocsError(f"{path}: missing key(s) {', '.join(missing)}")
         out[path.stem] = record
@@ -152,8 +154,7 @@ def _obstacle(r: dict[str, Any]) -> str:
     closest = t.get("min_obstacle_distance_m")
     near = "" if closest is None else f", closest {closest:.2f} m"
     return (
-        f"{t['obstacle_stops']}/{t['obstacle_episodes']} stops, "
-        f"{t['collisions']} collisions{near}"
+        f"{t['obstacle_stops']}/{t['obstacle_episodes']} stops, {t['collisions']} collisions{near}"
     )
 
 
@@ -200,8 +201,10 @@ ROWS: tuple[Row, ...] = (
     Row(
         "depth path (detector + control law + lane centring), 640x480, one thread",
         "bench-depth",
-        lambda r: f"{_n(get(r, 'fps'))} frames/s ({get(r, 'median_ms'):.3f} ms median; "
-        f"{_n(get(r, 'without_lane_centring.fps'))} without lane centring)",
+        lambda r: (
+            f"{_n(get(r, 'fps'))} frames/s ({get(r, 'median_ms'):.3f} ms median; "
+            f"{_n(get(r, 'without_lane_centring.fps'))} without lane centring)"
+        ),
         ">= 2,000 frames/s",
         lambda r: get(r, "fps") >= 2000,
     ),
@@ -247,8 +250,10 @@ ROWS: tuple[Row, ...] = (
     Row(
         "simulator rendering, 640x480 colour + depth",
         "bench-render",
-        lambda r: f"{get(r, 'aligned_640x480_fps'):.1f} frames/s aligned, "
-        f"{get(r, 'separate_640x480_fps'):.1f} separate",
+        lambda r: (
+            f"{get(r, 'aligned_640x480_fps'):.1f} frames/s aligned, "
+            f"{get(r, 'separate_640x480_fps'):.1f} separate"
+        ),
         ">= 8 frames/s",
         lambda r: get(r, "aligned_640x480_fps") >= 8,
     ),
@@ -359,9 +364,7 @@ def results_sim(results: dict[str, dict[str, Any]]) -> str:
         s = t["source_share"]
         shares = "/".join(_pct(s[k]) for k in ("depth", "cnn", "obstacle", "stop"))
         settled = t.get("lateral_rms_settled_m")
-        obst = (
-            f"{t['obstacle_stops']}/{t['obstacle_episodes']}" if t["obstacle_episodes"] else "-"
-        )
+        obst = f"{t['obstacle_stops']}/{t['obstacle_episodes']}" if t["obstacle_episodes"] else "-"
         closest = t.get("min_obstacle_distance_m")
         lines.append(
             f"| [{label}]({name}.json) | {t['episodes']} | {t['rows_completed']}/{t['episodes']} | "
@@ -501,7 +504,9 @@ def results_cnn(results: dict[str, dict[str, Any]]) -> str:
     labels = get(r, "labels")
     lines += ["", "Confusion (rows: truth, columns: prediction):", ""]
     lines += ["| | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
-    lines += [f"| {labels[i]} | " + " | ".join(str(v) for v in row) + " |" for i, row in enumerate(cm)]
+    lines += [
+        f"| {labels[i]} | " + " | ".join(str(v) for v in row) + " |" for i, row in enumerate(cm)
+    ]
     return "\n".join(lines) + "\n\n" + provenance("cnn-bundled", r)
 
 
@@ -567,7 +572,7 @@ def cli_reference() -> str:
         out = ["## `vinenav`", "", "```text", parser.format_help().rstrip(), "```"]
 
         def walk(p: argparse.ArgumentParser, depth: int) -> None:
-            for name, sub in _subcommands(p).items():
+            for sub in _subcommands(p).values():
                 if not sub.add_help:
                     continue  # a placeholder for a command left out of this build
                 out.extend(
@@ -593,7 +598,9 @@ def config_yaml() -> str:
     return buf.getvalue()
 
 
-_YAML_LINE = re.compile(r"^(?P<indent> *)(?P<key>[A-Za-z0-9_]+):(?P<value>[^#]*?)(?: +# ?(?P<doc>.*))?$")
+_YAML_LINE = re.compile(
+    r"^(?P<indent> *)(?P<key>[A-Za-z0-9_]+):(?P<value>[^#]*?)(?: +# ?(?P<doc>.*))?$"
+)
 
 
 def yaml_keys(text: str, skip: int = 0) -> list[tuple[str, str, str, bool]]:
@@ -696,7 +703,9 @@ def expand(markdown: str, where: str = "page") -> str:
     def one(m: re.Match[str]) -> str:
         name = m.group(1)
         if name not in GENERATORS:
-            raise DocsError(f"{where}: unknown generated block {name!r} (known: {', '.join(GENERATORS)})")
+            raise DocsError(
+                f"{where}: unknown generated block {name!r} (known: {', '.join(GENERATORS)})"
+            )
         return GENERATORS[name]()
 
     return PLACEHOLDER.sub(one, markdown)
@@ -721,8 +730,11 @@ def main(argv: list[str] | None = None) -> int:
     new = with_table(text, readme_table())
     if args.check:
         if new != text:
-            print("README.md: the results table differs from docs/results/; run "
-                  "'python scripts/docsgen.py readme'", file=sys.stderr)
+            print(
+                "README.md: the results table differs from docs/results/; run "
+                "'python scripts/docsgen.py readme'",
+                file=sys.stderr,
+            )
             return 1
         return 0
     if new != text:

@@ -114,20 +114,28 @@ def _read(path: str) -> str:
 def machine() -> dict[str, Any]:
     """What the figures depend on: CPU, cores, memory, OS, Python, the libraries, the load."""
     cpu = next(
-        (ln.split(":", 1)[1].strip() for ln in _read("/proc/cpuinfo").splitlines()
-         if ln.startswith("model name")),
+        (
+            ln.split(":", 1)[1].strip()
+            for ln in _read("/proc/cpuinfo").splitlines()
+            if ln.startswith("model name")
+        ),
         platform.processor() or platform.machine(),
     )
     mem_kib = next(
-        (int(ln.split()[1]) for ln in _read("/proc/meminfo").splitlines()
-         if ln.startswith("MemTotal:")),
+        (
+            int(ln.split()[1])
+            for ln in _read("/proc/meminfo").splitlines()
+            if ln.startswith("MemTotal:")
+        ),
         0,
     )
     gpu = ""
     if shutil.which("nvidia-smi"):
         done = subprocess.run(
             ["nvidia-smi", "--query-gpu=name", "--format=csv,noheader"],
-            capture_output=True, text=True, check=False,
+            capture_output=True,
+            text=True,
+            check=False,
         )
         gpu = done.stdout.strip().replace("\n", ", ") if done.returncode == 0 else ""
     versions = {}
@@ -156,15 +164,24 @@ def commit() -> dict[str, Any]:
         done = subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=False)
         return done.stdout.strip() if done.returncode == 0 else ""
 
-    changed = git("status", "--porcelain", "--untracked-files=no", "--", ".",
-                  ":(exclude)docs/results", ":(exclude)README.md")
+    changed = git(
+        "status",
+        "--porcelain",
+        "--untracked-files=no",
+        "--",
+        ".",
+        ":(exclude)docs/results",
+        ":(exclude)README.md",
+    )
     return {"sha": git("rev-parse", "HEAD") or "unknown", "dirty": bool(changed)}
 
 
 def run_one(m: Measurement, python: str) -> dict[str, Any]:
     """Run ``m`` and return its record (not yet written)."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"),
-                                                         os.environ.get("PYTHONPATH", "")])}
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]),
+    }
     env.setdefault("MUJOCO_GL", "egl")
     for folder in m.clean:
         shutil.rmtree(ROOT / folder, ignore_errors=True)

@@ -51,7 +51,7 @@ if [ $# -eq 0 ]; then  # the whole suite: the code must also be lint- and type-c
   # be read fails), offline, into a temporary folder.
   echo "[test] mkdocs build --strict"
   site=$(mktemp -d)
-  .venv/bin/mkdocs build --strict --quiet --site-dir "$site" || status=1
+  NO_MKDOCS_2_WARNING=1 .venv/bin/mkdocs build --strict --quiet --site-dir "$site" || status=1
   rm -rf "$site"
 fi
 

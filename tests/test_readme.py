@@ -39,7 +39,10 @@ def test_readme_is_under_300_lines() -> None:
 
 def test_the_two_commands_come_first() -> None:
     first = blocks("bash")[0]
-    assert "bash scripts/install.sh && .venv/bin/vinenav sim --episodes 3 --report reports/sim\n" in first
+    assert (
+        "bash scripts/install.sh && .venv/bin/vinenav sim --episodes 3 --report reports/sim\n"
+        in first
+    )
     assert "bash scripts/install.sh && bash scripts/test.sh\n" in first
     assert README.index(first) < README.index("## What it is")
 
@@ -59,8 +62,7 @@ def test_python_example_prints_what_the_readme_says(tmp_path: Path) -> None:
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout == expected, (
-        "the README's example now prints something else; update its text block to:\n"
-        + done.stdout
+        "the README's example now prints something else; update its text block to:\n" + done.stdout
     )
 
 
