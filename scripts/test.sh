@@ -48,10 +48,13 @@ if [ $# -eq 0 ]; then  # the whole suite: the code must also be lint- and type-c
   .venv/bin/ruff check src tests || status=1
   .venv/bin/mypy || status=1
   # The documentation site: strict (a broken link, a missing page or a results file that cannot
-  # be read fails), offline, into a temporary folder.
+  # be read fails), offline, into a temporary folder; its log is shown only when it fails (not
+  # --quiet: that hides the warnings from the strict check too).
   echo "[test] mkdocs build --strict"
   site=$(mktemp -d)
-  NO_MKDOCS_2_WARNING=1 .venv/bin/mkdocs build --strict --quiet --site-dir "$site" || status=1
+  if ! NO_MKDOCS_2_WARNING=1 .venv/bin/mkdocs build --strict --site-dir "$site/site" >"$site/log" 2>&1; then
+    cat "$site/log"; status=1
+  fi
   rm -rf "$site"
 fi
 
