@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from vinenav.bench.depth import accuracy, lane_interval, paper_detector, random_scene
-from vinenav.core.settings import DetectorConfig, Intrinsics
+from vinenav.core.camera import Intrinsics
+from vinenav.core.settings import DetectorConfig
 from vinenav.synthetic.scenes import RowScene
 
 CAM = Intrinsics(width=200, height=100, fx=100.0, fy=100.0, cx=100.0, cy=50.0)

@@ -40,7 +40,7 @@ def test_unknown_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert cli.main(["config", "--config", str(src)]) == 1
     err = capsys.readouterr().err
     assert err.startswith(
-        f"ERROR: {src}: obstacle.near: unknown key (known keys: camera_height_m, "
+        f"ERROR: {src}: obstacle.near: unknown key (known keys: corridor_half_width_m, "
     )
     assert err.count("\n") == 1
 

@@ -11,8 +11,9 @@ from dataclasses import replace
 
 import pytest
 
+from vinenav.core.camera import Intrinsics
 from vinenav.core.planner import Planner
-from vinenav.core.settings import Intrinsics, VinenavConfig
+from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import Source
 from vinenav.synthetic.scenes import RowScene, render
 

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from vinenav.core.control import control_law
 from vinenav.core.detector import detect_window, robust_max
+from vinenav.core.frames import FrameError
 from vinenav.core.settings import ControlConfig, DetectorConfig
 from vinenav.synthetic.scenes import corridor_frame
 
@@ -145,13 +146,15 @@ def test_robust_max_ignores_the_top_percent() -> None:
 
 
 @pytest.mark.parametrize(
-    "depth",
-    [np.zeros((4, 4), np.float32), np.zeros((4, 4, 3), np.uint16), [[0, 1], [2, 3]]],
+    ("depth", "message"),
+    [
+        (np.zeros((4, 4), np.float32), "depth frame must be uint16 millimetres, got float32"),
+        (np.zeros((4, 4, 3), np.uint16), r"depth frame must be H x W, got shape \(4, 4, 3\)"),
+        ([[0, 1], [2, 3]], "depth frame must be a numpy array, got list"),
+    ],
 )
-def test_wrong_input(depth: object) -> None:
-    with pytest.raises(
-        ValueError, match="depth frame must be an H x W uint16 array in millimetres"
-    ):
+def test_wrong_input(depth: object, message: str) -> None:
+    with pytest.raises(FrameError, match=message):
         detect_window(depth, CFG, 8000)  # type: ignore[arg-type]
 
 

@@ -11,9 +11,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vinenav.config import ConfigError, from_mapping
+from vinenav.core.camera import CameraConfig, CameraMount, Intrinsics
 from vinenav.core.lane import LaneEstimate, centring_rad_s, estimate_lane
 from vinenav.core.planner import Planner
-from vinenav.core.settings import CameraConfig, Intrinsics, LaneConfig, VinenavConfig
+from vinenav.core.settings import LaneConfig, VinenavConfig
 from vinenav.synthetic.scenes import RowScene, render
 
 INTR = CameraConfig().color
@@ -21,11 +22,12 @@ CFG = LaneConfig()
 # RowScene: 2.5 m rows, 0.6 m thick canopy -> inner edges 0.95 m either side of the centre;
 # camera 0.5 m high.
 HEIGHT_M = 0.5
+MOUNT = CameraMount(height_m=HEIGHT_M)
 
 
 def lane_of(scene: RowScene, intr: Intrinsics = INTR, cfg: LaneConfig = CFG) -> LaneEstimate:
     depth, _ = render(scene, intr)
-    est = estimate_lane(depth, cfg, intr, HEIGHT_M, 0.0)
+    est = estimate_lane(depth, cfg, intr, MOUNT)
     assert est is not None
     return est
 
@@ -81,7 +83,7 @@ def test_an_obstacle_in_the_lane_is_not_a_wall() -> None:
 def test_one_wall_missing_gives_no_estimate_and_no_term() -> None:
     depth, _ = render(RowScene(), INTR)
     depth[:, : INTR.width // 2] = 0  # nothing valid on the left half
-    assert estimate_lane(depth, CFG, INTR, HEIGHT_M, 0.0) is None
+    assert estimate_lane(depth, CFG, INTR, MOUNT) is None
     assert centring_rad_s(None, CFG) == 0.0
 
 
@@ -131,8 +133,8 @@ SYMMETRIC = dataclasses.replace(INTR, width=641, cx=320.0)
 )
 def test_mirrored_frame_mirrors_the_estimate(offset: float, yaw: float, seed: int) -> None:
     depth, _ = render(RowScene(lateral_offset_m=offset, yaw_deg=yaw, holes=4), SYMMETRIC, seed)
-    est = estimate_lane(depth, CFG, SYMMETRIC, HEIGHT_M, 0.0)
-    mirrored = estimate_lane(np.ascontiguousarray(depth[:, ::-1]), CFG, SYMMETRIC, HEIGHT_M, 0.0)
+    est = estimate_lane(depth, CFG, SYMMETRIC, MOUNT)
+    mirrored = estimate_lane(np.ascontiguousarray(depth[:, ::-1]), CFG, SYMMETRIC, MOUNT)
     assert (est is None) == (mirrored is None)
     if est is None or mirrored is None:
         return
@@ -155,3 +157,39 @@ def test_mirrored_frame_mirrors_the_estimate(offset: float, yaw: float, seed: in
 def test_bad_lane_config_names_the_key(data: dict[str, float], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         from_mapping(VinenavConfig, {"lane": data})
+
+
+def rolled_lane(mount: CameraMount, intr: Intrinsics, half_width_m: float = 0.95) -> np.ndarray:
+    """Depth (mm) of two walls at +-half_width_m (2 m high, no ground, no sky) seen by a
+    camera with ``mount``'s height and roll, level and looking along the lane."""
+    v, u = np.mgrid[0 : intr.height, 0 : intr.width]
+    kx, ky = (u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy
+    r = math.radians(mount.roll_deg)
+    right, down = kx * math.cos(r) - ky * math.sin(r), kx * math.sin(r) + ky * math.cos(r)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = np.where(np.abs(right) > 1e-9, half_width_m / np.abs(right), np.inf)
+        height = mount.height_m - down * z
+    hit = (height >= 0.0) & (height <= 2.0) & (z <= 8.0)
+    return np.where(hit, np.rint(z * 1000.0), 0).astype(np.uint16)
+
+
+def test_a_rolled_camera_finds_the_walls_when_it_knows_its_roll() -> None:
+    # Rolled 20 deg, every wall pixel back-projects to |x| = 0.95 m exactly (up to the mm
+    # rounding of z) once the ray is turned back about the optical axis. Taken as level, a
+    # point's x is x cos 20 + y sin 20 (y: its depth below the camera), so the walls smear
+    # sideways and the lane centre moves off.
+    intr = Intrinsics(width=640, height=480, fx=500.0, fy=500.0, cx=320.0, cy=240.0)
+    mount = CameraMount(height_m=HEIGHT_M, roll_deg=20.0)
+    depth = rolled_lane(mount, intr)
+    est = estimate_lane(depth, CFG, intr, mount)
+    assert est is not None
+    assert (est.left_m, est.right_m) == pytest.approx((-0.95, 0.95), abs=0.002)
+    assert est.slope == pytest.approx(0.0, abs=0.002)
+    assert est.centre_m == pytest.approx(0.0, abs=0.002)
+    # Taken as level, the camera believes the lane centre is over 0.1 m to one side.
+    level = estimate_lane(depth, CFG, intr, MOUNT)
+    assert level is not None and abs(level.centre_m) > 0.1
+    # And a level camera on a level render: the same numbers as the rolled pair.
+    flat = estimate_lane(rolled_lane(MOUNT, intr), CFG, intr, MOUNT)
+    assert flat is not None
+    assert (flat.left_m, flat.right_m) == pytest.approx((-0.95, 0.95), abs=0.002)

@@ -12,18 +12,26 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from vinenav.core.obstacle import check_obstacle, min_pixels_for, obstacle_intrinsics, roi_bounds
+from vinenav.core.camera import CameraMount, Intrinsics, frame_intrinsics
+from vinenav.core.obstacle import (
+    check_obstacle,
+    depth_limits_mm,
+    min_pixels_for,
+    obstacle_mask,
+    roi_bounds,
+)
+from vinenav.core.planner import Planner
 from vinenav.core.settings import ObstacleConfig, VinenavConfig
 from vinenav.synthetic.scenes import RowScene, render
 
 CFG = ObstacleConfig()
-INTR = obstacle_intrinsics(VinenavConfig().camera)  # aligned: the colour intrinsics
+INTR = frame_intrinsics(VinenavConfig().camera)  # aligned: the colour intrinsics
 
 
 def test_uses_the_colour_intrinsics_when_aligned() -> None:
     camera = VinenavConfig().camera
     assert camera.aligned and camera.color == INTR
-    assert obstacle_intrinsics(replace(camera, aligned=False)) == camera.depth
+    assert frame_intrinsics(replace(camera, aligned=False)) == camera.depth
 
 
 def test_outer_bound_is_the_whole_frame_by_default() -> None:
@@ -111,8 +119,8 @@ def test_ground_in_the_bottom_rows_never_counts(height: float, pitch_down: float
     depth, _ = render(scene, INTR, 0)
     if height < 0.45 or pitch_down > 0:
         assert np.count_nonzero((depth[-1] > 0) & (depth[-1] < 800)) > 600  # near ground
-    cfg = ObstacleConfig(camera_height_m=height, camera_pitch_deg=-pitch_down)
-    assert check_obstacle(depth, cfg, INTR) == (False, 0)
+    mount = CameraMount(height_m=height, pitch_deg=-pitch_down)
+    assert check_obstacle(depth, CFG, INTR, mount) == (False, 0)
 
 
 @pytest.mark.parametrize(("offset", "yaw"), [(0.4, -15.0), (-0.4, 15.0), (0.4, 15.0)])
@@ -149,3 +157,43 @@ def test_box_in_the_lane(distance: float, stop: bool) -> None:
     scene = RowScene(obstacle_m=(0.0, distance, 0.3, 1.0))
     depth, _ = render(scene, INTR, 0)
     assert check_obstacle(depth, CFG, INTR)[0] is stop
+
+
+# A round camera for hand-worked rolls: fx = fy = 500, principal point (320, 240).
+ROUND = Intrinsics(width=640, height=480, fx=500.0, fy=500.0, cx=320.0, cy=240.0)
+
+
+def test_roll_rotates_the_ray_about_the_optical_axis() -> None:
+    # Pixel (u 570, v 240): ray (0.5, 0) per metre of depth. Level: |x| = 0.5 z < 0.315 m up
+    # to z = 630 mm, always above the clearance. Rolled 30 deg (right side down): x = 0.5
+    # cos 30 z = 0.433 z < 0.315 up to 727.5 mm -> 728, height 0.45 - 0.5 sin 30 z > 0.15 up
+    # to 1.2 m. Pixel (u 320, v 430): ray (0, 0.38). Level: height 0.45 - 0.38 z > 0.15 up
+    # to 789.5 mm -> 790. Rolled: x = -0.38 sin 30 z = -0.19 z (to 1658 mm), height
+    # 0.45 - 0.38 cos 30 z up to 911.6 mm, so near_mm (800) bounds it.
+    level = CameraMount(height_m=0.45)
+    rolled = CameraMount(height_m=0.45, roll_deg=30.0)
+    flat, _ = depth_limits_mm((480, 640), ROUND, CFG, level)
+    tilted, _ = depth_limits_mm((480, 640), ROUND, CFG, rolled)
+    assert (int(flat[240, 570]), int(flat[430, 320])) == (630, 790)
+    assert (int(tilted[240, 570]), int(tilted[430, 320])) == (728, 800)
+    # Left of the centre at (u 70, v 240) the rolled ray points up: only the corridor bounds it.
+    assert int(tilted[240, 70]) == 728
+    depth = np.full((480, 640), 3000, np.uint16)
+    depth[240, 570], depth[430, 320] = 700, 795  # within the rolled limits, not the level
+    mask, _ = obstacle_mask(depth, CFG, ROUND, rolled)
+    assert bool(mask[240, 570]) and bool(mask[430, 320])
+    mask, _ = obstacle_mask(depth, CFG, ROUND, level)
+    assert not mask[240, 570] and not mask[430, 320]
+
+
+def test_planner_reads_the_mount_from_the_camera() -> None:
+    # A patch 0.75 m ahead in rows 380..479, columns 200..439 (|x| <= 0.15 m): its rows lie
+    # (v - 244.22) 0.75 / 617.79 = 0.165 .. 0.285 m below the camera. With the default mount
+    # (0.45 m up) they are 0.165 .. 0.285 m above the ground, over the 0.15 m clearance:
+    # 24000 obstacle pixels. With camera.mount.height_m 0.2 they are under it: none.
+    cfg = VinenavConfig()
+    depth = np.full((480, 640), 3000, np.uint16)
+    depth[380:480, 200:440] = 750
+    assert Planner(cfg).plan(depth).reason == "obstacle"
+    low = replace(cfg, camera=replace(cfg.camera, mount=CameraMount(height_m=0.2)))
+    assert Planner(low).plan(depth).reason != "obstacle"

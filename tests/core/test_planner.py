@@ -7,7 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from vinenav.core.planner import FrameError, Planner
+from vinenav.core.frames import FrameError
+from vinenav.core.planner import Planner
 from vinenav.core.settings import ControlConfig, LaneConfig, PlannerConfig, VinenavConfig
 from vinenav.core.types import LABELS, Source
 from vinenav.synthetic.scenes import corridor_frame
@@ -136,8 +137,6 @@ def test_classifier_with_other_labels_is_refused() -> None:
         ),
         (np.zeros((1, 640), np.uint16), None, "depth frame is too small: 1 x 640"),
         ([[1, 2], [3, 4]], None, "depth frame must be a numpy array, got list"),
-        (np.full(SHAPE, np.nan, np.float32), RGB, "depth frame contains NaN"),
-        (np.full(SHAPE, -1.0, np.float32), RGB, "depth frame has negative values"),
         (
             WINDOW,
             np.zeros((240, 320, 3), np.uint8),
@@ -164,6 +163,24 @@ def test_float_metres_equal_uint16_millimetres() -> None:
     a = Planner(config()).plan(metres, RGB)
     b = Planner(config()).plan(WINDOW, RGB)
     assert (a.d_px, a.linear_m_s, a.angular_rad_s) == (b.d_px, b.linear_m_s, b.angular_rad_s)
+
+
+@pytest.mark.parametrize("bad", [np.nan, -1.0, -np.inf, 0.0, 9.0])
+def test_nan_negative_and_beyond_range_metres_are_no_reading(bad: float) -> None:
+    # Since the one depth policy (core.frames): these readings are 0 mm, not a bad frame.
+    metres = WINDOW.astype(np.float32) / 1000.0
+    millimetres = WINDOW.copy()
+    metres[:, :100] = bad
+    millimetres[:, :100] = 0
+    a = Planner(config()).plan(metres, RGB)
+    b = Planner(config()).plan(millimetres, RGB)
+    assert (a.d_px, a.linear_m_s, a.angular_rad_s, a.reason) == (
+        b.d_px,
+        b.linear_m_s,
+        b.angular_rad_s,
+        b.reason,
+    )
+    assert a.source is Source.DEPTH
 
 
 def test_exception_inside_becomes_a_stop() -> None:

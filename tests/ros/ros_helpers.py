@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vinenav.core.settings import Intrinsics
+from vinenav.core.camera import Intrinsics
 from vinenav.synthetic.scenes import RowScene, render, vanishing_column
 
 W, H = 160, 120

@@ -9,8 +9,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from vinenav.core.settings import CameraConfig, Intrinsics
-from vinenav.sim.camera import CameraPose, RgbdCamera, camera_axes, depth_to_mm, project, scaled
+from vinenav.core.camera import CameraConfig, Intrinsics
+from vinenav.core.frames import depth_mm
+from vinenav.sim.camera import CameraPose, RgbdCamera, camera_axes, project, scaled
 
 pytestmark = pytest.mark.sim
 
@@ -36,7 +37,7 @@ def test_wall_reads_its_distance_at_every_pixel(
     assert depth is not None
     assert depth.shape == (480, 640)
     np.testing.assert_allclose(depth, 3.0, atol=0.002)
-    mm = depth_to_mm(depth, 8000)
+    mm = depth_mm(depth, 8000)
     assert mm.dtype == np.uint16
     assert np.all(np.abs(mm.astype(int) - 3000) <= 2)
 
@@ -79,11 +80,6 @@ def test_scaled_intrinsics_squash_like_a_resize() -> None:
     s = scaled(Intrinsics(width=640, height=480, fx=600.0, fy=500.0, cx=320.0, cy=240.0), 224, 224)
     assert (s.width, s.height) == (224, 224)
     assert (s.fx, s.fy, s.cx, s.cy) == pytest.approx((210.0, 700.0 / 3.0, 112.0, 112.0))
-
-
-def test_depth_to_mm_marks_out_of_range_invalid() -> None:
-    d = np.array([[0.0, 0.5, 7.9994, 8.0006, np.inf]], dtype=np.float32)
-    assert depth_to_mm(d, 8000).tolist() == [[0, 500, 7999, 0, 0]]
 
 
 def test_render_size_beyond_the_offscreen_buffer_is_refused(make_scene: Callable[..., Any]) -> None:

@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
+from vinenav.core.camera import CameraConfig, CameraMount
 from vinenav.core.planner import Planner
 from vinenav.core.settings import PlannerConfig, VinenavConfig
 from vinenav.core.types import Command, Source
 from vinenav.sim.config import SimConfig
 from vinenav.sim.env import COLLISION, OBSTACLE_STOP, ROW_END, VineyardEnv
 from vinenav.sim.evaluate import episode_metrics, run_episode
+from vinenav.sim.robot import Pose2D
 
 pytestmark = pytest.mark.sim
 
@@ -113,3 +116,19 @@ def test_start_poses_stay_within_the_configured_ranges() -> None:
             assert abs(info["lateral_offset_m"]) <= 0.4 + 1e-9
             assert abs(info["heading_error_rad"]) <= math.radians(15) + 1e-9
             assert info["pose"][0] == 1.0
+
+
+def test_the_camera_sits_where_the_config_mounts_it() -> None:
+    # SimConfig.camera.mount is the one mount (the planner's obstacle check and lane term read
+    # the same field): yaw 90 deg, so "forward" is +y and "left" is -x.
+    mount = CameraMount(height_m=0.6, pitch_deg=-5.0, roll_deg=10.0, forward_m=0.3, lateral_m=0.1)
+    cfg = dataclasses.replace(SMALL, camera=CameraConfig(mount=mount))
+    with VineyardEnv(cfg) as env:
+        env.reset(seed=1, options={"pose": (2.0, 0.1, 0.0)})
+        assert env.vineyard is not None
+        pose = env.camera_pose(Pose2D(2.0, 0.1, math.pi / 2))
+        ground = env.vineyard.ground_z(pose.x)
+    assert (pose.x, pose.y) == pytest.approx((2.0 - 0.1, 0.1 + 0.3))
+    assert pose.z == pytest.approx(ground + 0.6)
+    assert pose.pitch == pytest.approx(math.radians(-5.0))  # cos(yaw) = 0: the slope adds nothing
+    assert pose.roll == pytest.approx(math.radians(10.0))

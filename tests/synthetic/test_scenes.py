@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from vinenav.core.settings import Intrinsics
+from vinenav.core.camera import Intrinsics
 from vinenav.synthetic.scenes import (
     RowScene,
     corridor_frame,

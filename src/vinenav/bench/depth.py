@@ -18,10 +18,11 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from vinenav.core.camera import Intrinsics
 from vinenav.core.control import control_law
 from vinenav.core.detector import detect_window
 from vinenav.core.lane import centring_rad_s, estimate_lane
-from vinenav.core.settings import DetectorConfig, Intrinsics, VinenavConfig
+from vinenav.core.settings import DetectorConfig, VinenavConfig
 from vinenav.synthetic.scenes import RowScene, lane_centre_column, render, vanishing_column
 
 
@@ -119,7 +120,7 @@ def time_depth_path(
     """Median / p99 milliseconds of detector + control law (+ lane centring) per frame."""
     times = np.empty(repeats)
     width = frames[0].shape[1]
-    intr, ob = cfg.camera.depth, cfg.obstacle  # the frames are rendered with these
+    intr, mount = cfg.camera.depth, cfg.camera.mount  # the frames are rendered with these
     for i in range(repeats):
         depth = frames[i % len(frames)]
         t0 = time.perf_counter()
@@ -127,7 +128,7 @@ def time_depth_path(
         if det.window is not None:
             control_law(det.window.d_px, width, cfg.control)
             if lane:
-                est = estimate_lane(depth, cfg.lane, intr, ob.camera_height_m, ob.camera_pitch_deg)
+                est = estimate_lane(depth, cfg.lane, intr, mount)
                 centring_rad_s(est, cfg.lane)
         times[i] = time.perf_counter() - t0
     ms = times * 1e3

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from vinenav.core.settings import Intrinsics
+from vinenav.core.camera import Intrinsics
 from vinenav.synthetic.scenes import RowScene, render
 
 DEPTH = "/camera/camera/aligned_depth_to_color/image_raw"

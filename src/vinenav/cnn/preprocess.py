@@ -13,18 +13,10 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 
+from vinenav.core.frames import check_rgb
+
 IMAGENET_MEAN: tuple[float, float, float] = (0.485, 0.456, 0.406)
 IMAGENET_STD: tuple[float, float, float] = (0.229, 0.224, 0.225)
-
-
-def check_rgb(rgb: np.ndarray) -> None:
-    """Raise ValueError unless ``rgb`` is an H x W x 3 uint8 image."""
-    if not isinstance(rgb, np.ndarray):
-        raise ValueError(f"RGB frame must be a numpy array, got {type(rgb).__name__}")
-    if rgb.dtype != np.uint8:
-        raise ValueError(f"RGB frame must be uint8, got {rgb.dtype}")
-    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.shape[0] < 1 or rgb.shape[1] < 1:
-        raise ValueError(f"RGB frame must be H x W x 3, got shape {rgb.shape}")
 
 
 def resize_rgb(rgb: np.ndarray, size_hw: Sequence[int]) -> np.ndarray:

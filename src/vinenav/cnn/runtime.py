@@ -13,8 +13,9 @@ from typing import Any
 import cv2
 import numpy as np
 
-from vinenav.cnn.preprocess import check_rgb, resize_rgb
+from vinenav.cnn.preprocess import resize_rgb
 from vinenav.cnn.sidecar import ModelError, read_sidecar, sidecar_path
+from vinenav.core.frames import check_rgb
 from vinenav.core.types import LABELS
 
 __all__ = [

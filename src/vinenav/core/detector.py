@@ -33,6 +33,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from vinenav.core.frames import check_depth
 from vinenav.core.settings import DetectorConfig
 from vinenav.core.types import Detection, Window
 
@@ -77,8 +78,7 @@ def far_threshold(sub: np.ndarray, valid: np.ndarray, cfg: DetectorConfig) -> in
 
 def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) -> Detection:
     """Find the row-end window in an H x W uint16 depth frame (mm, 0 = invalid)."""
-    if not isinstance(depth_mm, np.ndarray) or depth_mm.ndim != 2 or depth_mm.dtype != np.uint16:
-        raise ValueError("depth frame must be an H x W uint16 array in millimetres")
+    depth_mm = check_depth(depth_mm, dtypes=(np.uint16,))
     height, width = depth_mm.shape
     s = max(1, min(cfg.downsample, height // 8, width // 8))
     # One sample per s x s block, taken near the block's centre (not its corner) so that the

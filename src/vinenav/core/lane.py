@@ -1,8 +1,10 @@
 """Lane centring from the near-field depth: where the middle between the canopy walls lies.
 
 Valid depth pixels (u, v, z) on a downsampled grid are back-projected as in the obstacle
-check: lateral x = (u - cx) z / fx (right positive), height above the ground
-h + z sin(pitch) - (v - cy) z / fy cos(pitch). Points between ``min_range_m`` and
+check, with the camera's mount (``camera.mount``: height h, pitch, roll): lateral
+x = (u - cx) z / fx (right positive), height above the ground
+h + z sin(pitch) - (v - cy) z / fy cos(pitch), the ray first rotated about the optical axis
+back to level when the camera is rolled. Points between ``min_range_m`` and
 ``max_range_m`` deep and between ``min_height_m`` and ``max_height_m`` high are canopy,
 trunks or posts. Those more than ``min_wall_offset_m`` left of the camera's optical axis are
 the left wall, those as far right the right wall; nearer the axis lie an obstacle in the lane
@@ -24,7 +26,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from vinenav.core.settings import Intrinsics, LaneConfig, scaled
+from vinenav.core.camera import CameraMount, Intrinsics, level_rays, scaled
+from vinenav.core.settings import LaneConfig
 
 
 @dataclass(frozen=True)
@@ -57,21 +60,22 @@ class LaneEstimate:
 
 @lru_cache(maxsize=16)
 def _sampling(
-    shape: tuple[int, int], intr: Intrinsics, cfg: LaneConfig, height_m: float, pitch_deg: float
+    shape: tuple[int, int], intr: Intrinsics, cfg: LaneConfig, mount: CameraMount
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[slice, slice]]:
-    """Per sampled column (u - cx) / fx; per sampled row the depths (mm) whose points lie in
-    the range and height bands; and the sampling. Computed once per frame size and config.
+    """Per sampled pixel the lateral ray component x / z and the depths (mm) whose points
+    lie in the range and height bands; and the sampling. Computed once per frame size,
+    config and mount.
 
-    A row's ray has height h + z (sin p - ky cos p) above the ground, linear in z, so each
+    A pixel's ray has height h + z (sin p - ky cos p) above the ground, linear in z, so each
     band is an interval of z and a pixel's test is two integer comparisons.
     """
     rows_px, cols_px = shape
     frame = scaled(intr, cols_px, rows_px)
     step = cfg.downsample
     rows, cols = slice(step // 2, rows_px, step), slice(step // 2, cols_px, step)
-    kx = (np.arange(cols_px, dtype=np.float64)[cols] - frame.cx) / frame.fx
-    ky = (np.arange(rows_px, dtype=np.float64)[rows] - frame.cy) / frame.fy
-    pitch = math.radians(pitch_deg)
+    kx, ky = level_rays(frame, np.arange(rows_px)[rows], np.arange(cols_px)[cols], mount.roll_deg)
+    height_m = mount.height_m
+    pitch = math.radians(mount.pitch_deg)
     rise = math.sin(pitch) - ky * math.cos(pitch)  # metres of height per metre of depth
     lo = np.full(ky.shape, cfg.min_range_m)
     hi = np.full(ky.shape, cfg.max_range_m)
@@ -88,25 +92,19 @@ def _sampling(
     hi_mm = np.clip(np.floor(hi * 1000.0), 0, 65535).astype(np.uint16)
     for a in (kx, lo_mm, hi_mm):
         a.setflags(write=False)
-    return kx, lo_mm[:, None], hi_mm[:, None], (rows, cols)
+    return kx, lo_mm, hi_mm, (rows, cols)
 
 
 def estimate_lane(
-    depth_mm: np.ndarray,
-    cfg: LaneConfig,
-    intrinsics: Intrinsics,
-    camera_height_m: float,
-    camera_pitch_deg: float,
+    depth_mm: np.ndarray, cfg: LaneConfig, intrinsics: Intrinsics, mount: CameraMount
 ) -> LaneEstimate | None:
     """The walls' edge lines, or None when they are not seen well enough to fit them."""
     shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
-    kx, lo_mm, hi_mm, (rows, cols) = _sampling(
-        shape, intrinsics, cfg, float(camera_height_m), float(camera_pitch_deg)
-    )
+    kx, lo_mm, hi_mm, (rows, cols) = _sampling(shape, intrinsics, cfg, mount)
     sample = depth_mm[rows, cols]
     r, c = np.nonzero((sample >= lo_mm) & (sample <= hi_mm))
     zk = sample[r, c] * 1e-3
-    x = zk * kx[c]
+    x = zk * kx[r, c]
     left, right = x <= -cfg.min_wall_offset_m, x >= cfg.min_wall_offset_m
     if np.count_nonzero(left) < cfg.min_points or np.count_nonzero(right) < cfg.min_points:
         return None

@@ -8,9 +8,11 @@ positive). A pixel is an obstacle pixel when
 
 - 0 < z < ``near_mm`` (0 = invalid: unknown, not near),
 - |x| < ``corridor_half_width_m`` (the footprint's half width plus a margin), and
-- its height above the ground, ``camera_height_m`` + z sin(pitch) - y cos(pitch), is more
-  than ``ground_clearance_m`` (pitch > 0 looks up), so the ground in the bottom rows of an
-  open lane never counts.
+- its height above the ground, h + z sin(pitch) - y cos(pitch), is more than
+  ``ground_clearance_m`` (pitch > 0 looks up), so the ground in the bottom rows of an open
+  lane never counts. h, pitch and roll are the camera's mount (``camera.mount``); with a
+  roll the ray (x, y) is first rotated about the optical axis back to level
+  (:func:`vinenav.core.camera.level_rays`).
 
 The robot stops when there are more such pixels than ``min_pixels``, which is given for a
 640 x 480 frame and scaled by the frame's area (at least one pixel is always needed).
@@ -28,7 +30,15 @@ from functools import lru_cache
 
 import numpy as np
 
-from vinenav.core.settings import CameraConfig, Intrinsics, ObstacleConfig, scaled
+from vinenav.core.camera import (
+    CameraConfig,
+    CameraMount,
+    Intrinsics,
+    frame_intrinsics,
+    level_rays,
+    scaled,
+)
+from vinenav.core.settings import ObstacleConfig
 
 #: ``min_pixels`` is given for a frame of this many pixels and scaled by area.
 REFERENCE_PIXELS = 640 * 480
@@ -43,11 +53,6 @@ def roi_bounds(shape: tuple[int, int], cfg: ObstacleConfig) -> tuple[int, int, i
     return r0, max(r1, r0 + 1), c0, max(c1, c0 + 1)
 
 
-def obstacle_intrinsics(camera: CameraConfig) -> Intrinsics:
-    """The intrinsics of the depth frame the planner sees: colour's when aligned, else depth's."""
-    return camera.color if camera.aligned else camera.depth
-
-
 def min_pixels_for(shape: tuple[int, int], cfg: ObstacleConfig) -> int:
     """``min_pixels`` (given at 640 x 480) scaled to a frame of ``shape``."""
     return int(math.floor(cfg.min_pixels * shape[0] * shape[1] / REFERENCE_PIXELS))
@@ -55,7 +60,7 @@ def min_pixels_for(shape: tuple[int, int], cfg: ObstacleConfig) -> int:
 
 @lru_cache(maxsize=16)
 def depth_limits_mm(
-    shape: tuple[int, int], intr: Intrinsics, cfg: ObstacleConfig
+    shape: tuple[int, int], intr: Intrinsics, cfg: ObstacleConfig, mount: CameraMount
 ) -> tuple[np.ndarray, tuple[int, int, int, int]]:
     """Per pixel of the outer bound, the depth (mm) below which it is an obstacle pixel.
 
@@ -63,36 +68,41 @@ def depth_limits_mm(
     z < W fx / |u - cx| per column; the height above the ground h + z sin p - y cos p > c with
     y = (v - cy) / fy z gives z ((v - cy) / fy cos p - sin p) < h - c, a bound per row where the
     bracket is positive (rays pointing below the clearance plane). With z an integer number of
-    millimetres, z < t is z < ceil(t). Computed once per frame size, intrinsics and config.
+    millimetres, z < t is z < ceil(t). With a roll, x and y are those of the unrolled ray,
+    so both bounds vary per pixel. Computed once per frame size, intrinsics, config and mount.
     """
     frame = scaled(intr, shape[1], shape[0])
-    fx, fy, cx, cy = frame.fx, frame.fy, frame.cx, frame.cy
     bounds = roi_bounds(shape, cfg)
     r0, r1, c0, c1 = bounds
+    right, down = level_rays(frame, np.arange(r0, r1), np.arange(c0, c1), mount.roll_deg)
     big = 65536.0
     with np.errstate(divide="ignore"):
-        col = np.abs(np.arange(c0, c1, dtype=np.float64) - cx) / fx
+        col = np.abs(right)
         col_mm = np.where(col > 0, 1000.0 * cfg.corridor_half_width_m / col, big)
-        pitch = math.radians(cfg.camera_pitch_deg)
-        ray = (np.arange(r0, r1, dtype=np.float64) - cy) / fy * math.cos(pitch) - math.sin(pitch)
-        room = cfg.camera_height_m - cfg.ground_clearance_m
+        pitch = math.radians(mount.pitch_deg)
+        ray = down * math.cos(pitch) - math.sin(pitch)
+        room = mount.height_m - cfg.ground_clearance_m
         if room > 0:
             row_mm = np.where(ray > 0, 1000.0 * room / ray, big)
         else:  # the camera is below the clearance plane: only rays pointing above it count
             row_mm = np.where(ray < 0, 1000.0 * room / ray, 0.0)
-    limit = np.minimum(np.minimum(col_mm[None, :], row_mm[:, None]), float(cfg.near_mm))
+    limit = np.minimum(np.minimum(col_mm, row_mm), float(cfg.near_mm))
     limit = np.clip(np.ceil(limit), 0, 65535).astype(np.uint16)
     limit.setflags(write=False)
     return limit, bounds
 
 
 def obstacle_mask(
-    depth_mm: np.ndarray, cfg: ObstacleConfig, intrinsics: Intrinsics | None = None
+    depth_mm: np.ndarray,
+    cfg: ObstacleConfig,
+    intrinsics: Intrinsics | None = None,
+    mount: CameraMount | None = None,
 ) -> tuple[np.ndarray, tuple[int, int, int, int]]:
     """Boolean mask of obstacle pixels inside the outer bound, and the bound."""
-    intr = obstacle_intrinsics(CameraConfig()) if intrinsics is None else intrinsics
+    default = CameraConfig()
+    intr = frame_intrinsics(default) if intrinsics is None else intrinsics
     shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
-    limit, bounds = depth_limits_mm(shape, intr, cfg)
+    limit, bounds = depth_limits_mm(shape, intr, cfg, default.mount if mount is None else mount)
     r0, r1, c0, c1 = bounds
     roi = depth_mm[r0:r1, c0:c1]
     # 0 is invalid: unknown, not near.
@@ -100,15 +110,19 @@ def obstacle_mask(
 
 
 def check_obstacle(
-    depth_mm: np.ndarray, cfg: ObstacleConfig, intrinsics: Intrinsics | None = None
+    depth_mm: np.ndarray,
+    cfg: ObstacleConfig,
+    intrinsics: Intrinsics | None = None,
+    mount: CameraMount | None = None,
 ) -> tuple[bool, int]:
     """(stop?, number of obstacle pixels) for a uint16 mm frame.
 
-    ``intrinsics`` are those of the frame (see :func:`obstacle_intrinsics`); None means the
-    default camera's aligned (colour) intrinsics.
+    ``intrinsics`` are those of the frame (see :func:`vinenav.core.camera.frame_intrinsics`);
+    None means the default camera's aligned (colour) intrinsics; ``mount`` None the default
+    mount.
     """
     if not cfg.enabled:
         return False, 0
-    mask, _ = obstacle_mask(depth_mm, cfg, intrinsics)
+    mask, _ = obstacle_mask(depth_mm, cfg, intrinsics, mount)
     count = int(np.count_nonzero(mask))
     return count > min_pixels_for(depth_mm.shape[:2], cfg), count

@@ -15,61 +15,18 @@ from dataclasses import replace
 
 import numpy as np
 
+from vinenav.core.camera import frame_intrinsics
 from vinenav.core.control import class_command, control_law
 from vinenav.core.detector import detect_window
+from vinenav.core.frames import FrameError, check_rgb, depth_mm
 from vinenav.core.lane import LaneEstimate, centring_rad_s, estimate_lane
-from vinenav.core.obstacle import check_obstacle, obstacle_intrinsics
+from vinenav.core.obstacle import check_obstacle
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.shaping import CommandShaper
 from vinenav.core.types import LABELS, Classifier, Command, Detection, Source
 
 OBSTACLE = "obstacle"
 NO_CLASSIFIER = "no classifier"
-
-
-class FrameError(ValueError):
-    """A depth or RGB frame the planner cannot use; the message says what is wrong."""
-
-
-def as_depth_mm(depth: np.ndarray) -> np.ndarray:
-    """Validate a depth frame and return it as H x W uint16 millimetres.
-
-    uint16 frames are millimetres (0 = invalid); float frames are metres (the ROS 32FC1
-    encoding), where +inf and values beyond the uint16 range read as invalid and NaN is refused.
-    """
-    if not isinstance(depth, np.ndarray):
-        raise FrameError(f"depth frame must be a numpy array, got {type(depth).__name__}")
-    if depth.ndim == 3 and depth.shape[2] == 1:
-        depth = depth[:, :, 0]
-    if depth.ndim != 2:
-        raise FrameError(f"depth frame must be H x W, got shape {depth.shape}")
-    if depth.shape[0] < 2 or depth.shape[1] < 2:
-        raise FrameError(f"depth frame is too small: {depth.shape[0]} x {depth.shape[1]}")
-    if depth.dtype == np.uint16:
-        return depth
-    if depth.dtype in (np.float32, np.float64):
-        if np.isnan(depth).any():
-            raise FrameError("depth frame contains NaN")
-        if (depth < 0).any():
-            raise FrameError("depth frame has negative values")
-        mm = depth * 1000.0
-        mm[~(mm <= 65535.0)] = 0.0  # +inf and out of range: no reading
-        return np.rint(mm).astype(np.uint16)
-    raise FrameError(f"depth frame must be uint16 millimetres or float metres, got {depth.dtype}")
-
-
-def check_rgb_frame(rgb: np.ndarray, depth_shape: tuple[int, int]) -> None:
-    if not isinstance(rgb, np.ndarray):
-        raise FrameError(f"RGB frame must be a numpy array, got {type(rgb).__name__}")
-    if rgb.dtype != np.uint8:
-        raise FrameError(f"RGB frame must be uint8, got {rgb.dtype}")
-    if rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise FrameError(f"RGB frame must be H x W x 3, got shape {rgb.shape}")
-    if rgb.shape[:2] != depth_shape:
-        raise FrameError(
-            f"RGB frame ({rgb.shape[0]} x {rgb.shape[1]}) and depth frame "
-            f"({depth_shape[0]} x {depth_shape[1]}) differ in size"
-        )
 
 
 class Planner:
@@ -92,13 +49,16 @@ class Planner:
     def plan(
         self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: float | None = None
     ) -> Command:
-        """The command for one frame pair; raises :class:`FrameError` on bad input."""
+        """The command for one frame pair; raises :class:`FrameError` on bad input.
+
+        ``depth`` is uint16 mm or float metres, converted by
+        :func:`vinenav.core.frames.depth_mm` (beyond range, NaN, inf, <= 0: no reading)."""
         start = time.perf_counter()
         stamp = time.monotonic() if stamp_s is None else float(stamp_s)
-        depth_mm = as_depth_mm(depth)
+        depth = depth_mm(depth, self.config.camera.max_depth_mm, min_size=2)
         if rgb is not None:
-            check_rgb_frame(rgb, depth_mm.shape)
-        cmd = self._decide(depth_mm, rgb)
+            check_rgb(rgb, depth.shape)
+        cmd = self._decide(depth, rgb)
         if cmd.is_stop:
             self.shaper.stopped(stamp)
         else:
@@ -122,7 +82,9 @@ class Planner:
 
     def _decide(self, depth_mm: np.ndarray, rgb: np.ndarray | None) -> Command:
         cfg = self.config
-        stop, near = check_obstacle(depth_mm, cfg.obstacle, obstacle_intrinsics(cfg.camera))
+        stop, near = check_obstacle(
+            depth_mm, cfg.obstacle, frame_intrinsics(cfg.camera), cfg.camera.mount
+        )
         if stop:
             return Command.stop(OBSTACLE, source=Source.OBSTACLE)
         why = "depth layer off"
@@ -144,10 +106,7 @@ class Planner:
         self.last_lane = None
         if cfg.lane.gain_rad_s_per_m == 0.0:
             return angular, reason
-        intr = obstacle_intrinsics(cfg.camera)
-        lane = estimate_lane(
-            depth_mm, cfg.lane, intr, cfg.obstacle.camera_height_m, cfg.obstacle.camera_pitch_deg
-        )
+        lane = estimate_lane(depth_mm, cfg.lane, frame_intrinsics(cfg.camera), cfg.camera.mount)
         self.last_lane = lane
         if lane is None:
             return angular, f"{reason}; lane walls not seen"

@@ -1,62 +1,17 @@
 """The core components' configuration dataclasses, with the paper's values as defaults.
 
+The camera (intrinsics, range, mount) is :mod:`vinenav.core.camera`'s.
+
 Units are in the names (``_mm``, ``_m_s``, ``_rad_s``, ``_px``). Fractions are of the frame.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from vinenav.config import ConfigError, from_mapping, read_yaml, spec
-
-
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics in OpenCV's convention (cx, cy from the top-left pixel corner)."""
-
-    width: int = spec(640, "image width in pixels", gt=0)
-    height: int = spec(480, "image height in pixels", gt=0)
-    fx: float = spec(387.342498779297, "focal length x in pixels", gt=0)
-    fy: float = spec(387.342498779297, "focal length y in pixels", gt=0)
-    cx: float = spec(321.910675048828, "principal point x in pixels")
-    cy: float = spec(236.759078979492, "principal point y in pixels")
-
-
-def scaled(intr: Intrinsics, width: int, height: int) -> Intrinsics:
-    """Intrinsics of the same lens when the image is resized (squashed) to width x height."""
-    sx, sy = width / intr.width, height / intr.height
-    return replace(
-        intr,
-        width=width,
-        height=height,
-        fx=intr.fx * sx,
-        fy=intr.fy * sy,
-        cx=intr.cx * sx,
-        cy=intr.cy * sy,
-    )
-
-
-def _depth_intrinsics() -> Intrinsics:
-    # Paper, Table 4, "Depth" column (D435i at 640x480).
-    return Intrinsics()
-
-
-def _color_intrinsics() -> Intrinsics:
-    # Paper, Table 4, "Color" column (D435i at 640x480).
-    return Intrinsics(fx=617.42242431640, fy=617.789978027344, cx=316.722351074219, cy=244.21875)
-
-
-@dataclass(frozen=True)
-class CameraConfig:
-    """The RGB-D camera: Intel RealSense D435i at 640x480."""
-
-    depth: Intrinsics = field(default_factory=_depth_intrinsics, metadata={"help": "depth stream"})
-    color: Intrinsics = field(default_factory=_color_intrinsics, metadata={"help": "colour stream"})
-    max_depth_mm: int = spec(
-        8000, "depth readings beyond this are invalid (paper: 0..8 m)", gt=0, le=65535
-    )
-    aligned: bool = spec(True, "depth is aligned to colour (the authors' node used aligned depth)")
+from vinenav.core.camera import CameraConfig
 
 
 @dataclass(frozen=True)
@@ -212,10 +167,6 @@ class ObstacleConfig:
         gt=0.0,
         le=5.0,
     )
-    camera_height_m: float = spec(
-        0.45, "camera above the ground (simulator default mount)", gt=0.0, le=5.0
-    )
-    camera_pitch_deg: float = spec(0.0, "camera pitch, positive looks up", ge=-45.0, le=45.0)
     ground_clearance_m: float = spec(
         0.15,
         "only points higher than this above the ground count (ground, mount/pitch errors)",

@@ -36,7 +36,9 @@ class RosConfig:
         "/camera/camera/aligned_depth_to_color/image_raw",
         "depth image topic (16UC1 millimetres; 32FC1 metres also accepted)",
     )
-    color_topic: str = spec("/camera/camera/color/image_raw", "colour image topic (rgb8 or bgr8)")
+    color_topic: str = spec(
+        "/camera/camera/color/image_raw", "colour image topic (rgb8, bgr8, rgba8 or bgra8)"
+    )
     cmd_topic: str = spec("/cmd_vel", "velocity command topic")
     cmd_type: str = spec(
         "twist_stamped",

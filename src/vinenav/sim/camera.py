@@ -19,7 +19,7 @@ from vinenav.sim import gl  # noqa: F401  (sets MUJOCO_GL before mujoco loads)
 
 import mujoco  # noqa: E402  isort: skip
 
-from vinenav.core.settings import CameraConfig, Intrinsics, scaled  # noqa: E402
+from vinenav.core.camera import CameraConfig, Intrinsics, scaled  # noqa: E402
 
 #: Lateral offset of the D435i's colour imager from the depth origin (left IR imager).
 COLOR_BASELINE_M = 0.015
@@ -82,13 +82,6 @@ def set_intrinsics(model: Any, cam_id: int, intr: Intrinsics) -> None:
         (w / 2.0 - intr.cx) * _PIXEL_PITCH,
         (h / 2.0 - intr.cy) * _PIXEL_PITCH,
     )
-
-
-def depth_to_mm(depth_m: np.ndarray, max_depth_mm: int, min_depth_mm: int = 0) -> np.ndarray:
-    """Metres to RealSense-style uint16 millimetres, 0 (invalid) beyond the range."""
-    mm = np.rint(depth_m * 1000.0)
-    mm[(mm > max_depth_mm) | (mm < max(min_depth_mm, 1)) | ~np.isfinite(mm)] = 0
-    return mm.astype(np.uint16)
 
 
 class RgbdCamera:

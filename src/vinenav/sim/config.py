@@ -1,4 +1,4 @@
-"""Simulator settings: the vineyard, the robot, the camera mount, the sensor and the episodes.
+"""Simulator settings: the vineyard, the robot, the camera, the sensor and the episodes.
 
 Loaded with :func:`vinenav.config.from_mapping` like every vinenav config, from the
 ``sim:`` section of a YAML file (the other sections configure the planner).
@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from vinenav.config import spec
-from vinenav.core.settings import CameraConfig
+from vinenav.core.camera import CameraConfig
 from vinenav.sim.sensor import SensorConfig
 from vinenav.sim.vineyard import PRESETS
 
@@ -23,10 +23,6 @@ class RobotConfig:
     max_linear_m_s: float = spec(2.0, "top speed (Jackal: 2.0 m/s)", gt=0.0)
     max_angular_rad_s: float = spec(4.0, "top turn rate", gt=0.0)
     latency_s: float = spec(0.1, "delay from frame to command taking effect", ge=0.0, le=2.0)
-    camera_forward_m: float = spec(0.20, "camera ahead of the footprint centre", ge=-1.0, le=1.0)
-    camera_lateral_m: float = spec(0.0, "camera left of the centre line", ge=-0.5, le=0.5)
-    camera_height_m: float = spec(0.45, "camera above the ground", gt=0.05, le=3.0)
-    camera_pitch_deg: float = spec(0.0, "camera pitch, positive looks up", ge=-45.0, le=45.0)
 
 
 @dataclass(frozen=True)
@@ -59,6 +55,7 @@ class SimConfig:
     )
     robot: RobotConfig = field(default_factory=RobotConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
+    #: The simulated camera, mount included (``camera.mount``: where the renders are taken).
     camera: CameraConfig = field(default_factory=CameraConfig)
 
     def timeout_s(self, length_m: float) -> float:

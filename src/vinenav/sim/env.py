@@ -164,13 +164,14 @@ class VineyardEnv:
 
     # --- sensing ------------------------------------------------------------------------
     def camera_pose(self, pose: Pose2D) -> CameraPose:
-        vy, rc = self.vineyard, self.config.robot
+        vy, mount = self.vineyard, self.config.camera.mount
         assert vy is not None
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        x = pose.x + rc.camera_forward_m * c - rc.camera_lateral_m * s
-        y = pose.y + rc.camera_forward_m * s + rc.camera_lateral_m * c
-        pitch = math.radians(rc.camera_pitch_deg) + math.atan(vy.slope * c)
-        return CameraPose(x, y, vy.ground_z(x) + rc.camera_height_m, pose.yaw, pitch)
+        x = pose.x + mount.forward_m * c - mount.lateral_m * s
+        y = pose.y + mount.forward_m * s + mount.lateral_m * c
+        pitch = math.radians(mount.pitch_deg) + math.atan(vy.slope * c)
+        roll = math.radians(mount.roll_deg)
+        return CameraPose(x, y, vy.ground_z(x) + mount.height_m, pose.yaw, pitch, roll)
 
     def _observe(self) -> tuple[dict[str, np.ndarray], bool]:
         assert self._camera is not None and self.robot is not None

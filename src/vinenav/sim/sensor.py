@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from vinenav.config import spec
-from vinenav.sim.camera import depth_to_mm
+from vinenav.core.frames import depth_mm
 
 
 @dataclass(frozen=True)
@@ -148,7 +148,8 @@ def apply_depth(
         )
         with np.errstate(invalid="ignore"):  # inf stays inf: nothing was hit
             z = z + k * z * z * noise
-    mm = depth_to_mm(z, max_depth_mm, int(cfg.min_depth_m * 1000))
+    mm = depth_mm(z, max_depth_mm)  # the planner's policy: beyond range, inf (sky) -> 0
+    mm[mm < int(cfg.min_depth_m * 1000)] = 0  # the D435i's minimum range
     if cfg.invalid_share > 0:
         u = pool.uniforms(rng) if pool is not None else rng.random(mm.shape, dtype=np.float32)
         mm[u < cfg.invalid_share] = 0

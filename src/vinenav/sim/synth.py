@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from vinenav.core.settings import CameraConfig
+from vinenav.core.camera import CameraConfig
 from vinenav.core.types import LABELS
 from vinenav.datasets.layout import MANIFEST, Sample, append_manifest, write_manifest
 from vinenav.sim.camera import CameraPose, RgbdCamera

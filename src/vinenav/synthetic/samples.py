@@ -14,8 +14,8 @@ from pathlib import Path
 
 import cv2
 
-from vinenav.core.obstacle import obstacle_intrinsics
-from vinenav.core.settings import Intrinsics, VinenavConfig
+from vinenav.core.camera import Intrinsics, frame_intrinsics
+from vinenav.core.settings import VinenavConfig
 from vinenav.synthetic.scenes import RowScene, render
 from vinenav.viz.overlay import write_rgb
 
@@ -40,7 +40,7 @@ def write_samples(out_dir: str | Path, intr: Intrinsics | None = None, seed: int
     out.mkdir(parents=True, exist_ok=True)
     # The frames the default config describes (depth aligned to colour): the metric obstacle
     # check back-projects with these intrinsics.
-    intr = obstacle_intrinsics(VinenavConfig().camera) if intr is None else intr
+    intr = frame_intrinsics(VinenavConfig().camera) if intr is None else intr
     paths = []
     for i, (name, scene) in enumerate(SAMPLES.items()):
         depth, rgb = render(scene, intr, seed + i)

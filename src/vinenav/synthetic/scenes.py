@@ -26,7 +26,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from vinenav.core.settings import Intrinsics
+from vinenav.core.camera import Intrinsics
 
 SKY_RGB = np.array([150, 195, 235], dtype=np.float32)
 GROUND_RGB = np.array([120, 95, 65], dtype=np.float32)

@@ -15,8 +15,14 @@ vinenav:
         fy: 617.789978027344  # focal length y in pixels (> 0)
         cx: 316.722351074219  # principal point x in pixels
         cy: 244.21875  # principal point y in pixels
-      max_depth_mm: 8000  # depth readings beyond this are invalid (paper: 0..8 m) (> 0; <= 65535)
+      max_depth_mm: 8000  # depth readings beyond this are no reading (paper: 0..8 m) (> 0; <= 65535)
       aligned: true  # depth is aligned to colour (the authors' node used aligned depth)
+      mount:
+        height_m: 0.45  # optical centre above the ground (> 0.05; <= 5.0)
+        pitch_deg: 0.0  # pitch, positive looks up (>= -45.0; <= 45.0)
+        roll_deg: 0.0  # roll about the optical axis, positive tilts the right side down (>= -45.0; <= 45.0)
+        forward_m: 0.2  # ahead of the base footprint centre (>= -1.0; <= 1.0)
+        lateral_m: 0.0  # left of the base footprint centre line (>= -0.5; <= 0.5)
     detector:
       far_ratio: 0.5  # far field = depth above this fraction of the frame's maximum valid depth (> 0.0; < 1.0)
       min_area_fraction: 0.01  # windows smaller than this fraction of the frame are rejected (>= 0.0; <= 1.0)
@@ -55,8 +61,6 @@ vinenav:
       near_mm: 800  # pixels nearer than this count as obstacle (> 0)
       min_pixels: 400  # stop when more obstacle pixels than this (given at 640x480, scaled by frame area) (>= 0)
       corridor_half_width_m: 0.315  # obstacle pixels lie within this of the camera's centre line (Jackal 0.215 + 0.10 m) (> 0.0; <= 5.0)
-      camera_height_m: 0.45  # camera above the ground (simulator default mount) (> 0.0; <= 5.0)
-      camera_pitch_deg: 0.0  # camera pitch, positive looks up (>= -45.0; <= 45.0)
       ground_clearance_m: 0.15  # only points higher than this above the ground count (ground, mount/pitch errors) (>= 0.0; <= 2.0)
       roi_x: [0.0, 1.0]  # outer bound: columns as fractions of the width
       roi_y: [0.0, 1.0]  # outer bound: rows as fractions of the height
@@ -70,7 +74,7 @@ vinenav:
       model: default  # ONNX model for the CNN backup: 'default', a path, or 'none'
     ros:
       depth_topic: /camera/camera/aligned_depth_to_color/image_raw  # depth image topic (16UC1 millimetres; 32FC1 metres also accepted) [start-up only]
-      color_topic: /camera/camera/color/image_raw  # colour image topic (rgb8 or bgr8) [start-up only]
+      color_topic: /camera/camera/color/image_raw  # colour image topic (rgb8, bgr8, rgba8 or bgra8) [start-up only]
       cmd_topic: /cmd_vel  # velocity command topic [start-up only]
       cmd_type: twist_stamped  # message type on cmd_topic: geometry_msgs TwistStamped or Twist (one of twist_stamped, twist) [start-up only]
       base_frame: base_link  # frame_id of TwistStamped commands

@@ -1,0 +1,107 @@
+"""The RGB-D camera, once: its intrinsics, range, alignment and where it is mounted on the robot.
+
+The obstacle check, the lane-centring term and the simulator read the mount from here, so
+the planner's geometry and the simulated camera cannot disagree.
+
+The mount is given relative to the base footprint centre on the ground (REP 103 base frame:
+x forward, y left, z up). Angles: ``pitch_deg`` > 0 looks up (vinenav's convention since the
+first release), ``roll_deg`` > 0 tilts the image's right side down (REP 103: a positive
+rotation about the forward axis).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from vinenav.config import spec
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics in OpenCV's convention (cx, cy from the top-left pixel corner)."""
+
+    width: int = spec(640, "image width in pixels", gt=0)
+    height: int = spec(480, "image height in pixels", gt=0)
+    fx: float = spec(387.342498779297, "focal length x in pixels", gt=0)
+    fy: float = spec(387.342498779297, "focal length y in pixels", gt=0)
+    cx: float = spec(321.910675048828, "principal point x in pixels")
+    cy: float = spec(236.759078979492, "principal point y in pixels")
+
+
+def scaled(intr: Intrinsics, width: int, height: int) -> Intrinsics:
+    """Intrinsics of the same lens when the image is resized (squashed) to width x height."""
+    sx, sy = width / intr.width, height / intr.height
+    return replace(
+        intr,
+        width=width,
+        height=height,
+        fx=intr.fx * sx,
+        fy=intr.fy * sy,
+        cx=intr.cx * sx,
+        cy=intr.cy * sy,
+    )
+
+
+def _depth_intrinsics() -> Intrinsics:
+    # Paper, Table 4, "Depth" column (D435i at 640x480).
+    return Intrinsics()
+
+
+def _color_intrinsics() -> Intrinsics:
+    # Paper, Table 4, "Color" column (D435i at 640x480).
+    return Intrinsics(fx=617.42242431640, fy=617.789978027344, cx=316.722351074219, cy=244.21875)
+
+
+@dataclass(frozen=True)
+class CameraMount:
+    """Where the camera's optical centre sits on the robot and how it is tilted."""
+
+    height_m: float = spec(0.45, "optical centre above the ground", gt=0.05, le=5.0)
+    pitch_deg: float = spec(0.0, "pitch, positive looks up", ge=-45.0, le=45.0)
+    roll_deg: float = spec(
+        0.0, "roll about the optical axis, positive tilts the right side down", ge=-45.0, le=45.0
+    )
+    forward_m: float = spec(0.20, "ahead of the base footprint centre", ge=-1.0, le=1.0)
+    lateral_m: float = spec(0.0, "left of the base footprint centre line", ge=-0.5, le=0.5)
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """The RGB-D camera: Intel RealSense D435i at 640x480, and its mount."""
+
+    depth: Intrinsics = field(default_factory=_depth_intrinsics, metadata={"help": "depth stream"})
+    color: Intrinsics = field(default_factory=_color_intrinsics, metadata={"help": "colour stream"})
+    max_depth_mm: int = spec(
+        8000, "readings beyond this count as no reading (paper: 0..8 m)", gt=0, le=65535
+    )
+    aligned: bool = spec(True, "depth is aligned to colour (the authors' node used aligned depth)")
+    mount: CameraMount = field(
+        default_factory=CameraMount, metadata={"help": "where the camera sits on the robot"}
+    )
+
+
+def frame_intrinsics(camera: CameraConfig) -> Intrinsics:
+    """The intrinsics of the depth frame the planner sees: colour's when aligned, else depth's."""
+    return camera.color if camera.aligned else camera.depth
+
+
+def level_rays(
+    frame: Intrinsics, rows: np.ndarray, cols: np.ndarray, roll_deg: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per pixel (rows x cols), the ray's right and down components per metre of depth, in
+    the camera frame with its roll undone (x right horizontal, y down in the pitch plane).
+
+    Pixel (u, v) looks along ((u - cx) / fx, (v - cy) / fy, 1); rolled by r (right side
+    down), that ray is (kx cos r - ky sin r, kx sin r + ky cos r, 1) in the unrolled frame.
+    At r = 0 this is exactly (kx, ky): cos 0 = 1 and sin 0 = 0 in floating point too.
+    """
+    kx = (cols.astype(np.float64) - frame.cx) / frame.fx
+    ky = (rows.astype(np.float64) - frame.cy) / frame.fy
+    roll = math.radians(roll_deg)
+    c, s = math.cos(roll), math.sin(roll)
+    right = kx[None, :] * c - ky[:, None] * s
+    down = kx[None, :] * s + ky[:, None] * c
+    return right, down
