@@ -148,7 +148,7 @@ def test_undecodable_and_mismatched_messages_become_frames_with_reasons(
     assert got[0].ok
     assert (
         got[1].error
-        == "depth message on /depth: step 10 is smaller than a 16UC1 row of width 64 (128 bytes)"
+        == "depth message on /depth: depth image: step 10 is less than width 64 x 2 bytes = 128"
     )
 
 

@@ -9,7 +9,7 @@ import pytest
 from ros_helpers import H, Raw, W, depth_raw, lane, rgb_raw, row_end_side, solid, tiny_model, wall
 
 from vinenav.core.types import Source
-from vinenav.ros.convert import ImageFields
+from vinenav.io.images import ImageFields
 from vinenav.ros.params import ParamState
 from vinenav.ros.session import ERROR, OK, WARN, Output, PlannerSession
 
@@ -107,9 +107,9 @@ def test_wrong_depth_encoding() -> None:
 def test_wrong_colour_encoding() -> None:
     log = Log()
     _, c = lane_pair(0.0)
-    bad = Raw("rgba8", c.height, c.width, c.width * 4, c.data + bytes(c.width * c.height))
+    bad = Raw("yuv422", c.height, c.width, c.width * 4, c.data + bytes(c.width * c.height))
     out = make(log).on_image("colour", img(bad, 1.0), 0.1)
-    check_fault(out, log, r"colour image: encoding 'rgba8' is not supported")
+    check_fault(out, log, r"colour image: encoding 'yuv422' is not supported")
 
 
 def test_wrong_step() -> None:

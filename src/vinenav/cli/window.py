@@ -11,8 +11,10 @@ import cv2
 import numpy as np
 
 from vinenav.cli.main import COMMANDS, CliError
-from vinenav.core.planner import FrameError, Planner
+from vinenav.core.frames import FrameError
+from vinenav.core.planner import Planner
 from vinenav.core.settings import VinenavConfig, load_config
+from vinenav.io.images import ImageError, read_depth_png
 from vinenav.viz.overlay import draw_overlay, write_rgb
 
 
@@ -34,22 +36,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.set_defaults(func=run)
 
 
-def read_depth_png(path: Path) -> np.ndarray:
-    """An H x W uint16 depth image (mm), or a :class:`CliError` naming the file."""
-    if not path.is_file():
-        raise CliError(f"{path}: no such file")
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if image is None:
-        raise CliError(f"{path}: not an image OpenCV can read")
-    if image.dtype != np.uint16 or image.ndim != 2:
-        channels = 1 if image.ndim == 2 else image.shape[2]
-        raise CliError(
-            f"{path}: not a 16-bit single-channel depth PNG "
-            f"(got {image.dtype}, {channels} channel{'s' if channels != 1 else ''})"
-        )
-    return image
-
-
 def depth_only(cfg: VinenavConfig) -> VinenavConfig:
     return dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, mode="depth"))
 
@@ -62,7 +48,10 @@ def run(args: argparse.Namespace) -> int:
     planner = Planner(cfg)
     tiles: list[tuple[str, np.ndarray]] = []
     for path in args.files:
-        depth = read_depth_png(path)
+        try:
+            depth = read_depth_png(path)
+        except ImageError as exc:
+            raise CliError(str(exc)) from exc
         try:
             cmd = planner.plan(depth, None, stamp_s=0.0)
         except FrameError as exc:

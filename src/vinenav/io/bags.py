@@ -226,10 +226,11 @@ class BagFrames:
     def _decode(self, kind: str, msg: Any) -> np.ndarray:
         unit = self.info.depth_unit_mm
         if kind == "depth":
+            # The planner applies the camera's range; here only the units are known.
             return (
-                depth_from_compressed(msg, unit)
+                depth_from_compressed(msg, depth_unit_mm=unit)
                 if hasattr(msg, "format")
-                else depth_from_image(msg, unit)
+                else depth_from_image(msg, depth_unit_mm=unit)
             )
         return rgb_from_compressed(msg) if hasattr(msg, "format") else rgb_from_image(msg)
 

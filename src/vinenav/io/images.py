@@ -1,29 +1,57 @@
-"""sensor_msgs Image / CompressedImage <-> numpy, for depth (uint16 mm) and colour (RGB uint8).
+"""THE sensor_msgs Image / CompressedImage codec: messages <-> numpy, for depth and colour.
 
-Works on any object with the message's fields (rosbags messages, rclpy/rospy messages),
-so it needs neither ROS nor rosbags. Every problem is an :class:`ImageError` that says
-what was wrong (encoding, size, step), so a caller can turn it into a stop with a reason.
+Works on any object with the message's fields (rosbags, rclpy and rospy messages, or
+:class:`ImageFields`, which the ROS nodes fill in), so it needs neither ROS nor rosbags; the
+nodes, bag replay and recordings all decode here, with one set of encodings:
+
+- depth: ``16UC1`` / ``mono16`` (millimetres, or counts of ``depth_unit_mm``) and ``32FC1``
+  (metres), turned into the planner's depth by :func:`vinenav.core.frames.depth_mm` (beyond
+  ``max_depth_mm``, NaN, inf, zero and negative: 0 = no reading);
+- colour: ``rgb8``, ``bgr8``, ``rgba8``, ``bgra8``, returned as RGB uint8 (alpha dropped).
+
+Every problem is an :class:`ImageError` whose text names the stream and what was wrong
+(encoding, size, step), so a caller can turn it into a stop with a reason.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 
-#: Depth encodings: uint16 in depth units (mm unless told otherwise) or float metres.
-DEPTH_ENCODINGS: tuple[str, ...] = ("16UC1", "mono16", "32FC1")
-#: Colour encodings and the channel order each carries.
-COLOR_ENCODINGS: tuple[str, ...] = ("rgb8", "bgr8", "rgba8", "bgra8")
-_CHANNELS = {"16UC1": 1, "mono16": 1, "32FC1": 1, "rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4}
-_ITEMSIZE = {"16UC1": 2, "mono16": 2, "32FC1": 4, "rgb8": 1, "bgr8": 1, "rgba8": 1, "bgra8": 1}
+from vinenav.core.frames import UINT16_MAX_MM, check_rgb, depth_mm
+
+#: Depth encodings and their pixel type: uint16 depth units (mm by default) or float metres.
+DEPTH_ENCODINGS: dict[str, type[np.generic]] = {
+    "16UC1": np.uint16,
+    "mono16": np.uint16,
+    "32FC1": np.float32,
+}
+#: Colour encodings and their channel count; bgr* are reversed to the planner's RGB order.
+COLOR_ENCODINGS: dict[str, int] = {"rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4}
 # ROS compressedDepth puts a 12-byte header (format enum + two float params) before the PNG.
 _COMPRESSED_DEPTH_HEADER = 12
 
 
 class ImageError(ValueError):
-    """A message cannot be turned into a frame; the message says why."""
+    """A message cannot be turned into a frame; the text says which stream and why."""
+
+
+@dataclass(frozen=True)
+class ImageFields:
+    """The fields of a sensor_msgs/Image, middleware-free (what the ROS nodes copy out)."""
+
+    encoding: str
+    height: int
+    width: int
+    step: int
+    data: bytes | bytearray | memoryview | Any
+    is_bigendian: bool = False
+    stamp_s: float = 0.0
+    frame_id: str = ""
 
 
 def is_depth_encoding(encoding: str) -> bool:
@@ -34,71 +62,75 @@ def is_color_encoding(encoding: str) -> bool:
     return encoding in COLOR_ENCODINGS
 
 
-def _raw_array(msg: Any) -> np.ndarray:
-    """The image's pixels as an (h, w[, c]) array, checking encoding, step and size."""
-    enc = str(msg.encoding)
-    if enc not in _CHANNELS:
-        known = ", ".join(_CHANNELS)
-        raise ImageError(f"unsupported image encoding {enc!r} (supported: {known})")
+def _buffer(data: Any) -> np.ndarray:
+    try:
+        return np.frombuffer(data, dtype=np.uint8)
+    except TypeError:  # a list of ints (some message libraries, test doubles)
+        return np.frombuffer(bytes(data), dtype=np.uint8)
+
+
+def _pixels(msg: Any, stream: str, dtype: type[np.generic], channels: int) -> np.ndarray:
+    """The pixels as an (h, w, channels) array in native byte order, after checking the
+    layout (size, step, data length)."""
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
     if h <= 0 or w <= 0:
-        raise ImageError(f"empty image {w}x{h}")
-    row = w * _CHANNELS[enc] * _ITEMSIZE[enc]
+        raise ImageError(f"{stream} image: empty ({w}x{h})")
+    bpp = channels * np.dtype(dtype).itemsize
+    row = w * bpp
     if step < row:
-        raise ImageError(f"step {step} is smaller than a {enc} row of width {w} ({row} bytes)")
-    data = np.frombuffer(
-        bytes(msg.data) if not isinstance(msg.data, np.ndarray) else msg.data, np.uint8
-    )
-    if data.size != step * h:
         raise ImageError(
-            f"data has {data.size} bytes, expected step*height = {step}*{h} = {step * h}"
+            f"{stream} image: step {step} is less than width {w} x {bpp} bytes = {row}"
         )
-    rows = data.reshape(h, step)[:, :row]
-    dtype: np.dtype[Any] = np.dtype(
-        np.uint16 if _ITEMSIZE[enc] == 2 else np.float32 if _ITEMSIZE[enc] == 4 else np.uint8
-    )
-    if dtype.itemsize > 1:
-        dtype = dtype.newbyteorder(">" if int(getattr(msg, "is_bigendian", 0)) else "<")
-    arr = np.ascontiguousarray(rows).view(dtype).reshape(h, w, _CHANNELS[enc])
-    return arr[:, :, 0] if _CHANNELS[enc] == 1 else arr
+    buf = _buffer(msg.data)
+    if buf.size != step * h:
+        raise ImageError(
+            f"{stream} image: {buf.size} bytes of data, expected step {step} x height {h} = "
+            f"{step * h}"
+        )
+    rows = np.ascontiguousarray(buf.reshape(h, step)[:, :row])
+    wire = np.dtype(dtype)
+    if wire.itemsize > 1:
+        wire = wire.newbyteorder(">" if bool(getattr(msg, "is_bigendian", False)) else "<")
+    return rows.view(wire).reshape(h, w, channels)
 
 
-def depth_from_image(msg: Any, depth_unit_mm: float = 1.0) -> np.ndarray:
-    """A depth Image to uint16 millimetres (``depth_unit_mm``: mm per count for 16-bit data)."""
+def depth_from_image(
+    msg: Any, max_depth_mm: int = UINT16_MAX_MM, depth_unit_mm: float = 1.0
+) -> np.ndarray:
+    """A depth Image as the planner's depth: H x W uint16 mm, 0 = no reading.
+
+    ``max_depth_mm``: the camera's range (the planner applies its own again, so a reader
+    that does not know it may leave the default); ``depth_unit_mm``: mm per count of 16-bit
+    data (32FC1 is always metres).
+    """
     enc = str(msg.encoding)
-    if not is_depth_encoding(enc):
-        raise ImageError(
-            f"depth image has encoding {enc!r}, expected one of {', '.join(DEPTH_ENCODINGS)}"
-        )
-    arr = _raw_array(msg)
-    if enc == "32FC1":
-        return _to_mm(arr.astype(np.float64) * 1000.0)
-    if depth_unit_mm != 1.0:
-        return _to_mm(arr.astype(np.float64) * depth_unit_mm)
-    return arr.astype(np.uint16)
-
-
-def _to_mm(mm: np.ndarray) -> np.ndarray:
-    # NaN/inf (no return) and negative readings mean "no depth", which is 0 in 16UC1.
-    mm = np.where(np.isfinite(mm) & (mm > 0), mm, 0.0)
-    return np.clip(np.rint(mm), 0, 65535).astype(np.uint16)
+    if enc not in DEPTH_ENCODINGS:
+        known = ", ".join(DEPTH_ENCODINGS)
+        raise ImageError(f"depth image: encoding '{enc}' is not supported ({known})")
+    dtype = DEPTH_ENCODINGS[enc]
+    # Native byte order, and a copy the message no longer owns.
+    values = _pixels(msg, "depth", dtype, 1)[:, :, 0].astype(dtype)
+    unit = None if dtype is np.float32 else depth_unit_mm
+    return depth_mm(values, max_depth_mm, unit_mm=unit)
 
 
 def rgb_from_image(msg: Any) -> np.ndarray:
-    """A colour Image (rgb8/bgr8/rgba8/bgra8) to an RGB uint8 array."""
+    """A colour Image (rgb8/bgr8/rgba8/bgra8) as H x W x 3 uint8 in RGB order."""
     enc = str(msg.encoding)
-    if not is_color_encoding(enc):
-        raise ImageError(
-            f"colour image has encoding {enc!r}, expected one of {', '.join(COLOR_ENCODINGS)}"
-        )
-    arr = _raw_array(msg)
+    if enc not in COLOR_ENCODINGS:
+        known = ", ".join(COLOR_ENCODINGS)
+        raise ImageError(f"colour image: encoding '{enc}' is not supported ({known})")
+    arr = _pixels(msg, "colour", np.uint8, COLOR_ENCODINGS[enc])
     if enc.startswith("bgr"):
         arr = arr[:, :, 2::-1]
     return np.ascontiguousarray(arr[:, :, :3])
 
 
-def depth_from_compressed(msg: Any, depth_unit_mm: float = 1.0) -> np.ndarray:
-    """A ``compressedDepth`` CompressedImage (16UC1 PNG after a 12-byte header) to uint16 mm."""
+def depth_from_compressed(
+    msg: Any, max_depth_mm: int = UINT16_MAX_MM, depth_unit_mm: float = 1.0
+) -> np.ndarray:
+    """A ``compressedDepth`` CompressedImage (16UC1 PNG after a 12-byte header) as the
+    planner's depth (see :func:`depth_from_image`)."""
     fmt = str(msg.format)
     if "compresseddepth" not in fmt.lower():
         raise ImageError(
@@ -106,15 +138,13 @@ def depth_from_compressed(msg: Any, depth_unit_mm: float = 1.0) -> np.ndarray:
         )
     if fmt.split(";")[0].strip() not in ("16UC1", "mono16"):
         raise ImageError(f"compressed depth format {fmt!r}: only 16-bit depth is supported")
-    raw = np.frombuffer(bytes(msg.data), np.uint8)
+    raw = _buffer(msg.data)
     img = cv2.imdecode(raw[_COMPRESSED_DEPTH_HEADER:], cv2.IMREAD_UNCHANGED)
     if img is None or img.ndim != 2 or img.dtype != np.uint16:
         raise ImageError(
             f"compressed depth ({fmt!r}) does not decode to a 16-bit single-channel PNG"
         )
-    if depth_unit_mm != 1.0:
-        return _to_mm(img.astype(np.float64) * depth_unit_mm)
-    return img
+    return depth_mm(img, max_depth_mm, unit_mm=depth_unit_mm)
 
 
 def rgb_from_compressed(msg: Any) -> np.ndarray:
@@ -124,7 +154,7 @@ def rgb_from_compressed(msg: Any) -> np.ndarray:
     which is what the compressor was given (image_transport converts to bgr8 first).
     """
     fmt = str(msg.format)
-    raw = np.frombuffer(bytes(msg.data), np.uint8)
+    raw = _buffer(msg.data)
     img = cv2.imdecode(raw, cv2.IMREAD_COLOR) if raw.size else None
     if img is None:
         raise ImageError(f"compressed colour image ({fmt!r}, {raw.size} bytes) does not decode")
@@ -133,11 +163,26 @@ def rgb_from_compressed(msg: Any) -> np.ndarray:
     return np.ascontiguousarray(img[:, :, ::-1])
 
 
-def check_depth_array(depth: np.ndarray) -> None:
-    if depth.ndim != 2 or depth.dtype != np.uint16:
-        raise ImageError(f"depth must be HxW uint16, got {depth.shape} {depth.dtype}")
+def rgb_to_fields(rgb: np.ndarray, stamp_s: float = 0.0, frame_id: str = "") -> ImageFields:
+    """An RGB array as rgb8 image fields (the nodes' debug image)."""
+    check_rgb(rgb)
+    h, w = rgb.shape[:2]
+    data = np.ascontiguousarray(rgb).tobytes()
+    return ImageFields("rgb8", h, w, w * 3, data, False, stamp_s, frame_id)
 
 
-def check_rgb_array(rgb: np.ndarray) -> None:
-    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
-        raise ImageError(f"colour must be HxWx3 uint8, got {rgb.shape} {rgb.dtype}")
+def read_depth_png(path: Path) -> np.ndarray:
+    """A 16-bit single-channel depth PNG (mm) as H x W uint16, or an ImageError naming the
+    file. The readings are returned as stored (the planner applies the depth policy)."""
+    if not path.is_file():
+        raise ImageError(f"{path}: no such file")
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise ImageError(f"{path}: not an image OpenCV can read")
+    if image.dtype != np.uint16 or image.ndim != 2:
+        channels = 1 if image.ndim == 2 else image.shape[2]
+        raise ImageError(
+            f"{path}: not a 16-bit single-channel depth PNG "
+            f"(got {image.dtype}, {channels} channel{'s' if channels != 1 else ''})"
+        )
+    return image

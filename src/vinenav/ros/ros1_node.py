@@ -25,7 +25,8 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
 from vinenav.config import ConfigError
-from vinenav.ros.convert import ImageFields, rgb_to_fields, split_stamp, state_json
+from vinenav.io.images import ImageFields, rgb_to_fields
+from vinenav.ros.convert import split_stamp, state_json
 from vinenav.ros.params import (
     NODE_NAME,
     ParamState,

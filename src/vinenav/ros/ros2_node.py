@@ -29,7 +29,8 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
-from vinenav.ros.convert import ImageFields, rgb_to_fields, split_stamp, state_json
+from vinenav.io.images import ImageFields, rgb_to_fields
+from vinenav.ros.convert import split_stamp, state_json
 from vinenav.ros.params import NODE_NAME, ParamState, param_specs
 from vinenav.ros.session import Output, PlannerSession
 

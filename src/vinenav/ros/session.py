@@ -20,7 +20,7 @@ import numpy as np
 
 from vinenav.core.planner import Planner
 from vinenav.core.types import Classifier, Command, Source
-from vinenav.ros.convert import ImageFields, MessageError, color_to_rgb, depth_to_mm
+from vinenav.io.images import ImageError, ImageFields, depth_from_image, rgb_from_image
 from vinenav.ros.debug import debug_image
 from vinenav.ros.pairing import Frame, FramePairer, Pair, PairingError, Stream
 from vinenav.ros.params import NodeConfig
@@ -158,10 +158,10 @@ class PlannerSession:
     def _on_image(self, stream: Stream, img: ImageFields, now_s: float) -> Output | None:
         try:
             if stream == "depth":
-                array = depth_to_mm(img, self._config.planner.camera.max_depth_mm)
+                array = depth_from_image(img, self._config.planner.camera.max_depth_mm)
             else:
-                array = color_to_rgb(img)
-        except MessageError as exc:
+                array = rgb_from_image(img)
+        except ImageError as exc:
             return self._fault(stream, str(exc), img)
         if not math.isfinite(img.stamp_s):
             return self._fault(stream, f"{stream} frame: stamp {img.stamp_s} is not finite", img)
