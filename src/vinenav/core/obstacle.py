@@ -99,10 +99,12 @@ def obstacle_mask(
     mount: CameraMount | None = None,
 ) -> tuple[np.ndarray, tuple[int, int, int, int]]:
     """Boolean mask of obstacle pixels inside the outer bound, and the bound."""
-    default = CameraConfig()
-    intr = frame_intrinsics(default) if intrinsics is None else intrinsics
+    if intrinsics is None or mount is None:
+        default = CameraConfig()
+        intrinsics = frame_intrinsics(default) if intrinsics is None else intrinsics
+        mount = default.mount if mount is None else mount
     shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
-    limit, bounds = depth_limits_mm(shape, intr, cfg, default.mount if mount is None else mount)
+    limit, bounds = depth_limits_mm(shape, intrinsics, cfg, mount)
     r0, r1, c0, c1 = bounds
     roi = depth_mm[r0:r1, c0:c1]
     # 0 is invalid: unknown, not near.
