@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from vinenav.bench.depth import accuracy, lane_interval, paper_detector, random_scene
+from vinenav.core.camera import Intrinsics
 from vinenav.core.detector import detect_window
-from vinenav.core.settings import DetectorConfig, Intrinsics
+from vinenav.core.settings import DetectorConfig
 from vinenav.synthetic.scenes import RowScene, render
 
 CAM = Intrinsics(width=200, height=100, fx=100.0, fy=100.0, cx=100.0, cy=50.0)

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from vinenav.core.settings import Intrinsics
+from vinenav.core.camera import Intrinsics
 from vinenav.synthetic.scenes import RowScene, render, vanishing_column
 
 W, H = 160, 120

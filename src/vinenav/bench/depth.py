@@ -20,10 +20,10 @@ import numpy as np
 from tqdm import tqdm
 
 from vinenav.bench.timing import measure
+from vinenav.core.camera import Intrinsics, frame_intrinsics
 from vinenav.core.detector import detect_window
-from vinenav.core.obstacle import obstacle_intrinsics
 from vinenav.core.planner import Planner
-from vinenav.core.settings import DetectorConfig, Intrinsics, VinenavConfig
+from vinenav.core.settings import DetectorConfig, VinenavConfig
 from vinenav.synthetic.scenes import RowScene, lane_centre_column, render, vanishing_column
 
 
@@ -156,7 +156,7 @@ def bench_depth(
     intr = cfg.camera.depth
     rng = np.random.default_rng(2)
     # Rendered with the intrinsics the planner reads its depth frame with (colour's: aligned).
-    seen = obstacle_intrinsics(cfg.camera)
+    seen = frame_intrinsics(cfg.camera)
     frames = [render(random_scene(rng), seen, i)[0] for i in range(20)]
     result: dict[str, Any] = {
         "frame": f"{intr.width}x{intr.height} uint16 synthetic rows, noise 0.01 z^2, 0-5 % invalid",

@@ -10,7 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from vinenav.ros.config import RosConfig
-from vinenav.ros.convert import ImageFields, rgb_to_fields, split_stamp, state_json
+from vinenav.io.images import ImageFields, rgb_to_fields
+from vinenav.ros.convert import split_stamp, state_json
 from vinenav.ros.session import Health, Output
 
 #: diagnostic_msgs/DiagnosticStatus messages are meant for one line in a monitor

@@ -25,7 +25,7 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
 from vinenav.config import ConfigError
-from vinenav.ros.convert import ImageFields
+from vinenav.io.images import ImageFields
 from vinenav.ros.messages import command_messages, diagnostics, stamped_commands
 from vinenav.ros.params import (
     NODE_NAME,

@@ -29,7 +29,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
-from vinenav.ros.convert import ImageFields
+from vinenav.io.images import ImageFields
 from vinenav.ros.messages import command_messages, diagnostics, stamped_commands
 from vinenav.ros.params import NODE_NAME, ParamState, param_specs
 from vinenav.ros.session import Output, PlannerSession
