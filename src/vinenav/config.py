@@ -20,11 +20,9 @@ from typing import Any, TypeVar
 
 import yaml
 
+from vinenav.errors import ConfigError
+
 T = TypeVar("T")
-
-
-class ConfigError(ValueError):
-    """A configuration value or file is wrong; the message names the key."""
 
 
 def spec(default: Any, help: str = "", **limits: Any) -> Any:
@@ -134,8 +132,11 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "")
         kwargs[name] = coerced
     try:
         return cls(**kwargs)
-    except ConfigError:
-        raise  # a __post_init__ check already names its key; don't prefix it twice
+    except ConfigError as exc:
+        # A __post_init__ check names its field (``key``), not where the dataclass sits.
+        if exc.key is None or not prefix:
+            raise
+        raise ConfigError(exc.reason, key=f"{prefix}.{exc.key}") from exc
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{prefix or '<root>'}: {exc}") from exc
 

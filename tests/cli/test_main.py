@@ -8,6 +8,7 @@ import sys
 import pytest
 
 from vinenav.cli import main as cli
+from vinenav.errors import UsageError
 
 
 def test_unknown_subcommand_exits_with_usage(capsys: pytest.CaptureFixture[str]) -> None:
@@ -24,7 +25,7 @@ def test_missing_optional_dependency_is_one_error_line(capsys: pytest.CaptureFix
     parser = argparse.ArgumentParser()
     parser.set_defaults(func=run)
     args = parser.parse_args([])
-    with pytest.raises(cli.CliError, match=r"'vinenav sim' needs the Python package 'mujoco'"):
+    with pytest.raises(UsageError, match=r"'vinenav sim' needs the Python package 'mujoco'"):
         args.func(args)
 
 

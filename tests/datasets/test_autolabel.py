@@ -23,7 +23,6 @@ from vinenav.datasets.autolabel import (
     AutoLabelConfig,
     AutoLabeler,
     label_from_d,
-    sharpness,
     truth_label,
 )
 from vinenav.datasets.layout import read_manifest
@@ -66,18 +65,6 @@ def test_truth_from_the_yaw() -> None:
         "center",
         "left",
     ]
-
-
-def test_sharpness_is_the_variance_of_the_laplacian() -> None:
-    img = np.zeros((3, 4, 3), np.uint8)
-    img[1, 1] = 10  # grey 10 (the weights sum to 1)
-    # Interior Laplacians: at (1,1) -4 * 10 = -40, at (1,2) 10; variance of [-40, 10] = 625.
-    assert sharpness(img) == pytest.approx(625.0)
-    assert sharpness(np.full((5, 5, 3), 77, np.uint8)) == 0.0
-    with pytest.raises(ValueError, match=r"expected an H x W x 3 image, got shape \(5, 5\)"):
-        sharpness(np.zeros((5, 5), np.uint8))
-    with pytest.raises(ValueError, match=r"image 2 x 5 is too small for a Laplacian"):
-        sharpness(np.zeros((2, 5, 3), np.uint8))
 
 
 def depth_cmd(d: float) -> Command:
@@ -132,7 +119,7 @@ def test_the_rate_limit_is_per_class() -> None:
 
 def test_configuration_is_validated_with_the_key() -> None:
     with pytest.raises(
-        ConfigError, match=r"autolabel: side_fraction 0.05 is below center_fraction 0.06"
+        ConfigError, match=r"autolabel.side_fraction: 0.05 is below center_fraction \(0.06\)"
     ):
         from_mapping(AutoLabelConfig, {"side_fraction": 0.05}, prefix="autolabel")
     with pytest.raises(ConfigError, match=r"autolabel.center_fraction: 0.7 must be less than 0.5"):

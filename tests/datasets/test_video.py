@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from vinenav.datasets.layout import read_manifest
-from vinenav.datasets.video import frames_from_video, sharpest_indices, sharpness
+from vinenav.datasets.video import frames_from_video, sharpest_indices
 
 SHARP = {2, 9, 13}
 
@@ -23,12 +23,6 @@ def write_video(path: Path, n: int = 14, sharp: set[int] = SHARP) -> None:
         img = base if i in sharp else cv2.GaussianBlur(base, (0, 0), 3 + i % 3)
         writer.write(cv2.cvtColor(img, cv2.COLOR_GRAY2BGR))
     writer.release()
-
-
-def test_sharpness_ranks_blur_lower() -> None:
-    img = np.zeros((32, 32), np.uint8)
-    img[::2] = 255
-    assert sharpness(img) > sharpness(cv2.GaussianBlur(img, (0, 0), 2)) > 0
 
 
 def test_sharpest_indices_by_hand() -> None:

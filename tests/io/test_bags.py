@@ -101,7 +101,7 @@ def test_wrong_topics_and_files_are_named(tmp_path: Path, make_frames: Frames) -
         BagError, match=r"topic '/camera/camera/color/image_raw' is not a depth image \[rgb8\]"
     ):
         BagFrames(path, depth_topic="/camera/camera/color/image_raw")
-    with pytest.raises(FileNotFoundError, match=r"missing.bag: no such bag"):
+    with pytest.raises(BagError, match=r"missing.bag: no such bag"):
         BagFrames(tmp_path / "missing.bag")
     (tmp_path / "notes.txt").write_text("hello")
     with pytest.raises(BagError, match=r"notes.txt: not a bag \(expected a .bag, .db3 or .mcap"):

@@ -90,7 +90,7 @@ def test_recording_refusals(tmp_path: Path, make_frames: Frames) -> None:
 
 
 def test_playback_errors_name_the_file(tmp_path: Path) -> None:
-    with pytest.raises(FileNotFoundError, match=r"nothing.db3: no such RealSense recording"):
+    with pytest.raises(RealSenseError, match=r"nothing.db3: no such RealSense recording"):
         RealSensePlayback(tmp_path / "nothing.db3")
     (tmp_path / "junk.db3").write_bytes(b"junk")
     with pytest.raises(RealSenseError, match=r"junk.db3: not a playable RealSense recording"):

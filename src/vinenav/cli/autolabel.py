@@ -13,6 +13,8 @@ import argparse
 import json
 from pathlib import Path
 
+from vinenav.errors import UsageError
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = subparsers.add_parser(
@@ -38,7 +40,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 
 def run(args: argparse.Namespace) -> int:
-    from vinenav.cli.main import CliError
     from vinenav.config import from_mapping, read_yaml
     from vinenav.core.settings import load_config
     from vinenav.datasets.autolabel import AutoLabelConfig
@@ -46,11 +47,11 @@ def run(args: argparse.Namespace) -> int:
     from vinenav.sim.vineyard import PRESETS
 
     if args.vineyard not in PRESETS:
-        raise CliError(f"--vineyard {args.vineyard!r} is not one of {', '.join(PRESETS)}")
+        raise UsageError(f"--vineyard {args.vineyard!r} is not one of {', '.join(PRESETS)}")
     if args.frames <= 0:
-        raise CliError(f"--frames {args.frames} must be positive")
+        raise UsageError(f"--frames {args.frames} must be positive")
     if not 0.0 < args.image_scale <= 1.0:
-        raise CliError(f"--image-scale {args.image_scale} must be in (0, 1]")
+        raise UsageError(f"--image-scale {args.image_scale} must be in (0, 1]")
     lcfg = AutoLabelConfig()
     if args.label_config is not None:
         lcfg = from_mapping(AutoLabelConfig, read_yaml(args.label_config), prefix="autolabel")
@@ -77,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         + f" -> {args.out}"
     )
     if report.labelled < args.frames:
-        raise CliError(
+        raise UsageError(
             f"only {report.labelled} of {args.frames} frames labelled within {report.steps} steps "
             "(raise --max-steps)"
         )

@@ -21,7 +21,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from vinenav.cli.main import COMMANDS, CliError
+from vinenav.cli.main import COMMANDS
+from vinenav.errors import UsageError
 
 SECTIONS: dict[str, str] = {
     "depth": "vinenav.bench.depth:bench_depth",
@@ -65,7 +66,7 @@ def selected(only: str | None) -> list[str]:
     names = [n.strip() for n in only.split(",") if n.strip()]
     unknown = [n for n in names if n not in SECTIONS]
     if unknown or not names:
-        raise CliError(
+        raise UsageError(
             f"unknown bench section {', '.join(repr(n) for n in unknown) or repr(only)} "
             f"(known: {', '.join(SECTIONS)})"
         )
@@ -146,5 +147,5 @@ def run(args: argparse.Namespace) -> int:
         args.json.write_text(json.dumps(results, indent=2, default=str) + "\n", encoding="utf-8")
         print(f"wrote {args.json}")
     if failed:
-        raise CliError("some bench sections failed (see 'error' above)")
+        raise UsageError("some bench sections failed (see 'error' above)")
     return 0

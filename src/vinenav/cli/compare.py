@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from vinenav.cli.main import CliError
+from vinenav.errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     for item in args.weights:
         arch, sep, value = item.partition("=")
         if not sep or not value:
-            raise CliError(f"--weights takes ARCH=WEIGHTS, got {item!r}")
+            raise UsageError(f"--weights takes ARCH=WEIGHTS, got {item!r}")
         weights[arch] = value
     keys = ("data", "epochs", "batch_size", "lr", "input_size", "freeze_blocks")
     overrides = {k: getattr(args, k) for k in (*keys, "max_samples", "threads", "seed")}

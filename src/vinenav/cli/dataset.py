@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 
-from vinenav.cli.main import CliError
+from vinenav.errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -56,13 +56,15 @@ def run_synth(args: argparse.Namespace) -> int:
         from vinenav.sim.synth import generate_dataset
         from vinenav.sim.vineyard import PRESETS
     except ModuleNotFoundError as exc:
-        raise CliError(f"'vinenav dataset synth' needs the simulator ({exc.name} missing)") from exc
+        raise UsageError(
+            f"'vinenav dataset synth' needs the simulator ({exc.name} missing)"
+        ) from exc
     if args.n < 1:
-        raise CliError(f"--n must be at least 1, got {args.n}")
+        raise UsageError(f"--n must be at least 1, got {args.n}")
     presets = list(args.vineyard or PRESETS)
     unknown = [p for p in presets if p not in PRESETS]
     if unknown:
-        raise CliError(f"unknown vineyard preset {unknown[0]!r} (known: {', '.join(PRESETS)})")
+        raise UsageError(f"unknown vineyard preset {unknown[0]!r} (known: {', '.join(PRESETS)})")
     samples = generate_dataset(args.out, args.n, presets, args.seed, size=tuple(args.size))
     counts = Counter(s.label for s in samples)
     print(f"[dataset] wrote {len(samples)} frames to {args.out}: {dict(counts)}")
@@ -75,9 +77,9 @@ def run_split(args: argparse.Namespace) -> int:
 
     samples = read_manifest(args.dir)
     if not samples:
-        raise CliError(f"{args.dir}: the manifest has no samples")
+        raise UsageError(f"{args.dir}: the manifest has no samples")
     if args.share is not None and not args.by_domain:
-        raise CliError("--share needs --by-domain")
+        raise UsageError("--share needs --by-domain")
     if args.by_domain:
         samples = share_domain_split(
             samples, args.by_domain, args.seed, args.share, args.val_fraction

@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from vinenav.errors import UsageError
+
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser(
@@ -34,7 +36,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
-    from vinenav.cli.main import CliError
     from vinenav.training.evaluate import evaluate, markdown
 
     try:
@@ -42,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
             args.model, args.data, args.split, args.out, args.threads, args.mirror_average
         )
     except ValueError as exc:
-        raise CliError(str(exc)) from exc
+        raise UsageError(str(exc)) from exc
     print(markdown(result))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from vinenav.cli.main import CliError
+from vinenav.errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -32,9 +32,9 @@ def run(args: argparse.Namespace) -> int:
             chosen = [s for s in samples if s.label == label][: args.per_class]
             images += [Path(args.data) / s.path for s in chosen]
     if not images:
-        raise CliError("no images: name image files or --data DIR")
+        raise UsageError("no images: name image files or --data DIR")
     if args.channels < 1:
-        raise CliError(f"--channels must be at least 1, got {args.channels}")
+        raise UsageError(f"--channels must be at least 1, got {args.channels}")
     ck = load_checkpoint(args.model)
     for image in images:
         for path in explain_image(ck, image, args.out, args.channels):

@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from vinenav.errors import UsageError
+
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser(
@@ -71,17 +73,16 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
-    from vinenav.cli.main import CliError
 
     if args.calib < 1:
-        raise CliError(f"--calib must be at least 1, got {args.calib}")
+        raise UsageError(f"--calib must be at least 1, got {args.calib}")
     if args.check < 1:
-        raise CliError(f"--check must be at least 1, got {args.check}")
+        raise UsageError(f"--check must be at least 1, got {args.check}")
     for ratio in args.prune:
         if not 0.0 < ratio < 1.0:
-            raise CliError(f"--prune must be between 0 and 1 (exclusive), got {ratio}")
+            raise UsageError(f"--prune must be between 0 and 1 (exclusive), got {ratio}")
     if args.finetune_steps < 0:
-        raise CliError(f"--finetune-steps must be >= 0, got {args.finetune_steps}")
+        raise UsageError(f"--finetune-steps must be >= 0, got {args.finetune_steps}")
     from vinenav.training.export import export_checkpoint, format_summary
 
     summary = export_checkpoint(
@@ -106,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
 
         data = args.data or summary["data"]
         if data is None:
-            raise CliError("--evaluate needs a data set: pass --data DIR")
+            raise UsageError("--evaluate needs a data set: pass --data DIR")
         summary = measure_variants(summary, data, args.evaluate, out_dir=args.out)
     if args.json:
         print(json.dumps(summary, indent=2))

@@ -10,8 +10,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
+import traceback
 from collections.abc import Sequence
+
+from vinenav.errors import UsageError, VinenavError
 
 # command name -> (module, one-line help). A module that is absent (or whose
 # optional dependencies are missing) leaves the command out with a clear message.
@@ -33,13 +37,22 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-class CliError(Exception):
-    """An error to print as one ``ERROR:`` line, with a non-zero exit code."""
+#: Exit code of a user error (a :class:`~vinenav.errors.VinenavError`, a file problem).
+USER_ERROR = 1
+#: Exit code of a bug: an exception vinenav did not raise on purpose.
+BUG = 3
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="vinenav", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=_version())
+    parser.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="log INFO messages (-vv: DEBUG) and print the traceback of an error",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module_name, help_text) in COMMANDS.items():
         if only is not None and name != only:
@@ -61,7 +74,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 def _missing(name: str, missing: str):  # type: ignore[no-untyped-def]
     def run(_args: argparse.Namespace) -> int:
-        raise CliError(
+        raise UsageError(
             f"'vinenav {name}' needs the Python package '{missing}', which is not installed "
             "(install vinenav with its extras: pip install -e '.[train,sim,io]')"
         )
@@ -84,23 +97,47 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 2
+    verbose = int(getattr(args, "verbose", 0) or 0)
+    _configure_logging(verbose)
     try:
         result = args.func(args)
-    except CliError as exc:
-        print(f"ERROR: {exc}", file=sys.stderr)
-        return 1
     except KeyboardInterrupt:
         print("ERROR: interrupted", file=sys.stderr)
         return 130
-    except Exception as exc:  # noqa: BLE001 - the CLI promises one line, no traceback
-        from vinenav.config import ConfigError
-
-        if isinstance(exc, (ConfigError, FileNotFoundError, ValueError, OSError)):
-            print(f"ERROR: {exc}", file=sys.stderr)
-            return 1
-        print(f"ERROR: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 1
+    except (VinenavError, OSError) as exc:
+        # A user error: bad input, a bad setting, a missing file or device. One line.
+        if verbose:
+            traceback.print_exc()
+        print(f"ERROR: {exc}", file=sys.stderr)
+        return USER_ERROR
+    except Exception as exc:  # noqa: BLE001 - anything else is a bug; say so in one line
+        if verbose:
+            traceback.print_exc()
+        hint = "" if verbose else " (run with -v for the traceback)"
+        print(f"ERROR: bug in vinenav: {type(exc).__name__}: {exc}{hint}", file=sys.stderr)
+        return BUG
     return int(result or 0)
+
+
+class _CliHandler(logging.StreamHandler):  # type: ignore[type-arg]
+    """The handler main() installs; a marker class so a second main() replaces it."""
+
+
+def _configure_logging(verbose: int) -> None:
+    """vinenav's loggers to stderr: WARNING by default, INFO with ``-v``, DEBUG with ``-vv``.
+
+    Only the ``vinenav`` logger is configured (not the root), so third-party libraries stay
+    quiet and records still propagate to whatever the host (e.g. pytest) has installed.
+    """
+    log = logging.getLogger("vinenav")
+    for old in [h for h in log.handlers if isinstance(h, _CliHandler)]:
+        log.removeHandler(old)
+    handler = _CliHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(
+        logging.WARNING if verbose <= 0 else logging.INFO if verbose == 1 else logging.DEBUG
+    )
 
 
 if __name__ == "__main__":  # pragma: no cover

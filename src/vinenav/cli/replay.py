@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 from tqdm import tqdm
 
 from vinenav.core.types import Command
+from vinenav.errors import UsageError
 from vinenav.io.sources import Frame
 
 if TYPE_CHECKING:
@@ -71,7 +72,6 @@ def make_planner(config_path: Path | None, model: str | None) -> Planner:
 
 
 def run(args: argparse.Namespace) -> int:
-    from vinenav.cli.main import CliError
     from vinenav.io.bags import BagError, BagFrames, commands_bag_path, write_commands_bag
     from vinenav.io.commands import CommandLog
     from vinenav.io.drive import drive
@@ -79,11 +79,11 @@ def run(args: argparse.Namespace) -> int:
 
     bag = Path(args.bag)
     if args.tolerance_ms < 0:
-        raise CliError(f"--tolerance-ms {args.tolerance_ms} must be >= 0")
+        raise UsageError(f"--tolerance-ms {args.tolerance_ms} must be >= 0")
     try:
         frames = BagFrames(bag, args.depth_topic, args.color_topic, args.tolerance_ms / 1000.0)
     except BagError as exc:
-        raise CliError(str(exc)) from exc
+        raise UsageError(str(exc)) from exc
     planner = make_planner(args.config, args.model)
     out = Path(args.out) if args.out is not None else Path("runs/replay") / bag.stem
     out.mkdir(parents=True, exist_ok=True)
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             stats = drive(frames, planner, on_command)
         except BagError as exc:
-            raise CliError(str(exc)) from exc
+            raise UsageError(str(exc)) from exc
         finally:
             bar.close()
             if video is not None:
@@ -136,5 +136,5 @@ def run(args: argparse.Namespace) -> int:
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     print(f"{stats.frames} commands ({stats.stops} stops) -> {bag_out}, {out / 'commands.csv'}")
     if stats.frames == 0:
-        raise CliError(f"{bag}: no depth/colour pairs within {args.tolerance_ms:g} ms")
+        raise UsageError(f"{bag}: no depth/colour pairs within {args.tolerance_ms:g} ms")
     return 0

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from vinenav.core.types import Command
+from vinenav.errors import UsageError
 from vinenav.io.sources import Frame
 
 SOURCES = ("realsense", "bag", "sim")
@@ -62,24 +63,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 def open_source(args: argparse.Namespace) -> Any:
     """The frame source named by ``--source``."""
-    from vinenav.cli.main import CliError
 
     kind, rest = args.source[0], args.source[1:]
     if kind not in SOURCES:
-        raise CliError(f"--source {kind!r} is not one of {', '.join(SOURCES)}")
+        raise UsageError(f"--source {kind!r} is not one of {', '.join(SOURCES)}")
     if kind == "bag":
         if len(rest) != 1:
-            raise CliError("--source bag needs exactly one FILE (a RealSense recording or a bag)")
+            raise UsageError("--source bag needs exactly one FILE (a RealSense recording or a bag)")
         return open_recording(Path(rest[0]))
     if rest:
-        raise CliError(f"--source {kind} takes no file (got {' '.join(rest)})")
+        raise UsageError(f"--source {kind} takes no file (got {' '.join(rest)})")
     if kind == "realsense":
         from vinenav.io.realsense import RealSenseError, RealSenseLive
 
         try:
             return RealSenseLive(args.width, args.height, args.fps)
         except RealSenseError as exc:
-            raise CliError(str(exc)) from exc
+            raise UsageError(str(exc)) from exc
     from vinenav.config import from_mapping
     from vinenav.sim.config import SimConfig
     from vinenav.sim.source import SimSource
@@ -94,13 +94,12 @@ def open_source(args: argparse.Namespace) -> Any:
 
 def open_recording(path: Path) -> Any:
     """A RealSense recording through the SDK when it is one, otherwise any bag via rosbags."""
-    from vinenav.cli.main import CliError
     from vinenav.io.bags import BagError, BagFrames
 
     try:
         frames = BagFrames(path)
     except BagError as exc:
-        raise CliError(str(exc)) from exc
+        raise UsageError(str(exc)) from exc
     if frames.info.realsense and path.is_file() and path.suffix == ".db3":
         try:
             from vinenav.io.realsense import RealSenseError, RealSensePlayback
@@ -112,13 +111,12 @@ def open_recording(path: Path) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from vinenav.cli.main import CliError
     from vinenav.cli.replay import make_planner
     from vinenav.io.commands import CommandLog
     from vinenav.io.drive import drive
 
     if args.frames is not None and args.frames <= 0:
-        raise CliError(f"--frames {args.frames} must be positive")
+        raise UsageError(f"--frames {args.frames} must be positive")
     source = open_source(args)
     planner = make_planner(args.config, args.model)
     recorder = None
@@ -147,5 +145,5 @@ def run(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     if stats.frames == 0:
-        raise CliError("the source gave no frames")
+        raise UsageError("the source gave no frames")
     return 0

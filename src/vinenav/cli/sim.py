@@ -14,6 +14,7 @@ from typing import Any
 from vinenav.config import ConfigError, from_mapping, read_yaml, to_mapping
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import Classifier
+from vinenav.errors import UsageError
 
 
 def register(subparsers: Any) -> None:
@@ -88,12 +89,11 @@ def _load_classifier(spec: str, mode: str) -> tuple[Classifier | None, str | Non
 
 
 def run(args: argparse.Namespace) -> int:
-    from vinenav.cli.main import CliError
 
     if args.episodes < 1:
-        raise CliError(f"--episodes must be at least 1, got {args.episodes}")
+        raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
     if args.sunlight is not None and not 0.0 <= args.sunlight < 1.0:
-        raise CliError(f"--sunlight must be in [0, 1), got {args.sunlight}")
+        raise UsageError(f"--sunlight must be in [0, 1), got {args.sunlight}")
     vin, sim = load_configs(args.config)
     if args.mode:
         vin = replace(vin, planner=replace(vin.planner, mode=args.mode))
@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     from vinenav.sim.vineyard import PRESETS
 
     if args.vineyard and args.vineyard not in PRESETS:
-        raise CliError(f"unknown vineyard {args.vineyard!r} (known: {', '.join(PRESETS)})")
+        raise UsageError(f"unknown vineyard {args.vineyard!r} (known: {', '.join(PRESETS)})")
     changes: dict[str, Any] = {"camera": vin.camera}
     if args.vineyard:
         changes["vineyard"] = args.vineyard
@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         changes["obstacle"] = args.obstacle
     if args.row_length is not None:
         if not 2.0 <= args.row_length <= 200.0:
-            raise CliError(f"--row-length must be between 2 and 200 m, got {args.row_length}")
+            raise UsageError(f"--row-length must be between 2 and 200 m, got {args.row_length}")
         changes["row_length_m"] = args.row_length
     if args.sunlight is not None:
         changes["sensor"] = replace(sim.sensor, sunlight_share=args.sunlight)
@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
     if mode in ("dual", "cnn"):
         classifier, warning = _load_classifier(vin.planner.model, mode)
         if classifier is None and mode == "cnn":
-            raise CliError(f"--mode cnn needs a CNN model: {warning}")
+            raise UsageError(f"--mode cnn needs a CNN model: {warning}")
     effective = "depth" if mode == "dual" and classifier is None else mode
     if warning and mode == "dual":
         print(f"WARNING: {warning}: dual mode runs DEPTH-ONLY", file=sys.stderr)

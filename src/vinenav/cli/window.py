@@ -10,9 +10,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from vinenav.cli.main import COMMANDS, CliError
+from vinenav.cli.main import COMMANDS
 from vinenav.core.planner import FrameError, Planner
 from vinenav.core.settings import VinenavConfig, load_config
+from vinenav.errors import UsageError
 from vinenav.viz.overlay import draw_overlay, write_rgb
 
 
@@ -35,15 +36,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 
 def read_depth_png(path: Path) -> np.ndarray:
-    """An H x W uint16 depth image (mm), or a :class:`CliError` naming the file."""
+    """An H x W uint16 depth image (mm), or a :class:`UsageError` naming the file."""
     if not path.is_file():
-        raise CliError(f"{path}: no such file")
+        raise UsageError(f"{path}: no such file")
     image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None:
-        raise CliError(f"{path}: not an image OpenCV can read")
+        raise UsageError(f"{path}: not an image OpenCV can read")
     if image.dtype != np.uint16 or image.ndim != 2:
         channels = 1 if image.ndim == 2 else image.shape[2]
-        raise CliError(
+        raise UsageError(
             f"{path}: not a 16-bit single-channel depth PNG "
             f"(got {image.dtype}, {channels} channel{'s' if channels != 1 else ''})"
         )
@@ -58,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = depth_only(load_config(args.config))
     for path in args.files:  # every file is checked before any output
         if not path.is_file():
-            raise CliError(f"{path}: no such file")
+            raise UsageError(f"{path}: no such file")
     planner = Planner(cfg)
     tiles: list[tuple[str, np.ndarray]] = []
     for path in args.files:
@@ -66,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             cmd = planner.plan(depth, None, stamp_s=0.0)
         except FrameError as exc:
-            raise CliError(f"{path}: {exc}") from exc
+            raise UsageError(f"{path}: {exc}") from exc
         if args.json:
             record = {
                 "file": str(path),

@@ -14,14 +14,11 @@ from pathlib import Path
 from typing import Any
 
 from vinenav.core.types import LABELS
+from vinenav.errors import ModelError
 
 PRECISIONS: tuple[str, ...] = ("fp32", "fp16", "int8")
 OUTPUTS: tuple[str, ...] = ("logits", "probabilities")
 REQUIRED_KEYS: tuple[str, ...] = ("labels", "input_size", "mean", "std")
-
-
-class ModelError(ValueError):
-    """A model file or its sidecar is missing, corrupt or inconsistent; names the file."""
 
 
 def sidecar_path(model_path: str | Path) -> Path:

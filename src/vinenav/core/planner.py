@@ -22,13 +22,10 @@ from vinenav.core.obstacle import check_obstacle, obstacle_intrinsics
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.shaping import CommandShaper
 from vinenav.core.types import LABELS, Classifier, Command, Detection, Source
+from vinenav.errors import FrameError
 
 OBSTACLE = "obstacle"
 NO_CLASSIFIER = "no classifier"
-
-
-class FrameError(ValueError):
-    """A depth or RGB frame the planner cannot use; the message says what is wrong."""
 
 
 def as_depth_mm(depth: np.ndarray) -> np.ndarray:

@@ -191,7 +191,7 @@ class LaneConfig:
         for low, high in (("min_range_m", "max_range_m"), ("min_height_m", "max_height_m")):
             if getattr(self, low) >= getattr(self, high):
                 raise ConfigError(
-                    f"lane.{low}: {getattr(self, low)} must be below {high} ({getattr(self, high)})"
+                    f"{getattr(self, low)} must be below {high} ({getattr(self, high)})", key=low
                 )
 
 
@@ -229,7 +229,7 @@ class ObstacleConfig:
         for name in ("roi_x", "roi_y"):
             lo, hi = getattr(self, name)
             if not 0.0 <= lo < hi <= 1.0:
-                raise ConfigError(f"obstacle.{name}: {[lo, hi]} must satisfy 0 <= low < high <= 1")
+                raise ConfigError(f"{[lo, hi]} must satisfy 0 <= low < high <= 1", key=name)
 
 
 @dataclass(frozen=True)

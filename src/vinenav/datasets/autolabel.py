@@ -15,7 +15,7 @@ frames near the class boundary are the likeliest to be wrong. A frame is kept on
 * the frame is sharp: variance of the Laplacian at least ``min_sharpness`` (the paper picked
   the least blurred of every six frames the same way).
 
-numpy only, so it runs on the robot next to the planner.
+numpy/OpenCV only, so it runs on the robot next to the planner.
 """
 
 from __future__ import annotations
@@ -28,6 +28,8 @@ import numpy as np
 
 from vinenav.config import spec
 from vinenav.core.types import Command, Source
+from vinenav.datasets.sharpness import sharpness
+from vinenav.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -49,14 +51,15 @@ class AutoLabelConfig:
     )
     min_interval_s: float = spec(0.5, "at most one label per class in this time", ge=0.0)
     min_sharpness: float = spec(
-        20.0, "minimum variance of the Laplacian of the grey frame (0: keep all)", ge=0.0
+        20.0, "minimum variance of the Laplacian of the grey frame, in vinenav.datasets.sharpness's "
+        "scale (0-255 grey, interior pixels; 0: keep all)", ge=0.0
     )
 
     def __post_init__(self) -> None:
         if self.side_fraction < self.center_fraction:
-            raise ValueError(
-                f"side_fraction {self.side_fraction} is below "
-                f"center_fraction {self.center_fraction}"
+            raise ConfigError(
+                f"{self.side_fraction} is below center_fraction ({self.center_fraction})",
+                key="side_fraction",
             )
 
 
@@ -93,17 +96,6 @@ def truth_label(yaw_deg: float, boundary_deg: float) -> str:
     if abs(yaw_deg) < boundary_deg:
         return "center"
     return "left" if yaw_deg > 0 else "right"
-
-
-def sharpness(rgb: np.ndarray) -> float:
-    """Variance of the 4-neighbour Laplacian of the grey image (higher is sharper)."""
-    if rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise ValueError(f"expected an H x W x 3 image, got shape {rgb.shape}")
-    if rgb.shape[0] < 3 or rgb.shape[1] < 3:
-        raise ValueError(f"image {rgb.shape[0]} x {rgb.shape[1]} is too small for a Laplacian")
-    g = rgb.astype(np.float64) @ np.array([0.299, 0.587, 0.114])
-    lap = g[:-2, 1:-1] + g[2:, 1:-1] + g[1:-1, :-2] + g[1:-1, 2:] - 4.0 * g[1:-1, 1:-1]
-    return float(lap.var())
 
 
 @dataclass(frozen=True)

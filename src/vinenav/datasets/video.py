@@ -11,12 +11,7 @@ import numpy as np
 
 from vinenav.core.types import LABELS
 from vinenav.datasets.layout import Sample, append_manifest
-
-
-def sharpness(bgr: np.ndarray) -> float:
-    """Variance of the Laplacian of the grey image: low for blurred frames."""
-    grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY) if bgr.ndim == 3 else bgr
-    return float(cv2.Laplacian(grey, cv2.CV_64F).var())
+from vinenav.datasets.sharpness import sharpness
 
 
 def read_frames(video: str | Path) -> Iterator[np.ndarray]:
@@ -73,7 +68,7 @@ def frames_from_video(
     count = 0
     for index, frame in enumerate(read_frames(video)):
         # Keep only the group's frames in memory: 1080p videos are long.
-        group.append((sharpness(frame), index, frame))
+        group.append((sharpness(frame, "bgr"), index, frame))
         count += 1
         if len(group) == every:
             flush()

@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 
 from vinenav.core.types import Command
+from vinenav.errors import BagError
 from vinenav.io.images import (
     ImageError,
     depth_from_compressed,
@@ -40,10 +41,6 @@ TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 CMD_TOPIC = "/cmd_vel"
 
 
-class BagError(ValueError):
-    """A bag cannot be read or written; the message names the file."""
-
-
 class BagFamily(StrEnum):
     ROS1 = "ros1"
     SQLITE3 = "sqlite3"
@@ -57,7 +54,7 @@ def bag_family(path: str | Path) -> BagFamily:
     """Which family a recording belongs to, from its path (errors name the path)."""
     p = Path(path)
     if not p.exists():
-        raise FileNotFoundError(f"{p}: no such bag")
+        raise BagError(f"{p}: no such bag")
     if p.is_dir():
         meta = p / "metadata.yaml"
         if not meta.exists():

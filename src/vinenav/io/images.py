@@ -12,6 +12,8 @@ from typing import Any
 import cv2
 import numpy as np
 
+from vinenav.errors import ImageError
+
 #: Depth encodings: uint16 in depth units (mm unless told otherwise) or float metres.
 DEPTH_ENCODINGS: tuple[str, ...] = ("16UC1", "mono16", "32FC1")
 #: Colour encodings and the channel order each carries.
@@ -20,10 +22,6 @@ _CHANNELS = {"16UC1": 1, "mono16": 1, "32FC1": 1, "rgb8": 3, "bgr8": 3, "rgba8":
 _ITEMSIZE = {"16UC1": 2, "mono16": 2, "32FC1": 4, "rgb8": 1, "bgr8": 1, "rgba8": 1, "bgra8": 1}
 # ROS compressedDepth puts a 12-byte header (format enum + two float params) before the PNG.
 _COMPRESSED_DEPTH_HEADER = 12
-
-
-class ImageError(ValueError):
-    """A message cannot be turned into a frame; the message says why."""
 
 
 def is_depth_encoding(encoding: str) -> bool:

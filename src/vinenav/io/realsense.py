@@ -19,12 +19,12 @@ from typing import Any
 import numpy as np
 
 from vinenav.core.types import Command
+from vinenav.errors import DeviceError
 from vinenav.io.align import Pinhole, align_depth_to_color
 from vinenav.io.sources import Frame, TimestampPairer
 
-
-class RealSenseError(RuntimeError):
-    """No camera, a bad recording, or the SDK refused; the message says which."""
+#: No camera, a bad recording, or the SDK refused: the device error, under its old name.
+RealSenseError = DeviceError
 
 
 def _rs() -> Any:
@@ -166,7 +166,7 @@ class RealSensePlayback:
         self.path = Path(path)
         self.timeout_s = timeout_s
         if not self.path.is_file():
-            raise FileNotFoundError(f"{self.path}: no such RealSense recording")
+            raise DeviceError(f"{self.path}: no such RealSense recording")
         rs = _rs()
         try:
             self.device = rs.context().load_device(str(self.path))

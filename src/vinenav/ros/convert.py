@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from vinenav.core.types import LABELS, Command
+from vinenav.errors import ImageError
 
 #: depth encoding -> (dtype, bytes per pixel)
 DEPTH_ENCODINGS: dict[str, tuple[type[np.generic], int]] = {
@@ -27,8 +28,9 @@ DEPTH_ENCODINGS: dict[str, tuple[type[np.generic], int]] = {
 COLOR_ENCODINGS: tuple[str, ...] = ("rgb8", "bgr8")
 
 
-class MessageError(ValueError):
-    """A message the planner cannot use; the text says which stream and why."""
+#: A message the planner cannot use; the text says which stream and why. The same class as
+#: the bag reader's ImageError: both say "this image message cannot become a frame".
+MessageError = ImageError
 
 
 @dataclass(frozen=True)

@@ -14,11 +14,9 @@ from typing import Literal
 
 import numpy as np
 
+from vinenav.errors import PairingError
+
 Stream = Literal["depth", "colour"]
-
-
-class PairingError(ValueError):
-    """A frame that breaks the stream's time order."""
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ from vinenav.cnn.preprocess import IMAGENET_MEAN, IMAGENET_STD
 from vinenav.cnn.runtime import onnx_logits
 from vinenav.cnn.sidecar import read_sidecar, write_sidecar
 from vinenav.core.types import LABELS
+from vinenav.errors import ExportError
 
 DEFAULT_OPSET = 17
 #: fp32 ONNX Runtime vs torch: both are float32 CPU kernels, so only summation order differs;
@@ -29,10 +30,6 @@ DEFAULT_OPSET = 17
 FP32_TOLERANCE = 1e-4
 INPUT_NAME = "input"
 OUTPUT_NAME = "logits"
-
-
-class ExportError(ValueError):
-    """Export failed or the exported graph does not reproduce the torch model."""
 
 
 def random_inputs(input_size: tuple[int, int], n: int = 4, seed: int = 0) -> np.ndarray:

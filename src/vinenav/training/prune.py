@@ -17,10 +17,7 @@ import torch
 from torch import nn
 
 from vinenav.core.types import LABELS
-
-
-class PruneError(ValueError):
-    """Pruning settings or the model do not allow pruning."""
+from vinenav.errors import PruneError
 
 
 def count_macs_params(model: nn.Module, input_size: Sequence[int]) -> tuple[int, int]:

@@ -21,14 +21,11 @@ from vinenav.cnn.runtime import onnx_logits
 from vinenav.cnn.sidecar import read_sidecar, write_sidecar
 from vinenav.core.types import LABELS
 from vinenav.datasets.layout import random_split, read_manifest
+from vinenav.errors import QuantizeError
 
 CALIBRATION_METHODS: tuple[str, ...] = ("minmax", "percentile", "entropy")
 #: Op types left in float by default: the fully connected head (see quantize_int8).
 KEEP_FP32_OPS: tuple[str, ...] = ("Gemm", "MatMul")
-
-
-class QuantizeError(ValueError):
-    """Quantisation could not run (no data, bad model)."""
 
 
 def load_images(

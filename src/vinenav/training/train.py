@@ -104,7 +104,7 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         if min(self.input_size) < 32:
-            raise ValueError(f"input_size {self.input_size} must be at least 32 x 32")
+            raise ConfigError(f"{list(self.input_size)} must be at least 32 x 32", key="input_size")
 
 
 def load_train_config(path: str | Path | None, overrides: dict[str, Any]) -> TrainConfig:
