@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from vinenav.cnn.preprocess import preprocess
+from vinenav.errors import FrameError
 
 
 def test_constant_image_normalises_per_channel() -> None:
@@ -36,5 +37,5 @@ def test_channel_order_is_rgb_planes() -> None:
     ],
 )
 def test_bad_frames_are_refused(frame: object, message: str) -> None:
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(FrameError, match=message):
         preprocess(frame, (2, 2))  # type: ignore[arg-type]

@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from onnx import TensorProto, helper
 
-from vinenav.cnn.preprocess import preprocess
+from vinenav.cnn.preprocess import preprocess, resize_rgb
 from vinenav.cnn.runtime import (
     DEFAULT_MODEL,
     ModelError,
@@ -283,7 +283,7 @@ def test_load_classifier_default_is_the_bundled_model() -> None:
     std=st.lists(st.floats(0.05, 2.0), min_size=3, max_size=3),
     seed=st.integers(0, 2**16),
 )
-def test_runtime_preprocess_equals_the_shared_preprocess(
+def test_runtime_preprocess_is_the_documented_arithmetic(
     tmp_path_factory: pytest.TempPathFactory,
     h: int,
     w: int,
@@ -298,7 +298,10 @@ def test_runtime_preprocess_equals_the_shared_preprocess(
     clf = OnnxClassifier(tmp / "m.onnx")
     rgb = np.random.default_rng(seed).integers(0, 256, (h, w, 3), dtype=np.uint8)
     fast = clf.preprocess(rgb)
-    ref = preprocess(rgb, size, mean, std)
+    np.testing.assert_array_equal(fast, preprocess(rgb, size, mean, std))  # the one path
+    # (x / 255 - mean) / std after the shared resize, in numpy float64.
+    x = resize_rgb(rgb, size).astype(np.float64) / 255.0
+    ref = ((x - np.asarray(mean)) / np.asarray(std)).transpose(2, 0, 1)[None]
     assert fast.shape == ref.shape == (1, 3, *size)
     assert fast.dtype == np.float32 and fast.flags.c_contiguous
     np.testing.assert_allclose(fast, ref, atol=1e-5, rtol=0)

@@ -1,7 +1,7 @@
 """Torch-free inference: an ONNX model + its JSON sidecar behind the Classifier protocol.
 
 This is what runs on the robot. It imports numpy, OpenCV (through preprocess) and
-onnxruntime only: never torch (tests/classifier/test_no_torch.py checks it).
+onnxruntime only: never torch (tests/cnn/test_no_torch.py checks it).
 """
 
 from __future__ import annotations
@@ -10,10 +10,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
-from vinenav.cnn.preprocess import check_rgb, resize_rgb
+from vinenav.cnn.preprocess import preprocess
 from vinenav.cnn.sidecar import ModelError, read_sidecar, sidecar_path
 from vinenav.core.types import LABELS
 
@@ -73,17 +72,6 @@ def resolve_providers(
     return out
 
 
-def _blob_params(size_hw: Sequence[int], mean: Sequence[float], std: Sequence[float]) -> Any:
-    """OpenCV blob parameters for (x / 255 - mean) / std = (x - 255 mean) / (255 std), NCHW."""
-    p = cv2.dnn.Image2BlobParams()
-    p.scalefactor = (*(1.0 / (255.0 * float(s)) for s in std), 0.0)
-    p.mean = (*(255.0 * float(m) for m in mean), 0.0)
-    p.size = (int(size_hw[1]), int(size_hw[0]))
-    p.swapRB = False
-    p.ddepth = cv2.CV_32F  # datalayout defaults to NCHW
-    return p
-
-
 class OnnxClassifier:
     """A :class:`vinenav.core.types.Classifier` backed by ONNX Runtime.
 
@@ -132,7 +120,6 @@ class OnnxClassifier:
         self._input_name: str = inputs[0].name
         self._output_name: str = outputs[0].name
         self._input_dtype = np.float16 if inputs[0].type == "tensor(float16)" else np.float32
-        self._blob_params = _blob_params(self.input_size, self.sidecar["mean"], self.sidecar["std"])
         self._check_graph(inputs[0].shape, outputs[0].shape)
         h, w = self.input_size
         self._check_output(self.logits_from_tensor(np.zeros((1, 3, h, w), np.float32)))
@@ -162,15 +149,9 @@ class OnnxClassifier:
         return list(self._session.get_providers())
 
     def preprocess(self, rgb: np.ndarray) -> np.ndarray:
-        """The 1 x 3 x H x W input this model gets for ``rgb`` (sidecar's size/mean/std).
-
-        :func:`vinenav.cnn.preprocess.preprocess` (same resize, same arithmetic),
-        with the normalisation done by OpenCV's blob kernel in one pass: 0.1 ms instead
-        of 1 ms at 224 x 224, equal within float rounding (tests check 1e-5).
-        """
-        check_rgb(rgb)
-        small = np.ascontiguousarray(resize_rgb(rgb, self.input_size))
-        return cv2.dnn.blobFromImageWithParams(small, self._blob_params)
+        """The 1 x 3 x H x W input this model gets for ``rgb`` (sidecar's size/mean/std):
+        :func:`vinenav.cnn.preprocess.preprocess`, the one preprocessing."""
+        return preprocess(rgb, self.input_size, self.sidecar["mean"], self.sidecar["std"])
 
     def logits(self, rgb: np.ndarray) -> np.ndarray:
         """The graph's raw output (3,) for one frame."""
