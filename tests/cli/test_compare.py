@@ -67,6 +67,6 @@ def test_one_tiny_training(tmp_path: Path) -> None:
 
 def test_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["compare", "--archs", "resnet50", "--out", str(tmp_path)]) == 1
-    assert "needs a data set (--data DIR)" in capsys.readouterr().err
+    assert "ERROR: data: training for the comparison needs a data set\n" in capsys.readouterr().err
     assert main(["compare", "--no-train", "--weights", "resnet50", "--out", str(tmp_path)]) == 1
     assert "--weights takes ARCH=WEIGHTS, got 'resnet50'" in capsys.readouterr().err

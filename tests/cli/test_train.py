@@ -38,6 +38,7 @@ def test_train_flags_override_config(tmp_path: Path, capsys: pytest.CaptureFixtu
     cfg.write_text(yaml.safe_dump({"epochs": 5, "batch_size": 4, "input_size": [32, 32]}))
     rc = main(
         [
+            "-v",  # INFO logs: which weights the trunk started from
             "train",
             "--config",
             str(cfg),
@@ -59,12 +60,15 @@ def test_train_flags_override_config(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert (resolved["epochs"], resolved["batch_size"], resolved["input_size"]) == (1, 4, [32, 32])
     assert resolved["channels_last"] is False
     assert len(json.loads((tmp_path / "r" / "metrics.json").read_text())["history"]) == 1
-    assert "ImageNet weights from efficientnet-lite0" in capsys.readouterr().out
+    assert (
+        "INFO vinenav.training.models: efficientnet_lite0: ImageNet weights from efficientnet-lite0"
+        in capsys.readouterr().err
+    )
 
 
 def test_train_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["train", "--out", str(tmp_path / "r")]) == 1
-    assert "ERROR: no data set given (--data DIR)" in capsys.readouterr().err
+    assert "ERROR: data: no data set given (a folder with manifest.csv)\n" in capsys.readouterr().err
     assert main(["train", "--data", str(tmp_path), "--lr", "-1"]) == 1
     assert "lr: -1.0 must be greater than 0.0" in capsys.readouterr().err
     assert main(["train", "--data", str(tmp_path / "nothing")]) == 1

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import logging
 from collections import Counter
 
 import pytest
 
+from vinenav.errors import DatasetError
 from vinenav.datasets.layout import Sample
 from vinenav.datasets.splits import share_domain_split
 
@@ -39,18 +41,21 @@ def test_without_share_the_whole_domain_trains() -> None:
 @pytest.mark.parametrize(
     ("kw", "message"),
     [
-        ({"share": 1.5}, r"--share must be in \(0, 1\), got 1.5"),
-        ({"val_fraction": 1.0}, r"--val-fraction must be in \[0, 1\), got 1.0"),
+        ({"share": 1.5}, r"^share must be in \(0, 1\), got 1.5$"),
+        ({"val_fraction": 1.0}, r"^val_fraction must be in \[0, 1\), got 1.0$"),
         ({"train_domain": "z"}, "domain 'z' not in the data set"),
     ],
 )
 def test_errors(kw: dict[str, object], message: str) -> None:
     args: dict[str, object] = {"train_domain": "a", "seed": 0, **kw}
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(DatasetError, match=message):
         share_domain_split(samples(), **args)  # type: ignore[arg-type]
 
 
-def test_share_larger_than_the_domain_uses_all_of_it(capsys: pytest.CaptureFixture[str]) -> None:
-    out = share_domain_split(samples(), "a", seed=0, share=0.5)
+def test_share_larger_than_the_domain_uses_all_of_it(caplog: pytest.LogCaptureFixture) -> None:
+    with caplog.at_level(logging.WARNING, logger="vinenav.datasets.splits"):
+        out = share_domain_split(samples(), "a", seed=0, share=0.5)
     assert all(s.split for s in out)
-    assert "has 30 samples, fewer than 50% of 150" in capsys.readouterr().out
+    assert caplog.messages == [
+        "domain 'a' has 30 samples, fewer than 50% of 150: using all of them"
+    ]

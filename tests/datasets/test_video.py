@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
+from vinenav.errors import DatasetError
 from vinenav.datasets.layout import read_manifest
 from vinenav.datasets.video import frames_from_video, sharpest_indices
 
@@ -27,7 +28,7 @@ def write_video(path: Path, n: int = 14, sharp: set[int] = SHARP) -> None:
 
 def test_sharpest_indices_by_hand() -> None:
     assert sharpest_indices([1, 5, 2, 0, 9, 3, 4], every=3) == [1, 4, 6]
-    with pytest.raises(ValueError, match="--every must be at least 1, got 0"):
+    with pytest.raises(DatasetError, match="^every must be at least 1, got 0$"):
         sharpest_indices([1.0], 0)
 
 

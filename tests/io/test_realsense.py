@@ -10,6 +10,7 @@ import pytest
 
 pytest.importorskip("pyrealsense2")
 
+from vinenav.errors import FrameError
 from vinenav.io.bags import BagFrames  # noqa: E402
 from vinenav.io.realsense import RealSenseError, RealSenseLive, RealSensePlayback, record_synthetic  # noqa: E402
 
@@ -79,12 +80,12 @@ def test_compressed_recordings_decode_too(tmp_path: Path, make_frames: Frames) -
 
 def test_recording_refusals(tmp_path: Path, make_frames: Frames) -> None:
     (_, d, c) = make_frames(1)[0]
-    with pytest.raises(ValueError, match=r"the RealSense SDK records .db3 files"):
+    with pytest.raises(RealSenseError, match=r"the RealSense SDK records .db3 files"):
         record_synthetic(tmp_path / "x.bag", [(d, c)])
-    with pytest.raises(ValueError, match=r"no frames to record"):
+    with pytest.raises(RealSenseError, match=r"no frames to record"):
         record_synthetic(tmp_path / "x.db3", [])
     with pytest.raises(
-        ValueError, match=r"frame 1: depth must be 48x64 uint16 and colour 48x64x3 uint8"
+        FrameError, match=r"frame 1: depth must be 48x64 uint16 and colour 48x64x3 uint8"
     ):
         record_synthetic(tmp_path / "y.db3", [(d, c), (d.astype(np.float32), c)])
 

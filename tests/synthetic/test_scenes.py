@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from vinenav.errors import ConfigError
 from vinenav.core.settings import Intrinsics
 from vinenav.synthetic.scenes import (
     RowScene,
@@ -96,15 +97,15 @@ def test_rgb_has_sky_canopy_and_ground() -> None:
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"sky": "blue"}, "sky must be 'invalid' or 'far', got 'blue'"),
-        ({"beyond": "x"}, "beyond must be 'invalid' or 'far', got 'x'"),
-        ({"lateral_offset_m": 1.0}, r"lateral_offset_m 1.0 puts the camera inside the canopy"),
-        ({"camera_height_m": 2.5}, "camera_height_m must be above the ground"),
-        ({"washout": 1.5}, r"washout must be in \[0, 1\], got 1.5"),
+        ({"sky": "blue"}, "^sky: must be 'invalid' or 'far', got 'blue'$"),
+        ({"beyond": "x"}, "^beyond: must be 'invalid' or 'far', got 'x'$"),
+        ({"lateral_offset_m": 1.0}, r"^lateral_offset_m: 1.0 puts the camera inside the canopy"),
+        ({"camera_height_m": 2.5}, "^camera_height_m: must be above the ground"),
+        ({"washout": 1.5}, r"^washout: must be in \[0, 1\], got 1.5$"),
     ],
 )
 def test_bad_scenes(changes: dict[str, object], message: str) -> None:
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ConfigError, match=message):
         RowScene(**changes)  # type: ignore[arg-type]
 
 

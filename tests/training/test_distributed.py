@@ -27,6 +27,7 @@ def test_ddp_two_cpu_processes(tiny_dataset: Callable[..., Path], tmp_path: Path
         "2",
         "-m",
         "vinenav",
+        "-v",  # INFO: each rank's "wrote" line is logged
         "train",
         "--data",
         str(data),
@@ -54,5 +55,5 @@ def test_ddp_two_cpu_processes(tiny_dataset: Callable[..., Path], tmp_path: Path
     # Both ranks' shards are summed: 12 training samples (4 per class), 3 validation.
     assert metrics["train_samples"] == 12
     assert metrics["val_samples"] == 3
-    assert proc.stdout.count("[train] wrote") == 1  # only rank 0 writes
+    assert proc.stderr.count("INFO vinenav.training.train: wrote ") == 1  # only rank 0 writes
     assert load_checkpoint(out).arch == "efficientnet_lite0"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import pytest
@@ -42,11 +43,10 @@ def test_head_is_dense_256_relu_dropout_dense_3() -> None:
     assert model(torch.zeros(2, 3, 64, 64)).shape == (2, 3)
 
 
-def test_scratch_start_is_said_plainly(capsys: pytest.CaptureFixture[str]) -> None:
-    build_model("mobilenetv2_100", pretrained=None)
-    assert (
-        "mobilenetv2_100: no pretrained weights, starting from scratch" in capsys.readouterr().out
-    )
+def test_scratch_start_is_said_plainly(caplog: pytest.LogCaptureFixture) -> None:
+    with caplog.at_level(logging.INFO, logger="vinenav.training.models"):
+        build_model("mobilenetv2_100", pretrained=None)
+    assert caplog.messages == ["mobilenetv2_100: no pretrained weights, starting from scratch"]
 
 
 @pytest.mark.parametrize(

@@ -112,7 +112,7 @@ def test_config_errors(tmp_path: Path) -> None:
         load_train_config(tmp_path / "c.yaml", {})
     with pytest.raises(ConfigError, match=r"input_size.*at least 32 x 32"):
         load_train_config(None, {"input_size": [16, 16]})
-    with pytest.raises(ValueError, match=r"no data set given \(--data DIR\)"):
+    with pytest.raises(ConfigError, match=r"^data: no data set given \(a folder with manifest.csv\)$"):
         train(TrainConfig(out=str(tmp_path / "x")))
 
 
@@ -140,5 +140,5 @@ def _first(data: Path, tmp_path: Path) -> Path:
 
 def test_cache_needs_frozen_layers(tiny_dataset: Callable[..., Path], tmp_path: Path) -> None:
     data = tiny_dataset(per_class=2)
-    with pytest.raises(ValueError, match=r"cache_copies needs frozen layers"):
+    with pytest.raises(ConfigError, match=r"^cache_copies: needs frozen layers"):
         train(quick(data, tmp_path / "c", freeze_blocks=0, cache_copies=1))

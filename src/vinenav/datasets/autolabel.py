@@ -51,8 +51,10 @@ class AutoLabelConfig:
     )
     min_interval_s: float = spec(0.5, "at most one label per class in this time", ge=0.0)
     min_sharpness: float = spec(
-        20.0, "minimum variance of the Laplacian of the grey frame, in vinenav.datasets.sharpness's "
-        "scale (0-255 grey, interior pixels; 0: keep all)", ge=0.0
+        20.0,
+        "minimum variance of the Laplacian of the grey frame, in vinenav.datasets.sharpness's "
+        "scale (0-255 grey, interior pixels; 0: keep all)",
+        ge=0.0,
     )
 
     def __post_init__(self) -> None:

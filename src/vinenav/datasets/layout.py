@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from vinenav.core.types import LABELS
+from vinenav.errors import DatasetError
 
 MANIFEST = "manifest.csv"
 SPLITS = ("train", "val", "test")
@@ -45,9 +46,9 @@ class Sample:
 
     def __post_init__(self) -> None:
         if self.label not in LABELS:
-            raise ValueError(f"label {self.label!r} is not one of {', '.join(LABELS)}")
+            raise DatasetError(f"label {self.label!r} is not one of {', '.join(LABELS)}")
         if self.split not in ("", *SPLITS):
-            raise ValueError(f"split {self.split!r} is not one of {', '.join(SPLITS)}")
+            raise DatasetError(f"split {self.split!r} is not one of {', '.join(SPLITS)}")
 
 
 MANIFEST_COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(Sample))
@@ -107,13 +108,13 @@ def read_manifest(root: str | Path) -> list[Sample]:
         reader = csv.DictReader(fh)
         missing = set(MANIFEST_COLUMNS) - set(reader.fieldnames or ())
         if missing - {"correct", "time_s", "d_px", "yaw_deg"}:
-            raise ValueError(f"{path}: missing columns {', '.join(sorted(missing))}")
+            raise DatasetError(f"{path}: missing columns {', '.join(sorted(missing))}")
         for lineno, row in enumerate(reader, start=2):
             try:
                 kw = {k: _parse(k, row.get(k) or "") for k in MANIFEST_COLUMNS}
                 out.append(Sample(**kw))  # type: ignore[arg-type]
             except ValueError as exc:
-                raise ValueError(f"{path}:{lineno}: {exc}") from exc
+                raise DatasetError(f"{path}:{lineno}: {exc}") from exc
     return out
 
 
@@ -122,7 +123,7 @@ def random_split(
 ) -> list[Sample]:
     """The paper's random split (70/15/15 by default), stratified by label, seeded."""
     if abs(sum(fractions) - 1.0) > 1e-9 or min(fractions) < 0:
-        raise ValueError(f"split fractions {fractions} must be non-negative and sum to 1")
+        raise DatasetError(f"split fractions {fractions} must be non-negative and sum to 1")
     rng = np.random.default_rng(seed)
     result = list(samples)
     for label in LABELS:
@@ -142,7 +143,9 @@ def domain_split(
     """Cross-domain split: ``train_domain`` is split into train/val, every other domain is test."""
     domains = sorted({s.domain for s in samples})
     if train_domain not in domains:
-        raise ValueError(f"domain {train_domain!r} not in the data set (has: {', '.join(domains)})")
+        raise DatasetError(
+            f"domain {train_domain!r} not in the data set (has: {', '.join(domains)})"
+        )
     rng = np.random.default_rng(seed)
     result = list(samples)
     own = [i for i, s in enumerate(result) if s.domain == train_domain]

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
 
 from vinenav.datasets.layout import Sample, domain_split
+from vinenav.errors import DatasetError
+
+log = logging.getLogger(__name__)
 
 
 def share_domain_split(
@@ -22,18 +26,21 @@ def share_domain_split(
     for train+val (the paper: one vineyard type, 18 % of the data); the train domain's
     other samples get an empty split and are not used."""
     if share is not None and not 0.0 < share < 1.0:
-        raise ValueError(f"--share must be in (0, 1), got {share}")
+        raise DatasetError(f"share must be in (0, 1), got {share}")
     if not 0.0 <= val_fraction < 1.0:
-        raise ValueError(f"--val-fraction must be in [0, 1), got {val_fraction}")
+        raise DatasetError(f"val_fraction must be in [0, 1), got {val_fraction}")
     result = domain_split(samples, train_domain, seed, val_fraction)
     if share is None:
         return result
     own = [i for i, s in enumerate(result) if s.domain == train_domain]
     want = round(share * len(result))
     if want > len(own):
-        print(
-            f"[dataset] domain {train_domain!r} has {len(own)} samples, fewer than "
-            f"{share:.0%} of {len(result)}: using all of them"
+        log.warning(
+            "domain %r has %d samples, fewer than %s of %d: using all of them",
+            train_domain,
+            len(own),
+            f"{share:.0%}",
+            len(result),
         )
         return result
     # Stratified by label so the kept share stays balanced.

@@ -12,6 +12,7 @@ import numpy as np
 from vinenav.core.types import LABELS
 from vinenav.datasets.layout import Sample, append_manifest
 from vinenav.datasets.sharpness import sharpness
+from vinenav.errors import DatasetError
 
 
 def read_frames(video: str | Path) -> Iterator[np.ndarray]:
@@ -32,7 +33,7 @@ def read_frames(video: str | Path) -> Iterator[np.ndarray]:
 def sharpest_indices(scores: list[float], every: int) -> list[int]:
     """Index of the highest score in each group of ``every`` (a short last group counts)."""
     if every < 1:
-        raise ValueError(f"--every must be at least 1, got {every}")
+        raise DatasetError(f"every must be at least 1, got {every}")
     return [
         start + int(np.argmax(scores[start : start + every]))
         for start in range(0, len(scores), every)
@@ -45,9 +46,9 @@ def frames_from_video(
     """Write the sharpest frame of each group of ``every`` to ``out/label/`` and append
     them to the manifest."""
     if label not in LABELS:
-        raise ValueError(f"label {label!r} is not one of {', '.join(LABELS)}")
+        raise DatasetError(f"label {label!r} is not one of {', '.join(LABELS)}")
     if every < 1:
-        raise ValueError(f"--every must be at least 1, got {every}")
+        raise DatasetError(f"every must be at least 1, got {every}")
     video = Path(video)
     out = Path(out)
     (out / label).mkdir(parents=True, exist_ok=True)
@@ -75,6 +76,6 @@ def frames_from_video(
     if group:
         flush()
     if count == 0:
-        raise ValueError(f"{video}: no frames could be read")
+        raise DatasetError(f"{video}: no frames could be read")
     append_manifest(out, samples)
     return samples

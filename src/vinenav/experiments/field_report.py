@@ -23,6 +23,7 @@ import numpy as np
 from vinenav.core.types import LABELS
 from vinenav.datasets.autolabel import truth_label
 from vinenav.datasets.layout import read_manifest, write_manifest
+from vinenav.errors import DatasetError
 
 
 def accuracy(confusion: list[list[int]]) -> float:
@@ -49,7 +50,7 @@ def oracle_copy(
     samples = []
     for s in read_manifest(src):
         if s.yaw_deg is None:
-            raise ValueError(f"{src}: {s.path} has no yaw_deg, so no truth to relabel it with")
+            raise DatasetError(f"{src}: {s.path} has no yaw_deg, so no truth to relabel it with")
         label = truth_label(s.yaw_deg, boundary_deg)
         rel = f"{label}/{Path(s.path).name}"
         (dst / label).mkdir(parents=True, exist_ok=True)

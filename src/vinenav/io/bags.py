@@ -478,7 +478,7 @@ class FrameRecorder:
         compressed: bool = False,
     ) -> None:
         if color_encoding not in ("rgb8", "bgr8"):
-            raise ValueError(f"color_encoding {color_encoding!r} is not rgb8 or bgr8")
+            raise BagError(f"color_encoding {color_encoding!r} is not rgb8 or bgr8")
         self.family = family
         self.topics = (depth_topic, color_topic)
         self.color_encoding, self.compressed = color_encoding, compressed

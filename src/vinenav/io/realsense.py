@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from vinenav.core.types import Command
-from vinenav.errors import DeviceError
+from vinenav.errors import DeviceError, FrameError
 from vinenav.io.align import Pinhole, align_depth_to_color
 from vinenav.io.sources import Frame, TimestampPairer
 
@@ -317,10 +317,10 @@ def record_synthetic(
     rs = _rs()
     path = Path(path)
     if path.suffix != ".db3":
-        raise ValueError(f"{path}: the RealSense SDK records .db3 files")
+        raise DeviceError(f"{path}: the RealSense SDK records .db3 files")
     items = list(frames)
     if not items:
-        raise ValueError("no frames to record")
+        raise DeviceError("no frames to record")
     h, w = items[0][0].shape
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.exists():
@@ -375,7 +375,7 @@ def record_synthetic(
             or rgb.shape != (h, w, 3)
             or rgb.dtype != np.uint8
         ):
-            raise ValueError(f"frame {n}: depth must be {h}x{w} uint16 and colour {h}x{w}x3 uint8")
+            raise FrameError(f"frame {n}: depth must be {h}x{w} uint16 and colour {h}x{w}x3 uint8")
         for sensor, profile, arr, bpp in (
             (sensors[0], profiles[0], depth, 2),
             (sensors[1], profiles[1], rgb, 3),

@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from vinenav.core.types import Command, Source
+from vinenav.errors import ConfigError
 from vinenav.sim.env import COLLISION, OBSTACLE_STOP, ROW_END, VineyardEnv
 
 SOURCES = tuple(s.value for s in Source)
@@ -241,7 +242,7 @@ def evaluate(
 ) -> list[EpisodeLog]:
     """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``."""
     if episodes < 1:
-        raise ValueError(f"episodes must be at least 1, got {episodes}")
+        raise ConfigError(f"episodes must be at least 1, got {episodes}")
     logs = []
     for i in range(episodes):
         log = run_episode(

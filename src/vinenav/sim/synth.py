@@ -22,6 +22,7 @@ from tqdm import tqdm
 from vinenav.core.settings import CameraConfig
 from vinenav.core.types import LABELS
 from vinenav.datasets.layout import MANIFEST, Sample, append_manifest, write_manifest
+from vinenav.errors import ConfigError
 from vinenav.sim.camera import CameraPose, RgbdCamera
 from vinenav.sim.sensor import ColorJitter, SensorConfig, apply_rgb
 from vinenav.sim.vineyard import PRESETS, Vineyard, generate
@@ -89,16 +90,16 @@ def generate_dataset(
     names = list(PRESETS) if presets is None else list(presets)
     unknown = [p for p in names if p not in PRESETS]
     if unknown:
-        raise ValueError(f"unknown vineyard preset {unknown[0]!r} (known: {', '.join(PRESETS)})")
+        raise ConfigError(f"unknown vineyard preset {unknown[0]!r} (known: {', '.join(PRESETS)})")
     if not names:
-        raise ValueError("no vineyard presets given")
+        raise ConfigError("no vineyard presets given")
     if n < 1:
-        raise ValueError(f"n must be at least 1, got {n}")
+        raise ConfigError(f"n must be at least 1, got {n}")
     if frames_per_vineyard < 1:
-        raise ValueError(f"frames_per_vineyard must be at least 1, got {frames_per_vineyard}")
+        raise ConfigError(f"frames_per_vineyard must be at least 1, got {frames_per_vineyard}")
     h, w = int(size[0]), int(size[1])
     if h < 16 or w < 16 or h > 1080 or w > 1920:
-        raise ValueError(f"size must be (height, width) between 16 and 1920 pixels, got {size}")
+        raise ConfigError(f"size must be (height, width) between 16 and 1920 pixels, got {size}")
     root = Path(out_dir)
     if (root / MANIFEST).exists() and not append:
         raise FileExistsError(

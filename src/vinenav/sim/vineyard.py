@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vinenav.errors import ConfigError
+
 RGB = tuple[float, float, float]
 
 
@@ -220,14 +222,14 @@ def generate(
     """Generate a vineyard of ``style`` from ``seed`` (same seed, same vineyard)."""
     if isinstance(style, str):
         if style not in PRESETS:
-            raise ValueError(f"unknown vineyard preset {style!r} (known: {', '.join(PRESETS)})")
+            raise ConfigError(f"unknown vineyard preset {style!r} (known: {', '.join(PRESETS)})")
         style = PRESETS[style]
     if obstacle not in (None, "person", "box"):
-        raise ValueError(f"obstacle must be 'person' or 'box', got {obstacle!r}")
+        raise ConfigError(f"obstacle must be 'person' or 'box', got {obstacle!r}")
     rng = np.random.default_rng(seed)
     length = float(length_m) if length_m is not None else float(rng.uniform(20.0, 30.0))
     if length < 2.0:
-        raise ValueError(f"row length must be at least 2 m, got {length}")
+        raise ConfigError(f"row length must be at least 2 m, got {length}")
     spacing = _u(rng, style.row_spacing_m)
     amp = _u(rng, style.curvature_m)
     period = float(rng.uniform(2.0, 3.0)) * max(length, 10.0)

@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vinenav.core.settings import Intrinsics
+from vinenav.errors import ConfigError
 
 SKY_RGB = np.array([150, 195, 235], dtype=np.float32)
 GROUND_RGB = np.array([120, 95, 65], dtype=np.float32)
@@ -64,20 +65,23 @@ class RowScene:
 
     def __post_init__(self) -> None:
         if self.sky not in ("invalid", "far"):
-            raise ValueError(f"sky must be 'invalid' or 'far', got {self.sky!r}")
+            raise ConfigError(f"must be 'invalid' or 'far', got {self.sky!r}", key="sky")
         if self.beyond not in ("invalid", "far"):
-            raise ValueError(f"beyond must be 'invalid' or 'far', got {self.beyond!r}")
+            raise ConfigError(f"must be 'invalid' or 'far', got {self.beyond!r}", key="beyond")
         half_lane = self.row_spacing_m / 2 - self.canopy_thickness_m / 2
         if abs(self.lateral_offset_m) >= half_lane:
-            raise ValueError(
-                f"lateral_offset_m {self.lateral_offset_m} puts the camera inside the canopy "
-                f"(the lane is +-{half_lane:.2f} m)"
+            raise ConfigError(
+                f"{self.lateral_offset_m} puts the camera inside the canopy "
+                f"(the lane is +-{half_lane:.2f} m)",
+                key="lateral_offset_m",
             )
         if not 0.0 < self.camera_height_m < self.canopy_height_m:
-            raise ValueError("camera_height_m must be above the ground and below the canopy top")
+            raise ConfigError(
+                "must be above the ground and below the canopy top", key="camera_height_m"
+            )
         for name in ("invalid_fraction", "washout"):
             if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+                raise ConfigError(f"must be in [0, 1], got {getattr(self, name)}", key=name)
 
     def with_(self, **changes: object) -> RowScene:
         return replace(self, **changes)  # type: ignore[arg-type]

@@ -17,6 +17,7 @@ from typing import Any
 
 import torch
 
+from vinenav.errors import ConfigError
 from vinenav.training.models import ARCHS, build_model, count_parameters
 from vinenav.training.train import TrainConfig
 
@@ -57,9 +58,9 @@ def compare(
 
     unknown = [a for a in archs if a not in ARCHS]
     if unknown:
-        raise ValueError(f"unknown architecture {unknown[0]!r} (choose from: {', '.join(ARCHS)})")
+        raise ConfigError(f"unknown architecture {unknown[0]!r} (choose from: {', '.join(ARCHS)})")
     if train_models and not base.data:
-        raise ValueError("training for the comparison needs a data set (--data DIR)")
+        raise ConfigError("training for the comparison needs a data set", key="data")
     out = Path(out)
     rows = []
     for arch in archs:

@@ -7,6 +7,7 @@ from (seed, epoch, index), so a run is reproducible whatever the worker layout.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +21,9 @@ from torch.utils.data import Dataset
 from vinenav.cnn.preprocess import IMAGENET_MEAN, IMAGENET_STD, preprocess
 from vinenav.core.types import LABELS
 from vinenav.datasets.layout import Sample, random_split, read_manifest
+from vinenav.errors import ConfigError, DatasetError
+
+log = logging.getLogger(__name__)
 
 #: Mirroring swaps what the camera looks at: a left view mirrored is a right view.
 MIRROR = {"left": "right", "center": "center", "right": "left"}
@@ -114,9 +118,9 @@ def load_split(root: str | Path, split: str, seed: int = 0) -> list[Sample]:
     """The samples of ``split``; a data set without any split column is split 70/15/15."""
     samples = read_manifest(root)
     if not samples:
-        raise ValueError(f"{root}: the manifest has no samples")
+        raise DatasetError(f"{root}: the manifest has no samples")
     if all(s.split == "" for s in samples):
-        print(f"[data] {root}: no split in the manifest, splitting 70/15/15 with seed {seed}")
+        log.info("%s: no split in the manifest, splitting 70/15/15 with seed %d", root, seed)
         samples = random_split(samples, seed)
     chosen = [s for s in samples if s.split == split]
     return chosen
@@ -164,14 +168,14 @@ class ImageDataset(Dataset[tuple[torch.Tensor, int]]):
 def replay_mix(new: Sequence[Item], old: Sequence[Item], share: float, seed: int) -> list[Item]:
     """``new`` plus old items drawn without replacement so they make ``share`` of the result."""
     if not 0.0 <= share < 1.0:
-        raise ValueError(f"replay share must be in [0, 1), got {share}")
+        raise ConfigError(f"replay share must be in [0, 1), got {share}")
     if not new:
-        raise ValueError("fine-tuning needs new training samples, found none")
+        raise DatasetError("fine-tuning needs new training samples, found none")
     want = round(share / (1.0 - share) * len(new))
     rng = np.random.default_rng(seed)
     take = rng.permutation(len(old))[: min(want, len(old))]
     if want > len(old):
-        print(f"[data] replay: wanted {want} old samples, only {len(old)} available")
+        log.warning("replay: wanted %d old samples, only %d available", want, len(old))
     return list(new) + [old[int(i)] for i in take]
 
 

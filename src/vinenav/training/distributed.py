@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import torch
 import torch.distributed as dist
 
+from vinenav.errors import DeviceError
+
 
 @dataclass(frozen=True)
 class World:
@@ -37,7 +39,7 @@ def setup(device: str = "auto") -> World:
     local = int(os.environ.get("LOCAL_RANK", "0"))
     use_cuda = torch.cuda.is_available() if device == "auto" else device == "cuda"
     if use_cuda and not torch.cuda.is_available():
-        raise ValueError("device 'cuda' asked for, but no CUDA GPU is available")
+        raise DeviceError("device 'cuda' asked for, but no CUDA GPU is available")
     dev = torch.device("cuda", local) if use_cuda else torch.device("cpu")
     if size > 1 and not dist.is_initialized():
         if use_cuda:

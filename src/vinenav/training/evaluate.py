@@ -13,6 +13,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from vinenav.core.types import LABELS
+from vinenav.errors import DatasetError, ModelError
 from vinenav.training.data import load_split, read_rgb
 from vinenav.training.metrics import confusion_matrix, report, report_markdown
 
@@ -76,7 +77,7 @@ def load_predictor(
         raise FileNotFoundError(f"{path}: no such model")
     if path.suffix == ".onnx":
         if mirror_average is not None:
-            raise ValueError(f"{path}: mirror averaging of an ONNX model is fixed at export")
+            raise ModelError(f"{path}: mirror averaging of an ONNX model is fixed at export")
         return OnnxPredictor(path, threads or 1)
     return TorchPredictor(path, threads, mirror_average)
 
@@ -89,7 +90,7 @@ def predict_split(
 
     samples = load_split(data, split, seed)
     if not samples:
-        raise ValueError(f"{data}: no samples in split {split!r}")
+        raise DatasetError(f"{data}: no samples in split {split!r}")
     y = np.array([LABELS.index(s.label) for s in samples])
     probs = []
     for i in tqdm(range(0, len(samples), batch), desc=f"evaluate {split}", unit="batch"):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import io
+import logging
 import warnings
 from collections.abc import Mapping, Sequence
 from contextlib import redirect_stdout
@@ -23,6 +24,8 @@ from vinenav.cnn.runtime import onnx_logits
 from vinenav.cnn.sidecar import read_sidecar, write_sidecar
 from vinenav.core.types import LABELS
 from vinenav.errors import ExportError
+
+log = logging.getLogger(__name__)
 
 DEFAULT_OPSET = 17
 #: fp32 ONNX Runtime vs torch: both are float32 CPU kernels, so only summation order differs;
@@ -214,7 +217,7 @@ def export_checkpoint(
 
     def say(msg: str) -> None:
         if progress:
-            print(f"[export] {msg}", flush=True)
+            log.info(msg)
 
     macs, _ = count_macs_params(ck.model, size)
     fp32_path = out / f"{name}.onnx"

@@ -9,6 +9,7 @@ needs (arch, labels, input size, mean/std), so a lone ``model.safetensors`` is e
 from __future__ import annotations
 
 import json
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,7 +20,10 @@ from torch import nn
 
 from vinenav.cnn.preprocess import IMAGENET_MEAN, IMAGENET_STD
 from vinenav.core.types import LABELS
+from vinenav.errors import ConfigError, ModelError
 from vinenav.training.data import MIRROR
+
+log = logging.getLogger(__name__)
 
 #: The paper's Table 3 networks (timm names); efficientnet_lite0 is the default here
 #: because it has ImageNet weights that install offline from PyPI.
@@ -100,7 +104,7 @@ class VineNet(nn.Module):
 
 def _check_arch(arch: str) -> None:
     if arch not in ARCHS:
-        raise ValueError(f"unknown architecture {arch!r} (choose from: {', '.join(ARCHS)})")
+        raise ConfigError(f"unknown architecture {arch!r} (choose from: {', '.join(ARCHS)})")
 
 
 def build_model(
@@ -120,16 +124,16 @@ def build_model(
 
     _check_arch(arch)
     if num_classes < 1:
-        raise ValueError(f"num_classes must be at least 1, got {num_classes}")
+        raise ConfigError(f"num_classes must be at least 1, got {num_classes}")
     if not 0.0 <= dropout < 1.0:
-        raise ValueError(f"dropout must be in [0, 1), got {dropout}")
+        raise ConfigError(f"dropout must be in [0, 1), got {dropout}")
     trunk = timm.create_model(arch, pretrained=False, num_classes=0, global_pool="avg")
     model = VineNet(arch, trunk, num_classes, dropout)
     from vinenav.training.weights import load_pretrained
 
     source = load_pretrained(trunk, arch, pretrained)
     if verbose:
-        print(f"[model] {arch}: {source}")
+        log.info("%s: %s", arch, source)
     return model
 
 
@@ -274,7 +278,7 @@ def resolve_checkpoint(path: str | Path) -> Path:
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such checkpoint")
     if path.suffix != ".safetensors":
-        raise ValueError(f"{path}: checkpoints are .safetensors files (pickles are not loaded)")
+        raise ModelError(f"{path}: checkpoints are .safetensors files (pickles are not loaded)")
     return path
 
 
@@ -287,13 +291,13 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
     with safe_open(str(file), framework="pt") as fh:
         meta = fh.metadata() or {}
     if meta.get("format") != "vinenav-classifier-1":
-        raise ValueError(f"{file}: not a vinenav classifier checkpoint (no vinenav metadata)")
+        raise ModelError(f"{file}: not a vinenav classifier checkpoint (no vinenav metadata)")
     labels = tuple(json.loads(meta["labels"]))
     dropout = float(json.loads(meta.get("dropout", "0.2")))
     model = build_model(meta["arch"], len(labels), dropout, pretrained=None, verbose=False)
     missing, unexpected = model.load_state_dict(load_file(str(file)), strict=False)
     if missing or unexpected:
-        raise ValueError(
+        raise ModelError(
             f"{file}: tensors do not match {meta['arch']} "
             f"(missing {len(missing)}, unexpected {len(unexpected)})"
         )

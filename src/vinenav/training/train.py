@@ -11,6 +11,7 @@ Outputs in ``out``: ``model.safetensors``, ``config.yaml`` (the resolved TrainCo
 from __future__ import annotations
 
 import json
+import logging
 import math
 import time
 from dataclasses import dataclass, replace
@@ -25,6 +26,7 @@ from torch.utils.data.distributed import DistributedSampler
 
 from vinenav.config import dump_yaml, from_mapping, read_yaml, spec, to_mapping
 from vinenav.datasets.layout import data_hash
+from vinenav.errors import ConfigError, DatasetError
 from vinenav.training import distributed
 from vinenav.training.data import (
     Augment,
@@ -46,6 +48,8 @@ from vinenav.training.models import (
     save_checkpoint,
     split_model,
 )
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -133,11 +137,11 @@ def _optimizer(model: VineNet, cfg: TrainConfig) -> torch.optim.Optimizer:
 def _items(cfg: TrainConfig) -> tuple[list[Item], list[Item], list[Any]]:
     """Training and validation items, and the samples that identify the data (for the hash)."""
     if not cfg.data:
-        raise ValueError("no data set given (--data DIR)")
+        raise ConfigError("no data set given (a folder with manifest.csv)", key="data")
     train_s = load_split(cfg.data, "train", cfg.seed)
     val_s = load_split(cfg.data, "val", cfg.seed)
     if not train_s:
-        raise ValueError(f"{cfg.data}: the manifest has no 'train' samples")
+        raise DatasetError(f"{cfg.data}: the manifest has no 'train' samples")
     train = items_of(cfg.data, train_s)
     if cfg.max_samples and len(train) > cfg.max_samples:
         keep = np.random.default_rng(cfg.seed).permutation(len(train))[: cfg.max_samples]
@@ -152,7 +156,7 @@ def _model(cfg: TrainConfig, verbose: bool) -> tuple[VineNet, TrainConfig]:
     if cfg.finetune:
         ck = load_checkpoint(cfg.finetune)
         if verbose:
-            print(f"[train] fine-tuning {ck.arch} from {cfg.finetune}")
+            log.info("fine-tuning %s from %s", ck.arch, cfg.finetune)
         ck.model.mirror_average = ck.model.mirror_average or cfg.mirror_average
         return ck.model, replace(cfg, arch=ck.arch, dropout=ck.dropout)
     model = build_model(cfg.arch, dropout=cfg.dropout, pretrained=cfg.pretrained, verbose=verbose)
@@ -203,10 +207,16 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
     model.to(world.device)
     model.to(memory_format=fmt)
     if world.main:
-        print(
-            f"[train] {cfg.arch}: {len(train_items)} train {class_counts(train_items)}, "
-            f"{len(val_items)} val; input {cfg.input_size[0]}x{cfg.input_size[1]}; "
-            f"{trainable:,} trainable parameters; {world.size} process(es) on {world.device}"
+        log.info(
+            "%s: %d train %s, %d val; input %dx%d; %s trainable parameters; %d process(es) on %s",
+            cfg.arch,
+            len(train_items),
+            class_counts(train_items),
+            len(val_items),
+            *cfg.input_size,
+            f"{trainable:,}",
+            world.size,
+            world.device,
         )
     augment = Augment(cfg.zoom, cfg.brightness, cfg.mirror, cfg.colour)
     train_ds: ImageDataset | CachedFeatures
@@ -218,7 +228,7 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
     if cfg.cache_copies:
         n_frozen = frozen_stage_count(model, cfg.freeze_blocks)
         if n_frozen == 0:
-            raise ValueError("cache_copies needs frozen layers (freeze_blocks > 0 or -1)")
+            raise ConfigError("needs frozen layers (freeze_blocks > 0 or -1)", key="cache_copies")
         prefix, trained = split_model(model, n_frozen)
         train_ds = cache_features(prefix, train_ds, cfg.cache_copies, world, fmt, tqdm)
         val_ds = cache_features(prefix, val_ds, 1, world, fmt, tqdm)
@@ -288,9 +298,13 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
         }
         history.append(row)
         if world.main:
-            print(
-                f"[train] epoch {epoch + 1}: loss {row['train_loss']:.4f} "
-                f"acc {row['train_accuracy']:.4f} | val loss {val_loss:.4f} acc {val_acc:.4f}"
+            log.info(
+                "epoch %d: loss %.4f acc %.4f | val loss %.4f acc %.4f",
+                epoch + 1,
+                row["train_loss"],
+                row["train_accuracy"],
+                val_loss,
+                val_acc,
             )
         # Keep the best validation epoch (the last one when there is no validation split).
         score = val_acc if not math.isnan(val_acc) else float(epoch)
@@ -375,7 +389,7 @@ def _finish(
     (out / "config.yaml").write_text(dump_yaml(cfg), encoding="utf-8")
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2), encoding="utf-8")
     plot_history(metrics["history"], out / "history.png")
-    print(f"[train] wrote {out}/model.safetensors (epoch {metrics['best_epoch']}), metrics.json")
+    log.info("wrote %s/model.safetensors (epoch %d), metrics.json", out, metrics["best_epoch"])
 
 
 def plot_history(history: list[dict[str, float]], path: Path) -> None:
