@@ -14,6 +14,7 @@ import logging
 import sys
 import traceback
 from collections.abc import Sequence
+from typing import Any
 
 from vinenav.errors import UsageError, VinenavError
 
@@ -120,7 +121,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 class _CliHandler(logging.StreamHandler):  # type: ignore[type-arg]
-    """The handler main() installs; a marker class so a second main() replaces it."""
+    """The handler main() installs (a second main() replaces it); writes to whatever
+    ``sys.stderr`` is at the time, so a replaced stderr (tests, pipes) is honoured."""
+
+    @property  # type: ignore[override]
+    def stream(self) -> Any:
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, _value: Any) -> None:
+        pass
 
 
 def _configure_logging(verbose: int) -> None:
@@ -132,7 +142,7 @@ def _configure_logging(verbose: int) -> None:
     log = logging.getLogger("vinenav")
     for old in [h for h in log.handlers if isinstance(h, _CliHandler)]:
         log.removeHandler(old)
-    handler = _CliHandler(sys.stderr)
+    handler = _CliHandler()
     handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
     log.addHandler(handler)
     log.setLevel(
