@@ -68,7 +68,9 @@ def test_train_flags_override_config(tmp_path: Path, capsys: pytest.CaptureFixtu
 
 def test_train_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["train", "--out", str(tmp_path / "r")]) == 1
-    assert "ERROR: data: no data set given (a folder with manifest.csv)\n" in capsys.readouterr().err
+    assert (
+        "ERROR: data: no data set given (a folder with manifest.csv)\n" in capsys.readouterr().err
+    )
     assert main(["train", "--data", str(tmp_path), "--lr", "-1"]) == 1
     assert "lr: -1.0 must be greater than 0.0" in capsys.readouterr().err
     assert main(["train", "--data", str(tmp_path / "nothing")]) == 1

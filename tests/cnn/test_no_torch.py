@@ -77,3 +77,19 @@ def test_planner_with_onnx_model_imports_no_torch(tmp_path: Path) -> None:
         """
     )
     assert out == "Command False"
+
+
+def test_the_public_face_imports_no_torch(tmp_path: Path) -> None:
+    model = tiny_model(tmp_path / "m.onnx")
+    out = run_isolated(
+        f"""
+        import sys
+        import numpy as np
+        import vinenav
+        from vinenav.cnn import load_classifier
+        planner = vinenav.Planner(vinenav.VinenavConfig(), classifier=load_classifier({str(model)!r}))
+        cmd = planner.step(np.zeros((48, 64), np.uint16), np.zeros((48, 64, 3), np.uint8))
+        print(type(cmd).__name__, "torch" in sys.modules, "mujoco" in sys.modules)
+        """
+    )
+    assert out == "Command False False"

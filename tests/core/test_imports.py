@@ -7,6 +7,8 @@ import sys
 
 HEAVY = ("torch", "rclpy", "rospy", "onnxruntime", "mujoco", "tensorflow", "timm")
 MODULES = (
+    "vinenav",
+    "vinenav.core",
     "vinenav.core.planner",
     "vinenav.core.detector",
     "vinenav.core.control",

@@ -7,9 +7,9 @@ from collections import Counter
 
 import pytest
 
-from vinenav.errors import DatasetError
 from vinenav.datasets.layout import Sample
 from vinenav.datasets.splits import share_domain_split
+from vinenav.errors import DatasetError
 
 LABELS = ("left", "center", "right")
 

@@ -8,9 +8,9 @@ import cv2
 import numpy as np
 import pytest
 
-from vinenav.errors import DatasetError
 from vinenav.datasets.layout import read_manifest
 from vinenav.datasets.video import frames_from_video, sharpest_indices
+from vinenav.errors import DatasetError
 
 SHARP = {2, 9, 13}
 

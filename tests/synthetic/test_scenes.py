@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from vinenav.errors import ConfigError
 from vinenav.core.settings import Intrinsics
+from vinenav.errors import ConfigError
 from vinenav.synthetic.scenes import (
     RowScene,
     corridor_frame,

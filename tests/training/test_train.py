@@ -112,7 +112,9 @@ def test_config_errors(tmp_path: Path) -> None:
         load_train_config(tmp_path / "c.yaml", {})
     with pytest.raises(ConfigError, match=r"input_size.*at least 32 x 32"):
         load_train_config(None, {"input_size": [16, 16]})
-    with pytest.raises(ConfigError, match=r"^data: no data set given \(a folder with manifest.csv\)$"):
+    with pytest.raises(
+        ConfigError, match=r"^data: no data set given \(a folder with manifest.csv\)$"
+    ):
         train(TrainConfig(out=str(tmp_path / "x")))
 
 

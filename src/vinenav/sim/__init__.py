@@ -1,4 +1,52 @@
 """The MuJoCo vineyard simulator: procedural vineyards, a simulated D435i, a Jackal-like
-robot, a Gymnasium-style environment and the closed-loop evaluation behind ``vinenav sim``."""
+robot, a Gymnasium-style environment and the closed-loop evaluation behind ``vinenav sim``.
+MuJoCo itself loads only when a name that needs it is used."""
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from vinenav._lazy import attach
 from vinenav.sim import gl  # noqa: F401  (MUJOCO_GL must be set before mujoco is imported)
+
+if TYPE_CHECKING:
+    from vinenav.sim.camera import RgbdCamera
+    from vinenav.sim.config import RobotConfig, SimConfig
+    from vinenav.sim.env import VineyardEnv
+    from vinenav.sim.evaluate import EpisodeLog, run_episode, summarize
+    from vinenav.sim.source import SimSource
+    from vinenav.sim.synth import generate_dataset
+    from vinenav.sim.vineyard import Vineyard, VineyardStyle, generate
+
+__all__ = [
+    "EpisodeLog",
+    "RgbdCamera",
+    "RobotConfig",
+    "SimConfig",
+    "SimSource",
+    "Vineyard",
+    "VineyardEnv",
+    "VineyardStyle",
+    "generate",
+    "generate_dataset",
+    "run_episode",
+    "summarize",
+]
+
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        "VineyardEnv": "vinenav.sim.env",
+        "RobotConfig": "vinenav.sim.config",
+        "SimConfig": "vinenav.sim.config",
+        "Vineyard": "vinenav.sim.vineyard",
+        "VineyardStyle": "vinenav.sim.vineyard",
+        "generate": "vinenav.sim.vineyard",
+        "EpisodeLog": "vinenav.sim.evaluate",
+        "run_episode": "vinenav.sim.evaluate",
+        "summarize": "vinenav.sim.evaluate",
+        "SimSource": "vinenav.sim.source",
+        "RgbdCamera": "vinenav.sim.camera",
+        "generate_dataset": "vinenav.sim.synth",
+    },
+)
