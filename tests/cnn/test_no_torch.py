@@ -87,7 +87,8 @@ def test_the_public_face_imports_no_torch(tmp_path: Path) -> None:
         import numpy as np
         import vinenav
         from vinenav.cnn import load_classifier
-        planner = vinenav.Planner(vinenav.VinenavConfig(), classifier=load_classifier({str(model)!r}))
+        clf = load_classifier({str(model)!r})
+        planner = vinenav.Planner(vinenav.VinenavConfig(), classifier=clf)
         cmd = planner.step(np.zeros((48, 64), np.uint16), np.zeros((48, 64, 3), np.uint8))
         print(type(cmd).__name__, "torch" in sys.modules, "mujoco" in sys.modules)
         """
