@@ -77,6 +77,10 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
         if not isinstance(value, Mapping):
             raise ConfigError(f"{key}: expected a mapping, got {_fmt(value)}")
         return from_mapping(hint, value, prefix=key)
+    if origin is Mapping:  # a free-form record (e.g. a model's training metadata)
+        if not isinstance(value, Mapping) or not all(isinstance(k, str) for k in value):
+            raise ConfigError(f"{key}: expected a mapping with string keys, got {_fmt(value)}")
+        return types.MappingProxyType(dict(value))  # read-only, like the frozen dataclass
     if origin is tuple:
         args = typing.get_args(hint)
         if not isinstance(value, (list, tuple)):

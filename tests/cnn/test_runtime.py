@@ -182,14 +182,15 @@ def test_sidecar_not_json(tmp_path: Path) -> None:
     [
         (
             {"labels": ["right", "center", "left"]},
-            r"'labels' must be \['left', 'center', 'right'\]",
+            r"labels: must be \['left', 'center', 'right'\], got \['right', 'center', 'left'\]",
         ),
-        ({"input_size": [224]}, r"'input_size' must be \[height, width\]"),
-        ({"input_size": [0, 8]}, r"'input_size' must be \[height, width\]"),
-        ({"mean": [0.5, 0.5]}, r"'mean' must be a list of 3 numbers"),
-        ({"std": [0.5, 0.0, 0.5]}, r"'std' must be positive"),
-        ({"precision": "int4"}, r"'precision' must be one of fp32, fp16, int8"),
-        ({"pruned_ratio": 1.5}, r"'pruned_ratio' must be a number in \[0, 1\)"),
+        ({"input_size": [224]}, r"input_size: expected 2 values, got 1"),
+        ({"input_size": [0, 8]}, r"input_size: \[0, 8\] must be positive"),
+        ({"mean": [0.5, 0.5]}, r"mean: expected 3 values, got 2"),
+        ({"std": [0.5, 0.0, 0.5]}, r"std: \[0.5, 0.0, 0.5\] must be positive"),
+        ({"precision": "int4"}, r"precision: 'int4' is not one of 'fp32', 'fp16', 'int8'"),
+        ({"pruned_ratio": 1.5}, r"pruned_ratio: 1.5 must be less than 1.0"),
+        ({"colour": 0.5}, r"colour: unknown key \(known keys: arch, data_hash, input_size"),
     ],
 )
 def test_invalid_sidecar_values(tmp_path: Path, overrides: dict[str, object], message: str) -> None:

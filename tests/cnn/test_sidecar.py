@@ -10,8 +10,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from vinenav.cnn.runtime import DEFAULT_MODEL
 from vinenav.cnn.sidecar import (
     ModelError,
+    Parity,
+    Quantization,
+    Sidecar,
     read_sidecar,
     sidecar_path,
     validate_sidecar,
@@ -32,13 +36,30 @@ def test_sidecar_path_is_next_to_the_model() -> None:
 
 def test_defaults_are_filled_in() -> None:
     side = validate_sidecar(MINIMAL)
-    assert side["precision"] == "fp32"
-    assert side["pruned_ratio"] == 0.0
-    assert side["output"] == "logits"
-    assert side["arch"] == "unknown"
-    assert side["parity"] == {}
-    assert side["training"] == {}
-    assert side["data_hash"] == ""
+    assert isinstance(side, Sidecar)
+    assert (side.precision, side.pruned_ratio, side.output) == ("fp32", 0.0, "logits")
+    assert (side.arch, side.data_hash, side.opset, side.mirror_average) == ("unknown", "", 0, False)
+    assert (side.parity, side.quantization) == (None, None)
+    assert dict(side.training) == {} and dict(side.metrics) == {}
+    assert side.input_size == (224, 224) and side.mean == (0.485, 0.456, 0.406)
+
+
+def test_the_bundled_sidecar_round_trips_exactly() -> None:
+    raw = json.loads(DEFAULT_MODEL.with_suffix(".json").read_text())
+    side = read_sidecar(DEFAULT_MODEL)
+    assert side.to_json() == raw
+    assert side.parity == Parity("onnx fp32", 3.2857513427734375, 1.0, 64)
+    assert side.quantization == Quantization(
+        "QDQ", True, "uint8", "int8", 200, "minmax", ("/head/head.0/Gemm", "/head/head.3/Gemm")
+    )
+    assert (side.precision, side.opset, side.mirror_average) == ("int8", 17, True)
+    assert side.training["freeze_blocks"] == 4
+
+
+def test_records_are_read_only() -> None:
+    side = validate_sidecar({**MINIMAL, "training": {"epochs": 6}})
+    with pytest.raises(TypeError):
+        side.training["epochs"] = 7  # type: ignore[index]
 
 
 def test_write_read_round_trip_with_numpy_values(tmp_path: Path) -> None:
@@ -52,11 +73,13 @@ def test_write_read_round_trip_with_numpy_values(tmp_path: Path) -> None:
     path = write_sidecar(tmp_path / "m.onnx", data)
     assert path == tmp_path / "m.json"
     raw = json.loads(path.read_text())
-    assert raw["parity"] == {"max_abs_diff": 0.5, "class_agreement": 0.75}
+    # The parity record is closed: its unset numbers are filled in, its unset options left out.
+    assert raw["parity"] == {"reference": "", "max_abs_diff": 0.5, "class_agreement": 0.75, "n": 0}
     assert raw["training"] == {"data": str(tmp_path / "synth"), "input_size": [224, 224]}
     back = read_sidecar(tmp_path / "m.onnx")
-    assert back["precision"] == "int8"
-    assert back["pruned_ratio"] == 0.3
+    assert back.precision == "int8"
+    assert back.pruned_ratio == 0.3
+    assert back.parity == Parity(max_abs_diff=0.5, class_agreement=0.75)
 
 
 def test_unstorable_value_is_refused(tmp_path: Path) -> None:
@@ -68,11 +91,14 @@ def test_unstorable_value_is_refused(tmp_path: Path) -> None:
     ("data", "message"),
     [
         ([1, 2], r"m\.json: sidecar must be a JSON object, got list"),
-        ({**MINIMAL, "output": "scores"}, r"'output' must be one of logits, probabilities"),
-        ({**MINIMAL, "mean": [0.5, "x", 0.5]}, r"'mean' must be a list of 3 numbers"),
-        ({**MINIMAL, "std": [0.5, float("nan"), 0.5]}, r"'std' must be a list of 3 numbers"),
-        ({**MINIMAL, "input_size": [224.0, 224]}, r"'input_size' must be \[height, width\]"),
-        ({**MINIMAL, "pruned_ratio": True}, r"'pruned_ratio' must be a number in \[0, 1\)"),
+        ({**MINIMAL, "output": "scores"}, r"output: 'scores' is not one of 'logits', 'probab"),
+        ({**MINIMAL, "mean": [0.5, "x", 0.5]}, r"mean\[1\]: expected a number, got 'x'"),
+        ({**MINIMAL, "std": [0.5, float("nan"), 0.5]}, r"std\[1\]: nan is not a number"),
+        ({**MINIMAL, "std": [0.5, float("inf"), 0.5]}, r"std: \[0.5, inf, 0.5\] must be finite"),
+        ({**MINIMAL, "input_size": [224.0, 224]}, r"input_size\[0\]: expected an integer"),
+        ({**MINIMAL, "pruned_ratio": True}, r"pruned_ratio: expected a number, got True"),
+        ({**MINIMAL, "parity": {"max_abs": 1.0}}, r"parity\.max_abs: unknown key"),
+        ({**MINIMAL, "training": [1]}, r"training: expected a mapping with string keys"),
     ],
 )
 def test_validation_errors_name_the_file(data: object, message: str) -> None:
@@ -97,6 +123,6 @@ def test_round_trip_is_exact(
     path = tmp_path_factory.mktemp("s") / "m.onnx"
     write_sidecar(path, {**MINIMAL, "mean": mean, "std": std, "input_size": [h, w]})
     back = read_sidecar(path)
-    assert back["mean"] == mean
-    assert back["std"] == std
-    assert back["input_size"] == [h, w]
+    assert back.mean == tuple(mean)
+    assert back.std == tuple(std)
+    assert back.input_size == (h, w)

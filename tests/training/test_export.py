@@ -39,12 +39,14 @@ SIDECAR = {"arch": "small_cnn", "mean": [0.5, 0.5, 0.5], "std": [0.25, 0.25, 0.2
 def test_export_parity_and_sidecar(tmp_path: Path) -> None:
     model = small_cnn()
     side = export_onnx(model, tmp_path / "m.onnx", (32, 24), SIDECAR)
-    assert side["precision"] == "fp32"
-    assert side["input_size"] == [32, 24]
-    assert side["labels"] == list(LABELS)
-    assert side["mean"] == [0.5, 0.5, 0.5]
-    assert side["parity"]["max_abs_diff"] <= 1e-4 * max(1.0, side["parity"]["logit_scale"])
-    assert side["parity"]["class_agreement"] == 1.0
+    assert side.precision == "fp32"
+    assert side.input_size == (32, 24)
+    assert side.labels == LABELS
+    assert side.mean == (0.5, 0.5, 0.5)
+    assert side.opset == 17
+    assert side.parity is not None and side.parity.reference == "torch fp32"
+    assert side.parity.max_abs_diff <= 1e-4 * max(1.0, side.parity.logit_scale or 0.0)
+    assert side.parity.class_agreement == 1.0
     on_disk = json.loads((tmp_path / "m.json").read_text())
     assert on_disk["arch"] == "small_cnn"
     assert on_disk["pruned_ratio"] == 0.0
@@ -117,10 +119,10 @@ class Scaled(nn.Module):
 
 def test_parity_bound_scales_with_the_logits(tmp_path: Path) -> None:
     side = export_onnx(Scaled(), tmp_path / "m.onnx", (16, 16), SIDECAR)
-    par = side["parity"]
-    assert par["logit_scale"] > 1.0
-    assert par["tolerance"] == pytest.approx(1e-4 * par["logit_scale"])
-    assert par["max_rel_diff"] == pytest.approx(par["max_abs_diff"] / par["logit_scale"])
+    par = side.parity
+    assert par is not None and par.logit_scale is not None and par.logit_scale > 1.0
+    assert par.tolerance == pytest.approx(1e-4 * par.logit_scale)
+    assert par.max_rel_diff == pytest.approx(par.max_abs_diff / par.logit_scale)
 
 
 def test_mirror_averaged_vinenet_exports_its_symmetry(tmp_path: Path) -> None:
@@ -129,7 +131,7 @@ def test_mirror_averaged_vinenet_exports_its_symmetry(tmp_path: Path) -> None:
     model = build_model("efficientnet_lite0", verbose=False).eval()
     model.mirror_average = True
     side = export_onnx(model, tmp_path / "m.onnx", (48, 64), {**SIDECAR, "mirror_average": True})
-    assert side["parity"]["class_agreement"] == 1.0
+    assert side.parity is not None and side.parity.class_agreement == 1.0
     assert json.loads((tmp_path / "m.json").read_text())["mirror_average"] is True
     clf = OnnxClassifier(tmp_path / "m.onnx")
     x = random_inputs((48, 64), n=2, seed=3)

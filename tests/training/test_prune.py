@@ -62,8 +62,8 @@ def test_pruned_model_exports_and_runs(tmp_path: Path) -> None:
     model = separable_cnn()
     prune_channels(model, 0.25, (16, 16))
     side = export_onnx(model, tmp_path / "p.onnx", (16, 16), {"arch": "sep", "pruned_ratio": 0.25})
-    assert side["pruned_ratio"] == 0.25
-    assert side["parity"]["max_abs_diff"] <= 1e-4
+    assert side.pruned_ratio == 0.25
+    assert side.parity is not None and side.parity.max_abs_diff <= 1e-4
     assert OnnxClassifier(tmp_path / "p.onnx").predict(np.zeros((16, 16, 3), np.uint8)).shape == (
         3,
     )

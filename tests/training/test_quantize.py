@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -117,17 +118,18 @@ def test_int8_agrees_with_fp32(fp32: tuple[Path, Path], tmp_path: Path) -> None:
     calib, _ = load_images(data, "train", 16, SIZE, MEAN, STD)
     test_x, test_y = load_images(data, "test", 100, SIZE, MEAN, STD)
     side = quantize_int8(src, tmp_path / "q.onnx", calib, test_x)
-    assert side["precision"] == "int8"
-    assert side["quantization"]["calibration_images"] == 16
-    assert side["quantization"]["format"] == "QDQ"
-    assert side["parity"]["n"] == 12
-    assert side["parity"]["class_agreement"] >= 11 / 12
-    assert side["mean"] == MEAN and side["arch"] == "tiny"
+    assert side.precision == "int8"
+    assert side.quantization is not None and side.parity is not None
+    assert side.quantization.calibration_images == 16
+    assert side.quantization.format == "QDQ"
+    assert side.parity.n == 12 and side.parity.reference == "onnx fp32"
+    assert side.parity.class_agreement >= 11 / 12
+    assert list(side.mean) == MEAN and side.arch == "tiny"
     graph = onnx.load(str(tmp_path / "q.onnx")).graph
     ops = {n.op_type for n in graph.node}
     assert {"QuantizeLinear", "DequantizeLinear"} <= ops
     # The convolution is quantised, the fully connected layer (Gemm) stays float.
-    assert len(side["quantization"]["kept_fp32"]) == 1
+    assert len(side.quantization.kept_fp32) == 1
     gemm = next(n for n in graph.node if n.op_type == "Gemm")
     weight = next(t for t in graph.initializer if t.name == gemm.input[1])
     assert weight.data_type == onnx.TensorProto.FLOAT
@@ -143,9 +145,9 @@ def test_fp16_agrees_with_fp32(fp32: tuple[Path, Path], tmp_path: Path) -> None:
     src, data = fp32
     test_x, _ = load_images(data, "test", 100, SIZE, MEAN, STD)
     side = convert_fp16(src, tmp_path / "h.onnx", test_x)
-    assert side["precision"] == "fp16"
-    assert side["parity"]["class_agreement"] == 1.0
-    assert side["parity"]["max_abs_diff"] < 0.05
+    assert side.precision == "fp16" and side.parity is not None
+    assert side.parity.class_agreement == 1.0
+    assert side.parity.max_abs_diff < 0.05
     model = onnx.load(str(tmp_path / "h.onnx"))
     # fp32 in and out (drop-in), fp16 weights inside.
     assert model.graph.input[0].type.tensor_type.elem_type == onnx.TensorProto.FLOAT
@@ -168,6 +170,6 @@ def test_quantize_errors(fp32: tuple[Path, Path], tmp_path: Path) -> None:
     # An fp16 model is not re-quantised.
     half = tmp_path / "half.onnx"
     half.write_bytes(src.read_bytes())
-    write_sidecar(half, {**read_sidecar(src), "precision": "fp16"})
+    write_sidecar(half, replace(read_sidecar(src), precision="fp16"))
     with pytest.raises(QuantizeError, match=r"half\.onnx: expected an fp32 model, .* says fp16"):
         convert_fp16(half, tmp_path / "h2.onnx", x)

@@ -217,7 +217,7 @@ def _int8_model(tmp: Path) -> Path:
     from vinenav.cnn.sidecar import ModelError, read_sidecar
 
     try:
-        if read_sidecar(DEFAULT_MODEL)["precision"] == "int8" and DEFAULT_MODEL.is_file():
+        if read_sidecar(DEFAULT_MODEL).precision == "int8" and DEFAULT_MODEL.is_file():
             return DEFAULT_MODEL
     except ModelError:
         pass
@@ -329,9 +329,9 @@ def bench_pipeline(
         "fallback_reason": reason,
         "model": {
             "file": path.name if bundled else "untrained mobilenetv1_100 int8",
-            "arch": clf.sidecar["arch"],
+            "arch": clf.sidecar.arch,
             "precision": clf.precision,
-            "pruned_ratio": clf.sidecar["pruned_ratio"],
+            "pruned_ratio": clf.sidecar.pruned_ratio,
             "input": f"{clf.input_size[0]}x{clf.input_size[1]}",
         },
         "worst_case": {

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from vinenav.cnn.preprocess import preprocess
-from vinenav.cnn.sidecar import ModelError, read_sidecar, sidecar_path
+from vinenav.cnn.sidecar import ModelError, Sidecar, read_sidecar, sidecar_path
 from vinenav.core.types import LABELS
 
 __all__ = [
@@ -93,7 +93,7 @@ class OnnxClassifier:
             raise ModelError(f"{self.path}: model file not found")
         if threads < 1:
             raise ModelError(f"{self.path}: threads must be >= 1, got {threads}")
-        self.sidecar: dict[str, Any] = read_sidecar(self.path)
+        self.sidecar: Sidecar = read_sidecar(self.path)
         provider_list = resolve_providers(providers, ort.get_available_providers())
 
         opts = ort.SessionOptions()
@@ -136,12 +136,11 @@ class OnnxClassifier:
     # -- extras ---------------------------------------------------------------
     @property
     def input_size(self) -> tuple[int, int]:
-        size = self.sidecar["input_size"]
-        return int(size[0]), int(size[1])
+        return self.sidecar.input_size
 
     @property
     def precision(self) -> str:
-        return str(self.sidecar["precision"])
+        return self.sidecar.precision
 
     @property
     def providers(self) -> list[str]:
@@ -151,7 +150,7 @@ class OnnxClassifier:
     def preprocess(self, rgb: np.ndarray) -> np.ndarray:
         """The 1 x 3 x H x W input this model gets for ``rgb`` (sidecar's size/mean/std):
         :func:`vinenav.cnn.preprocess.preprocess`, the one preprocessing."""
-        return preprocess(rgb, self.input_size, self.sidecar["mean"], self.sidecar["std"])
+        return preprocess(rgb, self.input_size, self.sidecar.mean, self.sidecar.std)
 
     def logits(self, rgb: np.ndarray) -> np.ndarray:
         """The graph's raw output (3,) for one frame."""
@@ -166,7 +165,7 @@ class OnnxClassifier:
 
     def probabilities_from_logits(self, out: np.ndarray) -> np.ndarray:
         out = np.asarray(out, dtype=np.float64)
-        if self.sidecar["output"] == "probabilities":
+        if self.sidecar.output == "probabilities":
             return out.astype(np.float32)
         z = np.exp(out - out.max(axis=-1, keepdims=True))
         return (z / z.sum(axis=-1, keepdims=True)).astype(np.float32)

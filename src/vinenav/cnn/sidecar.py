@@ -1,8 +1,10 @@
 """The JSON sidecar that travels with every ONNX model (``NAME.onnx`` + ``NAME.json``).
 
 It carries what inference needs to feed the graph the same input as training
-(size, mean, std, class order) plus provenance (precision, pruning, parity).
-The key set is fixed in docs/CONTRACTS.md. numpy/stdlib only: the runtime reads it.
+(size, mean, std, class order) plus provenance (precision, pruning, quantisation, parity,
+the training configuration). :class:`Sidecar` is its closed key set, validated by
+:func:`vinenav.config.from_mapping` like every configuration (docs/CONTRACTS.md lists the
+keys). numpy/stdlib only: the runtime reads it.
 """
 
 from __future__ import annotations
@@ -10,15 +12,101 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from vinenav.config import from_mapping, spec, to_mapping
 from vinenav.core.types import LABELS
-from vinenav.errors import ModelError
+from vinenav.errors import ConfigError, ModelError
 
 PRECISIONS: tuple[str, ...] = ("fp32", "fp16", "int8")
 OUTPUTS: tuple[str, ...] = ("logits", "probabilities")
 REQUIRED_KEYS: tuple[str, ...] = ("labels", "input_size", "mean", "std")
+
+
+@dataclass(frozen=True)
+class Parity:
+    """How closely the graph reproduces its reference on held-out inputs."""
+
+    reference: str = spec("", "what it was compared with: 'torch fp32' or 'onnx fp32'")
+    max_abs_diff: float = spec(0.0, "largest absolute logit difference", ge=0.0)
+    class_agreement: float = spec(1.0, "share of inputs with the same top class", ge=0.0, le=1.0)
+    n: int = spec(0, "inputs compared", ge=0)
+    tolerance: float | None = spec(None, "the export's bound on max_abs_diff")
+    logit_scale: float | None = spec(None, "largest reference logit (the bound is relative)")
+    max_rel_diff: float | None = spec(None, "max_abs_diff / logit_scale")
+
+
+@dataclass(frozen=True)
+class Quantization:
+    """How an INT8 graph was quantised (ONNX Runtime static quantisation)."""
+
+    format: str = spec("QDQ", "ONNX quantisation format")
+    per_channel: bool = spec(True, "per-channel weight scales")
+    activations: str = spec("uint8", "activation type")
+    weights: str = spec("int8", "weight type")
+    calibration_images: int = spec(0, "images the activation ranges were calibrated on", ge=0)
+    calibration_method: str = spec(
+        "minmax", "calibration method", choices=("minmax", "percentile", "entropy")
+    )
+    kept_fp32: tuple[str, ...] = spec((), "nodes left in float")
+
+
+def _record(help: str) -> Any:
+    """A free-form JSON object field (read-only once validated)."""
+    return field(default_factory=dict, metadata={"help": help})
+
+
+@dataclass(frozen=True)
+class Sidecar:
+    """Everything a model file says about itself; the key set is closed."""
+
+    labels: tuple[str, ...] = spec(LABELS, "class order of the graph's output (= LABELS)")
+    input_size: tuple[int, int] = spec((224, 224), "graph input [height, width] in pixels")
+    mean: tuple[float, float, float] = spec((0.485, 0.456, 0.406), "per-channel mean (RGB, 0-1)")
+    std: tuple[float, float, float] = spec((0.229, 0.224, 0.225), "per-channel std (RGB, 0-1)")
+    arch: str = spec("unknown", "timm architecture name")
+    precision: str = spec("fp32", "weights and activations", choices=PRECISIONS)
+    output: str = spec(
+        "logits", "what the graph returns (the runtime applies softmax to logits)", choices=OUTPUTS
+    )
+    pruned_ratio: float = spec(0.0, "share of channels removed (0: not pruned)", ge=0.0, lt=1.0)
+    mirror_average: bool = spec(False, "the graph averages each frame with its mirror image")
+    opset: int = spec(0, "ONNX opset of the export (0: not recorded)", ge=0)
+    data_hash: str = spec("", "hash of the training data set's manifest and images")
+    parity: Parity | None = spec(None, "agreement with the reference model")
+    quantization: Quantization | None = spec(None, "INT8 only: how it was quantised")
+    training: Mapping[str, Any] = _record(
+        "the resolved training configuration (vinenav.training.train.TrainConfig's keys)"
+    )
+    pruning: Mapping[str, Any] = _record("pruned models: what pruning removed and the fine-tune")
+    metrics: Mapping[str, Any] = _record("the checkpoint's metrics.json")
+
+    def __post_init__(self) -> None:
+        if tuple(self.labels) != LABELS:
+            raise ConfigError(f"must be {list(LABELS)}, got {list(self.labels)}", key="labels")
+        if min(self.input_size) <= 0:
+            raise ConfigError(f"{list(self.input_size)} must be positive", key="input_size")
+        for name in ("mean", "std"):
+            if not all(math.isfinite(v) for v in getattr(self, name)):
+                raise ConfigError(f"{list(getattr(self, name))} must be finite", key=name)
+        if min(self.std) <= 0.0:
+            raise ConfigError(f"{list(self.std)} must be positive", key="std")
+
+    def to_json(self) -> dict[str, Any]:
+        """A plain JSON object (what :func:`write_sidecar` stores); unset keys left out."""
+        plain: dict[str, Any] = json.loads(json.dumps(to_mapping(self), default=_jsonable))
+        return _without_none(plain)
+
+
+def _without_none(obj: dict[str, Any]) -> dict[str, Any]:
+    """Leave out unset keys (None, and the optional records when empty)."""
+    return {
+        k: _without_none(v) if k in ("parity", "quantization") else v
+        for k, v in obj.items()
+        if v is not None and not (k in ("pruning", "metrics") and v == {})
+    }
 
 
 def sidecar_path(model_path: str | Path) -> Path:
@@ -26,67 +114,29 @@ def sidecar_path(model_path: str | Path) -> Path:
     return Path(model_path).with_suffix(".json")
 
 
-def _float_list(where: str, key: str, value: Any, n: int) -> list[float]:
-    if not isinstance(value, (list, tuple)) or len(value) != n:
-        raise ModelError(f"{where}: '{key}' must be a list of {n} numbers, got {value!r}")
-    out: list[float] = []
-    for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ModelError(f"{where}: '{key}' must be a list of {n} numbers, got {value!r}")
-        out.append(float(v))
-    return out
-
-
-def validate_sidecar(data: Any, where: str | Path = "sidecar") -> dict[str, Any]:
-    """Check a sidecar mapping and return a normalised copy (defaults filled in).
+def validate_sidecar(data: Any, where: str | Path = "sidecar") -> Sidecar:
+    """Check a sidecar mapping and return it as a :class:`Sidecar` (defaults filled in).
 
     ``where`` names the file in error messages.
     """
     where = str(where)
+    if isinstance(data, Sidecar):
+        return data
     if not isinstance(data, Mapping):
         raise ModelError(f"{where}: sidecar must be a JSON object, got {type(data).__name__}")
     missing = [k for k in REQUIRED_KEYS if k not in data]
     if missing:
         raise ModelError(f"{where}: sidecar lacks the key(s) {', '.join(missing)}")
-    out = dict(data)
-    labels = data["labels"]
-    if not isinstance(labels, (list, tuple)) or tuple(labels) != LABELS:
-        raise ModelError(f"{where}: 'labels' must be {list(LABELS)}, got {labels!r}")
-    out["labels"] = list(LABELS)
-    size = data["input_size"]
-    if (
-        not isinstance(size, (list, tuple))
-        or len(size) != 2
-        or not all(isinstance(s, int) and not isinstance(s, bool) and s > 0 for s in size)
-    ):
-        raise ModelError(f"{where}: 'input_size' must be [height, width] in pixels, got {size!r}")
-    out["input_size"] = [int(size[0]), int(size[1])]
-    out["mean"] = _float_list(where, "mean", data["mean"], 3)
-    out["std"] = _float_list(where, "std", data["std"], 3)
-    if any(s <= 0.0 for s in out["std"]):
-        raise ModelError(f"{where}: 'std' must be positive, got {data['std']!r}")
-    precision = data.get("precision", "fp32")
-    if precision not in PRECISIONS:
-        raise ModelError(
-            f"{where}: 'precision' must be one of {', '.join(PRECISIONS)}, got {precision!r}"
-        )
-    out["precision"] = precision
-    output = data.get("output", "logits")
-    if output not in OUTPUTS:
-        raise ModelError(f"{where}: 'output' must be one of {', '.join(OUTPUTS)}, got {output!r}")
-    out["output"] = output
-    ratio = data.get("pruned_ratio", 0.0)
-    if isinstance(ratio, bool) or not isinstance(ratio, (int, float)) or not 0.0 <= ratio < 1.0:
-        raise ModelError(f"{where}: 'pruned_ratio' must be a number in [0, 1), got {ratio!r}")
-    out["pruned_ratio"] = float(ratio)
-    out.setdefault("arch", "unknown")
-    out.setdefault("training", {})
-    out.setdefault("data_hash", "")
-    out.setdefault("parity", {})
-    return out
+    try:
+        # Plain JSON values first: numpy scalars and paths from a training config are stored
+        # as numbers and strings, and the loader then checks them like any other value.
+        plain = json.loads(json.dumps(dict(data), default=_jsonable))
+        return from_mapping(Sidecar, plain)
+    except ConfigError as exc:
+        raise ModelError(f"{where}: {exc}") from exc
 
 
-def read_sidecar(model_path: str | Path) -> dict[str, Any]:
+def read_sidecar(model_path: str | Path) -> Sidecar:
     """Read and validate the sidecar of ``model_path``."""
     path = sidecar_path(model_path)
     if not path.is_file():
@@ -100,11 +150,11 @@ def read_sidecar(model_path: str | Path) -> dict[str, Any]:
     return validate_sidecar(data, path)
 
 
-def write_sidecar(model_path: str | Path, data: Mapping[str, Any]) -> Path:
+def write_sidecar(model_path: str | Path, data: Sidecar | Mapping[str, Any]) -> Path:
     """Validate ``data`` and write it next to ``model_path``; returns the sidecar's path."""
     path = sidecar_path(model_path)
-    clean = validate_sidecar(data, path)
-    path.write_text(json.dumps(clean, indent=2, sort_keys=True, default=_jsonable) + "\n", "utf-8")
+    clean = validate_sidecar(data, path).to_json()
+    path.write_text(json.dumps(clean, indent=2, sort_keys=True) + "\n", "utf-8")
     return path
 
 
@@ -116,4 +166,6 @@ def _jsonable(value: Any) -> Any:
         return str(value)
     if isinstance(value, (set, frozenset, tuple)):
         return list(value)
+    if isinstance(value, Mapping):  # the read-only records of a validated Sidecar
+        return dict(value)
     raise TypeError(f"cannot store {type(value).__name__} in a sidecar")

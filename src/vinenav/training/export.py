@@ -21,7 +21,7 @@ from torch import nn
 
 from vinenav.cnn.preprocess import IMAGENET_MEAN, IMAGENET_STD
 from vinenav.cnn.runtime import onnx_logits
-from vinenav.cnn.sidecar import read_sidecar, write_sidecar
+from vinenav.cnn.sidecar import Sidecar, read_sidecar, write_sidecar
 from vinenav.core.types import LABELS
 from vinenav.errors import ExportError
 
@@ -65,7 +65,7 @@ def export_onnx(
     opset: int = DEFAULT_OPSET,
     parity_inputs: np.ndarray | None = None,
     tolerance: float = FP32_TOLERANCE,
-) -> dict[str, Any]:
+) -> Sidecar:
     """Export ``model`` to ``out_path`` (fp32), check it against torch, write the sidecar.
 
     ``sidecar`` supplies arch, mean, std, training, data_hash...; labels, input_size,
@@ -130,15 +130,16 @@ def export_onnx(
     return read_sidecar(out_path)
 
 
-def _variant_row(path: Path, side: Mapping[str, Any], macs: int | None) -> dict[str, Any]:
+def _variant_row(path: Path, side: Sidecar, macs: int | None) -> dict[str, Any]:
+    parity = side.parity
     return {
         "file": str(path),
-        "precision": side["precision"],
-        "pruned_ratio": side["pruned_ratio"],
+        "precision": side.precision,
+        "pruned_ratio": side.pruned_ratio,
         "size_mb": path.stat().st_size / 1e6,
-        "max_abs_diff": side["parity"].get("max_abs_diff"),
-        "class_agreement": side["parity"].get("class_agreement"),
-        "parity_reference": side["parity"].get("reference"),
+        "max_abs_diff": parity.max_abs_diff if parity else None,
+        "class_agreement": parity.class_agreement if parity else None,
+        "parity_reference": parity.reference if parity else None,
         "macs": macs,
     }
 

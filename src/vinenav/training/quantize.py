@@ -10,6 +10,7 @@ from __future__ import annotations
 import tempfile
 import warnings
 from collections.abc import Iterator, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ import numpy as np
 
 from vinenav.cnn.preprocess import preprocess
 from vinenav.cnn.runtime import onnx_logits
-from vinenav.cnn.sidecar import read_sidecar, write_sidecar
+from vinenav.cnn.sidecar import Parity, Quantization, Sidecar, read_sidecar, write_sidecar
 from vinenav.core.types import LABELS
 from vinenav.datasets.layout import random_split, read_manifest
 from vinenav.errors import QuantizeError
@@ -61,23 +62,23 @@ def load_images(
     return np.stack(xs).astype(np.float32), np.asarray(ys, np.int64)
 
 
-def agreement(reference: np.ndarray, other: np.ndarray) -> dict[str, float]:
+def agreement(reference: np.ndarray, other: np.ndarray) -> dict[str, Any]:
     """Max absolute logit difference and top-class agreement of two N x K outputs."""
     diff = float(np.max(np.abs(reference.astype(np.float64) - other.astype(np.float64))))
     agree = float(np.mean(reference.argmax(axis=1) == other.argmax(axis=1)))
     return {"max_abs_diff": diff, "class_agreement": agree, "n": int(reference.shape[0])}
 
 
-def _check_src(src: Path) -> dict[str, Any]:
+def _check_src(src: Path) -> Sidecar:
     if not src.is_file():
         raise QuantizeError(f"{src}: model file not found")
     side = read_sidecar(src)
-    if side["precision"] != "fp32":
-        raise QuantizeError(f"{src}: expected an fp32 model, its sidecar says {side['precision']}")
+    if side.precision != "fp32":
+        raise QuantizeError(f"{src}: expected an fp32 model, its sidecar says {side.precision}")
     return side
 
 
-def convert_fp16(src: str | Path, dst: str | Path, check_inputs: np.ndarray) -> dict[str, Any]:
+def convert_fp16(src: str | Path, dst: str | Path, check_inputs: np.ndarray) -> Sidecar:
     """fp32 -> fp16 weights and activations, fp32 input/output kept (drop-in replacement)."""
     import onnx
     from onnxconverter_common import float16
@@ -92,7 +93,7 @@ def convert_fp16(src: str | Path, dst: str | Path, check_inputs: np.ndarray) -> 
     onnx.save(half, str(dst))
     parity = agreement(onnx_logits(src, check_inputs), onnx_logits(dst, check_inputs))
     write_sidecar(
-        dst, {**side, "precision": "fp16", "parity": {**parity, "reference": "onnx fp32"}}
+        dst, replace(side, precision="fp16", parity=Parity(**parity, reference="onnx fp32"))
     )
     return read_sidecar(dst)
 
@@ -121,7 +122,7 @@ def quantize_int8(
     per_channel: bool = True,
     method: str = "minmax",
     keep_fp32: Sequence[str] = KEEP_FP32_OPS,
-) -> dict[str, Any]:
+) -> Sidecar:
     """Static INT8 quantisation (QDQ, per-channel s8 weights, u8 activations) of ``src``.
 
     u8 activations x s8 weights is the combination x86 CPUs run fastest (VNNI/AVX2).
@@ -173,19 +174,19 @@ def quantize_int8(
     parity = agreement(onnx_logits(src, check_inputs), onnx_logits(dst, check_inputs))
     write_sidecar(
         dst,
-        {
-            **side,
-            "precision": "int8",
-            "parity": {**parity, "reference": "onnx fp32"},
-            "quantization": {
-                "format": "QDQ",
-                "per_channel": per_channel,
-                "activations": "uint8",
-                "weights": "int8",
-                "calibration_images": int(calibration.shape[0]),
-                "calibration_method": method,
-                "kept_fp32": keep,
-            },
-        },
+        replace(
+            side,
+            precision="int8",
+            parity=Parity(**parity, reference="onnx fp32"),
+            quantization=Quantization(
+                format="QDQ",
+                per_channel=per_channel,
+                activations="uint8",
+                weights="int8",
+                calibration_images=int(calibration.shape[0]),
+                calibration_method=method,
+                kept_fp32=tuple(keep),
+            ),
+        ),
     )
     return read_sidecar(dst)
