@@ -10,6 +10,7 @@ import pytest
 
 from vinenav import bench
 from vinenav.bench.runner import run_section, run_section_isolated, run_sections, select
+from vinenav.errors import UsageError
 
 #: Fields of a record that are measured times (they differ from run to run).
 TIMED = ("_ms", "fps")
@@ -40,12 +41,12 @@ def test_a_name_registers_once(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_select_keeps_the_order_given_and_names_the_unknown() -> None:
     assert select(None) == ["depth", "render", "cnn", "pipeline"]
     assert select(" pipeline,depth ") == ["pipeline", "depth"]
-    with pytest.raises(ValueError) as exc:
+    with pytest.raises(UsageError) as exc:
         select("depth,gpu,tpu")
     assert str(exc.value) == (
         "unknown bench section 'gpu', 'tpu' (known: depth, render, cnn, pipeline)"
     )
-    with pytest.raises(ValueError, match=r"^unknown bench section ',' \(known: "):
+    with pytest.raises(UsageError, match=r"^unknown bench section ',' \(known: "):
         select(",")
 
 

@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from onnx import TensorProto, helper
 
-from vinenav.cnn.preprocess import preprocess
+from vinenav.cnn.preprocess import preprocess, resize_rgb
 from vinenav.cnn.runtime import (
     DEFAULT_MODEL,
     ModelError,
@@ -182,14 +182,15 @@ def test_sidecar_not_json(tmp_path: Path) -> None:
     [
         (
             {"labels": ["right", "center", "left"]},
-            r"'labels' must be \['left', 'center', 'right'\]",
+            r"labels: must be \['left', 'center', 'right'\], got \['right', 'center', 'left'\]",
         ),
-        ({"input_size": [224]}, r"'input_size' must be \[height, width\]"),
-        ({"input_size": [0, 8]}, r"'input_size' must be \[height, width\]"),
-        ({"mean": [0.5, 0.5]}, r"'mean' must be a list of 3 numbers"),
-        ({"std": [0.5, 0.0, 0.5]}, r"'std' must be positive"),
-        ({"precision": "int4"}, r"'precision' must be one of fp32, fp16, int8"),
-        ({"pruned_ratio": 1.5}, r"'pruned_ratio' must be a number in \[0, 1\)"),
+        ({"input_size": [224]}, r"input_size: expected 2 values, got 1"),
+        ({"input_size": [0, 8]}, r"input_size: \[0, 8\] must be positive"),
+        ({"mean": [0.5, 0.5]}, r"mean: expected 3 values, got 2"),
+        ({"std": [0.5, 0.0, 0.5]}, r"std: \[0.5, 0.0, 0.5\] must be positive"),
+        ({"precision": "int4"}, r"precision: 'int4' is not one of 'fp32', 'fp16', 'int8'"),
+        ({"pruned_ratio": 1.5}, r"pruned_ratio: 1.5 must be less than 1.0"),
+        ({"colour": 0.5}, r"colour: unknown key \(known keys: arch, data_hash, input_size"),
     ],
 )
 def test_invalid_sidecar_values(tmp_path: Path, overrides: dict[str, object], message: str) -> None:
@@ -283,7 +284,7 @@ def test_load_classifier_default_is_the_bundled_model() -> None:
     std=st.lists(st.floats(0.05, 2.0), min_size=3, max_size=3),
     seed=st.integers(0, 2**16),
 )
-def test_runtime_preprocess_equals_the_shared_preprocess(
+def test_runtime_preprocess_is_the_documented_arithmetic(
     tmp_path_factory: pytest.TempPathFactory,
     h: int,
     w: int,
@@ -298,7 +299,10 @@ def test_runtime_preprocess_equals_the_shared_preprocess(
     clf = OnnxClassifier(tmp / "m.onnx")
     rgb = np.random.default_rng(seed).integers(0, 256, (h, w, 3), dtype=np.uint8)
     fast = clf.preprocess(rgb)
-    ref = preprocess(rgb, size, mean, std)
+    np.testing.assert_array_equal(fast, preprocess(rgb, size, mean, std))  # the one path
+    # (x / 255 - mean) / std after the shared resize, in numpy float64.
+    x = resize_rgb(rgb, size).astype(np.float64) / 255.0
+    ref = ((x - np.asarray(mean)) / np.asarray(std)).transpose(2, 0, 1)[None]
     assert fast.shape == ref.shape == (1, 3, *size)
     assert fast.dtype == np.float32 and fast.flags.c_contiguous
     np.testing.assert_allclose(fast, ref, atol=1e-5, rtol=0)

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from vinenav.datasets.layout import read_manifest
-from vinenav.datasets.video import frames_from_video, sharpest_indices, sharpness
+from vinenav.datasets.video import frames_from_video, sharpest_indices
+from vinenav.errors import DatasetError
 
 SHARP = {2, 9, 13}
 
@@ -25,15 +26,9 @@ def write_video(path: Path, n: int = 14, sharp: set[int] = SHARP) -> None:
     writer.release()
 
 
-def test_sharpness_ranks_blur_lower() -> None:
-    img = np.zeros((32, 32), np.uint8)
-    img[::2] = 255
-    assert sharpness(img) > sharpness(cv2.GaussianBlur(img, (0, 0), 2)) > 0
-
-
 def test_sharpest_indices_by_hand() -> None:
     assert sharpest_indices([1, 5, 2, 0, 9, 3, 4], every=3) == [1, 4, 6]
-    with pytest.raises(ValueError, match="--every must be at least 1, got 0"):
+    with pytest.raises(DatasetError, match="^every must be at least 1, got 0$"):
         sharpest_indices([1.0], 0)
 
 

@@ -10,8 +10,9 @@ import pytest
 
 pytest.importorskip("pyrealsense2")
 
+from vinenav.errors import DeviceError, FrameError
 from vinenav.io.bags import BagFrames  # noqa: E402
-from vinenav.io.realsense import RealSenseError, RealSenseLive, RealSensePlayback, record_synthetic  # noqa: E402
+from vinenav.io.realsense import RealSenseLive, RealSensePlayback, record_synthetic  # noqa: E402
 
 Frames = Callable[[int], list[tuple[float, np.ndarray, np.ndarray]]]
 
@@ -79,21 +80,21 @@ def test_compressed_recordings_decode_too(tmp_path: Path, make_frames: Frames) -
 
 def test_recording_refusals(tmp_path: Path, make_frames: Frames) -> None:
     (_, d, c) = make_frames(1)[0]
-    with pytest.raises(ValueError, match=r"the RealSense SDK records .db3 files"):
+    with pytest.raises(DeviceError, match=r"the RealSense SDK records .db3 files"):
         record_synthetic(tmp_path / "x.bag", [(d, c)])
-    with pytest.raises(ValueError, match=r"no frames to record"):
+    with pytest.raises(DeviceError, match=r"no frames to record"):
         record_synthetic(tmp_path / "x.db3", [])
     with pytest.raises(
-        ValueError, match=r"frame 1: depth must be 48x64 uint16 and colour 48x64x3 uint8"
+        FrameError, match=r"frame 1: depth must be 48x64 uint16 and colour 48x64x3 uint8"
     ):
         record_synthetic(tmp_path / "y.db3", [(d, c), (d.astype(np.float32), c)])
 
 
 def test_playback_errors_name_the_file(tmp_path: Path) -> None:
-    with pytest.raises(FileNotFoundError, match=r"nothing.db3: no such RealSense recording"):
+    with pytest.raises(DeviceError, match=r"nothing.db3: no such RealSense recording"):
         RealSensePlayback(tmp_path / "nothing.db3")
     (tmp_path / "junk.db3").write_bytes(b"junk")
-    with pytest.raises(RealSenseError, match=r"junk.db3: not a playable RealSense recording"):
+    with pytest.raises(DeviceError, match=r"junk.db3: not a playable RealSense recording"):
         RealSensePlayback(tmp_path / "junk.db3")
 
 
@@ -102,7 +103,5 @@ def test_live_without_a_camera_is_a_clear_error() -> None:
 
     if rs.context().query_devices().size() > 0:
         pytest.skip("a RealSense camera is connected")
-    with pytest.raises(
-        RealSenseError, match=r"no RealSense camera found .* use '--source bag FILE'"
-    ):
+    with pytest.raises(DeviceError, match=r"no RealSense camera found .* use '--source bag FILE'"):
         RealSenseLive()

@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from vinenav.bench.timing import Timing
 from vinenav.core.camera import Intrinsics
+from vinenav.errors import DeviceError, UsageError
 from vinenav.synthetic.scenes import RowScene, render
 
 DEPTH = "/camera/camera/aligned_depth_to_color/image_raw"
@@ -64,13 +65,13 @@ class MiddlewareBench:
 
     def __post_init__(self) -> None:
         if self.middleware not in ("ros2", "ros1"):
-            raise ValueError(f"middleware must be 'ros2' or 'ros1', got {self.middleware!r}")
+            raise UsageError(f"middleware must be 'ros2' or 'ros1', got {self.middleware!r}")
         if self.frames < 1:
-            raise ValueError(f"frames must be >= 1, got {self.frames}")
+            raise UsageError(f"frames must be >= 1, got {self.frames}")
         if not self.rate_hz > 0:
-            raise ValueError(f"rate must be > 0 Hz, got {self.rate_hz:g}")
+            raise UsageError(f"rate must be > 0 Hz, got {self.rate_hz:g}")
         if self.width_px < 2 or self.height_px < 2:
-            raise ValueError(f"size must be at least 2x2, got {self.width_px}x{self.height_px}")
+            raise UsageError(f"size must be at least 2x2, got {self.width_px}x{self.height_px}")
         if self.fastdds_profile is not None and not self.fastdds_profile.is_file():
             raise FileNotFoundError(f"{self.fastdds_profile}: no such file")
 
@@ -83,7 +84,7 @@ def parse_size(text: str) -> tuple[int, int]:
     """``"WIDTHxHEIGHT"`` -> (width, height)."""
     w, sep, h = text.lower().partition("x")
     if not sep or not w.isdigit() or not h.isdigit():
-        raise ValueError(f"size must be WIDTHxHEIGHT, e.g. 640x480, got {text!r}")
+        raise UsageError(f"size must be WIDTHxHEIGHT, e.g. 640x480, got {text!r}")
     return int(w), int(h)
 
 
@@ -101,7 +102,7 @@ def _latency_ms(seconds: list[float]) -> dict[str, float | None]:
 class _Ros2:
     def __init__(self, reliable: bool = False) -> None:
         if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST":
-            raise RuntimeError(
+            raise UsageError(
                 "set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and run inside `unshare -n`"
             )
         import rclpy
@@ -261,7 +262,7 @@ def run(args: MiddlewareBench) -> dict[str, Any]:
         while not mw.ready() and proc.poll() is None and time.monotonic() < end:
             time.sleep(0.05)
         if not mw.ready():
-            raise RuntimeError(f"the node did not come up (see {log.name})")
+            raise DeviceError(f"the node did not come up (see {log.name})")
         time.sleep(0.5)
         period = 1.0 / args.rate_hz
         t_next = time.perf_counter()

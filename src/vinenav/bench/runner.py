@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from vinenav.bench import SECTIONS
+from vinenav.errors import UsageError
 
 log = logging.getLogger(__name__)
 
@@ -48,7 +49,7 @@ def select(only: str | None) -> list[str]:
     names = [n.strip() for n in only.split(",") if n.strip()]
     unknown = [n for n in names if n not in SECTIONS]
     if unknown or not names:
-        raise ValueError(
+        raise UsageError(
             f"unknown bench section {', '.join(repr(n) for n in unknown) or repr(only)} "
             f"(known: {', '.join(SECTIONS)})"
         )

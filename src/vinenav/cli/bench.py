@@ -13,7 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from vinenav.bench import SECTIONS
-from vinenav.cli.main import COMMANDS, CliError
+from vinenav.cli.main import COMMANDS
+from vinenav.errors import UsageError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -91,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         args.json.write_text(json.dumps(results, indent=2, default=str) + "\n", encoding="utf-8")
         print(f"wrote {args.json}")
     if any("error" in record for record in results["sections"].values()):
-        raise CliError("some bench sections failed (see 'error' above)")
+        raise UsageError("some bench sections failed (see 'error' above)")
     return 0
 
 

@@ -7,13 +7,13 @@ import dataclasses
 import json
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-from vinenav.cli.main import COMMANDS, CliError
+from vinenav.cli.main import COMMANDS
 from vinenav.core.frames import FrameError
 from vinenav.core.planner import Planner
 from vinenav.core.settings import VinenavConfig, load_config
+from vinenav.errors import UsageError
 from vinenav.io.images import ImageError, read_depth_png
 from vinenav.viz.overlay import draw_overlay, montage, write_rgb
 
@@ -44,18 +44,18 @@ def run(args: argparse.Namespace) -> int:
     cfg = depth_only(load_config(args.config))
     for path in args.files:  # every file is checked before any output
         if not path.is_file():
-            raise CliError(f"{path}: no such file")
+            raise UsageError(f"{path}: no such file")
     planner = Planner(cfg)
     tiles: list[tuple[str, np.ndarray]] = []
     for path in args.files:
         try:
             depth = read_depth_png(path)
         except ImageError as exc:
-            raise CliError(str(exc)) from exc
+            raise UsageError(str(exc)) from exc
         try:
             cmd = planner.plan(depth, None, stamp_s=0.0)
         except FrameError as exc:
-            raise CliError(f"{path}: {exc}") from exc
+            raise UsageError(f"{path}: {exc}") from exc
         if args.json:
             record = {
                 "file": str(path),

@@ -19,14 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from vinenav.errors import FrameError
+
 #: dtypes a depth frame may have: uint16 millimetres, float metres.
 DEPTH_DTYPES: tuple[type[np.generic], ...] = (np.uint16, np.float32, np.float64)
 #: The largest reading a uint16 frame can hold.
 UINT16_MAX_MM = 65535
-
-
-class FrameError(ValueError):
-    """A depth or RGB frame the planner cannot use; the message says what is wrong."""
 
 
 def check_depth(

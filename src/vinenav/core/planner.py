@@ -18,12 +18,13 @@ import numpy as np
 from vinenav.core.camera import frame_intrinsics
 from vinenav.core.control import class_command, control_law
 from vinenav.core.detector import detect_window
-from vinenav.core.frames import FrameError, check_rgb, depth_mm
+from vinenav.core.frames import check_rgb, depth_mm
 from vinenav.core.lane import LaneEstimate, centring_rad_s, estimate_lane
 from vinenav.core.obstacle import check_obstacle
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.shaping import CommandShaper
 from vinenav.core.types import LABELS, Classifier, Command, Detection, Source
+from vinenav.errors import FrameError
 
 OBSTACLE = "obstacle"
 NO_CLASSIFIER = "no classifier"

@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 
 from vinenav.core.frames import UINT16_MAX_MM, check_rgb, depth_mm
+from vinenav.errors import ImageError
 
 #: Depth encodings and their pixel type: uint16 depth units (mm by default) or float metres.
 DEPTH_ENCODINGS: dict[str, type[np.generic]] = {
@@ -32,12 +33,9 @@ DEPTH_ENCODINGS: dict[str, type[np.generic]] = {
 }
 #: Colour encodings and their channel count; bgr* are reversed to the planner's RGB order.
 COLOR_ENCODINGS: dict[str, int] = {"rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4}
+
 # ROS compressedDepth puts a 12-byte header (format enum + two float params) before the PNG.
 _COMPRESSED_DEPTH_HEADER = 12
-
-
-class ImageError(ValueError):
-    """A message cannot be turned into a frame; the text says which stream and why."""
 
 
 @dataclass(frozen=True)

@@ -19,22 +19,19 @@ from typing import Any
 import numpy as np
 
 from vinenav.core.types import Command
+from vinenav.errors import DeviceError, FrameError
 from vinenav.io.align import Pinhole, align_depth_to_color
 from vinenav.io.pairing import Pairer, Stream
 from vinenav.io.sources import Frame
 
-
-class RealSenseError(RuntimeError):
-    """No camera, a bad recording, or the SDK refused; the message says which."""
+#: No camera, a bad recording, or the SDK refused: the device error, under its old name.
 
 
 def _rs() -> Any:
     try:
         import pyrealsense2 as rs
     except ImportError as exc:  # pragma: no cover - the realsense extra is not installed
-        raise RealSenseError(
-            "pyrealsense2 is not installed (pip install -e '.[realsense]')"
-        ) from exc
+        raise DeviceError("pyrealsense2 is not installed (pip install -e '.[realsense]')") from exc
     return rs
 
 
@@ -76,7 +73,7 @@ class _PipelineSource:
         try:
             profile = self.pipeline.start(config)
         except RuntimeError as exc:
-            raise RealSenseError(f"cannot start the RealSense pipeline: {exc}") from exc
+            raise DeviceError(f"cannot start the RealSense pipeline: {exc}") from exc
         sensor = profile.get_device().first_depth_sensor()
         self.depth_unit_mm = float(sensor.get_depth_scale()) * 1000.0
         # Aligning streams that already coincide only adds the SDK's rounding holes.
@@ -125,7 +122,7 @@ class RealSenseLive(_PipelineSource):
         rs = _rs()
         devices = rs.context().query_devices()
         if devices.size() == 0:
-            raise RealSenseError(
+            raise DeviceError(
                 "no RealSense camera found (is it plugged in, on USB 3, with permissions?); "
                 "use '--source bag FILE' to play a recording"
             )
@@ -167,14 +164,12 @@ class RealSensePlayback:
         self.path = Path(path)
         self.timeout_s = timeout_s
         if not self.path.is_file():
-            raise FileNotFoundError(f"{self.path}: no such RealSense recording")
+            raise DeviceError(f"{self.path}: no such RealSense recording")
         rs = _rs()
         try:
             self.device = rs.context().load_device(str(self.path))
         except RuntimeError as exc:
-            raise RealSenseError(
-                f"{self.path}: not a playable RealSense recording ({exc})"
-            ) from exc
+            raise DeviceError(f"{self.path}: not a playable RealSense recording ({exc})") from exc
         self.playback = self.device.as_playback()
         self.playback.set_real_time(False)  # never drop frames on a slow machine
         self.sensors: list[Any] = []
@@ -184,7 +179,7 @@ class RealSensePlayback:
                 if prof.stream_type() in (rs.stream.depth, rs.stream.color):
                     profiles[str(prof.stream_type()).split(".")[-1]] = (sensor, prof)
         if set(profiles) != {"depth", "color"}:
-            raise RealSenseError(
+            raise DeviceError(
                 f"{self.path}: recording has streams {sorted(profiles)}, needs depth and color"
             )
         dsensor, dprof = profiles["depth"]
@@ -211,7 +206,7 @@ class RealSensePlayback:
         try:
             ext = dv.get_extrinsics_to(cv)
         except RuntimeError as exc:
-            raise RealSenseError(
+            raise DeviceError(
                 f"{self.path}: recording has no depth-to-colour extrinsics ({exc})"
             ) from exc
         # RealSense stores rotations column-major.
@@ -325,10 +320,10 @@ def record_synthetic(
     rs = _rs()
     path = Path(path)
     if path.suffix != ".db3":
-        raise ValueError(f"{path}: the RealSense SDK records .db3 files")
+        raise DeviceError(f"{path}: the RealSense SDK records .db3 files")
     items = list(frames)
     if not items:
-        raise ValueError("no frames to record")
+        raise DeviceError("no frames to record")
     h, w = items[0][0].shape
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.exists():
@@ -383,7 +378,7 @@ def record_synthetic(
             or rgb.shape != (h, w, 3)
             or rgb.dtype != np.uint8
         ):
-            raise ValueError(f"frame {n}: depth must be {h}x{w} uint16 and colour {h}x{w}x3 uint8")
+            raise FrameError(f"frame {n}: depth must be {h}x{w} uint16 and colour {h}x{w}x3 uint8")
         for sensor, profile, arr, bpp in (
             (sensors[0], profiles[0], depth, 2),
             (sensors[1], profiles[1], rgb, 3),

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from vinenav.ros.config import RosConfig
 from vinenav.io.images import ImageFields, rgb_to_fields
+from vinenav.ros.config import RosConfig
 from vinenav.ros.convert import split_stamp, state_json
 from vinenav.ros.session import Health, Output
 

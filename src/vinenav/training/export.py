@@ -7,6 +7,7 @@ the sidecar next to it carries preprocessing, provenance and the measured parity
 from __future__ import annotations
 
 import io
+import logging
 import warnings
 from collections.abc import Mapping, Sequence
 from contextlib import redirect_stdout
@@ -19,8 +20,11 @@ from torch import nn
 
 from vinenav.cnn.preprocess import IMAGENET_MEAN, IMAGENET_STD
 from vinenav.cnn.runtime import onnx_logits
-from vinenav.cnn.sidecar import read_sidecar, write_sidecar
+from vinenav.cnn.sidecar import Sidecar, read_sidecar, write_sidecar
 from vinenav.core.types import LABELS
+from vinenav.errors import ExportError
+
+log = logging.getLogger(__name__)
 
 DEFAULT_OPSET = 17
 #: fp32 ONNX Runtime vs torch: both are float32 CPU kernels, so only summation order differs;
@@ -28,10 +32,6 @@ DEFAULT_OPSET = 17
 FP32_TOLERANCE = 1e-4
 INPUT_NAME = "input"
 OUTPUT_NAME = "logits"
-
-
-class ExportError(ValueError):
-    """Export failed or the exported graph does not reproduce the torch model."""
 
 
 def random_inputs(input_size: tuple[int, int], n: int = 4, seed: int = 0) -> np.ndarray:
@@ -64,7 +64,7 @@ def export_onnx(
     opset: int = DEFAULT_OPSET,
     parity_inputs: np.ndarray | None = None,
     tolerance: float = FP32_TOLERANCE,
-) -> dict[str, Any]:
+) -> Sidecar:
     """Export ``model`` to ``out_path`` (fp32), check it against torch, write the sidecar.
 
     ``sidecar`` supplies arch, mean, std, training, data_hash...; labels, input_size,
@@ -129,15 +129,16 @@ def export_onnx(
     return read_sidecar(out_path)
 
 
-def _variant_row(path: Path, side: Mapping[str, Any], macs: int | None) -> dict[str, Any]:
+def _variant_row(path: Path, side: Sidecar, macs: int | None) -> dict[str, Any]:
+    parity = side.parity
     return {
         "file": str(path),
-        "precision": side["precision"],
-        "pruned_ratio": side["pruned_ratio"],
+        "precision": side.precision,
+        "pruned_ratio": side.pruned_ratio,
         "size_mb": path.stat().st_size / 1e6,
-        "max_abs_diff": side["parity"].get("max_abs_diff"),
-        "class_agreement": side["parity"].get("class_agreement"),
-        "parity_reference": side["parity"].get("reference"),
+        "max_abs_diff": parity.max_abs_diff if parity else None,
+        "class_agreement": parity.class_agreement if parity else None,
+        "parity_reference": parity.reference if parity else None,
         "macs": macs,
     }
 
@@ -216,7 +217,7 @@ def export_checkpoint(
 
     def say(msg: str) -> None:
         if progress:
-            print(f"[export] {msg}", flush=True)
+            log.info(msg)
 
     macs, _ = count_macs_params(ck.model, size)
     fp32_path = out / f"{name}.onnx"
