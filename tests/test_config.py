@@ -12,12 +12,19 @@ from vinenav.config import (
     ConfigError,
     dump_yaml,
     from_mapping,
+    load,
     read_yaml,
     replace_path,
     spec,
     to_mapping,
 )
-from vinenav.core.settings import ObstacleConfig, VinenavConfig, load_config
+from vinenav.core.settings import ObstacleConfig, VinenavConfig
+
+
+def load_config(path: Path | None = None) -> VinenavConfig:
+    """The planner sections of a file, as every planner command loads them."""
+    cfg: VinenavConfig = load(path, ["planner"])["planner"]
+    return cfg
 
 
 def write(tmp_path: Path, text: str) -> Path:
@@ -75,8 +82,8 @@ def test_empty_file_gives_the_defaults(tmp_path: Path) -> None:
         ),
         (
             "colour: {}\n",
-            r"colour: unknown key \(known keys: camera, cnn, control, detector, lane, obstacle, "
-            r"planner\)",
+            r"colour: no such section \(known sections: autolabel, camera, cnn, control, "
+            r"detector, lane, obstacle, perturb, planner, ros, sim, train\)",
         ),
         (
             "control:\n  max_linear_m_s: fast\n",

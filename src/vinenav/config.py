@@ -5,16 +5,22 @@ and a ``help`` text. :func:`from_mapping` refuses unknown keys, wrong types and
 out-of-range values with a :class:`ConfigError` that names the dotted key and
 the bad value, e.g. ``detector.far_ratio: 1.7 is above the maximum 1.0``.
 
-Other subpackages (sim, ros, classifier) define their own dataclasses and use the
-same loader, so every YAML file in vinenav is validated the same way.
+A vinenav YAML file may hold any of the sections in :data:`SECTIONS` (the planner's
+``camera:``, ``control:`` ... at the top level, ``sim:``, ``ros:``, ``train:``,
+``autolabel:``, ``perturb:``). :func:`load` validates the sections a command uses, leaves
+the others alone, and refuses a top-level key that belongs to no section; overrides
+(``control.max_angular_rad_s=2``) go through :func:`replace_paths`, validated the same way.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -152,16 +158,196 @@ def to_mapping(obj: Any) -> Any:
 def replace_path(obj: T, dotted: str, value: Any, _prefix: str = "") -> T:
     """Return a copy of ``obj`` with the field at ``dotted`` (e.g. ``control.max_linear_m_s``)
     set to ``value``, validated like a YAML value."""
-    head, _, rest = dotted.partition(".")
+    return replace_paths(obj, {dotted: value}, _prefix.rstrip("."))
+
+
+def replace_paths(obj: T, changes: Mapping[str, Any], prefix: str = "") -> T:
+    """A copy of ``obj`` with every dotted field in ``changes`` set, validated once together
+    (so ``lane.min_range_m`` and ``lane.max_range_m`` can move past each other)."""
     mapping = to_mapping(obj)
-    if head not in mapping:
-        raise ConfigError(f"{_prefix}{dotted}: unknown key")
-    if rest:
-        child = replace_path(getattr(obj, head), rest, value, f"{_prefix}{head}.")
-        mapping[head] = to_mapping(child)
-    else:
-        mapping[head] = value
-    return from_mapping(type(obj), mapping, prefix=_prefix.rstrip("."))
+    for dotted, value in changes.items():
+        node, done = mapping, prefix
+        names = dotted.split(".")
+        for i, name in enumerate(names):
+            key = f"{done}.{name}" if done else name
+            if not isinstance(node, dict):
+                raise ConfigError(f"{done}: a value, not a section (cannot set {key})")
+            if name not in node:
+                raise ConfigError(f"{key}: unknown key (known keys: {', '.join(sorted(node))})")
+            if i < len(names) - 1:
+                node, done = node[name], key
+        if isinstance(node[names[-1]], dict) and not isinstance(value, Mapping):
+            raise ConfigError(f"{key}: a section, not a value (set one of its keys)")
+        node[names[-1]] = value
+    return from_mapping(type(obj), mapping, prefix=prefix)
+
+
+# -- the sections of a vinenav YAML file -------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Section:
+    """A part of a vinenav YAML file and the dataclass that validates it.
+
+    ``target`` is imported only when a command uses the section (``train`` needs torch).
+    A section ``at_root`` has its fields as top-level keys (the planner's ``camera:``,
+    ``control:`` ...); the others live under one top-level key, their name.
+    """
+
+    name: str
+    target: str
+    at_root: bool = False
+
+    def cls(self) -> type:
+        module, _, name = self.target.partition(":")
+        found: type = getattr(importlib.import_module(module), name)
+        return found
+
+    def top_keys(self) -> tuple[str, ...]:
+        """The top-level keys this section owns."""
+        if not self.at_root:
+            return (self.name,)
+        return tuple(f.name for f in dataclasses.fields(self.cls()))
+
+
+#: Every section a vinenav file may hold; a top-level key that none owns is refused.
+SECTIONS: dict[str, Section] = {
+    s.name: s
+    for s in (
+        Section("planner", "vinenav.core.settings:VinenavConfig", at_root=True),
+        Section("sim", "vinenav.sim.config:SimConfig"),
+        Section("ros", "vinenav.ros.config:RosConfig"),
+        Section("train", "vinenav.training.train:TrainConfig"),
+        Section("autolabel", "vinenav.datasets.autolabel:AutoLabelConfig"),
+        Section("perturb", "vinenav.experiments.field_learning:PerturbConfig"),
+    )
+}
+
+
+@cache
+def _owners() -> dict[str, Section]:
+    """Top-level key -> the section that owns it."""
+    owners: dict[str, Section] = {}
+    for section in SECTIONS.values():
+        for key in section.top_keys():
+            if key in owners:  # pragma: no cover - a programming error in SECTIONS
+                raise AssertionError(f"top-level key {key!r} in two sections")
+            owners[key] = section
+    return owners
+
+
+def _owner(key: str) -> Section:
+    owners = _owners()
+    if key not in owners:
+        raise ConfigError(f"{key}: no such section (known sections: {', '.join(sorted(owners))})")
+    return owners[key]
+
+
+@dataclass(frozen=True)
+class Loaded:
+    """The validated sections a command asked for, and which dotted keys were given."""
+
+    sections: Mapping[str, Any]
+    given: frozenset[str] = frozenset()
+    source: str = ""
+
+    def __getitem__(self, name: str) -> Any:
+        return self.sections[name]
+
+    def gives(self, dotted: str) -> bool:
+        """True if the file or an override set ``dotted`` or anything below it."""
+        return any(k == dotted or k.startswith(dotted + ".") for k in self.given)
+
+
+def _leaves(tree: Mapping[str, Any], prefix: str = "") -> set[str]:
+    out: set[str] = set()
+    for key, value in tree.items():
+        name = f"{prefix}.{key}" if prefix else str(key)
+        out |= _leaves(value, name) if isinstance(value, Mapping) and value else {name}
+    return out
+
+
+def parse(tree: Mapping[str, Any], sections: Iterable[str]) -> Loaded:
+    """The named ``sections`` of a vinenav mapping (a YAML file's content), validated;
+    absent ones keep their defaults, known but unused ones are not looked at."""
+    wanted = list(sections)
+    for name in wanted:
+        if name not in SECTIONS:
+            raise ValueError(f"no configuration section {name!r} (known: {', '.join(SECTIONS)})")
+    for key in tree:
+        _owner(str(key))
+    out: dict[str, Any] = {}
+    for name in wanted:
+        section = SECTIONS[name]
+        if section.at_root:
+            own = {k: v for k, v in tree.items() if _owner(str(k)) is section}
+            out[name] = from_mapping(section.cls(), own)
+        else:
+            out[name] = from_mapping(section.cls(), tree.get(name), prefix=name)
+    return Loaded(out, frozenset(_leaves(tree)))
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """``"control.max_angular_rad_s=2"`` -> ``("control.max_angular_rad_s", 2)``; the value is
+    read as a YAML scalar or flow list, as it would be in a file."""
+    key, eq, raw = text.partition("=")
+    key = key.strip()
+    if not eq or not key or any(not part for part in key.split(".")):
+        raise ConfigError(f"{text!r}: expected dotted.key=value (e.g. control.max_linear_m_s=0.5)")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{key}: {raw!r} is not a YAML value ({exc})") from exc
+    return key, value
+
+
+def apply_overrides(loaded: Loaded, overrides: Iterable[tuple[str, Any]]) -> Loaded:
+    """``loaded`` with dotted overrides applied to the sections it holds, each section
+    validated once; a key of no section, or of a section not loaded, is refused."""
+    pairs = list(overrides)
+    by_section: dict[str, dict[str, Any]] = {}
+    for dotted, value in pairs:
+        head, _, rest = dotted.partition(".")
+        section = _owner(head)
+        if section.name not in loaded.sections:
+            raise ConfigError(
+                f"{dotted}: the '{section.name}' section is not used here "
+                f"(used: {', '.join(loaded.sections)})"
+            )
+        if not section.at_root and not rest:
+            raise ConfigError(f"{dotted}: a section, not a value (set one of its keys)")
+        by_section.setdefault(section.name, {})[rest if not section.at_root else dotted] = value
+    sections = dict(loaded.sections)
+    for name, changes in by_section.items():
+        prefix = "" if SECTIONS[name].at_root else name
+        sections[name] = replace_paths(sections[name], changes, prefix)
+    return Loaded(sections, loaded.given | {d for d, _ in pairs}, loaded.source)
+
+
+def load(
+    path: str | Path | None,
+    sections: Iterable[str],
+    overrides: Sequence[tuple[str, Any]] = (),
+) -> Loaded:
+    """The named ``sections`` from the YAML file at ``path`` (all defaults if None), with
+    ``overrides`` (see :func:`parse_assignment`) on top. File errors name the file."""
+    tree = {} if path is None else read_yaml(path)
+    try:
+        loaded = parse(tree, sections)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc
+    loaded = Loaded(loaded.sections, loaded.given, "" if path is None else str(path))
+    return apply_overrides(loaded, overrides) if overrides else loaded
+
+
+def sections_in(path: str | Path | None) -> list[str]:
+    """The sections the file at ``path`` holds (refusing keys of none), in registry order."""
+    tree = {} if path is None else read_yaml(path)
+    try:
+        present = {_owner(str(k)).name for k in tree}
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc
+    return [name for name in SECTIONS if name in present]
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:

@@ -14,18 +14,27 @@ from vinenav.datasets.layout import read_manifest
 def test_refusals(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     base = ["autolabel", "--out", str(tmp_path / "a")]
     assert main([*base, "--vineyard", "moon", "--frames", "3"]) == 1
+    # The simulator's dataclass bounds speak (no second check in the command).
     assert (
-        "ERROR: --vineyard 'moon' is not one of full_canopy, young_leaves"
+        "ERROR: sim.vineyard: 'moon' is not one of 'full_canopy', 'young_leaves'"
         in capsys.readouterr().err
     )
     assert main([*base, "--vineyard", "dormant", "--frames", "0"]) == 1
     assert "ERROR: --frames 0 must be positive" in capsys.readouterr().err
     assert main([*base, "--vineyard", "dormant", "--frames", "2", "--image-scale", "2"]) == 1
-    assert "ERROR: --image-scale 2.0 must be in (0, 1]" in capsys.readouterr().err
-    bad = tmp_path / "label.yaml"
-    bad.write_text("center_fraction: 0.9\n")
-    assert main([*base, "--vineyard", "dormant", "--frames", "2", "--label-config", str(bad)]) == 1
-    assert "ERROR: autolabel.center_fraction: 0.9 must be less than 0.5" in capsys.readouterr().err
+    assert "ERROR: sim.image_scale: 2.0 is above the maximum 1.0" in capsys.readouterr().err
+    # The labeller's settings are the config file's 'autolabel:' section.
+    bad = tmp_path / "vinenav.yaml"
+    bad.write_text("autolabel:\n  center_fraction: 0.9\n")
+    assert main([*base, "--vineyard", "dormant", "--frames", "2", "--config", str(bad)]) == 1
+    assert (
+        f"ERROR: {bad}: autolabel.center_fraction: 0.9 must be less than 0.5"
+        in capsys.readouterr().err
+    )
+    assert main([*base, "--vineyard", "dormant", "--frames", "2", "--set", "perturb.rate_rad_s=3"])
+    assert "ERROR: --set: perturb.rate_rad_s: 3.0 is above the maximum 2.0" in (
+        capsys.readouterr().err
+    )
 
 
 @pytest.mark.sim

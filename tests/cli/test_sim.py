@@ -14,12 +14,13 @@ pytestmark = pytest.mark.sim
 
 def _config(tmp_path: Path) -> Path:
     cfg = tmp_path / "sim.yaml"
-    cfg.write_text("sim:\n  image_scale: 0.5\n  rows_per_side: 1\n", encoding="utf-8")
+    text = "sim:\n  image_scale: 0.5\n  rows_per_side: 1\n  camera:\n    max_depth_mm: 7000\n"
+    cfg.write_text(text, encoding="utf-8")
     return cfg
 
 
 def test_one_episode_writes_json_and_report(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], caplog: pytest.LogCaptureFixture
 ) -> None:
     out = tmp_path / "sim.json"
     rc = main(
@@ -31,7 +32,9 @@ def test_one_episode_writes_json_and_report(
     )  # fmt: skip
     assert rc == 0
     captured = capsys.readouterr()
-    assert "dual mode runs DEPTH-ONLY" in captured.err  # no model: said loudly
+    # no model: said loudly, in the log and in the summary
+    assert "no CNN model (model: none): dual mode runs DEPTH-ONLY" in caplog.messages
+    assert "DEPTH-ONLY: no CNN model (model: none)" in captured.out
     assert f"report: {tmp_path / 'rep'}/" in captured.out
     r = json.loads(out.read_text())
     assert r["mode"] == "dual" and r["mode_effective"] == "depth"
@@ -46,6 +49,12 @@ def test_one_episode_writes_json_and_report(
     keys += ("source_share", "obstacle_stops", "min_obstacle_distance_m", "planner_rate_hz")
     assert set(keys) <= set(t)
     assert r["sim_config"]["row_length_m"] == 7.0 and r["sim_config"]["image_scale"] == 0.5
+    # The file's sim.camera differs from the planner's: kept, warned about, both written.
+    assert r["sim_config"]["camera"]["max_depth_mm"] == 7000
+    assert r["planner_camera"]["max_depth_mm"] == 8000
+    assert r["camera_warning"].startswith("sim.camera differs from the planner's camera")
+    assert r["camera_warning"] in caplog.messages
+    assert f"WARNING: {r['camera_warning']}" in captured.out
     for name in ("trajectories.png", "lateral.png", "overlay.gif", "summary.json"):
         assert (tmp_path / "rep" / name).stat().st_size > 0
 
@@ -54,10 +63,16 @@ def test_one_episode_writes_json_and_report(
     ("args", "message"),
     [
         (["--episodes", "0"], "ERROR: --episodes must be at least 1, got 0"),
-        (["--sunlight", "1.5"], r"ERROR: --sunlight must be in [0, 1), got 1.5"),
-        (["--vineyard", "mars"], "ERROR: unknown vineyard 'mars' (known: full_canopy"),
-        (["--mode", "cnn", "--model", "none"], "ERROR: --mode cnn needs a CNN model: no CNN model"),
-        (["--row-length", "1"], "ERROR: --row-length must be between 2 and 200 m, got 1.0"),
+        # the flags are dotted keys of the config: its dataclasses' limits speak
+        (["--sunlight", "1.5"], "ERROR: sim.sensor.sunlight_share: 1.5 must be less than 1.0"),
+        (["--vineyard", "mars"], "ERROR: sim.vineyard: 'mars' is not one of 'full_canopy'"),
+        (
+            ["--mode", "cnn", "--model", "none"],
+            "ERROR: mode cnn needs a CNN model, and the model is 'none'",
+        ),
+        (["--row-length", "300"], "ERROR: sim.row_length_m: 300.0 is above the maximum 200.0"),
+        (["--set", "sim.rows_per_side=9"], "ERROR: --set: sim.rows_per_side: 9 is above the"),
+        (["--set", "ros.cmd_type=twist"], "ERROR: --set: ros.cmd_type: the 'ros' section is not"),
     ],
 )
 def test_errors_are_one_line(

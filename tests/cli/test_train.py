@@ -35,7 +35,8 @@ def tiny(root: Path, per_class: int = 6) -> Path:
 def test_train_flags_override_config(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     data = tiny(tmp_path / "d")
     cfg = tmp_path / "c.yaml"
-    cfg.write_text(yaml.safe_dump({"epochs": 5, "batch_size": 4, "input_size": [32, 32]}))
+    train = {"epochs": 5, "batch_size": 4, "input_size": [32, 32]}
+    cfg.write_text(yaml.safe_dump({"train": train}))
     rc = main(
         [
             "train",
@@ -55,7 +56,7 @@ def test_train_flags_override_config(tmp_path: Path, capsys: pytest.CaptureFixtu
         ]
     )
     assert rc == 0, capsys.readouterr().err
-    resolved = yaml.safe_load((tmp_path / "r" / "config.yaml").read_text())
+    resolved = yaml.safe_load((tmp_path / "r" / "config.yaml").read_text())["train"]
     assert (resolved["epochs"], resolved["batch_size"], resolved["input_size"]) == (1, 4, [32, 32])
     assert resolved["channels_last"] is False
     assert len(json.loads((tmp_path / "r" / "metrics.json").read_text())["history"]) == 1

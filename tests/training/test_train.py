@@ -103,13 +103,19 @@ def test_finetune_with_replay(tiny_dataset: Callable[..., Path], tmp_path: Path)
 
 
 def test_config_errors(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match="epochs: 0 is below the minimum 1"):
+    with pytest.raises(ConfigError, match=r"^train\.epochs: 0 is below the minimum 1"):
         load_train_config(None, {"epochs": 0})
-    with pytest.raises(ConfigError, match="arch: 'vgg' is not one of"):
+    with pytest.raises(ConfigError, match=r"^train\.arch: 'vgg' is not one of"):
         load_train_config(None, {"arch": "vgg"})
-    (tmp_path / "c.yaml").write_text(yaml.safe_dump({"learning_rate": 1}))
-    with pytest.raises(ConfigError, match="learning_rate: unknown key"):
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump({"train": {"learning_rate": 1}}))
+    with pytest.raises(ConfigError, match=r"c\.yaml: train\.learning_rate: unknown key"):
         load_train_config(tmp_path / "c.yaml", {})
+    # A flat TrainConfig file (keys at the top level) is not a vinenav file.
+    (tmp_path / "flat.yaml").write_text(yaml.safe_dump({"epochs": 2}))
+    with pytest.raises(ConfigError, match=r"flat\.yaml: epochs: no such section"):
+        load_train_config(tmp_path / "flat.yaml", {})
+    # Dotted overrides come last and are validated like the file.
+    assert load_train_config(None, {"epochs": 3}, [("train.epochs", 4)]).epochs == 4
     with pytest.raises(ConfigError, match=r"input_size.*at least 32 x 32"):
         load_train_config(None, {"input_size": [16, 16]})
     with pytest.raises(ValueError, match=r"no data set given \(--data DIR\)"):

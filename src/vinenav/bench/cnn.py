@@ -256,10 +256,11 @@ def worst_case_frames(planner: Any, seed: int = 0) -> tuple[np.ndarray, np.ndarr
 MEMORY_SCRIPT = """
 import json, resource, sys, time
 import numpy as np
-from vinenav.core.planner import Planner
 from vinenav.core.settings import VinenavConfig
 from vinenav.cnn.runtime import OnnxClassifier
-planner = Planner(VinenavConfig(), classifier=OnnxClassifier(sys.argv[1], threads=1))
+from vinenav.factory import create_planner
+clf = OnnxClassifier(sys.argv[1], threads=1)
+planner = create_planner(VinenavConfig(), clf, on_missing_model="raise")
 rng = np.random.default_rng(0)
 depth = np.zeros((480, 640), np.uint16)
 rgb = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
@@ -310,14 +311,14 @@ def bench_pipeline(
     if quick:
         repeats, memory_frames = min(repeats, 50), min(memory_frames, 20)
     from vinenav.cnn.runtime import OnnxClassifier
-    from vinenav.core.planner import Planner
     from vinenav.core.settings import VinenavConfig
+    from vinenav.factory import create_planner
 
     _one_thread()
     with tempfile.TemporaryDirectory(prefix="vinenav-bench-") as tmp:
         path = Path(model) if model is not None else _int8_model(Path(tmp))
         clf = OnnxClassifier(path, threads=1)
-        planner = Planner(VinenavConfig(), classifier=clf)
+        planner = create_planner(VinenavConfig(), clf, on_missing_model="raise")
         depth, rgb, reason = worst_case_frames(planner)
         cnn_only = time_ms(lambda: clf.predict(rgb), repeats)
         timing = time_ms(lambda: planner.step(depth, rgb), repeats)

@@ -13,6 +13,9 @@ import argparse
 import json
 from pathlib import Path
 
+from vinenav.cli.options import add_config_options, load_sections
+from vinenav.config import Loaded
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = subparsers.add_parser(
@@ -31,37 +34,32 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument(
         "--max-steps", type=int, default=None, help="give up after this many steps (default 40 x N)"
     )
-    p.add_argument("--config", type=Path, default=None, help="vinenav YAML (planner settings)")
-    p.add_argument("--label-config", type=Path, default=None, help="YAML with AutoLabelConfig keys")
+    add_config_options(p, "the planner sections, 'autolabel:' and 'perturb:'")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
+def load_settings(args: argparse.Namespace) -> Loaded:
+    """The planner's, the labeller's and the perturbations' sections."""
+    return load_sections(args, ["planner", "autolabel", "perturb"])
+
+
 def run(args: argparse.Namespace) -> int:
     from vinenav.cli.main import CliError
-    from vinenav.config import from_mapping, read_yaml
-    from vinenav.core.settings import load_config
-    from vinenav.datasets.autolabel import AutoLabelConfig
     from vinenav.experiments.field_learning import collect
-    from vinenav.sim.vineyard import PRESETS
 
-    if args.vineyard not in PRESETS:
-        raise CliError(f"--vineyard {args.vineyard!r} is not one of {', '.join(PRESETS)}")
     if args.frames <= 0:
         raise CliError(f"--frames {args.frames} must be positive")
-    if not 0.0 < args.image_scale <= 1.0:
-        raise CliError(f"--image-scale {args.image_scale} must be in (0, 1]")
-    lcfg = AutoLabelConfig()
-    if args.label_config is not None:
-        lcfg = from_mapping(AutoLabelConfig, read_yaml(args.label_config), prefix="autolabel")
+    settings = load_settings(args)
     report = collect(
         args.out,
         args.vineyard,
         args.frames,
         seed=args.seed,
         image_scale=args.image_scale,
-        planner_config=load_config(args.config),
-        label_config=lcfg,
+        planner_config=settings["planner"],
+        label_config=settings["autolabel"],
+        perturb=settings["perturb"],
         max_steps=args.max_steps,
         progress=not args.no_progress,
     )

@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from vinenav.cli.main import CliError
+from vinenav.cli.options import add_config_options, overrides_of
+
+if TYPE_CHECKING:
+    from vinenav.training.train import TrainConfig
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -22,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--data", help="data set with a split (needed unless --no-train)")
     p.add_argument("--out", default="runs/compare")
     p.add_argument("--no-train", action="store_true", help="only parameters and GFLOPs")
-    p.add_argument("--config", help="YAML TrainConfig shared by every network")
+    add_config_options(p, "'train:', shared by every network")
     p.add_argument("--epochs", type=int)
     p.add_argument("--batch-size", type=int)
     p.add_argument("--lr", type=float)
@@ -41,9 +46,17 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(func=run)
 
 
+def load_settings(args: argparse.Namespace) -> TrainConfig:
+    """The ``train:`` section of ``--config``, the flags on top, then ``--set``."""
+    from vinenav.training.train import load_train_config
+
+    keys = ("data", "epochs", "batch_size", "lr", "input_size", "freeze_blocks")
+    overrides = {k: getattr(args, k) for k in (*keys, "max_samples", "threads", "seed")}
+    return load_train_config(args.config, overrides, overrides_of(args))
+
+
 def run(args: argparse.Namespace) -> int:
     from vinenav.training.compare import compare, table_markdown
-    from vinenav.training.train import load_train_config
 
     weights = {}
     for item in args.weights:
@@ -51,9 +64,7 @@ def run(args: argparse.Namespace) -> int:
         if not sep or not value:
             raise CliError(f"--weights takes ARCH=WEIGHTS, got {item!r}")
         weights[arch] = value
-    keys = ("data", "epochs", "batch_size", "lr", "input_size", "freeze_blocks")
-    overrides = {k: getattr(args, k) for k in (*keys, "max_samples", "threads", "seed")}
-    base = load_train_config(args.config, overrides)
+    base = load_settings(args)
     rows = compare(args.archs, base, args.out, not args.no_train, weights)
     print(table_markdown(rows))
     print(f"[compare] wrote {args.out}/compare.md and compare.json")

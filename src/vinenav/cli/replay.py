@@ -9,17 +9,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
+from vinenav.cli.options import add_config_options, load_sections
+from vinenav.core.planner import Planner
+from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import Command
 from vinenav.io.sources import Frame
-
-if TYPE_CHECKING:
-    from vinenav.core.planner import Planner
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -41,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument(
         "--color-topic", default=None, help="colour topic (default: found by type and encoding)"
     )
-    p.add_argument("--config", type=Path, default=None, help="vinenav YAML configuration")
+    add_config_options(p, "the planner sections")
     p.add_argument(
         "--model",
         default=None,
@@ -55,19 +55,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.set_defaults(func=run)
 
 
-def make_planner(config_path: Path | None, model: str | None) -> Planner:
-    """The configured planner with its classifier (``model`` overrides ``planner.model``)."""
-    from vinenav.core.planner import Planner
-    from vinenav.core.settings import load_config
+def load_settings(args: argparse.Namespace) -> VinenavConfig:
+    """The planner's configuration: ``--config``, then ``--model``, then ``--set``."""
+    flags = [] if args.model is None else [("planner.model", args.model)]
+    cfg: VinenavConfig = load_sections(args, ["planner"], flags)["planner"]
+    return cfg
 
-    cfg = load_config(config_path)
-    spec = cfg.planner.model if model is None else model
-    classifier = None
-    if cfg.planner.mode != "depth":
-        from vinenav.cnn.runtime import load_classifier
 
-        classifier = load_classifier(spec)
-    return Planner(cfg, classifier)
+def make_planner(cfg: VinenavConfig) -> Planner:
+    """The planner with its classifier; a missing or broken model keeps every command a stop
+    (as on the robot), said on stderr."""
+    from vinenav.factory import create_planner
+
+    planner = create_planner(cfg, on_missing_model="stop")
+    if planner.model_problem:
+        print(f"WARNING: {planner.model_problem}: every command is a stop", file=sys.stderr)
+    return planner
 
 
 def run(args: argparse.Namespace) -> int:
@@ -84,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         frames = BagFrames(bag, args.depth_topic, args.color_topic, args.tolerance_ms / 1000.0)
     except BagError as exc:
         raise CliError(str(exc)) from exc
-    planner = make_planner(args.config, args.model)
+    planner = make_planner(load_settings(args))
     out = Path(args.out) if args.out is not None else Path("runs/replay") / bag.stem
     out.mkdir(parents=True, exist_ok=True)
     info = frames.info

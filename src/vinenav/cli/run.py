@@ -13,6 +13,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from vinenav.cli.options import add_config_options, load_sections
+from vinenav.config import Loaded
 from vinenav.core.types import Command
 from vinenav.io.sources import Frame
 
@@ -39,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument(
         "--csv", type=Path, default=None, help="write the commands here instead of stdout"
     )
-    p.add_argument("--config", type=Path, default=None, help="vinenav YAML configuration")
+    add_config_options(p, "the planner sections, and 'sim:' with --source sim")
     p.add_argument("--model", default=None, help="CNN model: 'default', a .onnx path or 'none'")
     p.add_argument("--width", type=int, default=640, help="RealSense stream width")
     p.add_argument("--height", type=int, default=480, help="RealSense stream height")
@@ -60,7 +62,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.set_defaults(func=run)
 
 
-def open_source(args: argparse.Namespace) -> Any:
+def load_settings(args: argparse.Namespace) -> Loaded:
+    """The planner's configuration (``--model`` on top) and, for ``--source sim``, the
+    simulator's (``--vineyard``, ``--image-scale`` on top), then ``--set``."""
+    flags: list[tuple[str, Any]] = [] if args.model is None else [("planner.model", args.model)]
+    sections = ["planner"]
+    if args.source[0] == "sim":
+        sections.append("sim")
+        if args.vineyard is not None:
+            flags.append(("sim.vineyard", args.vineyard))
+        if args.image_scale is not None:
+            flags.append(("sim.image_scale", args.image_scale))
+    return load_sections(args, sections, flags)
+
+
+def open_source(args: argparse.Namespace, settings: Loaded | None = None) -> Any:
     """The frame source named by ``--source``."""
     from vinenav.cli.main import CliError
 
@@ -80,16 +96,16 @@ def open_source(args: argparse.Namespace) -> Any:
             return RealSenseLive(args.width, args.height, args.fps)
         except RealSenseError as exc:
             raise CliError(str(exc)) from exc
-    from vinenav.config import from_mapping
-    from vinenav.sim.config import SimConfig
+    from vinenav.sim.config import simulated_camera
     from vinenav.sim.source import SimSource
 
-    overrides: dict[str, Any] = {}
-    if args.vineyard is not None:
-        overrides["vineyard"] = args.vineyard
-    if args.image_scale is not None:
-        overrides["image_scale"] = args.image_scale
-    return SimSource(from_mapping(SimConfig, overrides, prefix="sim"), seed=args.seed)
+    settings = settings if settings is not None else load_settings(args)
+    sim, warning = simulated_camera(
+        settings["sim"], settings["planner"].camera, settings.gives("sim.camera")
+    )
+    if warning:
+        print(f"WARNING: {warning}", file=sys.stderr)
+    return SimSource(sim, seed=args.seed)
 
 
 def open_recording(path: Path) -> Any:
@@ -119,8 +135,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.frames is not None and args.frames <= 0:
         raise CliError(f"--frames {args.frames} must be positive")
-    source = open_source(args)
-    planner = make_planner(args.config, args.model)
+    settings = load_settings(args)
+    source = open_source(args, settings)
+    planner = make_planner(settings["planner"])
     recorder = None
     if args.record is not None:
         from vinenav.io.bags import FrameRecorder, family_for_output

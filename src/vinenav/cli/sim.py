@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import platform
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from vinenav.config import ConfigError, from_mapping, read_yaml, to_mapping
-from vinenav.core.settings import VinenavConfig
-from vinenav.core.types import Classifier
+from vinenav.cli.options import add_config_options, load_sections
+from vinenav.config import Loaded, to_mapping
+
+logger = logging.getLogger(__name__)
 
 
 def register(subparsers: Any) -> None:
@@ -48,91 +49,59 @@ def register(subparsers: Any) -> None:
     p.add_argument("--model", help="CNN model: 'default', a path to NAME.onnx, or 'none'")
     p.add_argument("--json", type=Path, metavar="OUT", help="write the figures as JSON here")
     p.add_argument("--report", type=Path, metavar="DIR", help="write plots and an animation here")
-    p.add_argument(
-        "--config",
-        type=Path,
-        metavar="C",
-        help="YAML: planner sections, plus an optional 'sim:' section",
-    )
+    add_config_options(p, "the planner sections and 'sim:'")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
-def load_configs(path: Path | None) -> tuple[VinenavConfig, Any]:
-    """The planner's and the simulator's configuration from one YAML file."""
-    from vinenav.sim.config import SimConfig
-
-    if path is None:
-        return VinenavConfig(), SimConfig()
-    data = dict(read_yaml(path))
-    sim = data.pop("sim", None)
-    try:
-        return from_mapping(VinenavConfig, data), from_mapping(SimConfig, sim, prefix="sim")
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from exc
-
-
-def _load_classifier(spec: str, mode: str) -> tuple[Classifier | None, str | None]:
-    """(classifier, warning). Dual mode survives a missing model; cnn mode does not."""
-    if spec == "none":
-        return None, "no CNN model (model: none)"
-    try:
-        from vinenav.cnn.runtime import load_classifier
-
-        clf = load_classifier(spec)
-    except Exception as exc:  # noqa: BLE001 - any failure means: no backup layer
-        return None, f"CNN model {spec!r} could not be loaded: {exc}"
-    if clf is None:
-        return None, f"CNN model {spec!r} not found"
-    return clf, None
+def load_settings(args: argparse.Namespace) -> Loaded:
+    """The planner's and the simulator's sections from ``--config``, this command's flags
+    on top (as dotted keys, so the dataclasses' limits apply), then ``--set``."""
+    flags: list[tuple[str, Any]] = []
+    for key, value in (
+        ("planner.mode", args.mode),
+        ("planner.model", args.model),
+        ("sim.vineyard", args.vineyard),
+        ("sim.obstacle", args.obstacle),
+        ("sim.row_length_m", args.row_length),
+        ("sim.sensor.sunlight_share", args.sunlight),
+    ):
+        if value is not None:
+            flags.append((key, value))
+    return load_sections(args, ["planner", "sim"], flags)
 
 
 def run(args: argparse.Namespace) -> int:
     from vinenav.cli.main import CliError
+    from vinenav.factory import create_planner
+    from vinenav.sim.config import simulated_camera
 
     if args.episodes < 1:
         raise CliError(f"--episodes must be at least 1, got {args.episodes}")
-    if args.sunlight is not None and not 0.0 <= args.sunlight < 1.0:
-        raise CliError(f"--sunlight must be in [0, 1), got {args.sunlight}")
-    vin, sim = load_configs(args.config)
-    if args.mode:
-        vin = replace(vin, planner=replace(vin.planner, mode=args.mode))
-    if args.model:
-        vin = replace(vin, planner=replace(vin.planner, model=args.model))
-    from vinenav.sim.vineyard import PRESETS
-
-    if args.vineyard and args.vineyard not in PRESETS:
-        raise CliError(f"unknown vineyard {args.vineyard!r} (known: {', '.join(PRESETS)})")
-    changes: dict[str, Any] = {"camera": vin.camera}
-    if args.vineyard:
-        changes["vineyard"] = args.vineyard
-    if args.obstacle:
-        changes["obstacle"] = args.obstacle
-    if args.row_length is not None:
-        if not 2.0 <= args.row_length <= 200.0:
-            raise CliError(f"--row-length must be between 2 and 200 m, got {args.row_length}")
-        changes["row_length_m"] = args.row_length
-    if args.sunlight is not None:
-        changes["sensor"] = replace(sim.sensor, sunlight_share=args.sunlight)
-    sim = replace(sim, **changes)
+    settings = load_settings(args)
+    vin = settings["planner"]
+    sim, camera_warning = simulated_camera(
+        settings["sim"], vin.camera, settings.gives("sim.camera")
+    )
+    if camera_warning:
+        logger.warning("%s", camera_warning)
 
     mode = vin.planner.mode
-    classifier, warning = (None, None)
-    if mode in ("dual", "cnn"):
-        classifier, warning = _load_classifier(vin.planner.model, mode)
-        if classifier is None and mode == "cnn":
-            raise CliError(f"--mode cnn needs a CNN model: {warning}")
-    effective = "depth" if mode == "dual" and classifier is None else mode
-    if warning and mode == "dual":
-        print(f"WARNING: {warning}: dual mode runs DEPTH-ONLY", file=sys.stderr)
+    # An experiment may go on without its backup layer, but says so: dual mode drives
+    # depth-only; cnn mode has nothing to drive with and refuses.
+    planner = create_planner(vin, on_missing_model="raise" if mode == "cnn" else "depth")
+    effective = "depth" if planner.classifier is None and mode == "dual" else planner.mode
+    warning = planner.model_problem
+    if mode == "dual" and planner.classifier is None and warning is None:
+        warning = f"no CNN model (model: {vin.planner.model})"
+    if warning and planner.model_problem is None:  # the factory has said it already
+        logger.warning("%s: dual mode runs DEPTH-ONLY", warning)
 
     from tqdm import tqdm
 
-    from vinenav.core.planner import Planner
     from vinenav.sim.env import VineyardEnv
     from vinenav.sim.evaluate import episode_metrics, evaluate, summarize
 
-    planner = Planner(vin, classifier)
     start = time.perf_counter()
     bar = tqdm(total=args.episodes, desc=f"sim {effective}", unit="episode", disable=args.quiet)
 
@@ -159,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
         "mode_effective": effective,
         "classifier": {
             "model": vin.planner.model,
-            "loaded": classifier is not None,
+            "loaded": planner.classifier is not None,
             "warning": warning,
         },
         "seed": args.seed,
@@ -170,7 +139,9 @@ def run(args: argparse.Namespace) -> int:
         "per_episode": per,
         "wall_s": round(wall, 1),
         "machine": f"{platform.machine()} {platform.system()}, Python {platform.python_version()}",
-        "sim_config": to_mapping(replace(sim, camera=None)),
+        "sim_config": to_mapping(sim),
+        "planner_camera": to_mapping(vin.camera),
+        "camera_warning": camera_warning,
     }
     _print_summary(result)
     if args.json:
@@ -204,6 +175,10 @@ def _print_summary(r: dict[str, Any]) -> None:
         + f"), max {t['lateral_max_m']:.3f} m, heading RMS {t['heading_rms_deg']:.1f} deg"
     )
     print(f"frames by source: {share}; planner {t['planner_rate_hz']} Hz; wall {r['wall_s']} s")
+    if r["mode_effective"] != r["mode"]:
+        print(f"DEPTH-ONLY: {r['classifier']['warning']}")
+    if r["camera_warning"]:
+        print(f"WARNING: {r['camera_warning']}")
     if t["obstacle_episodes"]:
         print(
             f"obstacle stops {t['obstacle_stops']}/{t['obstacle_episodes']}, "

@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
+from vinenav.cli.options import add_config_options, overrides_of
 from vinenav.training.models import ARCHS
+
+if TYPE_CHECKING:
+    from vinenav.training.train import TrainConfig
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -16,7 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
             "--config. Scale out with: torchrun --nproc_per_node 2 -m vinenav train ..."
         ),
     )
-    p.add_argument("--config", help="YAML TrainConfig (e.g. a run's config.yaml)")
+    add_config_options(p, "'train:' (e.g. a run's config.yaml)")
     p.add_argument("--data", help="data-set folder with manifest.csv")
     p.add_argument("--out", help="output folder (default runs/train)")
     p.add_argument("--arch", choices=ARCHS)
@@ -94,10 +99,15 @@ FLAGS = [
 ]
 
 
-def run(args: argparse.Namespace) -> int:
-    from vinenav.training.train import load_train_config, train
+def load_settings(args: argparse.Namespace) -> TrainConfig:
+    """The ``train:`` section of ``--config``, the flags on top, then ``--set``."""
+    from vinenav.training.train import load_train_config
 
-    overrides = {k: getattr(args, k) for k in FLAGS}
-    cfg = load_train_config(args.config, overrides)
-    train(cfg)
+    return load_train_config(args.config, {k: getattr(args, k) for k in FLAGS}, overrides_of(args))
+
+
+def run(args: argparse.Namespace) -> int:
+    from vinenav.training.train import train
+
+    train(load_settings(args))
     return 0

@@ -11,8 +11,10 @@ import cv2
 import numpy as np
 
 from vinenav.cli.main import COMMANDS, CliError
-from vinenav.core.planner import FrameError, Planner
-from vinenav.core.settings import VinenavConfig, load_config
+from vinenav.cli.options import add_config_options, load_sections
+from vinenav.core.planner import FrameError
+from vinenav.core.settings import VinenavConfig
+from vinenav.factory import create_planner
 from vinenav.viz.overlay import draw_overlay, write_rgb
 
 
@@ -25,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "control law (the depth layer only; no classifier).",
     )
     p.add_argument("files", nargs="+", type=Path, metavar="FILE", help="16-bit depth PNG (mm)")
-    p.add_argument("--config", type=Path, help="YAML configuration (default: built-in)")
+    add_config_options(p, "the planner sections")
     p.add_argument("--json", action="store_true", help="one JSON object per file, one per line")
     p.add_argument("--overlay", type=Path, metavar="DIR", help="write overlay pictures here")
     p.add_argument(
@@ -50,16 +52,18 @@ def read_depth_png(path: Path) -> np.ndarray:
     return image
 
 
-def depth_only(cfg: VinenavConfig) -> VinenavConfig:
+def load_settings(args: argparse.Namespace) -> VinenavConfig:
+    """The planner's configuration, depth layer only (this command has no classifier)."""
+    cfg: VinenavConfig = load_sections(args, ["planner"])["planner"]
     return dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, mode="depth"))
 
 
 def run(args: argparse.Namespace) -> int:
-    cfg = depth_only(load_config(args.config))
+    cfg = load_settings(args)
     for path in args.files:  # every file is checked before any output
         if not path.is_file():
             raise CliError(f"{path}: no such file")
-    planner = Planner(cfg)
+    planner = create_planner(cfg)
     tiles: list[tuple[str, np.ndarray]] = []
     for path in args.files:
         depth = read_depth_png(path)

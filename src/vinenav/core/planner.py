@@ -82,6 +82,8 @@ class Planner:
         self.shaper = CommandShaper(config.control)
         self.last_detection: Detection | None = None
         self.last_lane: LaneEstimate | None = None
+        #: Why the configured classifier is absent, if it is (set by vinenav.factory).
+        self.model_problem: str | None = None
         if classifier is not None and tuple(classifier.labels) != LABELS:
             raise ValueError(f"classifier labels {tuple(classifier.labels)} differ from {LABELS}")
 

@@ -6,9 +6,8 @@ Units are in the names (``_mm``, ``_m_s``, ``_rad_s``, ``_px``). Fractions are o
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
-from vinenav.config import ConfigError, from_mapping, read_yaml, spec
+from vinenav.config import ConfigError, spec
 
 
 @dataclass(frozen=True)
@@ -263,14 +262,3 @@ class VinenavConfig:
     obstacle: ObstacleConfig = field(default_factory=ObstacleConfig)
     cnn: CnnControlConfig = field(default_factory=CnnControlConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
-
-
-def load_config(path: str | Path | None = None) -> VinenavConfig:
-    """The defaults, overridden by the YAML file at ``path`` if given."""
-    if path is None:
-        return VinenavConfig()
-    data = read_yaml(path)
-    try:
-        return from_mapping(VinenavConfig, data)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from exc

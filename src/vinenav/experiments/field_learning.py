@@ -22,12 +22,12 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from vinenav.config import spec
-from vinenav.core.planner import Planner
+from vinenav.config import from_mapping, spec
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import LABELS, Command, Source
 from vinenav.datasets.autolabel import AutoLabelConfig, AutoLabeler, truth_label
 from vinenav.datasets.writer import AutoLabelWriter, split_for_finetuning
+from vinenav.factory import create_planner
 
 PERTURBATION = "heading perturbation"
 
@@ -115,11 +115,13 @@ def collect(
     cfg = replace(cfg, planner=replace(cfg.planner, mode="depth"))
     lcfg = label_config or AutoLabelConfig()
     pcfg = perturb or PerturbConfig()
-    sim_cfg = SimConfig(vineyard=vineyard, image_scale=image_scale, row_length_m=0.0)
+    sim_cfg = from_mapping(
+        SimConfig, {"vineyard": vineyard, "image_scale": image_scale, "row_length_m": 0.0}, "sim"
+    )
     limit = max_steps if max_steps is not None else 40 * n_labels
     rng = np.random.default_rng(seed)
     env = VineyardEnv(sim_cfg)
-    planner = Planner(cfg)
+    planner = create_planner(cfg)
     labeler = AutoLabeler(lcfg)
     writer = AutoLabelWriter(out_dir, domain=vineyard)
     report = CollectReport(domain=vineyard)

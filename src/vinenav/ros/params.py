@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from vinenav.config import ConfigError, from_mapping, read_yaml
+from vinenav.config import ConfigError, parse, read_yaml
 from vinenav.core.settings import VinenavConfig
 from vinenav.ros.config import STARTUP_ONLY, RosConfig
 
@@ -112,9 +112,8 @@ def _is_array(value: Any) -> bool:
 
 def from_tree(tree: Mapping[str, Any]) -> NodeConfig:
     """A nested mapping (``{control: {...}, ros: {...}}``) to a validated NodeConfig."""
-    data = dict(tree)
-    ros = data.pop(ROS_PREFIX, None)
-    return NodeConfig(from_mapping(VinenavConfig, data), from_mapping(RosConfig, ros, ROS_PREFIX))
+    loaded = parse(tree, ("planner", ROS_PREFIX))
+    return NodeConfig(loaded["planner"], loaded[ROS_PREFIX])
 
 
 def from_flat(flat: Mapping[str, Any]) -> NodeConfig:
@@ -130,17 +129,16 @@ def from_flat_lenient(flat: Mapping[str, Any]) -> tuple[NodeConfig, str | None]:
         tree = nest(flat)
     except ConfigError as exc:
         return NodeConfig(VinenavConfig(), RosConfig()), str(exc)
-    ros_tree = tree.pop(ROS_PREFIX, None)
     planner, ros = VinenavConfig(), RosConfig()
     try:
-        planner = from_mapping(VinenavConfig, tree)
+        planner = parse(tree, ("planner",))["planner"]
     except ConfigError as exc:
         errors.append(str(exc))
     try:
-        ros = from_mapping(RosConfig, ros_tree, ROS_PREFIX)
+        ros = parse(tree, (ROS_PREFIX,))[ROS_PREFIX]
     except ConfigError as exc:
         errors.append(str(exc))
-    return NodeConfig(planner, ros), "; ".join(errors) or None
+    return NodeConfig(planner, ros), "; ".join(dict.fromkeys(errors)) or None
 
 
 def apply_changes(

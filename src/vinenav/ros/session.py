@@ -20,6 +20,7 @@ import numpy as np
 
 from vinenav.core.planner import Planner
 from vinenav.core.types import Classifier, Command, Source
+from vinenav.factory import create_planner
 from vinenav.ros.convert import ImageFields, MessageError, color_to_rgb, depth_to_mm
 from vinenav.ros.debug import debug_image
 from vinenav.ros.pairing import Frame, FramePairer, Pair, PairingError, Stream
@@ -51,12 +52,6 @@ class Health:
     values: list[tuple[str, str]]
 
 
-def default_loader(spec: str) -> Classifier | None:
-    from vinenav.cnn.runtime import load_classifier
-
-    return load_classifier(spec)
-
-
 @dataclass
 class _Counters:
     depth: int = 0
@@ -80,7 +75,7 @@ class PlannerSession:
         config: NodeConfig,
         now_s: float,
         log: LogFn,
-        loader: Loader = default_loader,
+        loader: Loader | None = None,
         config_error: str | None = None,
     ) -> None:
         self._log = log
@@ -88,12 +83,10 @@ class PlannerSession:
         self._config = config
         self.config_error = config_error
         self.model_error: str | None = None
-        self._classifier: Classifier | None = None
         self._count = _Counters(window_start_s=now_s)
         self._last: Command | None = None
         self._pairer = FramePairer(config.ros.pair_slop_s)
         self.watchdog = Watchdog(config.ros.watchdog_timeout_s, started_s=now_s)
-        self._load_model()
         self._planner = self._make_planner()
         if config_error:
             self._say(
@@ -111,40 +104,30 @@ class PlannerSession:
         old = self._config
         self._config = config
         self.config_error = None
-        if (old.planner.planner.model, old.planner.planner.mode) != (
+        reload = (old.planner.planner.model, old.planner.planner.mode) != (
             config.planner.planner.model,
             config.planner.planner.mode,
-        ) or self.model_error:
-            self._load_model()
-        if config.planner != old.planner or self.model_error:
+        )
+        if reload or self.model_error:
             self._planner = self._make_planner()
+        elif config.planner != old.planner:  # same model: keep the loaded classifier
+            self._planner = self._make_planner(self._planner.classifier)
         if config.ros.pair_slop_s != old.ros.pair_slop_s:
             self._pairer.slop_s = config.ros.pair_slop_s
         self.watchdog.timeout_s = config.ros.watchdog_timeout_s
 
-    def _make_planner(self) -> Planner:
-        try:
-            return Planner(self._config.planner, self._classifier)
-        except Exception as exc:  # noqa: BLE001 - e.g. a model with other labels: stop, say why
-            self.model_error = f"model '{self._config.planner.planner.model}' refused: {exc}"
-            self._say("model", "error", f"{self.model_error}; the robot stays stopped")
-            self._classifier = None
-            return Planner(self._config.planner, None)
-
-    def _load_model(self) -> None:
-        spec = self._config.planner.planner.model
-        self._classifier, self.model_error = None, None
-        if self._config.planner.planner.mode == "depth":
-            return  # the CNN is never asked, so a missing model must not stop the robot
-        try:
-            self._classifier = self._loader(spec)
-        except Exception as exc:  # noqa: BLE001 - any load failure: stop, say why, keep running
-            self.model_error = f"model '{spec}' unavailable: {exc}"
-            self._say("model", "error", f"{self.model_error}; the robot stays stopped")
-            return
-        self._say(
-            "model", "info", f"model: {self._classifier!r}" if self._classifier else "no model"
+    def _make_planner(self, classifier: Classifier | None = None) -> Planner:
+        """The planner (vinenav.factory): a missing or broken model keeps the robot stopped."""
+        planner = create_planner(
+            self._config.planner, model=classifier, on_missing_model="stop", loader=self._loader
         )
+        self.model_error = planner.model_problem
+        if self.model_error:
+            self._say("model", "error", f"{self.model_error}; the robot stays stopped")
+        elif planner.mode != "depth" and classifier is None:
+            clf = planner.classifier
+            self._say("model", "info", f"model: {clf!r}" if clf else "no model")
+        return planner
 
     # -- frames ---------------------------------------------------------------------------
 

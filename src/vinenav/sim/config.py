@@ -6,7 +6,7 @@ Loaded with :func:`vinenav.config.from_mapping` like every vinenav config, from 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from vinenav.config import spec
 from vinenav.core.settings import CameraConfig
@@ -63,3 +63,19 @@ class SimConfig:
 
     def timeout_s(self, length_m: float) -> float:
         return self.max_time_s if self.max_time_s > 0 else 4.0 * length_m + 10.0
+
+
+def simulated_camera(
+    sim: SimConfig, planner_camera: CameraConfig, sim_camera_given: bool
+) -> tuple[SimConfig, str | None]:
+    """The one rule for the simulated sensor: it is the planner's camera unless the file
+    sets ``sim.camera``; one that differs from the planner's is kept (a deliberate
+    mismatch experiment) and the warning returned says so, for the log and the report."""
+    if not sim_camera_given:
+        return replace(sim, camera=planner_camera), None
+    if sim.camera == planner_camera:
+        return sim, None
+    return sim, (
+        "sim.camera differs from the planner's camera: the simulated sensor is not the one "
+        "the planner believes it has"
+    )

@@ -4,8 +4,8 @@ Paper: ImageNet weights, 6 epochs, batch 64, RMSprop, weight decay, dropout, zoo
 brightness augmentation, cross-entropy, accuracy; a 70/15/15 split. The same function
 runs as one process or under torchrun (DDP); only rank 0 writes files.
 
-Outputs in ``out``: ``model.safetensors``, ``config.yaml`` (the resolved TrainConfig, which
-``--config`` reads back), ``metrics.json`` and ``history.png``.
+Outputs in ``out``: ``model.safetensors``, ``config.yaml`` (the resolved TrainConfig as a
+``train:`` section, which ``--config`` reads back), ``metrics.json`` and ``history.png``.
 """
 
 from __future__ import annotations
@@ -13,17 +13,19 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+import yaml
 from torch import nn
 from torch.utils.data import DataLoader, Dataset, Subset
 from torch.utils.data.distributed import DistributedSampler
 
-from vinenav.config import dump_yaml, from_mapping, read_yaml, spec, to_mapping
+from vinenav.config import load, spec, to_mapping
 from vinenav.datasets.layout import data_hash
 from vinenav.training import distributed
 from vinenav.training.data import (
@@ -107,11 +109,16 @@ class TrainConfig:
             raise ValueError(f"input_size {self.input_size} must be at least 32 x 32")
 
 
-def load_train_config(path: str | Path | None, overrides: dict[str, Any]) -> TrainConfig:
-    """A YAML file (optional) with flag overrides on top, validated by from_mapping."""
-    data: dict[str, Any] = dict(read_yaml(path)) if path else {}
-    data.update({k: v for k, v in overrides.items() if v is not None})
-    return from_mapping(TrainConfig, data)
+def load_train_config(
+    path: str | Path | None,
+    overrides: dict[str, Any],
+    sets: Sequence[tuple[str, Any]] = (),
+) -> TrainConfig:
+    """The ``train:`` section of a vinenav YAML file (optional), then ``overrides`` (TrainConfig
+    field names; None = not given), then dotted ``sets`` (``train.epochs``), validated."""
+    given = [(f"train.{k}", v) for k, v in overrides.items() if v is not None]
+    cfg: TrainConfig = load(path or None, ["train"], [*given, *sets])["train"]
+    return cfg
 
 
 def _optimizer(model: VineNet, cfg: TrainConfig) -> torch.optim.Optimizer:
@@ -372,7 +379,8 @@ def _finish(
     metrics["data_hash"] = digest
     best = _load(out)
     save_checkpoint(out, best.model, cfg.input_size, cfg.dropout, to_mapping(cfg), digest)
-    (out / "config.yaml").write_text(dump_yaml(cfg), encoding="utf-8")
+    text = yaml.safe_dump({"train": to_mapping(cfg)}, sort_keys=False, default_flow_style=None)
+    (out / "config.yaml").write_text(text, encoding="utf-8")
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2), encoding="utf-8")
     plot_history(metrics["history"], out / "history.png")
     print(f"[train] wrote {out}/model.safetensors (epoch {metrics['best_epoch']}), metrics.json")

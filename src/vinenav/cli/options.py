@@ -1,0 +1,62 @@
+"""The ``--config FILE`` and ``--set KEY=VALUE`` options every configurable command shares.
+
+A command names the configuration sections it uses (:data:`vinenav.config.SECTIONS`); the
+file may hold others, which it leaves alone. ``--set`` values are read as YAML scalars and
+validated by the sections' dataclasses, like a value in the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from vinenav.config import ConfigError, Loaded, apply_overrides, load, parse_assignment
+
+
+def add_config_options(p: argparse.ArgumentParser, uses: str) -> None:
+    """``--config`` and ``--set`` on ``p``; ``uses`` says which sections the command reads."""
+    p.add_argument(
+        "--config",
+        type=Path,
+        metavar="YAML",
+        help=f"vinenav YAML configuration; this command reads {uses} (other sections are allowed)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one configuration key after --config, validated like the file "
+        "(e.g. control.max_angular_rad_s=2, planner.mode=depth); repeatable",
+    )
+
+
+def overrides_of(args: argparse.Namespace) -> list[tuple[str, Any]]:
+    """The parsed ``--set`` options."""
+    out = []
+    for text in getattr(args, "set", None) or ():
+        try:
+            out.append(parse_assignment(text))
+        except ConfigError as exc:
+            raise ConfigError(f"--set {text}: {exc}") from exc
+    return out
+
+
+def load_sections(
+    args: argparse.Namespace,
+    sections: Iterable[str],
+    extra: Iterable[tuple[str, Any]] = (),
+) -> Loaded:
+    """The ``sections`` from ``--config``, then ``extra`` (a command's own flags, given as
+    dotted keys) and ``--set`` on top; a bad ``--set`` is named as such."""
+    sets = overrides_of(args)
+    loaded = load(getattr(args, "config", None), sections)
+    flags = list(extra)
+    if flags:
+        loaded = apply_overrides(loaded, flags)
+    try:
+        return apply_overrides(loaded, sets) if sets else loaded
+    except ConfigError as exc:
+        raise ConfigError(f"--set: {exc}") from exc
