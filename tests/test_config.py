@@ -9,12 +9,17 @@ import pytest
 import yaml
 
 from vinenav.config import (
+    SECTIONS,
     ConfigError,
+    apply_overrides,
     dump_yaml,
     from_mapping,
     load,
+    parse_assignment,
     read_yaml,
     replace_path,
+    replace_paths,
+    sections_in,
     spec,
     to_mapping,
 )
@@ -168,3 +173,110 @@ def test_list_defaults_are_refused() -> None:
 def test_to_mapping_is_plain() -> None:
     data = to_mapping(ObstacleConfig())
     assert data["roi_x"] == [0.0, 1.0] and data["near_mm"] == 800
+
+
+# -- one loader for every section -------------------------------------------------------
+
+
+def test_the_planner_section_owns_exactly_the_planners_keys() -> None:
+    planner = SECTIONS["planner"]
+    assert planner.at_root and planner.cls() is VinenavConfig
+    assert planner.top_keys() == tuple(f.name for f in dataclasses.fields(VinenavConfig))
+    # The others live under their own name, each validated by a config dataclass.
+    for name in ("sim", "ros", "train", "autolabel", "perturb"):
+        if name == "train":
+            pytest.importorskip("torch")
+        section = SECTIONS[name]
+        assert section.top_keys() == (name,) and dataclasses.is_dataclass(section.cls())
+
+
+def test_a_file_may_hold_sections_a_command_does_not_use(tmp_path: Path) -> None:
+    path = write(tmp_path, "sim:\n  obstacle_offset_m: 0.3\n  vineyard: moon\n")
+    # The planner commands leave sim: alone (its bad vineyard too) ...
+    assert load(path, ["planner"])["planner"] == VinenavConfig()
+    # ... and a command that uses it validates it, naming file, key and value.
+    with pytest.raises(ConfigError, match=rf"^{path}: sim\.vineyard: 'moon' is not one of"):
+        load(path, ["planner", "sim"])
+    ok = write(tmp_path, "sim:\n  obstacle_offset_m: 0.3\ncontrol:\n  max_linear_m_s: 0.5\n")
+    both = load(ok, ["planner", "sim"])
+    assert both["sim"].obstacle_offset_m == 0.3 and both["planner"].control.max_linear_m_s == 0.5
+    assert both.source == str(ok)
+    assert both.gives("sim") and both.gives("control.max_linear_m_s")
+    assert not both.gives("sim.camera") and not both.gives("control.max_angular_rad_s")
+
+
+def test_a_key_of_no_section_is_refused_with_the_file_and_the_sections(tmp_path: Path) -> None:
+    path = write(tmp_path, "control:\n  max_linear_m_s: 0.5\nsimulator:\n  vineyard: dormant\n")
+    known = (
+        "autolabel, camera, cnn, control, detector, lane, obstacle, perturb, planner, ros, sim, "
+        "train"
+    )
+    message = f"{path}: simulator: no such section (known sections: {known})"
+    for sections in (["planner"], ["sim"], ["planner", "ros"]):
+        with pytest.raises(ConfigError) as info:
+            load(path, sections)
+        assert str(info.value) == message
+    with pytest.raises(ConfigError, match=rf"^{path}: simulator: no such section"):
+        sections_in(path)
+    assert sections_in(write(tmp_path, "ros:\n  queue_size: 2\nlane: {}\n")) == ["planner", "ros"]
+
+
+def test_an_unknown_section_name_is_a_programming_error() -> None:
+    with pytest.raises(ValueError, match=r"no configuration section 'simulator'"):
+        load(None, ["simulator"])
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("control.max_angular_rad_s=2", ("control.max_angular_rad_s", 2)),
+        ("planner.mode=depth", ("planner.mode", "depth")),
+        ("planner.model=none", ("planner.model", "none")),  # YAML's null is ~ or null
+        ("obstacle.roi_x=[0.2, 0.8]", ("obstacle.roi_x", [0.2, 0.8])),
+        ("obstacle.enabled=false", ("obstacle.enabled", False)),
+        ("planner.model=a=b.onnx", ("planner.model", "a=b.onnx")),
+        ("planner.model=", ("planner.model", "")),
+    ],
+)
+def test_assignments_read_the_value_as_yaml(text: str, expected: tuple[str, object]) -> None:
+    assert parse_assignment(text) == expected
+
+
+@pytest.mark.parametrize("text", ["control.max_linear_m_s", "=1", "control..x=1", ".x=1"])
+def test_a_malformed_assignment_is_refused(text: str) -> None:
+    with pytest.raises(ConfigError, match=r"expected dotted\.key=value"):
+        parse_assignment(text)
+
+
+def test_overrides_are_validated_like_the_file() -> None:
+    base = load(None, ["planner", "sim"])
+    done = apply_overrides(
+        base,
+        [("control.max_angular_rad_s", 2), ("planner.mode", "depth"), ("sim.vineyard", "dormant")],
+    )
+    assert done["planner"].control.max_angular_rad_s == 2.0
+    assert done["planner"].planner.mode == "depth" and done["sim"].vineyard == "dormant"
+    assert done.gives("sim.vineyard") and not base.gives("sim.vineyard")
+    # Two keys of one section are applied together: min and max may move past each other.
+    lane = apply_overrides(base, [("lane.min_range_m", 6), ("lane.max_range_m", 10)])
+    assert (lane["planner"].lane.min_range_m, lane["planner"].lane.max_range_m) == (6.0, 10.0)
+    for pair, message in [
+        (("control.max_angular_rad_s", 9), "control.max_angular_rad_s: 9.0 is above the maximum"),
+        (("control.speed", 1), r"control\.speed: unknown key \(known keys: max_angular_accel"),
+        (("sim.robot.wheels", 4), r"sim\.robot\.wheels: unknown key \(known keys: camera_forward"),
+        (("planner.mode", "fast"), "planner.mode: 'fast' is not one of 'dual', 'depth', 'cnn'"),
+        (("control", 1), "control: a section, not a value"),
+        (("sim", 1), "sim: a section, not a value"),
+        (("control.max_linear_m_s.x", 1), "control.max_linear_m_s: a value, not a section"),
+        (("simulator.vineyard", "x"), "simulator: no such section"),
+        (("ros.cmd_type", "twist"), r"ros\.cmd_type: the 'ros' section is not used here \(used: "),
+    ]:
+        with pytest.raises(ConfigError, match=f"^{message}"):
+            apply_overrides(base, [pair])
+
+
+def test_load_applies_overrides_after_the_file(tmp_path: Path) -> None:
+    path = write(tmp_path, "control:\n  max_angular_rad_s: 2.0\n")
+    loaded = load(path, ["planner"], [("control.max_angular_rad_s", 3)])
+    assert loaded["planner"].control.max_angular_rad_s == 3.0
+    assert replace_paths(VinenavConfig(), {}) == VinenavConfig()

@@ -66,7 +66,9 @@ def test_depth_drives_depth_only_and_says_why(
     assert f"{planner.model_problem}: the planner drives DEPTH-ONLY" in caplog.messages
     depth, rgb = frames()
     # The same command as a planner configured depth-only from the start.
-    reference = Planner(replace(VinenavConfig(), planner=replace(VinenavConfig().planner, mode="depth")))
+    reference = Planner(
+        replace(VinenavConfig(), planner=replace(VinenavConfig().planner, mode="depth"))
+    )
     cmd = planner.step(depth, rgb, stamp_s=0.0)
     assert cmd.source is Source.DEPTH
     assert cmd == replace(reference.step(depth, rgb, stamp_s=0.0), elapsed_s=cmd.elapsed_s)
