@@ -146,6 +146,23 @@ def test_errors_name_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert "ok.bag: no image topic '/x'" in capsys.readouterr().err
 
 
+def test_a_missing_model_replays_as_the_robot_would_stop(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The factory's default policy: the robot stays stopped with the reason, frame by frame."""
+    bag = tmp_path / "ok.bag"
+    write_frames_bag(bag, BagFamily.ROS1, frames(2))
+    gone = tmp_path / "gone.onnx"
+    out = tmp_path / "out"
+    assert main(["replay", str(bag), "--out", str(out), "--no-video", "--model", str(gone)]) == 0
+    reason = f"model '{gone}' unavailable: {gone}: model file not found"
+    assert f"WARNING: {reason}: every command is a stop" in capsys.readouterr().err
+    rows = read_commands_csv(out / "commands.csv")
+    assert [(r.linear, r.angular, r.source, r.reason) for r in rows] == [
+        (0.0, 0.0, "stop", reason)
+    ] * 2
+
+
 @pytest.mark.sim
 def test_a_simulator_sequence_steers_back_toward_the_row(tmp_path: Path) -> None:
     """Frames of the MuJoCo vineyard with the camera yawed 12 deg to the left (REP 103): the

@@ -81,13 +81,14 @@ def run(args: argparse.Namespace) -> int:
     from vinenav.io.video import OverlayVideo
 
     bag = Path(args.bag)
+    cfg = load_settings(args)  # a bad config is named before the bag is opened
     if args.tolerance_ms < 0:
         raise CliError(f"--tolerance-ms {args.tolerance_ms} must be >= 0")
     try:
         frames = BagFrames(bag, args.depth_topic, args.color_topic, args.tolerance_ms / 1000.0)
     except BagError as exc:
         raise CliError(str(exc)) from exc
-    planner = make_planner(load_settings(args))
+    planner = make_planner(cfg)
     out = Path(args.out) if args.out is not None else Path("runs/replay") / bag.stem
     out.mkdir(parents=True, exist_ok=True)
     info = frames.info
