@@ -12,9 +12,11 @@ from vinenav._lazy import attach
 from vinenav.errors import VinenavError
 
 if TYPE_CHECKING:
+    from vinenav.config import load, load_config
     from vinenav.core.planner import Planner
-    from vinenav.core.settings import VinenavConfig, load_config
+    from vinenav.core.settings import VinenavConfig
     from vinenav.core.types import Command, Detection, Source, Window
+    from vinenav.factory import create_planner
 
 __version__ = "0.1.0"
 
@@ -27,6 +29,8 @@ __all__ = [
     "Source",
     "VinenavConfig",
     "Window",
+    "create_planner",
+    "load",
     "load_config",
 ]
 
@@ -39,6 +43,8 @@ __getattr__, __dir__ = attach(
         "Source": "vinenav.core.types",
         "Window": "vinenav.core.types",
         "VinenavConfig": "vinenav.core.settings",
-        "load_config": "vinenav.core.settings",
+        "load_config": "vinenav.config",
+        "load": "vinenav.config",
+        "create_planner": "vinenav.factory",
     },
 )

@@ -22,8 +22,8 @@ from tqdm import tqdm
 from vinenav.bench.timing import measure
 from vinenav.core.camera import Intrinsics, frame_intrinsics
 from vinenav.core.detector import detect_window
-from vinenav.core.planner import Planner
 from vinenav.core.settings import DetectorConfig, VinenavConfig
+from vinenav.factory import create_planner
 from vinenav.synthetic.scenes import RowScene, lane_centre_column, render, vanishing_column
 
 
@@ -124,7 +124,7 @@ def time_depth_path(
     if not lane:
         cfg = dataclasses.replace(cfg, lane=dataclasses.replace(cfg.lane, gain_rad_s_per_m=0.0))
     cfg = dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, mode="depth"))
-    planner = Planner(cfg)
+    planner = create_planner(cfg)
     frame = itertools.cycle(frames).__next__
     timing = measure(lambda: planner.step(frame()), repeats)
     return {"median_ms": timing.median_ms, "p99_ms": timing.p99_ms, "fps": timing.fps}

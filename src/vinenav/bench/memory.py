@@ -23,10 +23,11 @@ import numpy as np
 def probe(model: str | Path, frames: int) -> dict[str, Any]:
     """This process's VmRSS / VmHWM (MB) after loading ``model`` and planning ``frames``."""
     from vinenav.cnn.runtime import OnnxClassifier
-    from vinenav.core.planner import Planner
     from vinenav.core.settings import VinenavConfig
+    from vinenav.factory import create_planner
 
-    planner = Planner(VinenavConfig(), classifier=OnnxClassifier(model, threads=1))
+    clf = OnnxClassifier(model, threads=1)
+    planner = create_planner(VinenavConfig(), clf, on_missing_model="raise")
     rng = np.random.default_rng(0)
     depth = np.zeros((480, 640), np.uint16)
     rgb = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)

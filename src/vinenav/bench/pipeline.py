@@ -21,6 +21,7 @@ from vinenav.bench.timing import measure, time_ms
 from vinenav.core.planner import Planner
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import Source
+from vinenav.factory import create_planner
 from vinenav.synthetic.scenes import RowScene, render
 
 
@@ -77,7 +78,7 @@ def bench_pipeline(
     with tempfile.TemporaryDirectory(prefix="vinenav-bench-") as tmp:
         path = Path(model) if model is not None else _int8_model(Path(tmp))
         clf = OnnxClassifier(path, threads=1)
-        planner = Planner(VinenavConfig(), classifier=clf)
+        planner = create_planner(VinenavConfig(), clf, on_missing_model="raise")
         depth, rgb, reason = worst_case_frames(planner)
         cnn_only = time_ms(lambda: clf.predict(rgb), repeats)
         timing = measure(lambda: planner.step(depth, rgb), repeats)

@@ -10,10 +10,11 @@ from pathlib import Path
 import numpy as np
 
 from vinenav.cli.main import COMMANDS
+from vinenav.cli.options import add_config_options, load_sections
 from vinenav.core.frames import FrameError
-from vinenav.core.planner import Planner
-from vinenav.core.settings import VinenavConfig, load_config
+from vinenav.core.settings import VinenavConfig
 from vinenav.errors import UsageError
+from vinenav.factory import create_planner
 from vinenav.io.images import ImageError, read_depth_png
 from vinenav.viz.overlay import draw_overlay, montage, write_rgb
 
@@ -27,7 +28,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "control law (the depth layer only; no classifier).",
     )
     p.add_argument("files", nargs="+", type=Path, metavar="FILE", help="16-bit depth PNG (mm)")
-    p.add_argument("--config", type=Path, help="YAML configuration (default: built-in)")
+    add_config_options(p, "the planner sections")
     p.add_argument("--json", action="store_true", help="one JSON object per file, one per line")
     p.add_argument("--overlay", type=Path, metavar="DIR", help="write overlay pictures here")
     p.add_argument(
@@ -36,16 +37,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.set_defaults(func=run)
 
 
-def depth_only(cfg: VinenavConfig) -> VinenavConfig:
+def load_settings(args: argparse.Namespace) -> VinenavConfig:
+    """The planner's configuration, depth layer only (this command has no classifier)."""
+    cfg: VinenavConfig = load_sections(args, ["planner"])["planner"]
     return dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, mode="depth"))
 
 
 def run(args: argparse.Namespace) -> int:
-    cfg = depth_only(load_config(args.config))
+    cfg = load_settings(args)
     for path in args.files:  # every file is checked before any output
         if not path.is_file():
             raise UsageError(f"{path}: no such file")
-    planner = Planner(cfg)
+    planner = create_planner(cfg)
     tiles: list[tuple[str, np.ndarray]] = []
     for path in args.files:
         try:

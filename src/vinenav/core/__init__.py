@@ -22,7 +22,6 @@ if TYPE_CHECKING:
         ObstacleConfig,
         PlannerConfig,
         VinenavConfig,
-        load_config,
     )
     from vinenav.core.shaping import CommandShaper
     from vinenav.core.types import LABELS, Classifier, Command, Detection, Source, Window
@@ -54,7 +53,6 @@ __all__ = [
     "control_law",
     "detect_window",
     "estimate_lane",
-    "load_config",
 ]
 
 __getattr__, __dir__ = attach(
@@ -76,7 +74,6 @@ __getattr__, __dir__ = attach(
         "ObstacleConfig": "vinenav.core.settings",
         "PlannerConfig": "vinenav.core.settings",
         "VinenavConfig": "vinenav.core.settings",
-        "load_config": "vinenav.core.settings",
         "detect_window": "vinenav.core.detector",
         "class_command": "vinenav.core.control",
         "control_law": "vinenav.core.control",
