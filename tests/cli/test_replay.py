@@ -151,9 +151,9 @@ def test_a_simulator_sequence_steers_back_toward_the_row(tmp_path: Path) -> None
     """Frames of the MuJoCo vineyard with the camera yawed 12 deg to the left (REP 103): the
     row end is right of the centre, so every replayed command has d > 0 and turns right."""
     from vinenav.sim.config import SimConfig
-    from vinenav.sim.env import VineyardEnv
+    from vinenav.sim.wrappers import make_env
 
-    env = VineyardEnv(SimConfig(image_scale=0.25, start_offset_m=0.0))
+    env = make_env(SimConfig(image_scale=0.25, start_offset_m=0.0))
     obs, info = env.reset(seed=3, options={"pose": (2.0, 0.0, math.radians(12.0))})
     recorded = []
     from vinenav.core.types import Command, Source

@@ -70,6 +70,35 @@ def test_max_frames_and_feedback() -> None:
     assert [c.reason for c in src.got] == ["camera stopped"] * 3
 
 
+def test_the_override_goes_back_to_the_source_and_until_ends_the_loop() -> None:
+    class Loop:
+        def __init__(self) -> None:
+            self.got: list[Command] = []
+
+        def __iter__(self):  # type: ignore[no-untyped-def]
+            for i in range(10):
+                yield Frame(float(i), None, None, error="camera stopped")
+
+        def feedback(self, command: Command) -> None:
+            self.got.append(command)
+
+    src, seen = Loop(), []
+
+    def perturb(frame: Frame, cmd: Command) -> Command:
+        return Command(0.1, 0.0, Source.STOP, f"turn at {frame.stamp_s:g} s")
+
+    stats = drive(
+        src,
+        Planner(VinenavConfig()),
+        lambda f, c: seen.append(c),
+        override=perturb,
+        until=lambda: len(seen) >= 2,
+    )
+    assert stats.frames == 2 and stats.stops == 2  # the planner's commands are counted
+    assert [c.reason for c in seen] == ["camera stopped"] * 2
+    assert [c.reason for c in src.got] == ["turn at 0 s", "turn at 1 s"]
+
+
 def test_csv_rows_read_back(tmp_path: Path) -> None:
     path = tmp_path / "sub" / "commands.csv"
     with CommandLog(path) as log:

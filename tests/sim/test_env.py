@@ -1,4 +1,5 @@
-"""The Gymnasium-style environment in short closed-loop episodes with the real planner."""
+"""The environment (as the default composition drives it) in short closed-loop episodes with
+the real planner."""
 
 from __future__ import annotations
 
@@ -11,8 +12,9 @@ from vinenav.core.planner import Planner
 from vinenav.core.settings import PlannerConfig, VinenavConfig
 from vinenav.core.types import Command, Source
 from vinenav.sim.config import SimConfig
-from vinenav.sim.env import COLLISION, OBSTACLE_STOP, ROW_END, VineyardEnv
+from vinenav.sim.env import COLLISION, OBSTACLE_STOP, ROW_END
 from vinenav.sim.evaluate import episode_metrics, run_episode
+from vinenav.sim.wrappers import make_env
 
 pytestmark = pytest.mark.sim
 
@@ -21,7 +23,7 @@ DEPTH_ONLY = VinenavConfig(planner=PlannerConfig(mode="depth", model="none"))
 
 
 def test_reset_gives_observation_and_ground_truth() -> None:
-    with VineyardEnv(SMALL) as env:
+    with make_env(SMALL) as env:
         obs, info = env.reset(seed=1, options={"pose": (2.0, 0.1, 0.05)})
         assert obs["rgb"].shape == (240, 320, 3) and obs["rgb"].dtype == np.uint8
         assert obs["depth"].shape == (240, 320) and obs["depth"].dtype == np.uint16
@@ -39,19 +41,19 @@ def test_reset_gives_observation_and_ground_truth() -> None:
 def test_same_seed_same_episode() -> None:
     runs = []
     for _ in range(2):
-        with VineyardEnv(SMALL) as env:
+        with make_env(SMALL) as env:
             obs, info = env.reset(seed=42)
             obs, *_, info = env.step(Command(0.5, 0.1, Source.DEPTH, "test"))
             runs.append((obs["rgb"].tobytes(), obs["depth"].tobytes(), info["pose"]))
     assert runs[0] == runs[1]
-    with VineyardEnv(SMALL) as env:
+    with make_env(SMALL) as env:
         obs, _ = env.reset(seed=43)
         assert obs["depth"].tobytes() != runs[0][1]
 
 
 def test_short_closed_loop_episode_completes_the_row() -> None:
-    with VineyardEnv(SMALL) as env:
-        log = run_episode(env, Planner(DEPTH_ONLY), 0, seed=3)
+    with make_env(SMALL) as env:
+        log = run_episode(env, Planner(DEPTH_ONLY), seed=3)
     m = episode_metrics(log)
     assert m["outcome"] == ROW_END
     assert m["collisions"] == 0
@@ -61,7 +63,7 @@ def test_short_closed_loop_episode_completes_the_row() -> None:
 
 
 def test_driving_into_the_canopy_is_a_collision() -> None:
-    with VineyardEnv(SMALL) as env:
+    with make_env(SMALL) as env:
         env.reset(seed=5, options={"pose": (3.0, 0.0, 0.0)})
         turn_left = Command(1.0, 1.5, Source.DEPTH, "into the left row")
         for _ in range(40):
@@ -85,8 +87,8 @@ def test_obstacle_in_the_lane_stops_the_robot_before_it() -> None:
         obstacle="person",
         start_heading_deg=5.0,
     )
-    with VineyardEnv(cfg) as env:
-        log = run_episode(env, Planner(DEPTH_ONLY), 0, seed=7)
+    with make_env(cfg) as env:
+        log = run_episode(env, Planner(DEPTH_ONLY), seed=7)
     m = episode_metrics(log)
     assert m["outcome"] == OBSTACLE_STOP
     assert m["collisions"] == 0
@@ -95,7 +97,7 @@ def test_obstacle_in_the_lane_stops_the_robot_before_it() -> None:
 
 
 def test_reset_options_are_checked() -> None:
-    env = VineyardEnv(SMALL)
+    env = make_env(SMALL)
     with pytest.raises(RuntimeError, match="call reset"):
         env.step(Command.stop("not started"))
     with pytest.raises(
@@ -107,7 +109,7 @@ def test_reset_options_are_checked() -> None:
 
 def test_start_poses_stay_within_the_configured_ranges() -> None:
     cfg = SimConfig(row_length_m=6.0, image_scale=0.1, rows_per_side=1)
-    with VineyardEnv(cfg) as env:
+    with make_env(cfg) as env:
         for seed in range(4):
             _, info = env.reset(seed=seed)
             assert abs(info["lateral_offset_m"]) <= 0.4 + 1e-9

@@ -9,7 +9,7 @@ from vinenav.sim.sensor import (
     ColorJitter,
     NoisePool,
     SensorConfig,
-    Sunlight,
+    SunlightBursts,
     apply_depth,
     apply_rgb,
     wash_out,
@@ -52,12 +52,12 @@ def test_wash_out_whole_frame_and_region() -> None:
 
 def test_sunlight_long_run_share() -> None:
     rng = np.random.default_rng(3)
-    sun = Sunlight(SensorConfig(sunlight_share=0.3, sunlight_burst_frames=8.0))
+    sun = SunlightBursts(SensorConfig(sunlight_share=0.3, sunlight_burst_frames=8.0))
     washed = np.array([sun.step(rng) for _ in range(40000)])
     assert washed.mean() == pytest.approx(0.3, abs=0.02)
     starts = np.count_nonzero(washed[1:] & ~washed[:-1])
     assert washed.sum() / starts == pytest.approx(8.0, rel=0.1)  # mean burst length
-    never = Sunlight(SensorConfig(sunlight_share=0.0))
+    never = SunlightBursts(SensorConfig(sunlight_share=0.0))
     assert not any(never.step(rng) for _ in range(1000))
 
 

@@ -16,8 +16,8 @@ import numpy as np
 from vinenav.sim import gl
 from vinenav.sim.camera import CameraPose, RgbdCamera
 from vinenav.sim.config import SimConfig
-from vinenav.sim.env import VineyardEnv
 from vinenav.sim.vineyard import DEFAULT_PRESET, generate
+from vinenav.sim.wrappers import make_env
 
 import mujoco  # noqa: E402  isort: skip
 
@@ -66,7 +66,7 @@ def bench_render(quick: bool = False) -> dict[str, Any]:
     # A whole environment step: physics, collision, render, depth noise, colour jitter.
     from vinenav.core.types import Command, Source
 
-    with VineyardEnv(SimConfig(row_length_m=20.0)) as env:
+    with make_env(SimConfig(row_length_m=20.0)) as env:
         env.reset(seed=0, options={"pose": (1.0, 0.0, 0.0)})
         cmd = Command(0.5, 0.0, Source.DEPTH, "bench")
         env.step(cmd)

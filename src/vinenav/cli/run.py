@@ -16,8 +16,6 @@ from typing import Any
 from vinenav.core.types import Command
 from vinenav.io.sources import Frame
 
-SOURCES = ("realsense", "bag", "sim")
-
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = subparsers.add_parser(
@@ -60,66 +58,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.set_defaults(func=run)
 
 
-def open_source(args: argparse.Namespace) -> Any:
-    """The frame source named by ``--source``."""
-    from vinenav.cli.main import CliError
-
-    kind, rest = args.source[0], args.source[1:]
-    if kind not in SOURCES:
-        raise CliError(f"--source {kind!r} is not one of {', '.join(SOURCES)}")
-    if kind == "bag":
-        if len(rest) != 1:
-            raise CliError("--source bag needs exactly one FILE (a RealSense recording or a bag)")
-        return open_recording(Path(rest[0]))
-    if rest:
-        raise CliError(f"--source {kind} takes no file (got {' '.join(rest)})")
-    if kind == "realsense":
-        from vinenav.io.realsense import RealSenseError, RealSenseLive
-
-        try:
-            return RealSenseLive(args.width, args.height, args.fps)
-        except RealSenseError as exc:
-            raise CliError(str(exc)) from exc
-    from vinenav.config import from_mapping
-    from vinenav.sim.config import SimConfig
-    from vinenav.sim.source import SimSource
-
-    overrides: dict[str, Any] = {}
-    if args.vineyard is not None:
-        overrides["vineyard"] = args.vineyard
-    if args.image_scale is not None:
-        overrides["image_scale"] = args.image_scale
-    return SimSource(from_mapping(SimConfig, overrides, prefix="sim"), seed=args.seed)
-
-
-def open_recording(path: Path) -> Any:
-    """A RealSense recording through the SDK when it is one, otherwise any bag via rosbags."""
-    from vinenav.cli.main import CliError
-    from vinenav.io.bags import BagError, BagFrames
-
-    try:
-        frames = BagFrames(path)
-    except BagError as exc:
-        raise CliError(str(exc)) from exc
-    if frames.info.realsense and path.is_file() and path.suffix == ".db3":
-        try:
-            from vinenav.io.realsense import RealSenseError, RealSensePlayback
-
-            return RealSensePlayback(path)
-        except (ImportError, RealSenseError):
-            pass  # no SDK, or one that cannot play it: rosbags reads it too
-    return frames
-
-
 def run(args: argparse.Namespace) -> int:
     from vinenav.cli.main import CliError
     from vinenav.cli.replay import make_planner
     from vinenav.io.commands import CommandLog
     from vinenav.io.drive import drive
+    from vinenav.io.sources import open_source
 
     if args.frames is not None and args.frames <= 0:
         raise CliError(f"--frames {args.frames} must be positive")
-    source = open_source(args)
+    sim: dict[str, Any] = {}
+    if args.vineyard is not None:
+        sim["vineyard"] = args.vineyard
+    if args.image_scale is not None:
+        sim["image_scale"] = args.image_scale
+    source = open_source(
+        args.source, width=args.width, height=args.height, fps=args.fps, sim=sim, seed=args.seed
+    )
     planner = make_planner(args.config, args.model)
     recorder = None
     if args.record is not None:

@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import sys
-import time
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from vinenav.config import ConfigError, from_mapping, read_yaml, to_mapping
+from vinenav.config import ConfigError, from_mapping, read_yaml
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import Classifier
 
@@ -126,86 +123,32 @@ def run(args: argparse.Namespace) -> int:
     if warning and mode == "dual":
         print(f"WARNING: {warning}: dual mode runs DEPTH-ONLY", file=sys.stderr)
 
-    from tqdm import tqdm
-
     from vinenav.core.planner import Planner
-    from vinenav.sim.env import VineyardEnv
-    from vinenav.sim.evaluate import episode_metrics, evaluate, summarize
+    from vinenav.sim.evaluate import format_summary, simulate
 
     planner = Planner(vin, classifier)
-    start = time.perf_counter()
-    bar = tqdm(total=args.episodes, desc=f"sim {effective}", unit="episode", disable=args.quiet)
-
-    def done(log: Any) -> None:
-        m = episode_metrics(log)
-        bar.set_postfix_str(f"{m['outcome']}, lateral rms {m['lateral_rms_m']:.3f} m")
-        bar.update(1)
-
-    options = {} if not sim.obstacle else {"obstacle": sim.obstacle}
-    frame_every = 3 if args.report else 0
-    with VineyardEnv(sim) as env:
-        try:
-            logs = evaluate(env, planner, args.episodes, args.seed, options, frame_every, done)
-        finally:
-            bar.close()
-    wall = time.perf_counter() - start
-    total = summarize(logs)
-    per = total.pop("per_episode")
-    result = {
-        "command": "vinenav sim " + " ".join(sys.argv[2:])
-        if sys.argv[1:2] == ["sim"]
-        else "vinenav sim",
-        "mode": mode,
-        "mode_effective": effective,
-        "classifier": {
+    run = simulate(
+        planner,
+        sim,
+        args.episodes,
+        args.seed,
+        mode=mode,
+        mode_effective=effective,
+        classifier={
             "model": vin.planner.model,
             "loaded": classifier is not None,
             "warning": warning,
         },
-        "seed": args.seed,
-        "vineyard": sim.vineyard,
-        "sunlight_share": sim.sensor.sunlight_share,
-        "obstacle": sim.obstacle or None,
-        "total": total,
-        "per_episode": per,
-        "wall_s": round(wall, 1),
-        "machine": f"{platform.machine()} {platform.system()}, Python {platform.python_version()}",
-        "sim_config": to_mapping(replace(sim, camera=None)),
-    }
-    _print_summary(result)
+        command="vinenav sim " + " ".join(sys.argv[2:])
+        if sys.argv[1:2] == ["sim"]
+        else "vinenav sim",
+        json_path=args.json,
+        report_dir=args.report,
+        progress=not args.quiet,
+    )
+    print(format_summary(run.figures))
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
         print(f"figures: {args.json}")
     if args.report:
-        from vinenav.sim.report import write_report
-
-        out = write_report(logs, result, args.report, fps=sim.control_rate_hz / frame_every)
-        print(f"report: {out}/ (trajectories.png, lateral.png, overlay.gif, summary.json)")
+        print(f"report: {args.report}/ (trajectories.png, lateral.png, overlay.gif, summary.json)")
     return 0
-
-
-def _print_summary(r: dict[str, Any]) -> None:
-    t = r["total"]
-    share = ", ".join(f"{k} {v:.0%}" for k, v in t["source_share"].items())
-    print(
-        f"{t['episodes']} episodes, mode {r['mode_effective']}"
-        + (f" (asked: {r['mode']})" if r["mode"] != r["mode_effective"] else "")
-        + f", vineyard {r['vineyard']}, sunlight {r['sunlight_share']:.0%}"
-    )
-    print(
-        f"rows completed {t['rows_completed']}/{t['episodes']}, collisions {t['collisions']}, "
-        f"outcomes {t['outcomes']}"
-    )
-    settled = t["lateral_rms_settled_m"]
-    print(
-        f"lateral RMS {t['lateral_rms_m']:.3f} m (after {t['settle_distance_m']:.0f} m: "
-        + ("-" if settled is None else f"{settled:.3f} m")
-        + f"), max {t['lateral_max_m']:.3f} m, heading RMS {t['heading_rms_deg']:.1f} deg"
-    )
-    print(f"frames by source: {share}; planner {t['planner_rate_hz']} Hz; wall {r['wall_s']} s")
-    if t["obstacle_episodes"]:
-        print(
-            f"obstacle stops {t['obstacle_stops']}/{t['obstacle_episodes']}, "
-            f"closest approach {t['min_obstacle_distance_m']} m"
-        )

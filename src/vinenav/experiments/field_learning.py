@@ -28,6 +28,8 @@ from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import LABELS, Command, Source
 from vinenav.datasets.autolabel import AutoLabelConfig, AutoLabeler, truth_label
 from vinenav.datasets.writer import AutoLabelWriter, split_for_finetuning
+from vinenav.io.drive import drive
+from vinenav.io.sources import Frame
 
 PERTURBATION = "heading perturbation"
 
@@ -87,6 +89,44 @@ class CollectReport:
         }
 
 
+class _Steering:
+    """One episode's heading perturbations: the command the robot is sent instead of the
+    planner's while a turn lasts (see the module docstring)."""
+
+    def __init__(self, pcfg: PerturbConfig, rng: np.random.Generator) -> None:
+        self.pcfg = pcfg
+        self.rng = rng
+        self.next_turn = float(rng.uniform(*pcfg.every_s))
+        self.turn_until, self.turn_sign = -1.0, 1.0
+        self.stops = 0  # consecutive stops: the window is lost
+
+    @property
+    def lost(self) -> bool:
+        """Stopped too many frames in a row: the episode ends, a new one begins."""
+        return self.stops >= self.pcfg.max_stops
+
+    def __call__(self, frame: Frame, cmd: Command) -> Command:
+        pcfg, t = self.pcfg, frame.stamp_s
+        if t >= self.next_turn:
+            self.turn_until = t + float(self.rng.uniform(*pcfg.duration_s))
+            self.turn_sign = float(self.rng.choice((-1.0, 1.0)))
+            self.next_turn = self.turn_until + float(self.rng.uniform(*pcfg.every_s))
+        # A turn ends early once the row end nears the image edge or is lost: beyond the
+        # field of view the depth layer only finds gaps in the canopy, and labels go wrong.
+        assert frame.rgb is not None
+        width = frame.rgb.shape[1]
+        if t < self.turn_until and (
+            cmd.d_px is None or abs(cmd.d_px) > pcfg.max_d_fraction * width
+        ):
+            self.turn_until = t
+        self.stops = self.stops + 1 if cmd.is_stop else 0
+        if t < self.turn_until:
+            return Command(
+                pcfg.linear_m_s, self.turn_sign * pcfg.rate_rad_s, Source.STOP, PERTURBATION
+            )
+        return cmd
+
+
 def collect(
     out_dir: str | Path,
     vineyard: str,
@@ -100,10 +140,12 @@ def collect(
     progress: bool = True,
     truth_boundary_deg: float | None = None,
 ) -> CollectReport:
-    """Drive ``vineyard`` until ``n_labels`` frames are auto-labelled into ``out_dir``."""
+    """Drive ``vineyard`` until ``n_labels`` frames are auto-labelled into ``out_dir``: one
+    :func:`vinenav.io.drive.drive` per episode of the default simulator."""
     from vinenav.sim.config import SimConfig
-    from vinenav.sim.env import VineyardEnv
+    from vinenav.sim.source import SimSource
     from vinenav.sim.synth import YawRanges
+    from vinenav.sim.wrappers import make_env
 
     if truth_boundary_deg is None:
         truth_boundary_deg = float(YawRanges().center[1])
@@ -118,65 +160,53 @@ def collect(
     sim_cfg = SimConfig(vineyard=vineyard, image_scale=image_scale, row_length_m=0.0)
     limit = max_steps if max_steps is not None else 40 * n_labels
     rng = np.random.default_rng(seed)
-    env = VineyardEnv(sim_cfg)
+    env = make_env(sim_cfg)
     planner = Planner(cfg)
     labeler = AutoLabeler(lcfg)
     writer = AutoLabelWriter(out_dir, domain=vineyard)
-    report = CollectReport(domain=vineyard)
+    report = CollectReport(domain=vineyard, boundary_deg=truth_boundary_deg, episodes=1)
     bar = tqdm(total=n_labels, desc=f"autolabel {vineyard}", unit="label", disable=not progress)
+
+    def label(frame: Frame, cmd: Command) -> None:
+        assert frame.rgb is not None
+        report.steps += 1  # every frame is a step: its command is always carried out
+        decision = labeler.offer(frame.rgb, cmd, frame.stamp_s)
+        report.reasons[decision.reason] += 1
+        if decision.label is None or decision.d_px is None:
+            return
+        yaw = math.degrees(float(frame.info["heading_error_rad"]))  # type: ignore[arg-type]
+        truth = truth_label(yaw, report.boundary_deg)
+        writer.add(
+            frame.rgb,
+            decision.label,
+            frame.stamp_s,
+            decision.d_px,
+            round(yaw, 3),
+            truth == decision.label,
+        )
+        report.labels[decision.label] += 1
+        report.yaw_abs_deg.append(abs(yaw))
+        if truth != decision.label:
+            report.wrong[decision.label] += 1
+        bar.update()
+
+    def finished() -> bool:
+        return report.labelled >= n_labels or report.steps >= limit
+
     try:
-        obs, info = env.reset(seed=seed)
-        report.boundary_deg = truth_boundary_deg
-        report.episodes = 1
-        next_turn = float(rng.uniform(*pcfg.every_s))
-        turn_until, turn_sign, stops = -1.0, 1.0, 0
-        while report.labelled < n_labels and report.steps < limit:
-            t = float(info["time_s"])
-            cmd = planner.step(obs["depth"], obs["rgb"], t)
-            decision = labeler.offer(obs["rgb"], cmd, t)
-            report.reasons[decision.reason] += 1
-            if decision.label is not None and decision.d_px is not None:
-                yaw = math.degrees(float(info["heading_error_rad"]))
-                truth = truth_label(yaw, report.boundary_deg)
-                writer.add(
-                    obs["rgb"],
-                    decision.label,
-                    t,
-                    decision.d_px,
-                    round(yaw, 3),
-                    truth == decision.label,
-                )
-                report.labels[decision.label] += 1
-                report.yaw_abs_deg.append(abs(yaw))
-                if truth != decision.label:
-                    report.wrong[decision.label] += 1
-                bar.update()
-            if t >= next_turn:
-                turn_until = t + float(rng.uniform(*pcfg.duration_s))
-                turn_sign = float(rng.choice((-1.0, 1.0)))
-                next_turn = turn_until + float(rng.uniform(*pcfg.every_s))
-            # A turn ends early once the row end nears the image edge or is lost: beyond the
-            # field of view the depth layer only finds gaps in the canopy, and labels go wrong.
-            width = obs["rgb"].shape[1]
-            if t < turn_until and (cmd.d_px is None or abs(cmd.d_px) > pcfg.max_d_fraction * width):
-                turn_until = t
-            if t < turn_until:
-                drive = Command(
-                    pcfg.linear_m_s, turn_sign * pcfg.rate_rad_s, Source.STOP, PERTURBATION
-                )
-            else:
-                drive = cmd
-            stops = stops + 1 if cmd.is_stop else 0
-            obs, _r, terminated, truncated, info = env.step(drive)
-            report.steps += 1
-            if terminated or truncated or stops >= pcfg.max_stops:
-                report.outcomes[str(info.get("outcome") or "window lost")] += 1
-                obs, info = env.reset()
-                planner.reset()
+        while not finished():
+            if report.steps:  # a new episode: the labeller's history is of another row
                 labeler.reset()
+            steering = _Steering(pcfg, rng)
+
+            def episode_over(steering: _Steering = steering) -> bool:
+                return finished() or steering.lost
+
+            source = SimSource(env, seed=seed if report.steps == 0 else None)
+            drive(source, planner, label, override=steering, until=episode_over)
+            if source.outcome or steering.lost:
+                report.outcomes[source.outcome or "window lost"] += 1
                 report.episodes += 1
-                next_turn = float(rng.uniform(*pcfg.every_s))
-                turn_until, stops = -1.0, 0
     finally:
         bar.close()
         env.close()

@@ -1,4 +1,10 @@
-"""The loop every offline or live run shares: frames in, one fail-safe command per frame out."""
+"""THE loop: frames in, one fail-safe command per frame out, to a sink and back to the source.
+
+Every way of running the planner over frames goes through :func:`drive`: ``vinenav replay``
+(a bag), ``vinenav run`` (a RealSense, a recording or the simulator), ``vinenav sim``'s
+episodes (:func:`vinenav.sim.evaluate.run_episode`, recorded by the environment's
+:class:`~vinenav.sim.wrappers.EpisodeRecorder`) and field learning.
+"""
 
 from __future__ import annotations
 
@@ -40,12 +46,22 @@ def command_for(planner: Planner, frame: Frame) -> Command:
 def drive(
     source: FrameSource | Iterable[Frame],
     planner: Planner,
-    on_command: Callable[[Frame, Command], None],
+    on_command: Callable[[Frame, Command], None] | None = None,
     max_frames: int | None = None,
+    *,
+    override: Callable[[Frame, Command], Command] | None = None,
+    until: Callable[[], bool] | None = None,
 ) -> DriveStats:
-    """Run ``planner`` over ``source``; closed-loop sources get each command back."""
+    """Run ``planner`` over ``source`` from a clean planner state.
+
+    Per frame: the planner's command (or a stop for an unusable frame) goes to
+    ``on_command``; a closed-loop source then gets it back through ``feedback`` -- or the
+    command ``override`` returns instead (the field-learning perturbations). The loop ends
+    with the source, after ``max_frames`` frames, or once ``until()`` is true.
+    """
     stats = DriveStats()
     feedback = getattr(source, "feedback", None)
+    planner.reset()  # nothing carries over from an earlier run or episode
     for frame in source:
         cmd = command_for(planner, frame)
         stats.frames += 1
@@ -54,9 +70,12 @@ def drive(
         if cmd.is_stop:
             stats.stops += 1
             stats.stop_reasons[cmd.reason] += 1
-        on_command(frame, cmd)
+        if on_command is not None:
+            on_command(frame, cmd)
         if feedback is not None:
-            feedback(cmd)
+            feedback(cmd if override is None else override(frame, cmd))
         if max_frames is not None and stats.frames >= max_frames:
+            break
+        if until is not None and until():
             break
     return stats

@@ -9,9 +9,10 @@ back through :meth:`FrameSource.feedback`.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -115,3 +116,69 @@ class TimestampPairer:
         self.stats.unpaired_color += len(self._color)
         self._depth.clear()
         self._color.clear()
+
+
+class SourceError(ValueError):
+    """A frame source that cannot be opened as asked."""
+
+
+#: The kinds :func:`open_source` opens.
+SOURCE_KINDS = ("realsense", "bag", "sim")
+
+
+def open_source(
+    spec: Sequence[str],
+    *,
+    width: int = 640,
+    height: int = 480,
+    fps: int = 30,
+    sim: Mapping[str, Any] | None = None,
+    seed: int = 0,
+) -> Any:
+    """The frame source ``spec`` names: ``["realsense"]``, ``["bag", FILE]`` or ``["sim"]``.
+
+    ``width``/``height``/``fps``: the RealSense streams; ``sim``: ``sim:`` settings for the
+    simulator (validated like a config file's), ``seed`` its episode seed.
+    """
+    if not spec:
+        raise SourceError(f"no source given (one of {', '.join(SOURCE_KINDS)})")
+    kind, rest = spec[0], list(spec[1:])
+    if kind not in SOURCE_KINDS:
+        raise SourceError(f"--source {kind!r} is not one of {', '.join(SOURCE_KINDS)}")
+    if kind == "bag":
+        if len(rest) != 1:
+            raise SourceError(
+                "--source bag needs exactly one FILE (a RealSense recording or a bag)"
+            )
+        return open_recording(Path(rest[0]))
+    if rest:
+        raise SourceError(f"--source {kind} takes no file (got {' '.join(rest)})")
+    if kind == "realsense":
+        from vinenav.io.realsense import RealSenseError, RealSenseLive
+
+        try:
+            return RealSenseLive(width, height, fps)
+        except RealSenseError as exc:
+            raise SourceError(str(exc)) from exc
+    from vinenav.config import from_mapping
+    from vinenav.sim.config import SimConfig
+    from vinenav.sim.source import SimSource
+    from vinenav.sim.wrappers import make_env
+
+    config = from_mapping(SimConfig, dict(sim or {}), prefix="sim")
+    return SimSource(make_env(config), seed=seed)
+
+
+def open_recording(path: Path) -> Any:
+    """A RealSense recording through the SDK when it is one, otherwise any bag via rosbags."""
+    from vinenav.io.bags import BagFrames
+
+    frames = BagFrames(path)  # BagError (a ValueError) names the file and the problem
+    if frames.info.realsense and path.is_file() and path.suffix == ".db3":
+        try:
+            from vinenav.io.realsense import RealSenseError, RealSensePlayback
+
+            return RealSensePlayback(path)
+        except (ImportError, RealSenseError):
+            pass  # no SDK, or one that cannot play it: rosbags reads it too
+    return frames

@@ -57,6 +57,9 @@ class SimConfig:
     obstacle_stop_s: float = spec(
         1.5, "standing still this long near an obstacle ends the episode", gt=0.0
     )
+    stall_s: float = spec(
+        5.0, "standing still this long without an obstacle ahead ends the episode", gt=0.0
+    )
     robot: RobotConfig = field(default_factory=RobotConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)

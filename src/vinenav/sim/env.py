@@ -1,26 +1,37 @@
-"""A Gymnasium-style environment: a robot in a procedural vineyard row seen by a D435i.
+"""A Gymnasium environment: a robot in a procedural vineyard row seen by a D435i.
 
 ``reset(seed=...)`` builds a new vineyard and start pose from the environment's one seeded
-generator; ``step(command)`` drives the robot for one control period and returns the next
-RGB-D observation with the ground truth in ``info``. Episodes end at the row end (success),
-on a collision, standing still in front of an obstacle, standing still anywhere too long,
-or at the timeout.
+generator (``np_random``); ``step(action)`` drives the robot for one control period and
+returns the next RGB-D observation with the ground truth in ``info``. The environment itself
+is physics and truth only: it ends an episode (``terminated``) at the row end (success), on
+a collision, or standing still in front of an obstacle. Everything else is put around it by
+:mod:`vinenav.sim.wrappers` -- the sensor's imperfections, sunlight, the stall and time
+limits, the episode recording -- and :func:`vinenav.sim.wrappers.make_env` composes the
+default simulator.
+
+An action is a :class:`~vinenav.core.types.Command` or ``[linear_m_s, angular_rad_s]``
+(REP 103: angular > 0 turns left). The bare observation is the ideal render,
+``{"rgb": HxWx3 uint8, "depth": HxW float32 metres (inf where nothing is hit)}``; sensor
+layers (:class:`SensorLayer`) given to the environment change it, in order, between the
+render and the observation.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import replace
-from typing import Any
+from typing import Any, Protocol
 
+import gymnasium
 import numpy as np
+from gymnasium import spaces
 
-from vinenav.core.types import Command
+from vinenav.core.types import Command, Source
 from vinenav.sim.camera import CameraPose, RgbdCamera, scaled
 from vinenav.sim.collision import CollisionChecker
 from vinenav.sim.config import SimConfig
 from vinenav.sim.robot import DiffDrive, Pose2D
-from vinenav.sim.sensor import ColorJitter, NoisePool, Sunlight, apply_depth, apply_rgb, glare
 from vinenav.sim.vineyard import Vineyard, generate
 
 import mujoco  # noqa: E402  isort: skip  (vinenav.sim set MUJOCO_GL above)
@@ -33,17 +44,74 @@ STALLED = "stalled"
 TIMEOUT = "timeout"
 
 _STILL_M_S = 1e-3
-_STALL_S = 5.0  # standing still this long without an obstacle ahead ends the episode
 _OBSTACLE_NEAR_M = 2.0
 
+Observation = dict[str, np.ndarray]
 
-class VineyardEnv:
-    """See the module docstring; ``obs = {"rgb": HxWx3 uint8, "depth": HxW uint16 mm}``."""
 
-    def __init__(self, config: SimConfig | None = None) -> None:
+class SensorLayer(Protocol):
+    """One imperfection of the camera, applied by the environment between render and observation.
+
+    Layers draw from the environment's one generator at fixed points -- ``reset`` once per
+    episode (after the vineyard, before the start pose), then per frame ``begin_frame`` for
+    every layer, ``depth`` through every layer, ``rgb`` through every layer -- so a composed
+    simulator replays exactly from its seed. ``begin_frame`` returns entries for ``info``.
+    """
+
+    def observation_space(self, space: spaces.Dict) -> spaces.Dict: ...
+
+    def reset(self, rng: np.random.Generator, space: spaces.Dict) -> None: ...
+
+    def begin_frame(self, rng: np.random.Generator) -> dict[str, Any]: ...
+
+    def depth(self, depth: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
+
+    def rgb(self, rgb: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
+
+
+def as_command(action: Command | Sequence[float] | np.ndarray) -> Command:
+    """A :class:`Command` as it is, or ``[linear_m_s, angular_rad_s]`` as a command."""
+    if isinstance(action, Command):
+        return action
+    a = np.asarray(action, dtype=np.float64).reshape(-1)
+    if a.shape != (2,):
+        raise ValueError(
+            f"an action is a Command or [linear_m_s, angular_rad_s], got shape {a.shape}"
+        )
+    return Command(float(a[0]), float(a[1]), Source.STOP, "action")
+
+
+class VineyardEnv(gymnasium.Env[Observation, Any]):
+    """See the module docstring."""
+
+    metadata: dict[str, Any] = {"render_modes": []}
+
+    def __init__(self, config: SimConfig | None = None, sensors: Sequence[SensorLayer] = ()):
         self.config = config or SimConfig()
+        self.sensors = tuple(sensors)
         self.dt = 1.0 / self.config.control_rate_hz
-        self._rng = np.random.default_rng()
+        cam_cfg = self.config.camera
+        w = max(16, int(round(cam_cfg.color.width * self.config.image_scale)))
+        h = max(16, int(round(cam_cfg.color.height * self.config.image_scale)))
+        if self.config.image_scale != 1.0:
+            cam_cfg = replace(
+                cam_cfg, color=scaled(cam_cfg.color, w, h), depth=scaled(cam_cfg.depth, w, h)
+            )
+        self._cam_cfg = cam_cfg
+        depth_hw = (h, w) if cam_cfg.aligned else (cam_cfg.depth.height, cam_cfg.depth.width)
+        self.render_space = spaces.Dict(
+            {
+                "rgb": spaces.Box(0, 255, (h, w, 3), np.uint8),
+                "depth": spaces.Box(0.0, np.inf, depth_hw, np.float32),
+            }
+        )
+        space = self.render_space
+        for layer in self.sensors:
+            space = layer.observation_space(space)
+        self.observation_space = space  # type: ignore[assignment]
+        rc = self.config.robot
+        top = np.array([rc.max_linear_m_s, rc.max_angular_rad_s], dtype=np.float32)
+        self.action_space = spaces.Box(-top, top, dtype=np.float32)
         self._camera: RgbdCamera | None = None
         self.vineyard: Vineyard | None = None
         self.robot: DiffDrive | None = None
@@ -54,32 +122,23 @@ class VineyardEnv:
 
     # --- episode ------------------------------------------------------------------------
     def reset(
-        self, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Observation, dict[str, Any]]:
         """New vineyard and start pose. ``options``: ``vineyard`` (preset), ``obstacle``
         ('', 'person', 'box'), ``pose`` ((x, y, yaw) to start from)."""
-        if seed is not None:
-            self._rng = np.random.default_rng(seed)
+        super().reset(seed=seed)
         opts = dict(options or {})
         unknown = set(opts) - {"vineyard", "obstacle", "pose"}
         if unknown:
             raise ValueError(
                 f"unknown reset option {sorted(unknown)[0]!r} (known: obstacle, pose, vineyard)"
             )
-        cfg = self.config
-        rng = self._rng
+        cfg, cam_cfg = self.config, self._cam_cfg
+        rng = self.np_random
         preset = str(opts.get("vineyard", cfg.vineyard))
         obstacle = str(opts.get("obstacle", cfg.obstacle))
         length = cfg.row_length_m if cfg.row_length_m > 0 else float(rng.uniform(20.0, 30.0))
-        cam_cfg = cfg.camera
-        w = max(16, int(round(cam_cfg.color.width * cfg.image_scale)))
-        h = max(16, int(round(cam_cfg.color.height * cfg.image_scale)))
-        if cfg.image_scale != 1.0:
-            cam_cfg = replace(
-                cam_cfg,
-                color=scaled(cam_cfg.color, w, h),
-                depth=scaled(cam_cfg.depth, w, h),
-            )
+        w, h = cam_cfg.color.width, cam_cfg.color.height
         vy = generate(
             preset,
             int(rng.integers(0, 2**31 - 1)),
@@ -94,12 +153,9 @@ class VineyardEnv:
         self.vineyard = vy
         self._camera = RgbdCamera(mujoco.MjModel.from_xml_string(vy.xml), cam_cfg)
         self._checker = CollisionChecker(vy, cfg.robot.length_m, cfg.robot.width_m)
-        self._jitter = ColorJitter.draw(rng, cfg.sensor)
-        self._sunlight = Sunlight(cfg.sensor)
-        self._rgb_pool = NoisePool(rng, (h, w, 3))
-        self._depth_pool = NoisePool(
-            rng, (cam_cfg.depth.height, cam_cfg.depth.width) if not cam_cfg.aligned else (h, w)
-        )
+        # The sensor draws its episode (exposure, noise) before the start pose, always.
+        for layer in self.sensors:
+            layer.reset(rng, self.render_space)
         start = self._start_pose(opts.get("pose"))
         self.robot = DiffDrive(cfg.robot, start, self.dt)
         self.time_s = 0.0
@@ -107,8 +163,8 @@ class VineyardEnv:
         self._still_s = 0.0
         self._min_obstacle_gap = math.inf
         self._done = False
-        obs, washed = self._observe()
-        return obs, self._info(washed, "", None)
+        obs, extra = self._observe()
+        return obs, self._info(extra, "", None)
 
     def _start_pose(self, pose: Any) -> Pose2D:
         vy, cfg = self.vineyard, self.config
@@ -119,19 +175,22 @@ class VineyardEnv:
         x = min(cfg.start_x_m, vy.length_m / 2)
         for attempt in range(20):
             shrink = 1.0 - attempt / 20  # the narrowest presets may not fit the widest draws
-            off = float(self._rng.uniform(-1, 1)) * cfg.start_offset_m * shrink
-            err = math.radians(float(self._rng.uniform(-1, 1)) * cfg.start_heading_deg * shrink)
+            off = float(self.np_random.uniform(-1, 1)) * cfg.start_offset_m * shrink
+            err = math.radians(
+                float(self.np_random.uniform(-1, 1)) * cfg.start_heading_deg * shrink
+            )
             p = Pose2D(x, float(vy.centerline_y(x)) + off, float(vy.centerline_heading(x)) + err)
             if self._checker.check(p) == "":
                 return p
         return Pose2D(x, float(vy.centerline_y(x)), float(vy.centerline_heading(x)))
 
     def step(
-        self, command: Command
-    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        """Apply ``command`` for one control period; Gymnasium's 5-tuple."""
+        self, action: Command | np.ndarray
+    ) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
+        """Apply the action for one control period; Gymnasium's 5-tuple (never truncates)."""
         if self._done or self.robot is None or self.vineyard is None or self._checker is None:
             raise RuntimeError("the episode is over (or never started): call reset() first")
+        command = as_command(action)
         vy, cfg = self.vineyard, self.config
         x_before = self.robot.pose.x
         pose = self.robot.step(command.linear_m_s, command.angular_rad_s)
@@ -146,21 +205,17 @@ class VineyardEnv:
         )
         self._still_s = self._still_s + self.dt if still else 0.0
         outcome = ""
-        terminated = truncated = False
+        terminated = False
         if hit:
             outcome, terminated = COLLISION, True
         elif vy.length_m - pose.x <= cfg.row_end_margin_m:
             outcome, terminated = ROW_END, True
         elif gap is not None and gap < _OBSTACLE_NEAR_M and self._still_s >= cfg.obstacle_stop_s:
             outcome, terminated = OBSTACLE_STOP, True
-        elif self._still_s >= _STALL_S:
-            outcome, truncated = STALLED, True
-        elif self.time_s >= cfg.timeout_s(vy.length_m) - 1e-9:
-            outcome, truncated = TIMEOUT, True
-        self._done = terminated or truncated
-        obs, washed = self._observe()
+        self._done = terminated
+        obs, extra = self._observe()
         reward = (pose.x - x_before) - (10.0 if hit else 0.0)
-        return obs, reward, terminated, truncated, self._info(washed, outcome, hit or None, gap)
+        return obs, reward, terminated, False, self._info(extra, outcome, hit or None, gap)
 
     # --- sensing ------------------------------------------------------------------------
     def camera_pose(self, pose: Pose2D) -> CameraPose:
@@ -172,22 +227,26 @@ class VineyardEnv:
         pitch = math.radians(rc.camera_pitch_deg) + math.atan(vy.slope * c)
         return CameraPose(x, y, vy.ground_z(x) + rc.camera_height_m, pose.yaw, pitch)
 
-    def _observe(self) -> tuple[dict[str, np.ndarray], bool]:
+    def _observe(self) -> tuple[Observation, dict[str, Any]]:
         assert self._camera is not None and self.robot is not None
-        rng, sensor = self._rng, self.config.sensor
-        rgb, depth_m = self._camera.render(self.camera_pose(self.robot.pose))
-        assert depth_m is not None
-        washed = self._sunlight.step(rng)
-        depth = apply_depth(
-            depth_m, rng, sensor, self.config.camera.max_depth_mm, washed, self._depth_pool
-        )
-        rgb = apply_rgb(rgb, rng, sensor, self._jitter, self._rgb_pool)
-        if washed:
-            rgb = glare(rgb, rng, 0.35)
-        return {"rgb": rgb, "depth": depth}, washed
+        rng = self.np_random
+        rgb, depth = self._camera.render(self.camera_pose(self.robot.pose))
+        assert depth is not None
+        extra: dict[str, Any] = {}
+        for layer in self.sensors:
+            extra.update(layer.begin_frame(rng))
+        for layer in self.sensors:
+            depth = layer.depth(depth, rng)
+        for layer in self.sensors:
+            rgb = layer.rgb(rgb, rng)
+        return {"rgb": rgb, "depth": depth}, extra
 
     def _info(
-        self, washed: bool, outcome: str, collision: str | None, gap: float | None = None
+        self,
+        extra: dict[str, Any],
+        outcome: str,
+        collision: str | None,
+        gap: float | None = None,
     ) -> dict[str, Any]:
         vy, robot = self.vineyard, self.robot
         assert vy is not None and robot is not None
@@ -197,13 +256,15 @@ class VineyardEnv:
             "lateral_offset_m": vy.lateral_offset(p.x, p.y),
             "heading_error_rad": vy.heading_error(p.x, p.yaw),
             "distance_to_row_end_m": vy.length_m - p.x,
+            "row_length_m": vy.length_m,
             "collision": collision,
             "obstacle_gap_m": gap,
-            "sunlight": washed,
             "velocity": robot.velocity,
+            "still_s": self._still_s,
             "time_s": self.time_s,
             "step": self.steps,
             "outcome": outcome,
+            **extra,
         }
 
     @property
@@ -217,9 +278,3 @@ class VineyardEnv:
         if self._camera is not None:
             self._camera.close()
             self._camera = None
-
-    def __enter__(self) -> VineyardEnv:
-        return self
-
-    def __exit__(self, *_: object) -> None:
-        self.close()

@@ -1,151 +1,50 @@
 """Closed-loop evaluation: the planner drives the simulated robot, episode after episode.
 
 Episode ``i`` of a run with seed ``S`` uses ``reset(seed=S + i)``, so runs in different
-planner modes see the same vineyards, start poses and sunlight bursts. The metric names in
-:func:`episode_metrics` and :func:`summarize` are the stable keys of ``vinenav sim --json``.
+planner modes see the same vineyards, start poses and sunlight bursts. Each episode is one
+:func:`vinenav.io.drive.drive` over a :class:`~vinenav.sim.source.SimSource`, recorded by an
+:class:`~vinenav.sim.wrappers.EpisodeRecorder`. The metric names in :func:`episode_metrics`
+and :func:`summarize` are the stable keys of ``vinenav sim --json``; :func:`simulate` is the
+whole of ``vinenav sim`` after its arguments.
 """
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any, Protocol
+import platform
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
 
-import cv2
+import gymnasium
 import numpy as np
 
-from vinenav.core.types import Command, Source
-from vinenav.sim.env import COLLISION, OBSTACLE_STOP, ROW_END, VineyardEnv
+from vinenav.config import to_mapping
+from vinenav.core.planner import Planner
+from vinenav.core.types import Source
+from vinenav.io.drive import drive
+from vinenav.sim.config import SimConfig
+from vinenav.sim.env import COLLISION, OBSTACLE_STOP, ROW_END
+from vinenav.sim.source import SimSource
+from vinenav.sim.wrappers import EpisodeLog, EpisodeRecorder, make_env
 
 SOURCES = tuple(s.value for s in Source)
 
 
-class PlannerLike(Protocol):
-    """What the evaluation needs from :class:`vinenav.core.planner.Planner`."""
-
-    def reset(self) -> None: ...
-
-    def step(
-        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: float | None = None
-    ) -> Command: ...
-
-
-@dataclass
-class EpisodeLog:
-    """Everything recorded while one episode ran."""
-
-    index: int
-    seed: int
-    vineyard: str
-    length_m: float
-    obstacle: str
-    rows: list[tuple[float, ...]] = field(default_factory=list)  # see COLUMNS
-    sources: list[str] = field(default_factory=list)
-    reasons: list[str] = field(default_factory=list)
-    outcome: str = ""
-    collision: str | None = None
-    min_obstacle_gap_m: float | None = None
-    frames: list[np.ndarray] = field(default_factory=list)
-    geometry: dict[str, Any] = field(default_factory=dict)
-
-    COLUMNS = (
-        "t",
-        "x",
-        "y",
-        "yaw",
-        "lateral",
-        "heading",
-        "linear",
-        "angular",
-        "elapsed",
-        "sunlight",
-    )
-
-    def column(self, name: str) -> np.ndarray:
-        i = self.COLUMNS.index(name)
-        return np.array([r[i] for r in self.rows], dtype=np.float64)
-
-
-def overlay_frame(
-    rgb: np.ndarray, depth: np.ndarray, cmd: Command, max_depth_mm: int
-) -> np.ndarray:
-    """Colour | depth with the window and the command, small (for the animation)."""
-    from vinenav.viz.overlay import draw_overlay
-
-    left = draw_overlay(depth, cmd, max_depth_mm, rgb=rgb)
-    right = draw_overlay(depth, cmd, max_depth_mm)
-    both = np.hstack([left, right])
-    h, w = both.shape[:2]
-    # 40 % size keeps the animation small; the depth speckle compresses badly in a GIF.
-    return cv2.resize(both, (w * 2 // 5, h * 2 // 5), interpolation=cv2.INTER_AREA)
-
-
 def run_episode(
-    env: VineyardEnv,
-    planner: PlannerLike,
-    index: int,
-    seed: int,
+    env: gymnasium.Env[Any, Any],
+    planner: Planner,
+    seed: int | None,
     options: dict[str, Any] | None = None,
-    frame_every: int = 0,
-    max_frames: int = 80,
 ) -> EpisodeLog:
-    """One episode from ``reset(seed=seed)`` to its end; ``frame_every`` > 0 keeps overlays."""
-    obs, info = env.reset(seed=seed, options=options)
-    vy = env.vineyard
-    assert vy is not None
-    planner.reset()
-    log = EpisodeLog(
-        index, seed, vy.style.name, vy.length_m, ",".join(o.kind for o in vy.obstacles)
-    )
-    log.geometry = _geometry(env)
-    max_mm = env.config.camera.max_depth_mm
-    while True:
-        cmd = planner.step(obs["depth"], obs["rgb"], stamp_s=info["time_s"])
-        if frame_every and env.steps % frame_every == 0 and len(log.frames) < max_frames:
-            log.frames.append(overlay_frame(obs["rgb"], obs["depth"], cmd, max_mm))
-        x, y, yaw = info["pose"]
-        log.rows.append(
-            (
-                info["time_s"],
-                x,
-                y,
-                yaw,
-                info["lateral_offset_m"],
-                info["heading_error_rad"],
-                cmd.linear_m_s,
-                cmd.angular_rad_s,
-                cmd.elapsed_s,
-                1.0 if info["sunlight"] else 0.0,
-            )
-        )
-        log.sources.append(cmd.source.value)
-        log.reasons.append(cmd.reason)
-        obs, _, terminated, truncated, info = env.step(cmd)
-        if terminated or truncated:
-            break
-    x, y, yaw = info["pose"]
-    # The final pose closes the trajectory (no command is planned from it).
-    log.rows.append(
-        (info["time_s"], x, y, yaw, info["lateral_offset_m"], info["heading_error_rad"], 0, 0, 0, 0)
-    )
-    log.outcome = info["outcome"]
-    log.collision = info["collision"]
-    log.min_obstacle_gap_m = env.min_obstacle_gap_m
-    return log
-
-
-def _geometry(env: VineyardEnv) -> dict[str, Any]:
-    vy = env.vineyard
-    assert vy is not None
-    xs = np.linspace(0.0, vy.length_m, 200)
-    return {
-        "circles": vy.circles.copy(),
-        "kinds": vy.circle_kind.copy(),
-        "centerline": np.stack([xs, np.asarray(vy.centerline_y(xs))], axis=1),
-        "obstacles": [(o.kind, o.x, o.y, o.size) for o in vy.obstacles],
-        "spacing_m": vy.spacing_m,
-    }
+    """One episode from ``reset(seed=seed)`` to its end, driven by :func:`drive`; ``env`` is
+    recorded by the :class:`EpisodeRecorder` it is (or is wrapped in here)."""
+    recorder = env if isinstance(env, EpisodeRecorder) else EpisodeRecorder(env)
+    drive(SimSource(recorder, seed=seed, options=options), planner)
+    return recorder.episodes[-1]
 
 
 def _rms(v: np.ndarray) -> float:
@@ -231,23 +130,122 @@ def summarize(logs: list[EpisodeLog], settle_m: float = 5.0) -> dict[str, Any]:
 
 
 def evaluate(
-    env: VineyardEnv,
-    planner: PlannerLike,
+    env: gymnasium.Env[Any, Any],
+    planner: Planner,
     episodes: int,
     seed: int,
     options: dict[str, Any] | None = None,
     frames_of_first: int = 0,
     on_episode: Callable[[EpisodeLog], None] | None = None,
 ) -> list[EpisodeLog]:
-    """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``."""
+    """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; ``frames_of_first`` > 0
+    keeps an overlay picture of every that many steps of the first episode."""
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
-    logs = []
+    recorder = EpisodeRecorder(env)
     for i in range(episodes):
-        log = run_episode(
-            env, planner, i, seed + i, options, frame_every=frames_of_first if i == 0 else 0
-        )
-        logs.append(log)
+        recorder.frame_every = frames_of_first if i == 0 else 0
+        log = run_episode(recorder, planner, seed + i, options)
         if on_episode is not None:
             on_episode(log)
-    return logs
+    return recorder.episodes
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """A finished ``vinenav sim`` run: the figures (its JSON) and the recorded episodes."""
+
+    figures: dict[str, Any]
+    logs: list[EpisodeLog]
+    json_path: Path | None = None
+    report_dir: Path | None = None
+
+
+def simulate(
+    planner: Planner,
+    sim: SimConfig,
+    episodes: int,
+    seed: int,
+    *,
+    mode: str,
+    mode_effective: str,
+    classifier: Mapping[str, Any],
+    command: str = "vinenav sim",
+    json_path: Path | None = None,
+    report_dir: Path | None = None,
+    progress: bool = True,
+) -> Simulation:
+    """Evaluate ``planner`` on ``episodes`` episodes of :func:`make_env` ``(sim)``, assemble
+    the figures, and write them to ``json_path`` and the report folder when given."""
+    from tqdm import tqdm
+
+    start = time.perf_counter()
+    bar = tqdm(total=episodes, desc=f"sim {mode_effective}", unit="episode", disable=not progress)
+
+    def done(log: EpisodeLog) -> None:
+        m = episode_metrics(log)
+        bar.set_postfix_str(f"{m['outcome']}, lateral rms {m['lateral_rms_m']:.3f} m")
+        bar.update(1)
+
+    options = {} if not sim.obstacle else {"obstacle": sim.obstacle}
+    frame_every = 3 if report_dir is not None else 0
+    with make_env(sim) as env:
+        try:
+            logs = evaluate(env, planner, episodes, seed, options, frame_every, done)
+        finally:
+            bar.close()
+    wall = time.perf_counter() - start
+    total = summarize(logs)
+    per = total.pop("per_episode")
+    figures = {
+        "command": command,
+        "mode": mode,
+        "mode_effective": mode_effective,
+        "classifier": dict(classifier),
+        "seed": seed,
+        "vineyard": sim.vineyard,
+        "sunlight_share": sim.sensor.sunlight_share,
+        "obstacle": sim.obstacle or None,
+        "total": total,
+        "per_episode": per,
+        "wall_s": round(wall, 1),
+        "machine": f"{platform.machine()} {platform.system()}, Python {platform.python_version()}",
+        # The camera is the planner's (vinenav sim gives it to the simulator): not repeated.
+        "sim_config": to_mapping(replace(sim, camera=None)),  # type: ignore[arg-type]
+    }
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
+    if report_dir is not None:
+        from vinenav.sim.report import write_report
+
+        write_report(logs, figures, report_dir, fps=sim.control_rate_hz / frame_every)
+    return Simulation(figures, logs, json_path, report_dir)
+
+
+def format_summary(figures: Mapping[str, Any]) -> str:
+    """The few lines ``vinenav sim`` prints about a run."""
+    r, t = figures, figures["total"]
+    share = ", ".join(f"{k} {v:.0%}" for k, v in t["source_share"].items())
+    lines = [
+        f"{t['episodes']} episodes, mode {r['mode_effective']}"
+        + (f" (asked: {r['mode']})" if r["mode"] != r["mode_effective"] else "")
+        + f", vineyard {r['vineyard']}, sunlight {r['sunlight_share']:.0%}",
+        f"rows completed {t['rows_completed']}/{t['episodes']}, collisions {t['collisions']}, "
+        f"outcomes {t['outcomes']}",
+    ]
+    settled = t["lateral_rms_settled_m"]
+    lines.append(
+        f"lateral RMS {t['lateral_rms_m']:.3f} m (after {t['settle_distance_m']:.0f} m: "
+        + ("-" if settled is None else f"{settled:.3f} m")
+        + f"), max {t['lateral_max_m']:.3f} m, heading RMS {t['heading_rms_deg']:.1f} deg"
+    )
+    lines.append(
+        f"frames by source: {share}; planner {t['planner_rate_hz']} Hz; wall {r['wall_s']} s"
+    )
+    if t["obstacle_episodes"]:
+        lines.append(
+            f"obstacle stops {t['obstacle_stops']}/{t['obstacle_episodes']}, "
+            f"closest approach {t['min_obstacle_distance_m']} m"
+        )
+    return "\n".join(lines)

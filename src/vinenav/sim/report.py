@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from vinenav.sim.evaluate import EpisodeLog
+from vinenav.sim.wrappers import EpisodeLog
 
 _KIND_STYLE = {0: ("#3a7d2c", 6, "canopy"), 1: ("#6b4423", 10, "trunk"), 2: ("#7f7f7f", 14, "post")}
 _OUTCOME_MARK = {

@@ -112,7 +112,7 @@ def glare(rgb: np.ndarray, rng: np.random.Generator, strength: float = 0.6) -> n
     return np.clip(out, 0, 255).astype(np.uint8)
 
 
-class Sunlight:
+class SunlightBursts:
     """Bursts of washed-out frames at a long-run share of ``cfg.sunlight_share``."""
 
     def __init__(self, cfg: SensorConfig) -> None:

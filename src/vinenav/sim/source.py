@@ -5,42 +5,54 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import Any
 
+import gymnasium
+import numpy as np
+
 from vinenav.core.types import Command
 from vinenav.io.sources import Frame
 
 
 class SimSource:
-    """Frames of one :class:`vinenav.sim.env.VineyardEnv` episode, closed loop.
+    """Frames of one episode of a simulator environment (:func:`vinenav.sim.wrappers.make_env`),
+    closed loop, for :func:`vinenav.io.drive.drive`.
 
-    ``feedback(command)`` must be called after each frame; the episode's ground truth
-    travels in ``Frame.info``. Iteration ends when the episode does.
+    ``feedback(command)`` must be called once after each frame: it steps the environment, so
+    the last command given is always carried out. The episode's ground truth travels in
+    ``Frame.info``; iteration ends when the episode does, with its :attr:`outcome`.
+    ``reset(seed=None)`` continues the environment's generator (the next episode of a run).
     """
 
     def __init__(
-        self, config: Any = None, seed: int | None = None, options: dict[str, Any] | None = None
+        self,
+        env: gymnasium.Env[dict[str, np.ndarray], Any],
+        seed: int | None = None,
+        options: dict[str, Any] | None = None,
     ) -> None:
-        from vinenav.sim.env import VineyardEnv
-
-        self.env = VineyardEnv(config)
+        self.env = env
         self.seed = seed
         self.options = options
-        self._command: Command | None = None
         self.outcome = ""
+        self._next: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
+        self._ended = False
 
     def __iter__(self) -> Iterator[Frame]:
         obs, info = self.env.reset(seed=self.seed, options=self.options)
-        while True:
-            self._command = None
+        self.outcome, self._ended = "", False
+        while not self._ended:
+            self._next = None
             yield Frame(float(info["time_s"]), obs["depth"], obs["rgb"], info=info)
-            if self._command is None:
+            if self._next is None:
                 raise RuntimeError("SimSource: call feedback(command) after each frame")
-            obs, _reward, terminated, truncated, info = self.env.step(self._command)
-            if terminated or truncated:
-                self.outcome = str(info.get("outcome", ""))
-                return
+            obs, info = self._next
 
     def feedback(self, command: Command) -> None:
-        self._command = command
+        if self._next is not None or self._ended:
+            raise RuntimeError("SimSource: one feedback(command) per frame")
+        obs, _reward, terminated, truncated, info = self.env.step(command)
+        self._next = (obs, info)
+        if terminated or truncated:
+            self.outcome = str(info.get("outcome", ""))
+            self._ended = True
 
     def close(self) -> None:
         self.env.close()
