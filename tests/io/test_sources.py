@@ -73,3 +73,20 @@ def test_swapping_depth_and_colour_roles_pairs_the_same_stamps(ms: list[int]) ->
 
 def test_a_frame_with_an_error_is_not_ok() -> None:
     assert not Frame(1.0, None, None, error="bad").ok
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ([], "no source given (one of realsense, bag, sim)"),
+        (["webcam"], "--source 'webcam' is not one of realsense, bag, sim"),
+        (["bag"], "--source bag needs exactly one FILE (a RealSense recording or a bag)"),
+        (["sim", "x.bag"], "--source sim takes no file (got x.bag)"),
+    ],
+)
+def test_open_source_refuses_what_it_cannot_open(spec: list[str], message: str) -> None:
+    from vinenav.io.sources import SourceError, open_source
+
+    with pytest.raises(SourceError) as info:
+        open_source(spec)
+    assert str(info.value) == message
