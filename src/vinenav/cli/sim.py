@@ -127,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
     from vinenav.sim.evaluate import format_summary, simulate
 
     planner = Planner(vin, classifier)
-    run = simulate(
+    result = simulate(
         planner,
         sim,
         args.episodes,
@@ -146,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
         report_dir=args.report,
         progress=not args.quiet,
     )
-    print(format_summary(run.figures))
+    print(format_summary(result.figures))
     if args.json:
         print(f"figures: {args.json}")
     if args.report:
