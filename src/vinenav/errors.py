@@ -11,6 +11,7 @@ code that caught the old type still catches the new one.
 from __future__ import annotations
 
 __all__ = [
+    "VinenavError",
     "BagError",
     "ConfigError",
     "DatasetError",
@@ -21,9 +22,9 @@ __all__ = [
     "ModelError",
     "PruneError",
     "QuantizeError",
+    "SourceError",
     "TrainingError",
     "UsageError",
-    "VinenavError",
     "WeightsError",
 ]
 
@@ -64,6 +65,10 @@ class BagError(VinenavError, ValueError):
 
 class DeviceError(VinenavError, RuntimeError):
     """No camera, a bad recording, or the device SDK refused; the message says which."""
+
+
+class SourceError(VinenavError, ValueError):
+    """A frame source cannot be opened as asked (unknown kind, missing file argument)."""
 
 
 class ModelError(VinenavError, ValueError):

@@ -80,11 +80,11 @@ def test_a_ros_bag_plays_through_rosbags_with_a_frame_limit(
 
 def test_refusals(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["run", "--source", "webcam", "--model", "none"]) == 1
-    assert "ERROR: --source 'webcam' is not one of realsense, bag, sim" in capsys.readouterr().err
+    assert "ERROR: source 'webcam' is not one of realsense, bag, sim" in capsys.readouterr().err
     assert main(["run", "--source", "bag", "--model", "none"]) == 1
-    assert "ERROR: --source bag needs exactly one FILE" in capsys.readouterr().err
+    assert "ERROR: a bag source needs exactly one FILE" in capsys.readouterr().err
     assert main(["run", "--source", "sim", "x.bag", "--model", "none"]) == 1
-    assert "ERROR: --source sim takes no file (got x.bag)" in capsys.readouterr().err
+    assert "ERROR: a sim source takes no file (got x.bag)" in capsys.readouterr().err
     assert main(["run", "--source", "bag", str(tmp_path / "gone.db3"), "--model", "none"]) == 1
     assert "gone.db3: no such bag" in capsys.readouterr().err
     assert main(["run", "--source", "sim", "--frames", "0", "--model", "none"]) == 1

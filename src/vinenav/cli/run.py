@@ -9,6 +9,7 @@ rosbags); ``sim`` drives the MuJoCo vineyard simulator in closed loop.
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from pathlib import Path
 from typing import Any
@@ -19,7 +20,7 @@ from vinenav.core.types import Command
 from vinenav.errors import UsageError
 from vinenav.io.sources import Frame
 
-SOURCES = ("realsense", "bag", "sim")
+logger = logging.getLogger(__name__)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -77,66 +78,27 @@ def load_settings(args: argparse.Namespace) -> Loaded:
     return load_sections(args, sections, flags)
 
 
-def open_source(args: argparse.Namespace, settings: Loaded | None = None) -> Any:
-    """The frame source named by ``--source``."""
-
-    kind, rest = args.source[0], args.source[1:]
-    if kind not in SOURCES:
-        raise UsageError(f"--source {kind!r} is not one of {', '.join(SOURCES)}")
-    if kind == "bag":
-        if len(rest) != 1:
-            raise UsageError("--source bag needs exactly one FILE (a RealSense recording or a bag)")
-        return open_recording(Path(rest[0]))
-    if rest:
-        raise UsageError(f"--source {kind} takes no file (got {' '.join(rest)})")
-    if kind == "realsense":
-        from vinenav.errors import DeviceError
-        from vinenav.io.realsense import RealSenseLive
-
-        try:
-            return RealSenseLive(args.width, args.height, args.fps)
-        except DeviceError as exc:
-            raise UsageError(str(exc)) from exc
-    from vinenav.sim.config import simulated_camera
-    from vinenav.sim.source import SimSource
-
-    settings = settings if settings is not None else load_settings(args)
-    sim, warning = simulated_camera(
-        settings["sim"], settings["planner"].camera, settings.gives("sim.camera")
-    )
-    if warning:
-        print(f"WARNING: {warning}", file=sys.stderr)
-    return SimSource(sim, seed=args.seed)
-
-
-def open_recording(path: Path) -> Any:
-    """A RealSense recording through the SDK when it is one, otherwise any bag via rosbags."""
-    from vinenav.io.bags import BagError, BagFrames
-
-    try:
-        frames = BagFrames(path)
-    except BagError as exc:
-        raise UsageError(str(exc)) from exc
-    if frames.info.realsense and path.is_file() and path.suffix == ".db3":
-        try:
-            from vinenav.errors import DeviceError
-            from vinenav.io.realsense import RealSensePlayback
-
-            return RealSensePlayback(path)
-        except (ImportError, DeviceError):
-            pass  # no SDK, or one that cannot play it: rosbags reads it too
-    return frames
-
-
 def run(args: argparse.Namespace) -> int:
     from vinenav.cli.replay import make_planner
     from vinenav.io.commands import CommandLog
     from vinenav.io.drive import drive
+    from vinenav.io.sources import open_source
 
     if args.frames is not None and args.frames <= 0:
         raise UsageError(f"--frames {args.frames} must be positive")
     settings = load_settings(args)
-    source = open_source(args, settings)
+    sim = None
+    if args.source[0] == "sim":
+        from vinenav.sim.config import simulated_camera
+
+        sim, warning = simulated_camera(
+            settings["sim"], settings["planner"].camera, settings.gives("sim.camera")
+        )
+        if warning:
+            logger.warning("%s", warning)
+    source = open_source(
+        args.source, width=args.width, height=args.height, fps=args.fps, sim=sim, seed=args.seed
+    )
     planner = make_planner(settings["planner"])
     recorder = None
     if args.record is not None:
