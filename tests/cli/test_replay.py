@@ -156,7 +156,7 @@ def test_a_missing_model_replays_as_the_robot_would_stop(
     out = tmp_path / "out"
     assert main(["replay", str(bag), "--out", str(out), "--no-video", "--model", str(gone)]) == 0
     reason = f"model '{gone}' unavailable: {gone}: model file not found"
-    assert f"WARNING: {reason}: every command is a stop" in capsys.readouterr().err
+    assert f"ERROR vinenav.factory: {reason}: the robot stays stopped" in capsys.readouterr().err
     rows = read_commands_csv(out / "commands.csv")
     assert [(r.linear, r.angular, r.source, r.reason) for r in rows] == [
         (0.0, 0.0, "stop", reason)

@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 from tqdm import tqdm
 
 from vinenav.cli.options import add_config_options, load_sections
-from vinenav.core.planner import Planner
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import Command
 from vinenav.errors import UsageError
@@ -63,17 +61,6 @@ def load_settings(args: argparse.Namespace) -> VinenavConfig:
     return cfg
 
 
-def make_planner(cfg: VinenavConfig) -> Planner:
-    """The planner with its classifier; a missing or broken model keeps every command a stop
-    (as on the robot), said on stderr."""
-    from vinenav.factory import create_planner
-
-    planner = create_planner(cfg, on_missing_model="stop")
-    if planner.model_problem:
-        print(f"WARNING: {planner.model_problem}: every command is a stop", file=sys.stderr)
-    return planner
-
-
 def run(args: argparse.Namespace) -> int:
     from vinenav.io.bags import BagError, BagFrames, commands_bag_path, write_commands_bag
     from vinenav.io.commands import CommandLog
@@ -88,7 +75,9 @@ def run(args: argparse.Namespace) -> int:
         frames = BagFrames(bag, args.depth_topic, args.color_topic, args.tolerance_ms / 1000.0)
     except BagError as exc:
         raise UsageError(str(exc)) from exc
-    planner = make_planner(cfg)
+    from vinenav.factory import create_planner
+
+    planner = create_planner(cfg)  # a missing or broken model: every command a stop, logged
     out = Path(args.out) if args.out is not None else Path("runs/replay") / bag.stem
     out.mkdir(parents=True, exist_ok=True)
     info = frames.info

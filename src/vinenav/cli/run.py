@@ -79,7 +79,6 @@ def load_settings(args: argparse.Namespace) -> Loaded:
 
 
 def run(args: argparse.Namespace) -> int:
-    from vinenav.cli.replay import make_planner
     from vinenav.io.commands import CommandLog
     from vinenav.io.drive import drive
     from vinenav.io.sources import open_source
@@ -99,7 +98,9 @@ def run(args: argparse.Namespace) -> int:
     source = open_source(
         args.source, width=args.width, height=args.height, fps=args.fps, sim=sim, seed=args.seed
     )
-    planner = make_planner(settings["planner"])
+    from vinenav.factory import create_planner
+
+    planner = create_planner(settings["planner"])  # a missing model: every command a stop
     recorder = None
     if args.record is not None:
         from vinenav.io.bags import FrameRecorder, family_for_output
