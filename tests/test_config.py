@@ -15,7 +15,6 @@ from vinenav.config import (
     dump_yaml,
     from_mapping,
     load,
-    load_config,
     parse_assignment,
     read_yaml,
     replace_path,
@@ -24,7 +23,7 @@ from vinenav.config import (
     spec,
     to_mapping,
 )
-from vinenav.core.settings import ObstacleConfig, VinenavConfig
+from vinenav.core.settings import ObstacleConfig, VinenavConfig, load_config
 
 
 def write(tmp_path: Path, text: str) -> Path:

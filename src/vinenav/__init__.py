@@ -12,9 +12,9 @@ from vinenav._lazy import attach
 from vinenav.errors import VinenavError
 
 if TYPE_CHECKING:
-    from vinenav.config import load, load_config
+    from vinenav.config import load
     from vinenav.core.planner import Planner
-    from vinenav.core.settings import VinenavConfig
+    from vinenav.core.settings import VinenavConfig, load_config
     from vinenav.core.types import Command, Detection, Source, Window
     from vinenav.factory import create_planner
 
@@ -43,7 +43,7 @@ __getattr__, __dir__ = attach(
         "Source": "vinenav.core.types",
         "Window": "vinenav.core.types",
         "VinenavConfig": "vinenav.core.settings",
-        "load_config": "vinenav.config",
+        "load_config": "vinenav.core.settings",
         "load": "vinenav.config",
         "create_planner": "vinenav.factory",
     },

@@ -22,14 +22,11 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import Any, TypeVar
 
 import yaml
 
 from vinenav.errors import ConfigError
-
-if TYPE_CHECKING:  # the planner's settings import this module's spec()
-    from vinenav.core.settings import VinenavConfig
 
 T = TypeVar("T")
 
@@ -346,15 +343,6 @@ def load(
         raise ConfigError(f"{path}: {exc}") from exc
     loaded = Loaded(loaded.sections, loaded.given, "" if path is None else str(path))
     return apply_overrides(loaded, overrides) if overrides else loaded
-
-
-def load_config(
-    path: str | Path | None = None, overrides: Sequence[tuple[str, Any]] = ()
-) -> VinenavConfig:
-    """The planner's configuration (its sections of the file at ``path``, defaults if None):
-    the Python API's shorthand for ``load(path, ["planner"], overrides)["planner"]``."""
-    cfg: VinenavConfig = load(path, ["planner"], overrides)["planner"]
-    return cfg
 
 
 def sections_in(path: str | Path | None) -> list[str]:

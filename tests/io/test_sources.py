@@ -22,7 +22,7 @@ def test_a_frame_with_an_error_is_not_ok() -> None:
 )
 def test_open_source_refuses_what_it_cannot_open(spec: list[str], message: str) -> None:
     from vinenav.errors import SourceError
-    from vinenav.io.sources import open_source
+    from vinenav.io.opening import open_source
 
     with pytest.raises(SourceError) as info:
         open_source(spec)

@@ -81,7 +81,7 @@ def load_settings(args: argparse.Namespace) -> Loaded:
 def run(args: argparse.Namespace) -> int:
     from vinenav.io.commands import CommandLog
     from vinenav.io.drive import drive
-    from vinenav.io.sources import open_source
+    from vinenav.io.opening import open_source
 
     if args.frames is not None and args.frames <= 0:
         raise UsageError(f"--frames {args.frames} must be positive")

@@ -7,9 +7,12 @@ Units are in the names (``_mm``, ``_m_s``, ``_rad_s``, ``_px``). Fractions are o
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
-from vinenav.config import ConfigError, spec
+from vinenav.config import ConfigError, load, spec
 from vinenav.core.camera import CameraConfig
 
 
@@ -213,3 +216,12 @@ class VinenavConfig:
     obstacle: ObstacleConfig = field(default_factory=ObstacleConfig)
     cnn: CnnControlConfig = field(default_factory=CnnControlConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
+
+
+def load_config(
+    path: str | Path | None = None, overrides: Sequence[tuple[str, Any]] = ()
+) -> VinenavConfig:
+    """The planner's configuration (its sections of the file at ``path``, defaults if None):
+    the Python API's shorthand for :func:`vinenav.config.load` ``(path, ["planner"])``."""
+    cfg: VinenavConfig = load(path, ["planner"], overrides)["planner"]
+    return cfg
