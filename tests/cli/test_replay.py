@@ -108,8 +108,7 @@ def test_faulty_frames_become_stops_with_reasons(tmp_path: Path) -> None:
             50.1,
             0.0,
             0.0,
-            "depth message on /d: depth image: encoding 'mono8' is not supported "
-            "(16UC1, mono16, 32FC1)",
+            "depth image: encoding 'mono8' is not supported (16UC1, mono16, 32FC1)",
         ),
         (50.2, 0.0, 0.0, "obstacle"),  # everything 0.5 m away: nearer than the 0.8 m obstacle limit
     ]

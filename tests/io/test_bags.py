@@ -146,10 +146,7 @@ def test_undecodable_and_mismatched_messages_become_frames_with_reasons(
         w.write("/color", image_message(w.ts, BagFamily.ROS1, rgb, "rgb8", t1), t1)
     got = list(BagFrames(path))
     assert got[0].ok
-    assert (
-        got[1].error
-        == "depth message on /depth: depth image: step 10 is less than width 64 x 2 bytes = 128"
-    )
+    assert got[1].error == "depth image: step 10 is less than width 64 x 2 bytes = 128"
 
 
 def test_a_frame_out_of_order_is_a_stop_reason(tmp_path: Path, make_frames: Frames) -> None:

@@ -117,7 +117,10 @@ FAULTS = {
     "colour encoding": (_bad_colour_encoding, r"colour image: encoding 'mono8' is not supported"),
     "step": (_bad_step, rf"depth image: step {W} is less than width {W} x 2 bytes = {2 * W}"),
     "size": (_bad_size, rf"colour image: {W * 3 * (H - 1)} bytes of data, expected step"),
-    "sizes differ": (_sizes_differ, rf"depth {W}x{H} and colour {W // 2}x{H // 2} differ in size"),
+    "sizes differ": (
+        _sizes_differ,
+        rf"bad frame: RGB frame \({H // 2} x {W // 2}\) and depth frame \({H} x {W}\) differ",
+    ),
 }
 
 

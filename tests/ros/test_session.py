@@ -142,7 +142,11 @@ def test_depth_and_colour_of_different_sizes() -> None:
     d, _ = lane_pair(0.0)
     small = rgb_raw(np.zeros((H // 2, W // 2, 3), np.uint8))
     out = feed(make(log), d, small, stamp=1.0)
-    check_fault(out, log, rf"depth {W}x{H} and colour {W // 2}x{H // 2} differ in size")
+    check_fault(
+        out,
+        log,
+        rf"bad frame: RGB frame \({H // 2} x {W // 2}\) and depth frame \({H} x {W}\) differ",
+    )
 
 
 def test_frames_out_of_order() -> None:

@@ -259,9 +259,8 @@ class BagFrames:
                     try:
                         arr = self._decode(kind, msg)
                     except ImageError as exc:
-                        yield Frame(
-                            stamp, None, None, error=f"{kind} message on {conn.topic}: {exc}"
-                        )
+                        # the codec's reason alone (it names the stream), as the nodes give it
+                        yield Frame(stamp, None, None, error=str(exc))
                         continue
                     if info.realsense:
                         if kind in pending:  # no metadata came for the previous one

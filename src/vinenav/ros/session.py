@@ -22,8 +22,10 @@ from typing import Any
 
 import numpy as np
 
+from vinenav.core.frames import check_rgb
 from vinenav.core.planner import Planner
 from vinenav.core.types import Classifier, Command, Source
+from vinenav.errors import FrameError
 from vinenav.factory import create_planner
 from vinenav.io.images import ImageError, ImageFields, depth_from_image, rgb_from_image
 from vinenav.io.pairing import Pairer, Stream
@@ -196,13 +198,11 @@ class PlannerSession:
     def _plan(self, pair: Frame, now_s: float) -> Output:
         depth, rgb = pair.depth, pair.rgb
         assert depth is not None and rgb is not None  # a pair without error has both
-        if self._config.planner.camera.aligned and depth.shape[:2] != rgb.shape[:2]:
-            return self._fault(
-                "size",
-                f"depth {depth.shape[1]}x{depth.shape[0]} and colour {rgb.shape[1]}x{rgb.shape[0]} "
-                "differ in size (camera.aligned is true: align depth to colour)",
-                stamp_s=pair.stamp_s,
-            )
+        try:
+            check_rgb(rgb, depth.shape[:2])
+        except FrameError as exc:
+            # Planner.step's reason for these frames, so replay and the API give the same one
+            return self._fault("size", f"bad frame: {exc}", stamp_s=pair.stamp_s)
         self._count.pairs += 1
         self._count.window_pairs += 1
         if self.watchdog.expired:
