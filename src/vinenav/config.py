@@ -18,7 +18,7 @@ import dataclasses
 import importlib
 import types
 import typing
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -375,26 +375,57 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def dump_yaml(obj: Any, comments: bool = False) -> str:
-    """YAML for a (nested) config dataclass; with ``comments``, each key carries its help text."""
+#: A key's comment in :func:`dump_yaml`: (dotted name, field) -> text ("" for none).
+NoteFn = Callable[[str, dataclasses.Field[Any]], str]
+
+
+def _help_note(_name: str, f: dataclasses.Field[Any]) -> str:
+    return str(f.metadata.get("help", ""))
+
+
+def dump_yaml(
+    obj: Any,
+    comments: bool = False,
+    *,
+    indent: int = 0,
+    prefix: str = "",
+    note: NoteFn | None = None,
+) -> str:
+    """YAML for a (nested) config dataclass; with ``comments``, each key carries its help text
+    (or what ``note`` says for it). ``indent`` spaces before every line; ``prefix`` is the
+    dotted name of ``obj`` itself (for ``note``)."""
     if not comments:
         return yaml.safe_dump(to_mapping(obj), sort_keys=False, default_flow_style=None)
     lines: list[str] = []
-    _emit(obj, 0, lines)
+    _emit(obj, indent, prefix, note or _help_note, lines)
     return "\n".join(lines) + "\n"
 
 
-def _emit(obj: Any, depth: int, lines: list[str]) -> None:
-    pad = "  " * depth
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested mapping as dotted names -> leaf values (``{"a": {"b": 1}}`` -> ``{"a.b": 1}``)."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}.{key}" if prefix else str(key)
+        if isinstance(value, Mapping):
+            out.update(flatten(value, name))
+        else:
+            out[name] = value
+    return out
+
+
+def _emit(obj: Any, indent: int, prefix: str, note_of: NoteFn, lines: list[str]) -> None:
+    pad = " " * indent
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
-        note = f"  # {f.metadata['help']}" if f.metadata.get("help") else ""
+        name = f"{prefix}.{f.name}" if prefix else f.name
+        text_note = note_of(name, f)
+        note = f"  # {text_note}" if text_note else ""
         if dataclasses.is_dataclass(value) and not isinstance(value, type):
             doc = (type(value).__doc__ or "").strip().splitlines()
             if not note and doc:
                 note = f"  # {doc[0]}"
             lines.append(f"{pad}{f.name}:{note}")
-            _emit(value, depth + 1, lines)
+            _emit(value, indent + 2, name, note_of, lines)
             continue
         text = yaml.safe_dump(to_mapping(value), default_flow_style=True, width=1 << 30)
         text = text.removesuffix("...\n").strip()  # a bare scalar ends the document

@@ -11,7 +11,7 @@ import pytest
 
 from vinenav import bench
 from vinenav.cli import main as cli
-from vinenav.cli.bench import flatten
+from vinenav.cli.bench import table_rows
 
 
 def test_depth_section_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -25,7 +25,7 @@ def test_depth_section_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == "[depth]" and lines[-1] == f"wrote {out}"
     shown = [line.split()[0] for line in lines[1:-1]]
-    assert shown == [key for key, _ in flatten(depth)]
+    assert shown == [key for key, _ in table_rows(depth)]
     assert "accuracy.in_lane_fraction" in shown and "without_lane_centring.median_ms" in shown
 
 

@@ -9,7 +9,6 @@ from vinenav.ros.params import (
     PARAMS_FILE,
     ParamState,
     apply_changes,
-    flatten,
     flatten_tree,
     from_flat,
     from_flat_lenient,
@@ -17,6 +16,7 @@ from vinenav.ros.params import (
     load_params_file,
     nest,
     param_specs,
+    param_values,
     params_yaml,
 )
 
@@ -44,8 +44,8 @@ def test_flat_round_trip_of_a_subset() -> None:
     assert cfg.planner.obstacle.roi_x == (0.2, 0.8)
     assert cfg.ros.cmd_type == "twist"
     assert cfg.ros.watchdog_timeout_s == 0.5  # untouched: default
-    assert flatten(cfg)["obstacle.roi_x"] == [0.2, 0.8]
-    assert from_flat(flatten(cfg)) == cfg
+    assert param_values(cfg)["obstacle.roi_x"] == [0.2, 0.8]
+    assert from_flat(param_values(cfg)) == cfg
 
 
 def test_integer_for_a_float_is_fine() -> None:
@@ -91,7 +91,7 @@ def test_lenient_keeps_the_good_section() -> None:
 
 
 def test_param_state_accepts_and_refuses() -> None:
-    state = ParamState(flatten(from_flat({})))
+    state = ParamState(param_values(from_flat({})))
     assert state.propose({"control.max_linear_m_s": 0.5}) is None
     assert state.config.planner.control.max_linear_m_s == 0.5
     assert state.propose({"control.max_linear_m_s": 3.0}) == (
@@ -105,7 +105,7 @@ def test_param_state_accepts_and_refuses() -> None:
 
 
 def test_param_state_started_broken_can_be_fixed() -> None:
-    flat = flatten(from_flat({}))
+    flat = param_values(from_flat({}))
     flat["detector.far_ratio"] = 1.5
     state = ParamState(flat)
     assert state.error == "detector.far_ratio: 1.5 must be less than 1.0"

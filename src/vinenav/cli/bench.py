@@ -14,6 +14,7 @@ from typing import Any
 
 from vinenav.bench import SECTIONS
 from vinenav.cli.main import COMMANDS
+from vinenav.config import flatten
 from vinenav.errors import UsageError
 
 
@@ -58,15 +59,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     m.set_defaults(func=run_middleware)
 
 
-def flatten(data: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
-    rows: list[tuple[str, Any]] = []
-    for key, value in data.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            rows.extend(flatten(value, f"{name}."))
-        elif isinstance(value, (str, int, float, bool)) or value is None:
-            rows.append((name, value))
-    return rows
+def table_rows(record: dict[str, Any]) -> list[tuple[str, Any]]:
+    """A section's record as (dotted name, scalar) rows: lists are left out of the table."""
+    scalar = (str, int, float, bool, type(None))
+    return [(k, v) for k, v in flatten(record).items() if isinstance(v, scalar)]
 
 
 def _fmt(value: Any) -> str:
@@ -76,7 +72,7 @@ def _fmt(value: Any) -> str:
 
 
 def print_section(name: str, record: dict[str, Any]) -> None:
-    rows = flatten(record)
+    rows = table_rows(record)
     width = max((len(k) for k, _ in rows), default=0)
     print(f"[{name}]")
     for key, value in rows:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from vinenav.config import ConfigError, parse, read_yaml
+from vinenav.config import ConfigError, dump_yaml, flatten, parse, read_yaml
 from vinenav.core.settings import VinenavConfig
 from vinenav.ros.config import STARTUP_ONLY, RosConfig
 
@@ -86,7 +86,7 @@ def param_specs(config: NodeConfig | None = None) -> list[ParamSpec]:
     return _specs(config.planner, "", startup) + _specs(config.ros, ROS_PREFIX, startup)
 
 
-def flatten(config: NodeConfig) -> dict[str, Any]:
+def param_values(config: NodeConfig) -> dict[str, Any]:
     """The parameter values of ``config`` (tuples as lists, as ROS keeps them)."""
     return {s.name: s.default for s in param_specs(config)}
 
@@ -149,7 +149,7 @@ def apply_changes(
         for name in changes:
             if name.startswith(ROS_PREFIX + ".") and name[len(ROS_PREFIX) + 1 :] in STARTUP_ONLY:
                 raise ConfigError(f"{name}: can only be set at start-up (restart the node)")
-    flat = flatten(current)
+    flat = param_values(current)
     for name in changes:
         if name not in flat:
             raise ConfigError(f"{name}: unknown parameter")
@@ -171,41 +171,22 @@ def load_params_file(path: str | Path, node_name: str = NODE_NAME) -> dict[str, 
     return data
 
 
-def _scalar(value: Any) -> str:
-    import yaml
-
-    text = yaml.safe_dump(value, default_flow_style=True, width=1000).strip()
-    return text.removesuffix("\n...").removesuffix("...").strip()
-
-
-def _emit(
-    obj: Any, indent: int, prefix: str, docs: Mapping[str, ParamSpec], out: list[str]
-) -> None:
-    pad = " " * indent
-    for f in dataclasses.fields(obj):
-        name = f"{prefix}.{f.name}" if prefix else f.name
-        value = getattr(obj, f.name)
-        if dataclasses.is_dataclass(value):
-            out.append(f"{pad}{f.name}:")
-            _emit(value, indent + 2, name, docs, out)
-            continue
-        spec_ = docs[name]
-        note = spec_.description + (f" ({spec_.constraints})" if spec_.constraints else "")
-        if spec_.read_only:
-            note += " [start-up only]"
-        plain = list(value) if isinstance(value, tuple) else value
-        out.append(f"{pad}{f.name}: {_scalar(plain)}  # {note}")
-
-
 def params_yaml(config: NodeConfig | None = None, node_name: str = NODE_NAME) -> str:
     """The ROS 2 parameter file for ``config`` (defaults if None), help texts as comments."""
     config = config or NodeConfig(VinenavConfig(), RosConfig())
     docs = {s.name: s for s in param_specs(config)}
-    out = [f"{node_name}:", "  ros__parameters:"]
-    _emit(config.planner, 4, "", docs, out)
-    out.append(f"    {ROS_PREFIX}:")
-    _emit(config.ros, 6, ROS_PREFIX, docs, out)
-    return "\n".join(out) + "\n"
+
+    def note(name: str, _field: Any) -> str:
+        if name not in docs:  # a section: its class docstring says what it is
+            return ""
+        spec_ = docs[name]
+        text = spec_.description + (f" ({spec_.constraints})" if spec_.constraints else "")
+        return text + (" [start-up only]" if spec_.read_only else "")
+
+    head = f"{node_name}:\n  ros__parameters:\n"
+    planner = dump_yaml(config.planner, comments=True, indent=4, note=note)
+    ros = dump_yaml(config.ros, comments=True, indent=6, prefix=ROS_PREFIX, note=note)
+    return head + planner + f"    {ROS_PREFIX}:\n" + ros
 
 
 class ParamState:
@@ -248,16 +229,9 @@ def _plain(value: Any) -> Any:
     return list(value) if isinstance(value, (tuple, list)) or _is_array(value) else value
 
 
-def flatten_tree(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """A nested mapping (a YAML file, ROS 1's ``~`` namespace) to flat dotted names."""
-    out: dict[str, Any] = {}
-    for key, value in tree.items():
-        name = f"{prefix}.{key}" if prefix else str(key)
-        if isinstance(value, Mapping):
-            out.update(flatten_tree(value, name))
-        else:
-            out[name] = _plain(value)
-    return out
+def flatten_tree(tree: Mapping[str, Any]) -> dict[str, Any]:
+    """A nested mapping (a YAML file, ROS 1's ``~`` namespace) to flat dotted parameters."""
+    return {name: _plain(value) for name, value in flatten(tree).items()}
 
 
 if __name__ == "__main__":  # regenerate the shipped file: python -m vinenav.ros.params

@@ -1,29 +1,29 @@
 vinenav:
   ros__parameters:
-    camera:
-      depth:
+    camera:  # The RGB-D camera: Intel RealSense D435i at 640x480, and its mount.
+      depth:  # Pinhole intrinsics in OpenCV's convention (cx, cy from the top-left pixel corner).
         width: 640  # image width in pixels (> 0)
         height: 480  # image height in pixels (> 0)
         fx: 387.342498779297  # focal length x in pixels (> 0)
         fy: 387.342498779297  # focal length y in pixels (> 0)
         cx: 321.910675048828  # principal point x in pixels
         cy: 236.759078979492  # principal point y in pixels
-      color:
+      color:  # Pinhole intrinsics in OpenCV's convention (cx, cy from the top-left pixel corner).
         width: 640  # image width in pixels (> 0)
         height: 480  # image height in pixels (> 0)
         fx: 617.4224243164  # focal length x in pixels (> 0)
         fy: 617.789978027344  # focal length y in pixels (> 0)
         cx: 316.722351074219  # principal point x in pixels
         cy: 244.21875  # principal point y in pixels
-      max_depth_mm: 8000  # depth readings beyond this are no reading (paper: 0..8 m) (> 0; <= 65535)
+      max_depth_mm: 8000  # readings beyond this count as no reading (paper: 0..8 m) (> 0; <= 65535)
       aligned: true  # depth is aligned to colour (the authors' node used aligned depth)
-      mount:
+      mount:  # Where the camera's optical centre sits on the robot and how it is tilted.
         height_m: 0.45  # optical centre above the ground (> 0.05; <= 5.0)
         pitch_deg: 0.0  # pitch, positive looks up (>= -45.0; <= 45.0)
         roll_deg: 0.0  # roll about the optical axis, positive tilts the right side down (>= -45.0; <= 45.0)
         forward_m: 0.2  # ahead of the base footprint centre (>= -1.0; <= 1.0)
         lateral_m: 0.0  # left of the base footprint centre line (>= -0.5; <= 0.5)
-    detector:
+    detector:  # Depth-window detector (paper, Algorithm 1).
       far_ratio: 0.5  # far field = depth above this fraction of the frame's maximum valid depth (> 0.0; < 1.0)
       min_area_fraction: 0.01  # windows smaller than this fraction of the frame are rejected (>= 0.0; <= 1.0)
       min_valid_fraction: 0.3  # frames with fewer valid depth pixels than this fraction give no window (>= 0.0; <= 1.0)
@@ -35,13 +35,13 @@ vinenav:
       min_border_ratio: 0.7  # a far region whose surroundings are nearer than this fraction of the threshold is a hole in the canopy, not the row end (0 = off = paper) (>= 0.0; <= 1.0)
       column_profile: 0.5  # window columns: those where the far region is at least this fraction of its tallest column (drops far field seen low through the trunks; 0 = off = the whole bounding box) (>= 0.0; <= 1.0)
       max_width_fraction: 0.9  # a far region wider than this fraction of the frame is open field, not a row end (> 0.0; <= 1.0)
-    control:
+    control:  # Parabolic control law (paper, equations 2 and 3) and optional shaping.
       max_linear_m_s: 1.0  # linear velocity at d = 0 (>= 0.0; <= 2.0)
       max_angular_rad_s: 1.0  # angular velocity at |d| = w/2 (>= 0.0; <= 4.0)
       smoothing_alpha: 1.0  # exponential filter weight of the newest command (1 = no smoothing) (> 0.0; <= 1.0)
       max_linear_accel_m_s2: 0.0  # linear acceleration limit, 0 = none (>= 0.0)
       max_angular_accel_rad_s2: 0.0  # angular acceleration limit, 0 = none (>= 0.0)
-    lane:
+    lane:  # Lane centring: a steering term from the canopy walls seen in the near-field depth.
       gain_rad_s_per_m: 2.0  # angular velocity per metre of lane-centre offset ahead (0 = off = paper) (>= 0.0)
       min_range_m: 1.5  # walls are looked for from this depth ... (> 0.0)
       max_range_m: 5.0  # ... to this depth (> 0.0; <= 20.0)
@@ -56,7 +56,7 @@ vinenav:
       lookahead_m: 1.5  # steer towards the lane centre this far ahead (the walls' centre moved along their direction); shorter corrects an offset sooner, longer damps more (>= 0.0)
       max_offset_m: 0.6  # the measured offset is clamped to +- this (> 0.0)
       downsample: 8  # wall points come from every n-th row and column (walls are metres wide) (>= 1; <= 16)
-    obstacle:
+    obstacle:  # Obstacle stop: enough near pixels inside the robot's corridor, above the ground (metric).
       enabled: true  # check for obstacles before anything else
       near_mm: 800  # pixels nearer than this count as obstacle (> 0)
       min_pixels: 400  # stop when more obstacle pixels than this (given at 640x480, scaled by frame area) (>= 0)
@@ -64,12 +64,12 @@ vinenav:
       ground_clearance_m: 0.15  # only points higher than this above the ground count (ground, mount/pitch errors) (>= 0.0; <= 2.0)
       roi_x: [0.0, 1.0]  # outer bound: columns as fractions of the width
       roi_y: [0.0, 1.0]  # outer bound: rows as fractions of the height
-    cnn:
+    cnn:  # Discrete ML controller: a class to a (linear, angular) command.
       min_confidence: 0.6  # below this top probability the robot stops (>= 0.0; <= 1.0)
       left: [0.3, -0.5]  # camera points at the left side: turn right
       center: [0.5, 0.0]  # camera points along the row: drive forward
       right: [0.3, 0.5]  # camera points at the right side: turn left
-    planner:
+    planner:  # How the layers are combined.
       mode: dual  # dual (depth then CNN), depth only, or cnn only (one of dual, depth, cnn)
       model: default  # ONNX model for the CNN backup: 'default', a path, or 'none'
     ros:
