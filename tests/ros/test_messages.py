@@ -3,16 +3,22 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from vinenav.core.types import Command, Source
 from vinenav.ros.config import RosConfig
 from vinenav.ros.messages import (
     MESSAGE_CHARS,
+    CommandMessages,
+    Diagnostics,
     command_messages,
+    diagnostic_array,
     diagnostics,
     stamped_commands,
+    twist_message,
 )
 from vinenav.ros.session import ERROR, WARN, Health, Output
 
@@ -61,3 +67,28 @@ def test_diagnostics_are_named_after_the_node_and_kept_to_one_line() -> None:
     )
     long = diagnostics(Health(ERROR, "x" * 300, []), "vinenav_b")
     assert long.name == "vinenav_b: planner" and long.message == "x" * MESSAGE_CHARS
+
+
+def test_twist_message_builds_the_real_ros2_messages() -> None:
+    geometry = pytest.importorskip("geometry_msgs.msg")
+    m = CommandMessages(0.4, -0.2, True, (12, 5), "base_link", "{}", None)
+    msg, header = twist_message(m, geometry.Twist, geometry.TwistStamped)
+    assert isinstance(msg, geometry.TwistStamped) and header is msg.header
+    assert (msg.twist.linear.x, msg.twist.angular.z, header.frame_id) == (0.4, -0.2, "base_link")
+    bare, none = twist_message(replace(m, stamped=False), geometry.Twist, geometry.TwistStamped)
+    assert isinstance(bare, geometry.Twist) and none is None
+    assert (bare.linear.x, bare.angular.z) == (0.4, -0.2)
+
+
+def test_diagnostic_array_carries_every_field() -> None:
+    diag = pytest.importorskip("diagnostic_msgs.msg")
+    d = Diagnostics(2, "vinenav: planner", "stopped: no model", "vinenav", [("mode", "dual")])
+    arr = diagnostic_array(d, diag.DiagnosticArray, diag.DiagnosticStatus, diag.KeyValue, b"\x02")
+    (status,) = arr.status
+    assert (status.level, status.name, status.message, status.hardware_id) == (
+        b"\x02",
+        "vinenav: planner",
+        "stopped: no model",
+        "vinenav",
+    )
+    assert [(kv.key, kv.value) for kv in status.values] == [("mode", "dual")]

@@ -51,6 +51,21 @@ class ImageFields:
     stamp_s: float = 0.0
     frame_id: str = ""
 
+    @classmethod
+    def of(cls, msg: Any, stamp_s: float) -> ImageFields:
+        """The fields of any sensor_msgs/Image (rclpy, rospy, rosbags), with its stamp in
+        seconds (each middleware spells its header stamp differently)."""
+        return cls(
+            msg.encoding,
+            msg.height,
+            msg.width,
+            msg.step,
+            msg.data,
+            bool(msg.is_bigendian),
+            stamp_s,
+            msg.header.frame_id,
+        )
+
 
 def is_depth_encoding(encoding: str) -> bool:
     return encoding in DEPTH_ENCODINGS

@@ -8,6 +8,7 @@ diagnostics say); a node only copies these fields into its middleware's messages
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from vinenav.io.images import ImageFields, rgb_to_fields
 from vinenav.ros.config import RosConfig
@@ -70,3 +71,30 @@ def diagnostics(health: Health, node_name: str) -> Diagnostics:
         hardware_id="vinenav",
         values=list(health.values),
     )
+
+
+def twist_message(m: CommandMessages, twist_type: Any, stamped_type: Any) -> tuple[Any, Any]:
+    """The command as a middleware message built from its Twist / TwistStamped classes, and the
+    header the node stamps with its own time type (None for a bare Twist)."""
+    twist = twist_type()
+    twist.linear.x, twist.angular.z = m.linear_x, m.angular_z
+    if not m.stamped:
+        return twist, None
+    msg = stamped_type(twist=twist)
+    msg.header.frame_id = m.frame_id
+    return msg, msg.header
+
+
+def diagnostic_array(
+    d: Diagnostics, array_type: Any, status_type: Any, key_value_type: Any, level: Any
+) -> Any:
+    """A DiagnosticArray from the middleware's classes; ``level`` in the type its message wants
+    (ROS 2: one byte, ROS 1: an int). The node stamps the header."""
+    status = status_type(
+        level=level,
+        name=d.name,
+        message=d.message,
+        hardware_id=d.hardware_id,
+        values=[key_value_type(key=k, value=v) for k, v in d.values],
+    )
+    return array_type(status=[status])

@@ -26,7 +26,13 @@ from std_msgs.msg import String
 
 from vinenav.config import ConfigError
 from vinenav.io.images import ImageFields
-from vinenav.ros.messages import command_messages, diagnostics, stamped_commands
+from vinenav.ros.messages import (
+    command_messages,
+    diagnostic_array,
+    diagnostics,
+    stamped_commands,
+    twist_message,
+)
 from vinenav.ros.params import (
     NODE_NAME,
     ParamState,
@@ -39,16 +45,7 @@ from vinenav.ros.session import Output, PlannerSession
 
 
 def _fields(msg: Image) -> ImageFields:
-    return ImageFields(
-        msg.encoding,
-        msg.height,
-        msg.width,
-        msg.step,
-        msg.data,
-        bool(msg.is_bigendian),
-        msg.header.stamp.to_sec(),
-        msg.header.frame_id,
-    )
+    return ImageFields.of(msg, msg.header.stamp.to_sec())
 
 
 class Ros1Node:
@@ -138,14 +135,7 @@ class Ros1Node:
     def _on_diagnostics(self) -> None:
         with self._lock:
             d = diagnostics(self.session.health(time.monotonic()), rospy.get_name())
-        status = DiagnosticStatus(
-            level=d.level,
-            name=d.name,
-            message=d.message,
-            hardware_id=d.hardware_id,
-            values=[KeyValue(key=k, value=v) for k, v in d.values],
-        )
-        arr = DiagnosticArray(status=[status])
+        arr = diagnostic_array(d, DiagnosticArray, DiagnosticStatus, KeyValue, d.level)
         arr.header.stamp = rospy.Time.now()
         self._diag_pub.publish(arr)
 
@@ -155,18 +145,13 @@ class Ros1Node:
         if out is None:
             return
         m = command_messages(out, self.session.config.ros)
-        twist = Twist()
-        twist.linear.x, twist.angular.z = m.linear_x, m.angular_z
         # (sec, nanosec) from split_stamp, which rounds: rospy.Time.from_sec truncates
         # 2000.1 to 2000.099999999
         stamp = rospy.Time.now() if m.stamp is None else rospy.Time(*m.stamp)
-        if m.stamped:
-            msg = TwistStamped(twist=twist)
-            msg.header.stamp = stamp
-            msg.header.frame_id = m.frame_id
-            self._cmd_pub.publish(msg)
-        else:
-            self._cmd_pub.publish(twist)
+        msg, header = twist_message(m, Twist, TwistStamped)
+        if header is not None:
+            header.stamp = stamp
+        self._cmd_pub.publish(msg)
         self._state_pub.publish(String(data=m.state))
         if m.debug is not None:
             f = m.debug

@@ -30,23 +30,19 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
 from vinenav.io.images import ImageFields
-from vinenav.ros.messages import command_messages, diagnostics, stamped_commands
+from vinenav.ros.messages import (
+    command_messages,
+    diagnostic_array,
+    diagnostics,
+    stamped_commands,
+    twist_message,
+)
 from vinenav.ros.params import NODE_NAME, ParamState, param_specs
 from vinenav.ros.session import Output, PlannerSession
 
 
 def _fields(msg: Image) -> ImageFields:
-    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-    return ImageFields(
-        msg.encoding,
-        msg.height,
-        msg.width,
-        msg.step,
-        msg.data,
-        bool(msg.is_bigendian),
-        stamp,
-        msg.header.frame_id,
-    )
+    return ImageFields.of(msg, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
 
 class VinenavNode(Node):
@@ -118,14 +114,7 @@ class VinenavNode(Node):
 
     def _on_diagnostics(self) -> None:
         d = diagnostics(self.session.health(time.monotonic()), self.get_name())
-        status = DiagnosticStatus(
-            level=bytes([d.level]),
-            name=d.name,
-            message=d.message,
-            hardware_id=d.hardware_id,
-            values=[KeyValue(key=k, value=v) for k, v in d.values],
-        )
-        arr = DiagnosticArray(status=[status])
+        arr = diagnostic_array(d, DiagnosticArray, DiagnosticStatus, KeyValue, bytes([d.level]))
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)
 
@@ -135,15 +124,10 @@ class VinenavNode(Node):
         if out is None:
             return
         m = command_messages(out, self.session.config.ros)
-        twist = Twist()
-        twist.linear.x, twist.angular.z = m.linear_x, m.angular_z
-        if m.stamped:
-            msg = TwistStamped(twist=twist)
-            self._stamp(msg.header, m.stamp)
-            msg.header.frame_id = m.frame_id
-            self._cmd_pub.publish(msg)
-        else:
-            self._cmd_pub.publish(twist)
+        msg, header = twist_message(m, Twist, TwistStamped)
+        if header is not None:
+            self._stamp(header, m.stamp)
+        self._cmd_pub.publish(msg)
         self._state_pub.publish(String(data=m.state))
         if m.debug is not None:
             f = m.debug
