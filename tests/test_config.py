@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+import time
 from pathlib import Path
 
 import pytest
@@ -128,6 +130,107 @@ def test_missing_file(tmp_path: Path) -> None:
 def test_not_yaml(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"vinenav\.yaml: not valid YAML"):
         read_yaml(write(tmp_path, "control: [1, 2\n"))
+
+
+# -- reading the file (issue 14: reliability review findings 10 and 11) ---------------------
+
+
+def test_a_duplicate_key_is_refused_with_its_dotted_key_and_both_lines(tmp_path: Path) -> None:
+    # Last-wins would turn this file's 0.5 m/s into 2.0 m/s without a word.
+    text = "control:\n  max_linear_m_s: 0.5\ncontrol:\n  max_linear_m_s: 2.0\n"
+    with pytest.raises(
+        ConfigError,
+        match=r"vinenav\.yaml: control: duplicate key \(lines 1 and 3\); each key may appear once",
+    ):
+        load_config(write(tmp_path, text))
+    nested = "lane:\n  gain_rad_s_per_m: 0.5\n  enabled: true\n  gain_rad_s_per_m: 3\n"
+    with pytest.raises(
+        ConfigError, match=r"lane\.gain_rad_s_per_m: duplicate key \(lines 2 and 4\)"
+    ):
+        read_yaml(write(tmp_path, nested))
+    with pytest.raises(
+        ConfigError, match=r"control\.max_linear_m_s: duplicate key \(lines 1 and 1\)"
+    ):
+        read_yaml(write(tmp_path, "control: {max_linear_m_s: 0.5, max_linear_m_s: 2.0}\n"))
+
+
+def test_merge_keys_may_be_overridden(tmp_path: Path) -> None:
+    text = "sim:\n  a: &a {x: 1, y: 2}\n  b:\n    <<: *a\n    x: 3\n"
+    assert read_yaml(write(tmp_path, text))["sim"]["b"] == {"x": 3, "y": 2}
+
+
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [("1e-3", 1e-3), ("5E+1", 50.0), ("-1.0e9", -1.0e9), ("1.0e300", 1.0e300), (".5e1", 5.0)],
+)
+def test_yaml_1_2_floats_are_numbers(tmp_path: Path, text: str, value: float) -> None:
+    data = read_yaml(write(tmp_path, f"x: {text}\ny: 10\nz: 1.5\n"))
+    assert data == {"x": value, "y": 10, "z": 1.5}
+    assert type(data["y"]) is int  # integers stay integers
+    assert parse_assignment(f"control.max_linear_accel_m_s2={text}")[1] == value
+
+
+def test_an_exponent_float_configures_the_planner(tmp_path: Path) -> None:
+    cfg = load_config(write(tmp_path, "control:\n  max_linear_accel_m_s2: 5E-1\n"))
+    assert cfg.control.max_linear_accel_m_s2 == 0.5
+
+
+def test_binary_or_latin1_files_name_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "bin.yaml"
+    path.write_bytes(b"control:\n  max_linear_m_s: 0.5 # caf\xe9\n")
+    with pytest.raises(ConfigError, match=r"bin\.yaml: not UTF-8 text \(byte 0xe9 at offset 36\)"):
+        load_config(path)
+
+
+def test_deep_nesting_names_the_file(tmp_path: Path) -> None:
+    path = write(tmp_path, "a: " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(ConfigError, match=r"vinenav\.yaml: not valid YAML \(nested too deeply\)"):
+        load_config(path)
+
+
+def test_a_huge_integer_names_the_file(tmp_path: Path) -> None:
+    path = write(tmp_path, "obstacle:\n  near_mm: " + "1" * 5000 + "\n")
+    with pytest.raises(ConfigError, match=r"vinenav\.yaml: not valid YAML \(Exceeds the limit"):
+        load_config(path)
+
+
+def test_a_file_over_the_size_limit_is_refused_unread(tmp_path: Path) -> None:
+    path = write(tmp_path, "# " + "x" * (1 << 20) + "\n")
+    with pytest.raises(ConfigError, match=r"vinenav\.yaml: larger than 1048576 bytes"):
+        load_config(path)
+    small = write(tmp_path, "a: 1\n")  # 5 bytes: the limit is inclusive
+    assert read_yaml(small, max_bytes=5) == {"a": 1}
+    with pytest.raises(ConfigError, match=r"vinenav\.yaml: larger than 4 bytes"):
+        read_yaml(small, max_bytes=4)
+
+
+def test_a_long_list_stops_at_the_node_limit_quickly(tmp_path: Path) -> None:
+    # 300k values (0.9 MB, under the size limit) took 16 s and 330 MB to parse in full.
+    path = write(tmp_path, "obstacle:\n  roi_x: [" + ", ".join(["0"] * 300_000) + "]\n")
+    start = time.perf_counter()
+    with pytest.raises(ConfigError, match=r"vinenav\.yaml: more than 10000 values"):
+        load_config(path)
+    assert time.perf_counter() - start < 5.0  # about 0.2 s; generous for a loaded machine
+
+
+def test_devices_and_fifos_are_refused_without_reading(tmp_path: Path) -> None:
+    # /dev/urandom used to hang: the whole "file" was read before parsing.
+    with pytest.raises(ConfigError, match=r"^/dev/urandom: not a regular file"):
+        load_config("/dev/urandom")
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)  # no writer: a plain open would block forever
+    with pytest.raises(ConfigError, match=r"pipe\.yaml: not a regular file"):
+        load_config(fifo)
+    with pytest.raises(ConfigError, match=r"cannot read configuration file \(Is a directory\)"):
+        load_config(tmp_path)
+
+
+def test_python_tags_stay_refused(tmp_path: Path) -> None:
+    marker = tmp_path / "marker"
+    path = write(tmp_path, f"control: !!python/object/apply:os.system ['touch {marker}']\n")
+    with pytest.raises(ConfigError, match=r"not valid YAML \(could not determine a constructor"):
+        load_config(path)
+    assert not marker.exists()
 
 
 def test_top_level_must_be_a_mapping(tmp_path: Path) -> None:

@@ -16,6 +16,9 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import os
+import re
+import stat
 import types
 import typing
 from collections.abc import Iterable, Mapping, Sequence
@@ -303,7 +306,7 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     if not eq or not key or any(not part for part in key.split(".")):
         raise ConfigError(f"{text!r}: expected dotted.key=value (e.g. control.max_linear_m_s=0.5)")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
+        value = safe_yaml(raw) if raw.strip() else ""
     except yaml.YAMLError as exc:
         raise ConfigError(f"{key}: {raw!r} is not a YAML value ({exc})") from exc
     return key, value
@@ -367,24 +370,138 @@ def sections_in(path: str | Path | None) -> list[str]:
     return [name for name in SECTIONS if name in present]
 
 
-def read_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML mapping, with errors that name the file."""
+#: The largest configuration file read (a real one is a few KiB): a bigger one is refused
+#: before it is parsed, so a runaway file cannot take seconds and hundreds of MB.
+MAX_YAML_BYTES = 1 << 20
+
+# YAML 1.2's floats with an exponent and no dot (1e-3, 5E+1, -1.0e9 is already a 1.1 float):
+# YAML 1.1, which PyYAML implements, reads them as strings.
+_FLOAT_12 = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
+
+
+#: The most values (YAML nodes) a configuration may hold (a real one has a few hundred): a
+#: 1 MiB list would take 16 s and 300 MB to parse; this stops it in a fraction of a second.
+MAX_YAML_NODES = 10_000
+
+
+class _Loader(yaml.SafeLoader):
+    """``yaml.safe_load``'s loader (no python tags) that also reads YAML 1.2 floats and stops
+    at :data:`MAX_YAML_NODES` nodes."""
+
+    nodes = 0
+
+    def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node | None:
+        self.nodes += 1
+        if self.nodes > MAX_YAML_NODES:
+            raise ConfigError(
+                f"more than {MAX_YAML_NODES} values (a configuration holds a few hundred); refused"
+            )
+        return super().compose_node(parent, index)  # type: ignore[no-any-return]
+
+
+# Appended after the int resolver, so 10 stays an int; only exponent forms reach it.
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+.0123456789"))
+
+
+def safe_yaml(text: str) -> Any:
+    """``text`` parsed like ``yaml.safe_load``, with YAML 1.2 floats; a duplicate mapping
+    key raises ConfigError naming its dotted key and both lines."""
+    loader = _Loader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _refuse_duplicates(node)
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
+def _refuse_duplicates(root: yaml.Node) -> None:
+    # Iterative, each node once: 5000-deep nesting or an alias bomb cost no recursion or time.
+    seen: set[int] = set()
+    stack: list[tuple[yaml.Node, str]] = [(root, "")]
+    while stack:
+        node, where = stack.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        if isinstance(node, yaml.SequenceNode):
+            stack.extend((v, f"{where}[{i}]") for i, v in enumerate(node.value))
+        elif isinstance(node, yaml.MappingNode):
+            lines: dict[tuple[str, str], int] = {}
+            for key_node, value_node in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":  # << takes keys on purpose
+                    continue
+                name = str(key_node.value) if isinstance(key_node, yaml.ScalarNode) else "?"
+                dotted = f"{where}.{name}" if where else name
+                line = key_node.start_mark.line + 1
+                if isinstance(key_node, yaml.ScalarNode):
+                    if (key_node.tag, name) in lines:
+                        first = lines[(key_node.tag, name)]
+                        raise ConfigError(
+                            f"{dotted}: duplicate key (lines {first} and {line}); "
+                            "each key may appear once"
+                        )
+                    lines[(key_node.tag, name)] = line
+                stack.append((value_node, dotted))
+
+
+def read_yaml(path: str | Path, max_bytes: int = MAX_YAML_BYTES) -> dict[str, Any]:
+    """Read a YAML mapping (at most ``max_bytes``, a regular file), with errors that name the
+    file; duplicate keys are refused and YAML 1.2 floats (``1e-3``) read as floats."""
     path = Path(path)
+    text = _read_text(path, max_bytes)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise ConfigError(f"{path}: configuration file not found") from exc
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read configuration file ({exc.strerror})") from exc
-    try:
-        data = yaml.safe_load(text)
+        data = safe_yaml(text)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc
     except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+    except RecursionError as exc:
+        raise ConfigError(f"{path}: not valid YAML (nested too deeply)") from exc
+    except (ValueError, OverflowError) as exc:  # e.g. a 5000-digit int, a bad date
         raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
     if data is None:
         return {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: the top level must be a mapping, got {type(data).__name__}")
     return data
+
+
+def _read_text(path: Path, max_bytes: int) -> str:
+    """The UTF-8 text of the regular file ``path``; never blocks on a FIFO or a device and
+    never reads more than ``max_bytes`` + 1 bytes."""
+    try:
+        # O_NONBLOCK: opening a FIFO waits for a writer otherwise (no effect on files).
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError as exc:
+        raise ConfigError(f"{path}: configuration file not found") from exc
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read configuration file ({exc.strerror})") from exc
+    try:
+        mode = os.fstat(fd).st_mode
+        if stat.S_ISDIR(mode):
+            raise ConfigError(f"{path}: cannot read configuration file (Is a directory)")
+        if not stat.S_ISREG(mode):
+            raise ConfigError(f"{path}: not a regular file (a configuration is a YAML file)")
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            raw = fh.read(max_bytes + 1)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read configuration file ({exc.strerror})") from exc
+    finally:
+        os.close(fd)
+    if len(raw) > max_bytes:
+        raise ConfigError(
+            f"{path}: larger than {max_bytes} bytes (a configuration is a few KiB); refused"
+        )
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+            "a configuration is a YAML text file"
+        ) from exc
 
 
 def dump_yaml(obj: Any, comments: bool = False) -> str:

@@ -50,3 +50,35 @@ def test_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert (
         capsys.readouterr().err == f"ERROR: {tmp_path / 'x.yaml'}: configuration file not found\n"
     )
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (
+            b"control:\n  max_linear_m_s: 0.5\ncontrol:\n  max_linear_m_s: 2.0\n",
+            "control: duplicate key (lines 1 and 3); each key may appear once",
+        ),
+        (
+            b"\x89PNG\r\n\x1a\n\x00\x00",
+            "not UTF-8 text (byte 0x89 at offset 0); a configuration is a YAML text file",
+        ),
+        (b"a: " + b"[" * 5000 + b"]" * 5000, "not valid YAML (nested too deeply)"),
+    ],
+)
+def test_unreadable_files_give_one_line_naming_the_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], content: bytes, message: str
+) -> None:
+    src = tmp_path / "in.yaml"
+    src.write_bytes(content)
+    assert cli.main(["config", "--config", str(src)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"ERROR: {src}: {message}")
+    assert err.count("\n") == 1
+
+
+def test_a_device_is_refused_not_read(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["config", "--config", "/dev/urandom"]) == 1
+    assert capsys.readouterr().err == (
+        "ERROR: /dev/urandom: not a regular file (a configuration is a YAML file)\n"
+    )

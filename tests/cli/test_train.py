@@ -76,3 +76,20 @@ def test_train_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert "lr: -1.0 must be greater than 0.0" in capsys.readouterr().err
     assert main(["train", "--data", str(tmp_path / "nothing")]) == 1
     assert "no manifest" in capsys.readouterr().err
+
+
+def test_train_config_errors_name_the_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cfg = tmp_path / "t.yaml"
+    cfg.write_text("train:\n  epochz: 3\n")
+    assert main(["train", "--config", str(cfg), "--data", str(tmp_path)]) == 1
+    assert capsys.readouterr().err.startswith(f"ERROR: {cfg}: train.epochz: unknown key")
+    cfg.write_text("train:\n  epochs: 3\n  epochs: 30\n")
+    assert main(["train", "--config", str(cfg), "--data", str(tmp_path)]) == 1
+    assert capsys.readouterr().err == (
+        f"ERROR: {cfg}: train.epochs: duplicate key (lines 2 and 3); each key may appear once\n"
+    )
+    cfg.write_bytes(b"train:\n  epochs: \xff\n")
+    assert main(["train", "--config", str(cfg), "--data", str(tmp_path)]) == 1
+    assert capsys.readouterr().err.startswith(f"ERROR: {cfg}: not UTF-8 text (byte 0xff")
