@@ -22,8 +22,10 @@ from vinenav.cnn.runtime import (
     ModelError,
     OnnxClassifier,
     load_classifier,
+    probe_frame,
     resolve_providers,
 )
+from vinenav.cnn.sidecar import write_sidecar
 from vinenav.core.types import LABELS, Classifier
 
 
@@ -32,15 +34,23 @@ def channel_mean_model(
     size_hw: tuple[int, int] | None = (8, 8),
     n_classes: int = 3,
     weight: np.ndarray | None = None,
+    softmax: bool = False,
+    sqrt_of_negated: bool = False,
 ) -> Path:
-    """ONNX graph: logits = mean_hw(x) @ weight (identity by default)."""
+    """ONNX graph: logits = mean_hw(x) @ weight (identity by default); ``softmax`` ends it with
+    a Softmax (a probabilities graph); ``sqrt_of_negated`` takes sqrt(-mean) first (finite on
+    zeros, NaN on any brighter-than-mean frame)."""
     w = np.eye(3, n_classes, dtype=np.float32) if weight is None else weight.astype(np.float32)
     h, wd = size_hw if size_hw is not None else ("H", "W")
+    nodes = [helper.make_node("ReduceMean", ["input"], ["m"], axes=[2, 3], keepdims=0)]
+    if sqrt_of_negated:
+        nodes += [helper.make_node("Neg", ["m"], ["neg"]), helper.make_node("Sqrt", ["neg"], ["r"])]
+    last = "z" if softmax else "logits"
+    nodes.append(helper.make_node("MatMul", ["r" if sqrt_of_negated else "m", "W"], [last]))
+    if softmax:
+        nodes.append(helper.make_node("Softmax", ["z"], ["logits"], axis=1))
     graph = helper.make_graph(
-        [
-            helper.make_node("ReduceMean", ["input"], ["m"], axes=[2, 3], keepdims=0),
-            helper.make_node("MatMul", ["m", "W"], ["logits"]),
-        ],
+        nodes,
         "channel_mean",
         [helper.make_tensor_value_info("input", TensorProto.FLOAT, ["N", 3, h, wd])],
         [helper.make_tensor_value_info("logits", TensorProto.FLOAT, ["N", n_classes])],
@@ -127,11 +137,86 @@ def test_predict_batch_and_class_order(tmp_path: Path) -> None:
 
 
 def test_probability_output_is_not_softmaxed_twice(tmp_path: Path) -> None:
-    w = np.eye(3, dtype=np.float32) * 0.5
-    channel_mean_model(tmp_path / "m.onnx", weight=w)
+    w = np.diag([1.0, 3.0, 1.0]).astype(np.float32)
+    channel_mean_model(tmp_path / "m.onnx", weight=w, softmax=True)
     write_json(tmp_path / "m.json", sidecar(mean=[0, 0, 0], std=[1, 1, 1], output="probabilities"))
     clf = OnnxClassifier(tmp_path / "m.onnx")
-    np.testing.assert_allclose(clf.predict(np.full((8, 8, 3), 255, np.uint8)), [0.5] * 3, atol=1e-6)
+    # The graph's softmax([1, 3, 1]) as it is (a second softmax would give [0.30, 0.40, 0.30]).
+    white = np.full((8, 8, 3), 255, np.uint8)
+    np.testing.assert_allclose(clf.predict(white), [0.106507, 0.786986, 0.106507], atol=1e-5)
+
+
+# -- the sidecar checked against the graph (reliability review, finding 8) ----------------
+
+
+def test_probabilities_on_a_logits_graph_are_refused(tmp_path: Path) -> None:
+    # It loaded before: the logits were taken as probabilities and the confidence gate meant
+    # nothing. On the probe frame this graph gives its channel means, which do not sum to 1.
+    channel_mean_model(tmp_path / "m.onnx")
+    write_json(tmp_path / "m.json", sidecar(mean=[0, 0, 0], std=[1, 1, 1], output="probabilities"))
+    with pytest.raises(
+        ModelError,
+        match=r"m\.onnx \(sidecar m\.json\): output 'probabilities', but on a test frame the "
+        r"graph gives \[.*\] \(sum .*\), not probabilities: is it 'logits'\?",
+    ):
+        OnnxClassifier(tmp_path / "m.onnx")
+
+
+def test_logits_from_a_softmax_graph_are_refused(tmp_path: Path) -> None:
+    channel_mean_model(tmp_path / "m.onnx", softmax=True)
+    write_json(tmp_path / "m.json", sidecar())
+    with pytest.raises(
+        ModelError, match=r"output 'logits', but .* which sum to 1: set output to 'probabilities'"
+    ):
+        OnnxClassifier(tmp_path / "m.onnx")
+
+
+def test_the_start_up_check_runs_a_real_frame_through_preprocessing(tmp_path: Path) -> None:
+    # sqrt(-mean) is 0 on the old zero tensor, so this graph loaded and failed on every frame.
+    channel_mean_model(tmp_path / "m.onnx", sqrt_of_negated=True)
+    write_json(tmp_path / "m.json", sidecar(mean=[0, 0, 0], std=[1, 1, 1]))
+    with pytest.raises(ModelError, match=r"m\.onnx: the graph outputs non-finite values"):
+        OnnxClassifier(tmp_path / "m.onnx")
+    frame = probe_frame()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+    assert 60 < frame.mean() < 200 and frame.std() > 20  # sky, ground, canopy: not flat grey
+
+
+def copy_default(tmp_path: Path, cut_bytes: int = 0) -> Path:
+    data = DEFAULT_MODEL.read_bytes()
+    dst = tmp_path / "copy.onnx"
+    dst.write_bytes(data[: len(data) - cut_bytes])
+    (tmp_path / "copy.json").write_bytes(DEFAULT_MODEL.with_suffix(".json").read_bytes())
+    return dst
+
+
+def test_a_model_that_does_not_match_its_sidecars_sha256_is_refused(tmp_path: Path) -> None:
+    # Cutting the last 100 bytes only lost metadata: the copy loaded with identical output.
+    path = copy_default(tmp_path, cut_bytes=100)
+    with pytest.raises(
+        ModelError,
+        match=r"copy\.onnx: sha256 [0-9a-f]{16}\.\.\. does not match 9bb87e2af73716c5\.\.\. in "
+        r"sidecar copy\.json: the model file was changed or damaged after export",
+    ):
+        OnnxClassifier(path)
+    assert OnnxClassifier(copy_default(tmp_path)).sidecar.sha256.startswith("9bb87e2af73716c5")
+
+
+def test_a_sidecar_without_sha256_loads_with_a_warning(
+    model: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    with caplog.at_level("WARNING", logger="vinenav.cnn.runtime"):
+        OnnxClassifier(model)
+    assert f"{model}: sidecar m.json records no sha256" in caplog.text
+
+
+def test_an_exported_sidecar_is_checked(tmp_path: Path) -> None:
+    path = channel_mean_model(tmp_path / "m.onnx")
+    write_sidecar(path, sidecar())  # records the sha256 of m.onnx
+    OnnxClassifier(path)
+    channel_mean_model(path, weight=2 * np.eye(3, dtype=np.float32))  # replaced after export
+    with pytest.raises(ModelError, match=r"m\.onnx: sha256 .* does not match"):
+        OnnxClassifier(path)
 
 
 def test_dynamic_spatial_graph_accepts_sidecar_size(tmp_path: Path) -> None:
@@ -191,6 +276,8 @@ def test_sidecar_not_json(tmp_path: Path) -> None:
         ({"precision": "int4"}, r"precision: 'int4' is not one of 'fp32', 'fp16', 'int8'"),
         ({"pruned_ratio": 1.5}, r"pruned_ratio: 1.5 must be less than 1.0"),
         ({"colour": 0.5}, r"colour: unknown key \(known keys: arch, data_hash, input_size"),
+        ({"std": [1e-30, 1e-30, 1e-30]}, r"std: \[1e-30, 1e-30, 1e-30\] must each lie in"),
+        ({"mean": [1e30, 0.0, 0.0]}, r"mean: \[1e\+30, 0.0, 0.0\] must each lie in \[0, 1\]"),
     ],
 )
 def test_invalid_sidecar_values(tmp_path: Path, overrides: dict[str, object], message: str) -> None:

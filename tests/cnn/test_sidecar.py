@@ -16,6 +16,7 @@ from vinenav.cnn.sidecar import (
     Parity,
     Quantization,
     Sidecar,
+    file_sha256,
     read_sidecar,
     sidecar_path,
     validate_sidecar,
@@ -82,6 +83,24 @@ def test_write_read_round_trip_with_numpy_values(tmp_path: Path) -> None:
     assert back.parity == Parity(max_abs_diff=0.5, class_agreement=0.75)
 
 
+def test_write_records_the_model_files_sha256(tmp_path: Path) -> None:
+    model = tmp_path / "m.onnx"
+    model.write_bytes(b"graph bytes")
+    stale = "0" * 64  # e.g. the fp32 source's, in a quantised copy's sidecar
+    write_sidecar(model, {**MINIMAL, "sha256": stale})
+    # printf 'graph bytes' | sha256sum
+    expected = "26d0900dac51fc6d16dfda2b932b2eeb10c2b3c1517d6e6365e224d05c23fcc3"
+    assert read_sidecar(model).sha256 == expected == file_sha256(model)
+    assert json.loads((tmp_path / "m.json").read_text())["sha256"] == expected
+    # No model file yet: nothing to hash, the key is left out.
+    write_sidecar(tmp_path / "later.onnx", MINIMAL)
+    assert "sha256" not in json.loads((tmp_path / "later.json").read_text())
+
+
+def test_the_bundled_sidecar_holds_the_bundled_models_sha256() -> None:
+    assert read_sidecar(DEFAULT_MODEL).sha256 == file_sha256(DEFAULT_MODEL)
+
+
 def test_unstorable_value_is_refused(tmp_path: Path) -> None:
     with pytest.raises(TypeError, match="cannot store object in a sidecar"):
         write_sidecar(tmp_path / "m.onnx", {**MINIMAL, "training": {"x": object()}})
@@ -99,6 +118,25 @@ def test_unstorable_value_is_refused(tmp_path: Path) -> None:
         ({**MINIMAL, "pruned_ratio": True}, r"pruned_ratio: expected a number, got True"),
         ({**MINIMAL, "parity": {"max_abs": 1.0}}, r"parity\.max_abs: unknown key"),
         ({**MINIMAL, "training": [1]}, r"training: expected a mapping with string keys"),
+        # Insane statistics (reliability review, finding 8): they loaded and drove on garbage.
+        (
+            {**MINIMAL, "std": [1e-30] * 3},
+            r"std: \[1e-30, 1e-30, 1e-30\] must each lie in \[0.001, 10\] \(the 0-1 pixel scale",
+        ),
+        (
+            {**MINIMAL, "mean": [1e30, 0, 0]},
+            r"mean: \[1e\+30, 0.0, 0.0\] must each lie in \[0, 1\]",
+        ),
+        ({**MINIMAL, "mean": [123.675, 116.28, 103.53]}, r"mean: \[123.675, .*\] must each lie in"),
+        ({**MINIMAL, "std": [58.395, 57.12, 57.375]}, r"std: \[58.395, .*\] must each lie in"),
+        (
+            {**MINIMAL, "input_size": [2000, 2000]},
+            r"input_size: \[2000, 2000\]: each side must be at most 1024 pixels",
+        ),
+        (
+            {**MINIMAL, "sha256": "abc"},
+            r"sha256: 'abc' is not a sha256 \(64 lowercase hex digits\)",
+        ),
     ],
 )
 def test_validation_errors_name_the_file(data: object, message: str) -> None:
@@ -106,7 +144,7 @@ def test_validation_errors_name_the_file(data: object, message: str) -> None:
         validate_sidecar(data, "m.json")
 
 
-finite = st.floats(min_value=-10, max_value=10, allow_nan=False)
+finite = st.floats(min_value=0.0, max_value=1.0, allow_nan=False)  # the 0-1 pixel scale
 positive = st.floats(min_value=1e-3, max_value=10, allow_nan=False)
 
 
@@ -114,8 +152,8 @@ positive = st.floats(min_value=1e-3, max_value=10, allow_nan=False)
 @given(
     mean=st.lists(finite, min_size=3, max_size=3),
     std=st.lists(positive, min_size=3, max_size=3),
-    h=st.integers(1, 4096),
-    w=st.integers(1, 4096),
+    h=st.integers(1, 1024),
+    w=st.integers(1, 1024),
 )
 def test_round_trip_is_exact(
     tmp_path_factory: pytest.TempPathFactory, mean: list[float], std: list[float], h: int, w: int

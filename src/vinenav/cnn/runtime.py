@@ -6,15 +6,19 @@ onnxruntime only: never torch (tests/cnn/test_no_torch.py checks it).
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
+from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from vinenav.cnn.preprocess import preprocess
-from vinenav.cnn.sidecar import ModelError, Sidecar, read_sidecar, sidecar_path
+from vinenav.cnn.sidecar import ModelError, Sidecar, file_sha256, read_sidecar, sidecar_path
 from vinenav.core.types import LABELS
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "DEFAULT_MODEL",
@@ -24,6 +28,10 @@ __all__ = [
     "onnx_logits",
     "resolve_providers",
 ]
+
+#: How far a "probabilities" output may be from a distribution (an INT8 graph's rounding).
+PROBABILITY_TOLERANCE = 1e-2
+
 
 #: The bundled model (INT8 or FP16, <= 10 MB) with its sidecar ``default.json``.
 DEFAULT_MODEL: Path = Path(__file__).resolve().parent.parent / "assets" / "models" / "default.onnx"
@@ -109,6 +117,9 @@ class OnnxClassifier:
             )
         except Exception as exc:  # noqa: BLE001 - ORT raises several private types
             raise ModelError(f"{self.path}: not a loadable ONNX model ({exc})") from exc
+        # After the parse, so an unparsable file keeps its plainer message; a file that
+        # parses but is not the exported one (cut, replaced) stops here.
+        self._check_sha256()
 
         inputs = self._session.get_inputs()
         outputs = self._session.get_outputs()
@@ -121,8 +132,11 @@ class OnnxClassifier:
         self._output_name: str = outputs[0].name
         self._input_dtype = np.float16 if inputs[0].type == "tensor(float16)" else np.float32
         self._check_graph(inputs[0].shape, outputs[0].shape)
-        h, w = self.input_size
-        self._check_output(self.logits_from_tensor(np.zeros((1, 3, h, w), np.float32)))
+        # The start-up check: a real-looking frame through the real preprocessing, so a bad
+        # mean/std or a graph that is only finite on zeros fails here, not in the control loop.
+        out = self.logits_from_tensor(self.preprocess(probe_frame()))
+        self._check_output(out)
+        self._check_output_kind(out[0])
 
     # -- Classifier protocol --------------------------------------------------
     @property
@@ -183,6 +197,45 @@ class OnnxClassifier:
         )
 
     # -- checks ---------------------------------------------------------------
+    def _check_sha256(self) -> None:
+        expected = self.sidecar.sha256
+        side = sidecar_path(self.path).name
+        if not expected:
+            log.warning(
+                "%s: sidecar %s records no sha256 (a model exported before checksums); "
+                "the file cannot be checked",
+                self.path,
+                side,
+            )
+            return
+        actual = file_sha256(self.path)
+        if actual != expected:
+            raise ModelError(
+                f"{self.path}: sha256 {actual[:16]}... does not match {expected[:16]}... in "
+                f"sidecar {side}: the model file was changed or damaged after export"
+            )
+
+    def _check_output_kind(self, out: np.ndarray) -> None:
+        """The sidecar's ``output`` against what the graph gives on the probe frame."""
+        where = f"{self.path} (sidecar {sidecar_path(self.path).name})"
+        values = ", ".join(f"{v:.4g}" for v in out)
+        total = float(np.sum(out, dtype=np.float64))
+        in_unit = bool(
+            np.all(out >= -PROBABILITY_TOLERANCE) and np.all(out <= 1 + PROBABILITY_TOLERANCE)
+        )
+        if self.sidecar.output == "probabilities":
+            if not (in_unit and abs(total - 1.0) <= PROBABILITY_TOLERANCE):
+                raise ModelError(
+                    f"{where}: output 'probabilities', but on a test frame the graph gives "
+                    f"[{values}] (sum {total:.4g}), not probabilities: is it 'logits'?"
+                )
+        elif bool(np.all(out >= 0.0)) and abs(total - 1.0) <= 1e-4:
+            # Softmax twice flattens every output towards 1/3: the CNN would never be confident.
+            raise ModelError(
+                f"{where}: output 'logits', but on a test frame the graph gives [{values}], "
+                "which sum to 1: set output to 'probabilities'"
+            )
+
     def _check_graph(self, in_shape: Sequence[Any], out_shape: Sequence[Any]) -> None:
         where = f"{self.path} (sidecar {sidecar_path(self.path).name})"
         if len(in_shape) != 4:
@@ -210,6 +263,18 @@ class OnnxClassifier:
             )
         if not np.all(np.isfinite(out)):
             raise ModelError(f"{self.path}: the graph outputs non-finite values")
+
+
+@cache
+def probe_frame() -> np.ndarray:
+    """The start-up check's RGB frame: a synthetic view down a vineyard row (160 x 120, with
+    sky, ground, canopy and texture), the same for every model."""
+    from vinenav.core.camera import CameraConfig, scaled
+    from vinenav.synthetic.scenes import RowScene, render
+
+    _, rgb = render(RowScene(), scaled(CameraConfig().color, 160, 120), seed=0)
+    rgb.setflags(write=False)
+    return rgb
 
 
 def onnx_logits(path: str | Path, x: np.ndarray, threads: int = 1) -> np.ndarray:

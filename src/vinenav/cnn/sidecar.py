@@ -9,8 +9,10 @@ keys). numpy/stdlib only: the runtime reads it.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +25,15 @@ from vinenav.errors import ConfigError, ModelError
 PRECISIONS: tuple[str, ...] = ("fp32", "fp16", "int8")
 OUTPUTS: tuple[str, ...] = ("logits", "probabilities")
 REQUIRED_KEYS: tuple[str, ...] = ("labels", "input_size", "mean", "std")
+#: Largest graph input side: the CNN runs on small frames (120 x 160, 224 x 224); a 2000 x 2000
+#: sidecar on a dynamic-size graph took 231 MB per frame.
+MAX_INPUT_SIDE_PX = 1024
+#: Sane per-channel statistics on preprocessing's 0-1 scale (pixels are divided by 255 first):
+#: a mean is a pixel value, so within [0, 1]; a std below 1e-3 blows noise up 1000-fold; 0-255
+#: statistics (mean 123.7, std 58.4) are the usual scale mistake and fall outside.
+MEAN_RANGE: tuple[float, float] = (0.0, 1.0)
+STD_RANGE: tuple[float, float] = (1e-3, 10.0)
+_SHA256 = re.compile(r"^[0-9a-f]{64}$")
 
 
 @dataclass(frozen=True)
@@ -82,17 +93,35 @@ class Sidecar:
     )
     pruning: Mapping[str, Any] = _record("pruned models: what pruning removed and the fine-tune")
     metrics: Mapping[str, Any] = _record("the checkpoint's metrics.json")
+    sha256: str = spec("", "sha256 of NAME.onnx (hex), checked at load; empty: not recorded")
 
     def __post_init__(self) -> None:
         if tuple(self.labels) != LABELS:
             raise ConfigError(f"must be {list(LABELS)}, got {list(self.labels)}", key="labels")
         if min(self.input_size) <= 0:
             raise ConfigError(f"{list(self.input_size)} must be positive", key="input_size")
+        if max(self.input_size) > MAX_INPUT_SIDE_PX:
+            raise ConfigError(
+                f"{list(self.input_size)}: each side must be at most {MAX_INPUT_SIDE_PX} pixels",
+                key="input_size",
+            )
         for name in ("mean", "std"):
             if not all(math.isfinite(v) for v in getattr(self, name)):
                 raise ConfigError(f"{list(getattr(self, name))} must be finite", key=name)
         if min(self.std) <= 0.0:
             raise ConfigError(f"{list(self.std)} must be positive", key="std")
+        for name, (low, high) in (("mean", MEAN_RANGE), ("std", STD_RANGE)):
+            values = getattr(self, name)
+            if not all(low <= v <= high for v in values):
+                raise ConfigError(
+                    f"{list(values)} must each lie in [{low:g}, {high:g}] (the 0-1 pixel scale: "
+                    "preprocessing divides by 255 first)",
+                    key=name,
+                )
+        if self.sha256 and not _SHA256.match(self.sha256):
+            raise ConfigError(
+                f"{self.sha256!r} is not a sha256 (64 lowercase hex digits)", key="sha256"
+            )
 
     def to_json(self) -> dict[str, Any]:
         """A plain JSON object (what :func:`write_sidecar` stores); unset keys left out."""
@@ -105,7 +134,9 @@ def _without_none(obj: dict[str, Any]) -> dict[str, Any]:
     return {
         k: _without_none(v) if k in ("parity", "quantization") else v
         for k, v in obj.items()
-        if v is not None and not (k in ("pruning", "metrics") and v == {})
+        if v is not None
+        and not (k in ("pruning", "metrics") and v == {})
+        and not (k == "sha256" and v == "")
     }
 
 
@@ -150,10 +181,24 @@ def read_sidecar(model_path: str | Path) -> Sidecar:
     return validate_sidecar(data, path)
 
 
+def file_sha256(path: str | Path) -> str:
+    """The sha256 (hex) of the file at ``path``."""
+    h = hashlib.sha256()
+    with Path(path).open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
 def write_sidecar(model_path: str | Path, data: Sidecar | Mapping[str, Any]) -> Path:
-    """Validate ``data`` and write it next to ``model_path``; returns the sidecar's path."""
+    """Validate ``data`` and write it next to ``model_path``; returns the sidecar's path.
+
+    When the model file exists its sha256 is recorded (replacing any given one, e.g. the
+    source model's in a quantised copy), so write the model first."""
     path = sidecar_path(model_path)
     clean = validate_sidecar(data, path).to_json()
+    if Path(model_path).is_file():
+        clean["sha256"] = file_sha256(model_path)
     path.write_text(json.dumps(clean, indent=2, sort_keys=True) + "\n", "utf-8")
     return path
 
