@@ -143,3 +143,19 @@ def test_synth_errors(tmp_path: Path) -> None:
     proc = vinenav("dataset", "synth", "--out", str(tmp_path), "--n", "0")
     assert proc.returncode == 1
     assert "--n must be at least 1, got 0" in proc.stderr
+
+
+def test_split_refuses_a_row_outside_the_data_set(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    write_samples(tmp_path / "set")
+    manifest = tmp_path / "set" / "manifest.csv"
+    text = manifest.read_text().splitlines()
+    first = text[1].split(",")
+    text[1] = ",".join(["../outside_secret.png", *first[1:]])
+    manifest.write_text("\n".join(text) + "\n")
+    assert main(["dataset", "split", str(tmp_path / "set")]) == 1
+    assert capsys.readouterr().err == (
+        f"ERROR: {manifest}:2: path '../outside_secret.png' leaves the data set "
+        "(a '..' component); rows must be relative paths inside its folder\n"
+    )

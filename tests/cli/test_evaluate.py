@@ -72,3 +72,20 @@ def test_evaluate_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     model = always(0, tmp_path / "m")
     assert main(["evaluate", str(model), "--data", str(data), "--split", "val"]) == 1
     assert "no samples in split 'val'" in capsys.readouterr().err
+
+
+def test_evaluate_reads_nothing_outside_the_data_set(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The review saw evaluate open "set/../outside_secret.png" (strace); now the row is refused.
+    data = data_with_test_split(tmp_path / "d")
+    secret = tmp_path / "outside_secret.png"
+    cv2.imwrite(str(secret), np.zeros((24, 32, 3), np.uint8))
+    manifest = data / "manifest.csv"
+    manifest.write_text(manifest.read_text().replace("left/0.png", str(secret)))
+    model = always(0, tmp_path / "m")
+    assert main(["evaluate", str(model), "--data", str(data)]) == 1
+    assert capsys.readouterr().err == (
+        f"ERROR: {manifest}:2: path '{secret}' leaves the data set (an absolute path); "
+        "rows must be relative paths inside its folder\n"
+    )

@@ -17,6 +17,7 @@ from vinenav.datasets.layout import (
     read_manifest,
     write_manifest,
 )
+from vinenav.errors import DatasetError
 
 
 def _samples(n_per_class: int, domain: str = "a") -> list[Sample]:
@@ -96,3 +97,63 @@ def test_data_hash_changes_with_image_bytes(tmp_path: Path) -> None:
     (tmp_path / samples[0].path).write_bytes(b"y")
     assert data_hash(tmp_path, samples) != h1
     assert len(h1) == 64
+
+
+# -- rows confined to the data-set folder (reliability review, finding 13) ----------------
+
+
+def _manifest_with(root: Path, path: str) -> Path:
+    """A data set whose third row is ``path`` (the others are ordinary)."""
+    rows = _samples(1)
+    rows[2] = Sample(path=path, label="right", source="sim")
+    write_manifest(root, rows)
+    return root / "manifest.csv"
+
+
+@pytest.mark.parametrize(
+    ("path", "why"),
+    [
+        ("../outside_secret.png", "a '..' component"),
+        ("left/../../outside.png", "a '..' component"),
+        ("left\\..\\..\\outside.png", "a '..' component"),
+        ("/etc/passwd", "an absolute path"),
+        ("C:\\data\\x.png", "an absolute path"),
+        ("", "an empty path"),
+    ],
+)
+def test_rows_leaving_the_data_set_are_refused(tmp_path: Path, path: str, why: str) -> None:
+    manifest = _manifest_with(tmp_path / "set", path)
+    with pytest.raises(DatasetError) as info:
+        read_manifest(tmp_path / "set")
+    assert str(info.value) == (
+        f"{manifest}:4: path {path!r} leaves the data set ({why}); "
+        "rows must be relative paths inside its folder"
+    )
+
+
+def test_a_symlink_out_of_the_data_set_is_refused(tmp_path: Path) -> None:
+    secret = tmp_path / "secret.png"
+    secret.write_bytes(b"not yours")
+    root = tmp_path / "set"
+    (root / "right").mkdir(parents=True)
+    (root / "right" / "a_0.png").symlink_to(secret)
+    manifest = _manifest_with(root, "right/a_0.png")
+    with pytest.raises(
+        DatasetError,
+        match=rf"^{manifest}:4: path 'right/a_0.png' leaves the data set \(a symlink to {secret}\)",
+    ):
+        read_manifest(root)
+
+
+def test_symlinks_and_dots_inside_the_data_set_are_fine(tmp_path: Path) -> None:
+    root = tmp_path / "set"
+    (root / "right").mkdir(parents=True)
+    (root / "right" / "real.png").write_bytes(b"png")
+    (root / "right" / "a_0.png").symlink_to(root / "right" / "real.png")
+    _manifest_with(root, "right/a_0.png")
+    assert read_manifest(root)[2].path == "right/a_0.png"
+    _manifest_with(root, "./right/real.png")
+    assert read_manifest(root)[2].path == "./right/real.png"
+    # The folder itself may be reached through a symlink.
+    (tmp_path / "alias").symlink_to(root)
+    assert len(read_manifest(tmp_path / "alias")) == 3

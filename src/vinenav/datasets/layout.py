@@ -21,7 +21,7 @@ import csv
 import hashlib
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, fields, replace
-from pathlib import Path
+from pathlib import Path, PurePosixPath, PureWindowsPath
 
 import numpy as np
 
@@ -98,8 +98,26 @@ def _parse(name: str, text: str) -> object:
     return text
 
 
+def escape(root: Path, rel: str) -> str | None:
+    """Why the manifest path ``rel`` leaves the data-set folder ``root``, or None if it stays
+    inside: an absolute path, a ``..`` component, or a symlink whose target is elsewhere."""
+    if not rel:
+        return "an empty path"
+    if PurePosixPath(rel).is_absolute() or PureWindowsPath(rel).anchor:  # /x, C:\x, C:x, \\h\s
+        return "an absolute path"
+    if ".." in PurePosixPath(rel.replace("\\", "/")).parts:
+        return "a '..' component"
+    inside = root.resolve()
+    target = (inside / rel).resolve()  # follows every symlink on the way
+    if not target.is_relative_to(inside):
+        return f"a symlink to {target}"
+    return None
+
+
 def read_manifest(root: str | Path) -> list[Sample]:
-    """Read ``root/manifest.csv``; errors name the file and the line."""
+    """Read ``root/manifest.csv``; errors name the file and the line. Every row's path must
+    stay inside ``root`` (see :func:`escape`): a crafted manifest cannot make training,
+    evaluation or hashing read files elsewhere."""
     path = Path(root) / MANIFEST
     if not path.exists():
         raise FileNotFoundError(f"{path}: no manifest (is {root} a vinenav data set?)")
@@ -112,9 +130,16 @@ def read_manifest(root: str | Path) -> list[Sample]:
         for lineno, row in enumerate(reader, start=2):
             try:
                 kw = {k: _parse(k, row.get(k) or "") for k in MANIFEST_COLUMNS}
-                out.append(Sample(**kw))  # type: ignore[arg-type]
+                sample = Sample(**kw)  # type: ignore[arg-type]
             except ValueError as exc:
                 raise DatasetError(f"{path}:{lineno}: {exc}") from exc
+            why = escape(Path(root), sample.path)
+            if why is not None:
+                raise DatasetError(
+                    f"{path}:{lineno}: path {sample.path!r} leaves the data set ({why}); "
+                    "rows must be relative paths inside its folder"
+                )
+            out.append(sample)
     return out
 
 
