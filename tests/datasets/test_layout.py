@@ -140,7 +140,8 @@ def test_a_symlink_out_of_the_data_set_is_refused(tmp_path: Path) -> None:
     manifest = _manifest_with(root, "right/a_0.png")
     with pytest.raises(
         DatasetError,
-        match=rf"^{manifest}:4: path 'right/a_0.png' leaves the data set \(a symlink to {secret}\)",
+        match=rf"^{manifest}:4: path 'right/a_0.png' leaves the data set \(a symlink to "
+        rf"{secret}; share images between data sets with hard links, cp -al\); rows must be",
     ):
         read_manifest(root)
 

@@ -110,7 +110,7 @@ def escape(root: Path, rel: str) -> str | None:
     inside = root.resolve()
     target = (inside / rel).resolve()  # follows every symlink on the way
     if not target.is_relative_to(inside):
-        return f"a symlink to {target}"
+        return f"a symlink to {target}; share images between data sets with hard links, cp -al"
     return None
 
 
