@@ -378,3 +378,14 @@ def test_load_applies_overrides_after_the_file(tmp_path: Path) -> None:
     loaded = load(path, ["planner"], [("control.max_angular_rad_s", 3)])
     assert loaded["planner"].control.max_angular_rad_s == 3.0
     assert replace_paths(VinenavConfig(), {}) == VinenavConfig()
+
+
+def test_set_values_are_read_by_the_same_rules() -> None:
+    assert parse_assignment("control.max_linear_accel_m_s2=5E-1") == (
+        "control.max_linear_accel_m_s2",
+        0.5,
+    )
+    with pytest.raises(ConfigError, match=r"^sim\.x: a: duplicate key \(lines 1 and 1\)"):
+        parse_assignment("sim.x={a: 1, a: 2}")
+    with pytest.raises(ConfigError, match=r"^sim\.x: '\[\[\[.*' is not a YAML value"):
+        parse_assignment("sim.x=" + "[" * 5000)

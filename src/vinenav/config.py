@@ -307,7 +307,9 @@ def parse_assignment(text: str) -> tuple[str, Any]:
         raise ConfigError(f"{text!r}: expected dotted.key=value (e.g. control.max_linear_m_s=0.5)")
     try:
         value = safe_yaml(raw) if raw.strip() else ""
-    except yaml.YAMLError as exc:
+    except ConfigError as exc:
+        raise ConfigError(f"{key}: {exc}") from exc
+    except (yaml.YAMLError, RecursionError, ValueError, OverflowError) as exc:
         raise ConfigError(f"{key}: {raw!r} is not a YAML value ({exc})") from exc
     return key, value
 
