@@ -136,8 +136,8 @@ def test_top_level_must_be_a_mapping(tmp_path: Path) -> None:
 
 
 def test_replace_path_validates() -> None:
-    cfg = replace_path(VinenavConfig(), "control.max_linear_m_s", 0.4)
-    assert cfg.control.max_linear_m_s == 0.4
+    cfg = replace_path(VinenavConfig(), "control.max_linear_m_s", 0.6)
+    assert cfg.control.max_linear_m_s == 0.6
     with pytest.raises(
         ConfigError, match=r"control\.max_linear_m_s: 5\.0 is above the maximum 2\.0"
     ):

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import math
 import types
 import typing
 from collections.abc import Iterable, Mapping, Sequence
@@ -62,8 +63,11 @@ def _check_limits(key: str, value: Any, meta: Mapping[str, Any]) -> None:
         raise ConfigError(f"{key}: {_fmt(value)} must be less than {meta['lt']}")
 
 
-def _coerce(key: str, value: Any, hint: Any) -> Any:
-    """Check ``value`` against the type ``hint``; return it in the dataclass's form."""
+def _coerce(key: str, value: Any, hint: Any, allow_inf: bool = False) -> Any:
+    """Check ``value`` against the type ``hint``; return it in the dataclass's form.
+
+    Floats must be finite unless ``allow_inf`` (the field's ``allow_inf`` metadata; no
+    shipped field sets it)."""
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):
         args = typing.get_args(hint)
@@ -74,7 +78,7 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
             if arg is type(None):
                 continue
             try:
-                return _coerce(key, value, arg)
+                return _coerce(key, value, arg, allow_inf)
             except ConfigError as exc:
                 errors.append(str(exc))
         raise ConfigError(
@@ -95,18 +99,26 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{key}: expected a list, got {_fmt(value)}")
         if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_coerce(f"{key}[{i}]", v, args[0]) for i, v in enumerate(value))
+            return tuple(_coerce(f"{key}[{i}]", v, args[0], allow_inf) for i, v in enumerate(value))
         if len(value) != len(args):
             raise ConfigError(f"{key}: expected {len(args)} values, got {len(value)}")
         return tuple(
-            _coerce(f"{key}[{i}]", v, a) for i, (v, a) in enumerate(zip(value, args, strict=True))
+            _coerce(f"{key}[{i}]", v, a, allow_inf)
+            for i, (v, a) in enumerate(zip(value, args, strict=True))
         )
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{key}: expected a number, got {_fmt(value)}")
         if value != value:  # NaN never makes sense in a configuration
             raise ConfigError(f"{key}: {_fmt(value)} is not a number")
-        return float(value)
+        if not allow_inf and value in (math.inf, -math.inf):
+            # +-inf passes every ``ge``/``le`` on one side and silently switches checks off
+            # (an infinite principal point, gain or limit); a field may opt in with allow_inf.
+            raise ConfigError(f"{key}: {_fmt(value)} is not finite")
+        try:
+            return float(value)
+        except OverflowError as exc:  # an integer beyond the float range
+            raise ConfigError(f"{key}: {_fmt(value)} is not finite") from exc
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{key}: expected an integer, got {_fmt(value)}")
@@ -140,8 +152,9 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "")
     kwargs: dict[str, Any] = {}
     for name, value in data.items():
         key = f"{prefix}.{name}" if prefix else name
-        coerced = _coerce(key, value, hints[name])
-        _check_limits(key, coerced, fields[name].metadata)
+        meta = fields[name].metadata
+        coerced = _coerce(key, value, hints[name], bool(meta.get("allow_inf", False)))
+        _check_limits(key, coerced, meta)
         kwargs[name] = coerced
     try:
         return cls(**kwargs)

@@ -26,6 +26,12 @@ def corridor(window_x: int) -> np.ndarray:
 RGB = np.full((H, W, 3), 90, np.uint8)
 
 
+def live(i: int) -> np.ndarray:
+    """Frame ``i`` of a live colour stream: never quite the same picture twice (a camera
+    re-sending one picture is frozen, and the planner stops)."""
+    return np.full((H, W, 3), 90 + i, np.uint8)
+
+
 def test_realsense_recording_to_stdout(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], paper_law: Path
 ) -> None:
@@ -51,7 +57,7 @@ def test_a_ros_bag_plays_through_rosbags_with_a_frame_limit(
     tmp_path: Path, paper_law: Path
 ) -> None:
     bag = tmp_path / "rec.bag"
-    write_frames_bag(bag, BagFamily.ROS1, [(1.0 + i, corridor(48), RGB) for i in range(4)])
+    write_frames_bag(bag, BagFamily.ROS1, [(1.0 + i, corridor(48), live(i)) for i in range(4)])
     csv = tmp_path / "cmds.csv"
     assert (
         main(

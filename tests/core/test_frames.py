@@ -2,13 +2,26 @@
 
 from __future__ import annotations
 
+import datetime
+from dataclasses import dataclass
+from decimal import Decimal
+from fractions import Fraction
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from vinenav.core.frames import FrameError, check_depth, check_rgb, depth_mm
+from vinenav.core.frames import (
+    DEFAULT_MAX_FRAME_PIXELS,
+    FrameError,
+    check_depth,
+    check_frame_size,
+    check_rgb,
+    depth_mm,
+    stamp_seconds,
+)
 
 
 def test_uint16_millimetres() -> None:
@@ -158,3 +171,121 @@ def test_any_float_input_gives_no_reading_or_a_valid_one(
     assert np.all((out == 0) | ((out > 0) & (out <= max_depth_mm)))
     # Idempotent: the planner's own depth passes unchanged.
     np.testing.assert_array_equal(depth_mm(out, max_depth_mm), out)
+
+
+# -- frame limits (reliability review findings 10 and 12) --------------------------------
+
+
+@pytest.mark.parametrize(
+    ("shape", "message"),
+    [
+        ((2, 20000), r"too small: 2 x 20000 \(each side needs at least 16 px\)"),
+        ((20000, 2), r"too small: 20000 x 2"),
+        ((12, 12), r"too small: 12 x 12"),
+        ((16, 65), r"16 x 65 is too narrow: the longer side is more than 4 times the shorter"),
+        ((100, 401), r"100 x 401 is too narrow"),
+        ((17000, 17000), r"too large: 17000 x 17000 \(each side at most 16384 px\)"),
+        (
+            (10000, 10000),
+            r"too large: 10000 x 10000 = 100000000 pixels, above planner\.max_frame_pixels "
+            r"\(12582912\)",
+        ),
+    ],
+)
+def test_frames_beyond_the_limits_are_refused(shape: tuple[int, int], message: str) -> None:
+    with pytest.raises(FrameError, match=message):
+        check_frame_size(shape, DEFAULT_MAX_FRAME_PIXELS)
+
+
+@pytest.mark.parametrize(
+    "shape", [(16, 16), (16, 64), (64, 16), (48, 64), (120, 160), (480, 640), (3072, 4096)]
+)
+def test_frames_within_the_limits_pass(shape: tuple[int, int]) -> None:
+    check_frame_size(shape, DEFAULT_MAX_FRAME_PIXELS)  # 3072 x 4096 is exactly the default
+
+
+def test_the_pixel_limit_is_the_given_one() -> None:
+    check_frame_size((480, 640), 480 * 640)
+    with pytest.raises(FrameError, match=r"481 x 640 = 307840 pixels, above .* \(307200\)"):
+        check_frame_size((481, 640), 480 * 640)
+
+
+# -- stamps (finding 4) ------------------------------------------------------------------
+
+
+@dataclass
+class Ros2Time:  # builtin_interfaces/Time's fields
+    sec: int
+    nanosec: int
+
+
+@dataclass
+class Ros1Time:  # rospy.Time / genpy's fields
+    secs: int
+    nsecs: int
+
+
+@dataclass
+class RclpyTime:  # rclpy.time.Time keeps integer nanoseconds
+    nanoseconds: int
+
+
+@dataclass
+class Header:
+    stamp: object
+
+
+@pytest.mark.parametrize(
+    ("stamp", "seconds"),
+    [
+        (12, 12.0),
+        (12.5, 12.5),
+        (-5.0, -5.0),
+        (np.float32(0.25), 0.25),
+        (np.int64(7), 7.0),
+        (np.array(3.5), 3.5),
+        (np.array([4.0]), 4.0),
+        (Decimal("1.25"), 1.25),
+        (Fraction(3, 4), 0.75),
+        ("12.5", 12.5),
+        (" 2 ", 2.0),
+        (np.datetime64(1_500_000_000, "s"), 1_500_000_000.0),
+        (np.datetime64(2_500_000_000, "ns"), 2.5),
+        (datetime.datetime(2024, 1, 1, tzinfo=datetime.UTC), 1704067200.0),
+        (Ros2Time(5, 250_000_000), 5.25),
+        (Ros1Time(6, 500_000_000), 6.5),
+        (RclpyTime(7_125_000_000), 7.125),
+        (Header(Ros2Time(8, 0)), 8.0),
+    ],
+)
+def test_stamps_in_every_form_a_way_in_hands_over(stamp: object, seconds: float) -> None:
+    assert stamp_seconds(stamp) == pytest.approx(seconds, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("stamp", "message"),
+    [
+        (np.nan, r"stamp nan is not a finite time"),
+        (np.inf, r"stamp inf is not a finite time"),
+        ("nan", r"stamp 'nan' is not a finite time"),
+        ("abc", r"stamp 'abc' is not a time in seconds"),
+        (np.array([1.0, 2.0]), r"stamp array\(\[1\., 2\.\]\) is not a time in seconds"),
+        (np.array(["1"]), r"is not a time in seconds"),
+        (object(), r"stamp <object object at .*> is not a time in seconds"),
+        (1j, r"stamp 1j is not a time in seconds"),
+        (True, r"stamp True is not a time in seconds"),
+        (np.datetime64("NaT"), r"stamp .*NaT.* is not a time in seconds"),
+        (Ros2Time(5, "x"), r"is not a time in seconds"),  # type: ignore[arg-type]
+        (10**400, r"is not a time in seconds"),
+        (Header(Header(Header(Header(1.0)))), r"is not a time in seconds"),
+    ],
+)
+def test_what_is_not_a_time_is_a_frame_error(stamp: object, message: str) -> None:
+    with pytest.raises(FrameError, match=message):
+        stamp_seconds(stamp)
+
+
+def test_a_long_stamp_is_shortened_in_the_message() -> None:
+    with pytest.raises(FrameError) as info:
+        stamp_seconds("x" * 500)
+    assert len(str(info.value)) < 100 and "..." in str(info.value)

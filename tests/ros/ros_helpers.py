@@ -80,6 +80,15 @@ def rgb_raw(rgb: np.ndarray, encoding: str = "rgb8") -> Raw:
     return Raw(encoding, h, w, w * 3, np.ascontiguousarray(pixels).tobytes())
 
 
+def live(color: Raw, ms: int) -> Raw:
+    """``color`` as a live camera sends it: its pixel noise makes no two frames equal. The
+    node stops on a camera that re-sends one picture (planner.max_frozen_s), and these tests
+    re-send frames on purpose. Here every byte's lowest three bits are XORed with the pair's
+    number modulo 8, so pairs up to 7 apart (a fault pair between good ones too) differ."""
+    data = (np.frombuffer(color.data, np.uint8) ^ np.uint8((ms // 100) % 8)).tobytes()
+    return Raw(color.encoding, color.height, color.width, color.step, data, color.is_bigendian)
+
+
 def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
@@ -213,7 +222,7 @@ class DriverBase:
     def send_pair(self, depth: Raw, color: Raw) -> int:
         ms = next(_ms)
         self.send("depth", depth, ms)
-        self.send("color", color, ms)
+        self.send("color", live(color, ms), ms)
         return ms
 
     def _state(self, ms: int) -> dict[str, Any] | None:

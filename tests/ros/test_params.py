@@ -38,9 +38,9 @@ def test_specs_carry_help_limits_and_read_only() -> None:
 
 def test_flat_round_trip_of_a_subset() -> None:
     cfg = from_flat(
-        {"control.max_linear_m_s": 0.4, "ros.cmd_type": "twist", "obstacle.roi_x": [0.2, 0.8]}
+        {"control.max_linear_m_s": 0.6, "ros.cmd_type": "twist", "obstacle.roi_x": [0.2, 0.8]}
     )
-    assert cfg.planner.control.max_linear_m_s == 0.4
+    assert cfg.planner.control.max_linear_m_s == 0.6
     assert cfg.planner.obstacle.roi_x == (0.2, 0.8)
     assert cfg.ros.cmd_type == "twist"
     assert cfg.ros.watchdog_timeout_s == 0.5  # untouched: default
@@ -161,9 +161,9 @@ def test_params_file_layouts(tmp_path: Path) -> None:
 
 
 def test_params_yaml_comments_and_round_trip(tmp_path: Path) -> None:
-    text = params_yaml(from_flat({"control.max_linear_m_s": 0.25}))
-    assert "      max_linear_m_s: 0.25  # linear velocity at d = 0 (>= 0.0; <= 2.0)" in text
+    text = params_yaml(from_flat({"control.max_linear_m_s": 0.75}))
+    assert "      max_linear_m_s: 0.75  # linear velocity at d = 0 (>= 0.0; <= 2.0)" in text
     assert "      cmd_topic: /cmd_vel  # velocity command topic [start-up only]" in text
     path = tmp_path / "p.yaml"
     path.write_text(text)
-    assert from_tree(load_params_file(path)).planner.control.max_linear_m_s == 0.25
+    assert from_tree(load_params_file(path)).planner.control.max_linear_m_s == 0.75

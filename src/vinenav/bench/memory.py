@@ -9,6 +9,7 @@ here may import torch.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -27,7 +28,10 @@ def probe(model: str | Path, frames: int) -> dict[str, Any]:
     from vinenav.factory import create_planner
 
     clf = OnnxClassifier(model, threads=1)
-    planner = create_planner(VinenavConfig(), clf, on_missing_model="raise")
+    # One frame pair re-sent on purpose: without the frozen-camera stop (else a stop after 0.5 s).
+    cfg = VinenavConfig()
+    cfg = dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, max_frozen_s=0.0))
+    planner = create_planner(cfg, clf, on_missing_model="raise")
     rng = np.random.default_rng(0)
     depth = np.zeros((480, 640), np.uint16)
     rgb = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)

@@ -7,6 +7,7 @@ torch-free runtime process (:mod:`vinenav.bench.memory`).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import resource
 import tempfile
@@ -36,6 +37,12 @@ def _int8_model(tmp: Path) -> Path:
     except ModelError:
         pass
     return Path(build_variants("mobilenetv1_100", tmp)["files"]["onnx_int8"])
+
+
+def resending(cfg: VinenavConfig) -> VinenavConfig:
+    """``cfg`` without the frozen-camera stop: a benchmark re-sends one frame pair on purpose
+    (with it, the planner would time its frozen-camera stop after 0.5 s)."""
+    return dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, max_frozen_s=0.0))
 
 
 def worst_case_frames(planner: Planner, seed: int = 0) -> tuple[np.ndarray, np.ndarray, str]:
@@ -78,7 +85,7 @@ def bench_pipeline(
     with tempfile.TemporaryDirectory(prefix="vinenav-bench-") as tmp:
         path = Path(model) if model is not None else _int8_model(Path(tmp))
         clf = OnnxClassifier(path, threads=1)
-        planner = create_planner(VinenavConfig(), clf, on_missing_model="raise")
+        planner = create_planner(resending(VinenavConfig()), clf, on_missing_model="raise")
         depth, rgb, reason = worst_case_frames(planner)
         cnn_only = time_ms(lambda: clf.predict(rgb), repeats)
         timing = measure(lambda: planner.step(depth, rgb), repeats)

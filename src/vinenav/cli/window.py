@@ -56,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
         except ImageError as exc:
             raise UsageError(str(exc)) from exc
         try:
+            planner.reset()  # independent stills: no shaping or frozen-camera state between
             cmd = planner.plan(depth, None, stamp_s=0.0)
         except FrameError as exc:
             raise UsageError(f"{path}: {exc}") from exc

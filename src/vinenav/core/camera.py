@@ -17,18 +17,60 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from vinenav.config import spec
+from vinenav.core.frames import MAX_FRAME_SIDE_PX, MIN_FRAME_SIDE_PX
+from vinenav.errors import ConfigError
+
+#: A focal length lies within this range times its image side (in pixels).
+FOCAL_RANGE: tuple[float, float] = (0.1, 10.0)
+#: The principal point lies within this range times its image side: near the centre, as a
+#: real lens's does (0.5 normalised, or the centre of a larger calibration, is refused).
+PRINCIPAL_RANGE: tuple[float, float] = (0.25, 0.75)
 
 
 @dataclass(frozen=True)
 class Intrinsics:
-    """Pinhole intrinsics in OpenCV's convention (cx, cy from the top-left pixel corner)."""
+    """Pinhole intrinsics in OpenCV's convention (cx, cy from the top-left pixel corner).
 
-    width: int = spec(640, "image width in pixels", gt=0)
-    height: int = spec(480, "image height in pixels", gt=0)
+    Bounded so that a mistake cannot switch the obstacle stop off (a principal point outside
+    the image, a normalised focal length): the size within the planner's frame limits
+    (:mod:`vinenav.core.frames`), the principal point in the central half of the image
+    (so 0 <= cx < width, 0 <= cy < height), and each focal length within 0.1 to 10 times
+    its image side (about 157 to 6 degrees of field of view).
+    """
+
+    width: int = spec(640, "image width in pixels", ge=MIN_FRAME_SIDE_PX, le=MAX_FRAME_SIDE_PX)
+    height: int = spec(480, "image height in pixels", ge=MIN_FRAME_SIDE_PX, le=MAX_FRAME_SIDE_PX)
     fx: float = spec(387.342498779297, "focal length x in pixels", gt=0)
     fy: float = spec(387.342498779297, "focal length y in pixels", gt=0)
-    cx: float = spec(321.910675048828, "principal point x in pixels")
-    cy: float = spec(236.759078979492, "principal point y in pixels")
+    cx: float = spec(321.910675048828, "principal point x in pixels (within the central half)")
+    cy: float = spec(236.759078979492, "principal point y in pixels (within the central half)")
+
+    def __post_init__(self) -> None:
+        for centre, side in (("cx", "width"), ("cy", "height")):
+            low, high = PRINCIPAL_RANGE
+            value, size = getattr(self, centre), getattr(self, side)
+            if not _within(value, low * size, high * size):
+                raise ConfigError(
+                    f"{value} is outside the central half of the image ({low * size:g} to "
+                    f"{high * size:g} px for {side} {size}; a normalised value or one for "
+                    "another resolution?)",
+                    key=centre,
+                )
+        for focal, side in (("fx", "width"), ("fy", "height")):
+            low, high = FOCAL_RANGE
+            value, size = getattr(self, focal), getattr(self, side)
+            if not _within(value, low * size, high * size):
+                raise ConfigError(
+                    f"{value} is outside {low:g} to {high:g} x {side} "
+                    f"({low * size:g} to {high * size:g} px)",
+                    key=focal,
+                )
+
+
+def _within(value: float, low: float, high: float) -> bool:
+    # A relative 1e-9 of slack: scaled() moves a value at a bound by a rounding error.
+    slack = 1e-9 * abs(high)
+    return low - slack <= value <= high + slack
 
 
 def scaled(intr: Intrinsics, width: int, height: int) -> Intrinsics:

@@ -58,7 +58,12 @@ class LaneEstimate:
         return self.centre_m + (z_m - self.range_m) * self.slope
 
 
-@lru_cache(maxsize=16)
+#: Per-size samplings kept (12 bytes per sampled pixel: ~2.4 MB each at the largest frame
+#: and the default ``lane.downsample`` 8).
+CACHE_SIZES = 4
+
+
+@lru_cache(maxsize=CACHE_SIZES)
 def _sampling(
     shape: tuple[int, int], intr: Intrinsics, cfg: LaneConfig, mount: CameraMount
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[slice, slice]]:

@@ -58,7 +58,12 @@ def min_pixels_for(shape: tuple[int, int], cfg: ObstacleConfig) -> int:
     return int(math.floor(cfg.min_pixels * shape[0] * shape[1] / REFERENCE_PIXELS))
 
 
-@lru_cache(maxsize=16)
+#: Per-size depth limits kept: a robot sees one frame size; at the largest frame the
+#: planner takes (``planner.max_frame_pixels``, 2 bytes a pixel) this is at most ~100 MB.
+CACHE_SIZES = 4
+
+
+@lru_cache(maxsize=CACHE_SIZES)
 def depth_limits_mm(
     shape: tuple[int, int], intr: Intrinsics, cfg: ObstacleConfig, mount: CameraMount
 ) -> tuple[np.ndarray, tuple[int, int, int, int]]:

@@ -9,6 +9,7 @@ double in the unit tests), so importing the planner never loads torch, ROS or on
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from dataclasses import replace
@@ -18,13 +19,23 @@ import numpy as np
 from vinenav.core.camera import frame_intrinsics
 from vinenav.core.control import class_command, control_law
 from vinenav.core.detector import detect_window
-from vinenav.core.frames import check_rgb, depth_mm
+from vinenav.core.frames import (
+    MIN_FRAME_SIDE_PX,
+    check_depth,
+    check_frame_size,
+    check_rgb,
+    depth_mm,
+    stamp_seconds,
+)
+from vinenav.core.frozen import FrozenCamera
 from vinenav.core.lane import LaneEstimate, centring_rad_s, estimate_lane
 from vinenav.core.obstacle import check_obstacle
-from vinenav.core.settings import VinenavConfig
+from vinenav.core.settings import ControlConfig, VinenavConfig
 from vinenav.core.shaping import CommandShaper
 from vinenav.core.types import LABELS, Classifier, Command, Detection, Source
 from vinenav.errors import FrameError
+
+log = logging.getLogger(__name__)
 
 OBSTACLE = "obstacle"
 NO_CLASSIFIER = "no classifier"
@@ -38,6 +49,7 @@ class Planner:
         self.classifier = classifier
         self.mode = config.planner.mode
         self.shaper = CommandShaper(config.control)
+        self.frozen = FrozenCamera(config.planner.max_frozen_s)
         self.last_detection: Detection | None = None
         self.last_lane: LaneEstimate | None = None
         #: Why the configured classifier is absent, if it is (set by vinenav.factory).
@@ -46,31 +58,34 @@ class Planner:
             raise ValueError(f"classifier labels {tuple(classifier.labels)} differ from {LABELS}")
 
     def reset(self) -> None:
-        """Forget smoothing and acceleration state (e.g. after a pause)."""
+        """Forget smoothing, acceleration and frozen-camera state (e.g. after a pause)."""
         self.shaper.reset()
+        self.frozen.reset()
 
     def plan(
-        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: float | None = None
+        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: object = None
     ) -> Command:
-        """The command for one frame pair; raises :class:`FrameError` on bad input.
+        """The command for one frame pair; raises :class:`FrameError` on bad input (and only
+        that: a bad frame, a frame beyond the limits, a stamp that is not a time).
 
         ``depth`` is uint16 mm or float metres, converted by
-        :func:`vinenav.core.frames.depth_mm` (beyond range, NaN, inf, <= 0: no reading)."""
+        :func:`vinenav.core.frames.depth_mm` (beyond range, NaN, inf, <= 0: no reading).
+        ``stamp_s`` (None: the monotonic clock) is read by
+        :func:`vinenav.core.frames.stamp_seconds` (numbers, ROS times, ``np.datetime64`` ...).
+        Every command is within the control limits (:func:`bounded`)."""
         start = time.perf_counter()
-        stamp = time.monotonic() if stamp_s is None else float(stamp_s)
-        depth = depth_mm(depth, self.config.camera.max_depth_mm, min_size=2)
-        if rgb is not None:
-            check_rgb(rgb, depth.shape)
-        cmd = self._decide(depth, rgb)
+        stamp, depth = self._inputs(depth, rgb, stamp_s)
+        frozen = self.frozen.check(depth, rgb, stamp, time.monotonic())
+        cmd = Command.stop(frozen) if frozen else self._decide(depth, rgb)
         if cmd.is_stop:
             self.shaper.stopped(stamp)
         else:
             lin, ang = self.shaper(cmd.linear_m_s, cmd.angular_rad_s, stamp)
             cmd = _with(cmd, linear_m_s=lin, angular_rad_s=ang)
-        return _with(cmd, elapsed_s=time.perf_counter() - start)
+        return _with(bounded(cmd, self.config.control), elapsed_s=time.perf_counter() - start)
 
     def step(
-        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: float | None = None
+        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: object = None
     ) -> Command:
         """Like :meth:`plan`, but never raises: any problem is a stop with its reason."""
         start = time.perf_counter()
@@ -80,8 +95,27 @@ class Planner:
             reason = f"bad frame: {exc}"
         except Exception as exc:  # noqa: BLE001 - the control loop must never die
             reason = f"planner error: {type(exc).__name__}: {exc}"
-        self.shaper.stopped(time.monotonic() if stamp_s is None else float(stamp_s))
+        try:
+            stamp: float | None = time.monotonic() if stamp_s is None else stamp_seconds(stamp_s)
+        except FrameError:
+            stamp = None  # keep the shaper's last stamp: the next dt is measured from it
+        self.shaper.stopped(stamp)
         return Command.stop(reason, elapsed_s=time.perf_counter() - start)
+
+    def _inputs(self, depth: object, rgb: object, stamp_s: object) -> tuple[float, np.ndarray]:
+        """The stamp in seconds and the planner's depth; FrameError for anything wrong."""
+        try:
+            stamp = time.monotonic() if stamp_s is None else stamp_seconds(stamp_s)
+            arr = check_depth(depth, min_size=MIN_FRAME_SIDE_PX)
+            check_frame_size(arr.shape, self.config.planner.max_frame_pixels)
+            mm = depth_mm(arr, self.config.camera.max_depth_mm)
+            if rgb is not None:
+                check_rgb(rgb, mm.shape)
+        except FrameError:
+            raise
+        except (TypeError, ValueError) as exc:  # an array-like numpy cannot read as a frame
+            raise FrameError(f"frame cannot be read: {type(exc).__name__}: {exc}") from exc
+        return stamp, mm
 
     def _decide(self, depth_mm: np.ndarray, rgb: np.ndarray | None) -> Command:
         cfg = self.config
@@ -137,6 +171,24 @@ class Planner:
             return _with(cmd, probabilities=ptuple)
         lin, ang = class_command(label, self.config.cnn)
         return Command(lin, ang, Source.CNN, f"{why}; cnn {label} {conf:.2f}", probabilities=ptuple)
+
+
+def bounded(cmd: Command, control: ControlConfig) -> Command:
+    """``cmd`` clamped to the control limits: 0 <= linear <= ``max_linear_m_s``, |angular| <=
+    ``max_angular_rad_s``. The last thing every command passes, so no layer and no setting can
+    command more (a clamp that changed something more than rounding says so in the reason)."""
+    lin = min(max(cmd.linear_m_s, 0.0), control.max_linear_m_s)
+    limit = control.max_angular_rad_s
+    ang = min(max(cmd.angular_rad_s, -limit), limit)
+    if lin == cmd.linear_m_s and ang == cmd.angular_rad_s:
+        return cmd
+    moved = max(abs(lin - cmd.linear_m_s), abs(ang - cmd.angular_rad_s))
+    reason = cmd.reason if moved <= 1e-9 else f"{cmd.reason}; clamped to the control limits"
+    if moved > 1e-9:
+        log.warning(
+            "command (%r, %r) clamped to the control limits", cmd.linear_m_s, cmd.angular_rad_s
+        )
+    return replace(cmd, linear_m_s=lin, angular_rad_s=ang, reason=reason)
 
 
 def _with(cmd: Command, **changes: object) -> Command:

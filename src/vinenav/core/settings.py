@@ -11,6 +11,20 @@ from dataclasses import dataclass, field
 
 from vinenav.config import ConfigError, spec
 from vinenav.core.camera import CameraConfig
+from vinenav.core.frames import DEFAULT_MAX_FRAME_PIXELS, MAX_FRAME_SIDE_PX, MIN_FRAME_SIDE_PX
+
+#: The absolute command limits (``control.max_linear_m_s`` / ``max_angular_rad_s`` at most).
+MAX_LINEAR_M_S = 2.0
+MAX_ANGULAR_RAD_S = 4.0
+#: ``control.max_*_accel``: above this an acceleration limit limits nothing (m/s^2, rad/s^2).
+MAX_ACCEL = 100.0
+#: ``obstacle.near_mm`` at most 10 m (the D435i's range); ``obstacle.min_pixels`` at most a
+#: quarter of the 640 x 480 reference frame (more would only switch the stop off, which
+#: ``obstacle.enabled`` does explicitly).
+MAX_NEAR_MM = 10_000
+MAX_OBSTACLE_PIXELS = 640 * 480 // 4
+#: The CNN's class commands (``cnn.left`` ...).
+CNN_COMMANDS = ("left", "center", "right")
 
 
 @dataclass(frozen=True)
@@ -81,13 +95,19 @@ class DetectorConfig:
 class ControlConfig:
     """Parabolic control law (paper, equations 2 and 3) and optional shaping."""
 
-    max_linear_m_s: float = spec(1.0, "linear velocity at d = 0", ge=0.0, le=2.0)
-    max_angular_rad_s: float = spec(1.0, "angular velocity at |d| = w/2", ge=0.0, le=4.0)
+    max_linear_m_s: float = spec(1.0, "linear velocity at d = 0", ge=0.0, le=MAX_LINEAR_M_S)
+    max_angular_rad_s: float = spec(
+        1.0, "angular velocity at |d| = w/2", ge=0.0, le=MAX_ANGULAR_RAD_S
+    )
     smoothing_alpha: float = spec(
         1.0, "exponential filter weight of the newest command (1 = no smoothing)", gt=0.0, le=1.0
     )
-    max_linear_accel_m_s2: float = spec(0.0, "linear acceleration limit, 0 = none", ge=0.0)
-    max_angular_accel_rad_s2: float = spec(0.0, "angular acceleration limit, 0 = none", ge=0.0)
+    max_linear_accel_m_s2: float = spec(
+        0.0, "linear acceleration limit, 0 = none", ge=0.0, le=MAX_ACCEL
+    )
+    max_angular_accel_rad_s2: float = spec(
+        0.0, "angular acceleration limit, 0 = none", ge=0.0, le=MAX_ACCEL
+    )
 
 
 @dataclass(frozen=True)
@@ -101,17 +121,23 @@ class LaneConfig:
     """
 
     gain_rad_s_per_m: float = spec(
-        2.0, "angular velocity per metre of lane-centre offset ahead (0 = off = paper)", ge=0.0
+        2.0,
+        "angular velocity per metre of lane-centre offset ahead (0 = off = paper)",
+        ge=0.0,
+        le=20.0,
     )
     min_range_m: float = spec(1.5, "walls are looked for from this depth ...", gt=0.0)
     max_range_m: float = spec(5.0, "... to this depth", gt=0.0, le=20.0)
-    min_height_m: float = spec(0.3, "wall points are at least this high above the ground", ge=0.0)
+    min_height_m: float = spec(
+        0.3, "wall points are at least this high above the ground", ge=0.0, le=5.0
+    )
     max_height_m: float = spec(1.6, "and at most this high", gt=0.0, le=5.0)
     min_wall_offset_m: float = spec(
         0.45,
         "points nearer than this to the optical axis are not walls (an obstacle in the lane, "
         "the row end): the robot must not swerve round what the obstacle stop handles",
         ge=0.0,
+        le=5.0,
     )
     inner_percentile: float = spec(
         80.0,
@@ -120,23 +146,32 @@ class LaneConfig:
         lt=100.0,
     )
     min_points: int = spec(
-        8, "each wall needs this many points (on the downsampled grid) or the term is off", ge=1
+        8,
+        "each wall needs this many points (on the downsampled grid) or the term is off",
+        ge=1,
+        le=100_000,
     )
-    bin_m: float = spec(0.5, "the walls' direction: edges measured per depth bin this deep", gt=0.0)
-    min_bin_points: int = spec(3, "a depth bin needs this many points of its wall", ge=1)
+    bin_m: float = spec(
+        0.5, "the walls' direction: edges measured per depth bin this deep", gt=0.0, le=20.0
+    )
+    min_bin_points: int = spec(
+        3, "a depth bin needs this many points of its wall", ge=1, le=100_000
+    )
     max_slope_disagreement: float = spec(
         0.08,
         "the two walls' edge lines must agree in slope (tan) within this, or the direction is "
         "not trusted and the term steers at the walls' centre where they are seen",
         ge=0.0,
+        le=10.0,
     )
     lookahead_m: float = spec(
         1.5,
         "steer towards the lane centre this far ahead (the walls' centre moved along their "
         "direction); shorter corrects an offset sooner, longer damps more",
         ge=0.0,
+        le=20.0,
     )
-    max_offset_m: float = spec(0.6, "the measured offset is clamped to +- this", gt=0.0)
+    max_offset_m: float = spec(0.6, "the measured offset is clamped to +- this", gt=0.0, le=5.0)
     downsample: int = spec(
         8, "wall points come from every n-th row and column (walls are metres wide)", ge=1, le=16
     )
@@ -154,11 +189,13 @@ class ObstacleConfig:
     """Obstacle stop: enough near pixels inside the robot's corridor, above the ground (metric)."""
 
     enabled: bool = spec(True, "check for obstacles before anything else")
-    near_mm: int = spec(800, "pixels nearer than this count as obstacle", gt=0)
+    near_mm: int = spec(800, "pixels nearer than this count as obstacle", gt=0, le=MAX_NEAR_MM)
     min_pixels: int = spec(
         400,
-        "stop when more obstacle pixels than this (given at 640x480, scaled by frame area)",
+        "stop when more obstacle pixels than this (given at 640x480, scaled by frame area; "
+        "at most a quarter of that frame)",
         ge=0,
+        le=MAX_OBSTACLE_PIXELS,
     )
     corridor_half_width_m: float = spec(
         0.315,
@@ -187,9 +224,23 @@ class CnnControlConfig:
     """Discrete ML controller: a class to a (linear, angular) command."""
 
     min_confidence: float = spec(0.6, "below this top probability the robot stops", ge=0.0, le=1.0)
-    left: tuple[float, float] = spec((0.3, -0.5), "camera points at the left side: turn right")
-    center: tuple[float, float] = spec((0.5, 0.0), "camera points along the row: drive forward")
-    right: tuple[float, float] = spec((0.3, 0.5), "camera points at the right side: turn left")
+    left: tuple[float, float] = spec(
+        (0.3, -0.5),
+        "camera points at the left side: turn right [linear, angular] (within control's limits)",
+    )
+    center: tuple[float, float] = spec(
+        (0.5, 0.0), "camera points along the row: drive forward [linear, angular]"
+    )
+    right: tuple[float, float] = spec(
+        (0.3, 0.5), "camera points at the right side: turn left [linear, angular]"
+    )
+
+    def __post_init__(self) -> None:
+        # The absolute bounds of ControlConfig; VinenavConfig checks against the configured ones.
+        for name in CNN_COMMANDS:
+            check_command(
+                name, getattr(self, name), MAX_LINEAR_M_S, MAX_ANGULAR_RAD_S, "the largest control."
+            )
 
 
 @dataclass(frozen=True)
@@ -200,6 +251,19 @@ class PlannerConfig:
         "dual", "dual (depth then CNN), depth only, or cnn only", choices=("dual", "depth", "cnn")
     )
     model: str = spec("default", "ONNX model for the CNN backup: 'default', a path, or 'none'")
+    max_frozen_s: float = spec(
+        0.5,
+        "stop when the camera is frozen this long: the same frame while the stamps advance "
+        "(stamp time), or the same stamp (wall time); 0 = off",
+        ge=0.0,
+        le=60.0,
+    )
+    max_frame_pixels: int = spec(
+        DEFAULT_MAX_FRAME_PIXELS,
+        "depth frames with more pixels are refused (a stop), before any pixel is read",
+        ge=MIN_FRAME_SIDE_PX * MIN_FRAME_SIDE_PX,
+        le=MAX_FRAME_SIDE_PX * MAX_FRAME_SIDE_PX,
+    )
 
 
 @dataclass(frozen=True)
@@ -213,3 +277,37 @@ class VinenavConfig:
     obstacle: ObstacleConfig = field(default_factory=ObstacleConfig)
     cnn: CnnControlConfig = field(default_factory=CnnControlConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
+
+    def __post_init__(self) -> None:
+        # Across sections: a CNN command beyond the control limits would bypass them.
+        for name in CNN_COMMANDS:
+            check_command(
+                f"cnn.{name}",
+                getattr(self.cnn, name),
+                self.control.max_linear_m_s,
+                self.control.max_angular_rad_s,
+                "control.",
+            )
+
+
+def check_command(
+    key: str, value: tuple[float, float], max_linear: float, max_angular: float, where: str
+) -> None:
+    """A ConfigError (naming ``key``) unless ``value`` = (linear, angular) lies within
+    0 <= linear <= ``max_linear`` and |angular| <= ``max_angular``; ``where`` prefixes the
+    limits' names in the message (``"control."``, ``"the largest control."``)."""
+    linear, angular = value
+    shown = [linear, angular]
+    if not linear >= 0.0:
+        raise ConfigError(f"{shown}: linear {linear} m/s is negative (never reverse)", key=key)
+    if not linear <= max_linear:
+        raise ConfigError(
+            f"{shown}: linear {linear} m/s is above {where}max_linear_m_s ({max_linear})",
+            key=key,
+        )
+    if not abs(angular) <= max_angular:
+        raise ConfigError(
+            f"{shown}: angular {angular} rad/s is beyond {where}max_angular_rad_s "
+            f"({max_angular}) in magnitude",
+            key=key,
+        )

@@ -27,10 +27,12 @@ class CommandShaper:
         self._last: tuple[float, float] | None = None
         self._stamp: float | None = None
 
-    def stopped(self, stamp_s: float) -> None:
-        """The robot was commanded to stop: the next command ramps up from zero."""
+    def stopped(self, stamp_s: float | None) -> None:
+        """The robot was commanded to stop: the next command ramps up from zero. ``stamp_s``
+        None (the stop's stamp was unreadable) keeps the previous stamp."""
         self._last = (0.0, 0.0)
-        self._stamp = stamp_s
+        if stamp_s is not None:
+            self._stamp = stamp_s
 
     def __call__(self, linear: float, angular: float, stamp_s: float) -> tuple[float, float]:
         if not self.active:

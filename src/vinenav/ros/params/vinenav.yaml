@@ -2,20 +2,20 @@ vinenav:
   ros__parameters:
     camera:
       depth:
-        width: 640  # image width in pixels (> 0)
-        height: 480  # image height in pixels (> 0)
+        width: 640  # image width in pixels (>= 16; <= 16384)
+        height: 480  # image height in pixels (>= 16; <= 16384)
         fx: 387.342498779297  # focal length x in pixels (> 0)
         fy: 387.342498779297  # focal length y in pixels (> 0)
-        cx: 321.910675048828  # principal point x in pixels
-        cy: 236.759078979492  # principal point y in pixels
+        cx: 321.910675048828  # principal point x in pixels (within the central half) (>= 0)
+        cy: 236.759078979492  # principal point y in pixels (within the central half) (>= 0)
       color:
-        width: 640  # image width in pixels (> 0)
-        height: 480  # image height in pixels (> 0)
+        width: 640  # image width in pixels (>= 16; <= 16384)
+        height: 480  # image height in pixels (>= 16; <= 16384)
         fx: 617.4224243164  # focal length x in pixels (> 0)
         fy: 617.789978027344  # focal length y in pixels (> 0)
-        cx: 316.722351074219  # principal point x in pixels
-        cy: 244.21875  # principal point y in pixels
-      max_depth_mm: 8000  # depth readings beyond this are no reading (paper: 0..8 m) (> 0; <= 65535)
+        cx: 316.722351074219  # principal point x in pixels (within the central half) (>= 0)
+        cy: 244.21875  # principal point y in pixels (within the central half) (>= 0)
+      max_depth_mm: 8000  # readings beyond this count as no reading (paper: 0..8 m) (> 0; <= 65535)
       aligned: true  # depth is aligned to colour (the authors' node used aligned depth)
       mount:
         height_m: 0.45  # optical centre above the ground (> 0.05; <= 5.0)
@@ -39,39 +39,41 @@ vinenav:
       max_linear_m_s: 1.0  # linear velocity at d = 0 (>= 0.0; <= 2.0)
       max_angular_rad_s: 1.0  # angular velocity at |d| = w/2 (>= 0.0; <= 4.0)
       smoothing_alpha: 1.0  # exponential filter weight of the newest command (1 = no smoothing) (> 0.0; <= 1.0)
-      max_linear_accel_m_s2: 0.0  # linear acceleration limit, 0 = none (>= 0.0)
-      max_angular_accel_rad_s2: 0.0  # angular acceleration limit, 0 = none (>= 0.0)
+      max_linear_accel_m_s2: 0.0  # linear acceleration limit, 0 = none (>= 0.0; <= 100.0)
+      max_angular_accel_rad_s2: 0.0  # angular acceleration limit, 0 = none (>= 0.0; <= 100.0)
     lane:
-      gain_rad_s_per_m: 2.0  # angular velocity per metre of lane-centre offset ahead (0 = off = paper) (>= 0.0)
+      gain_rad_s_per_m: 2.0  # angular velocity per metre of lane-centre offset ahead (0 = off = paper) (>= 0.0; <= 20.0)
       min_range_m: 1.5  # walls are looked for from this depth ... (> 0.0)
       max_range_m: 5.0  # ... to this depth (> 0.0; <= 20.0)
-      min_height_m: 0.3  # wall points are at least this high above the ground (>= 0.0)
+      min_height_m: 0.3  # wall points are at least this high above the ground (>= 0.0; <= 5.0)
       max_height_m: 1.6  # and at most this high (> 0.0; <= 5.0)
-      min_wall_offset_m: 0.45  # points nearer than this to the optical axis are not walls (an obstacle in the lane, the row end): the robot must not swerve round what the obstacle stop handles (>= 0.0)
+      min_wall_offset_m: 0.45  # points nearer than this to the optical axis are not walls (an obstacle in the lane, the row end): the robot must not swerve round what the obstacle stop handles (>= 0.0; <= 5.0)
       inner_percentile: 80.0  # a wall's inner edge: this percentile of its points' distance towards the lane centre (> 0.0; < 100.0)
-      min_points: 8  # each wall needs this many points (on the downsampled grid) or the term is off (>= 1)
-      bin_m: 0.5  # the walls' direction: edges measured per depth bin this deep (> 0.0)
-      min_bin_points: 3  # a depth bin needs this many points of its wall (>= 1)
-      max_slope_disagreement: 0.08  # the two walls' edge lines must agree in slope (tan) within this, or the direction is not trusted and the term steers at the walls' centre where they are seen (>= 0.0)
-      lookahead_m: 1.5  # steer towards the lane centre this far ahead (the walls' centre moved along their direction); shorter corrects an offset sooner, longer damps more (>= 0.0)
-      max_offset_m: 0.6  # the measured offset is clamped to +- this (> 0.0)
+      min_points: 8  # each wall needs this many points (on the downsampled grid) or the term is off (>= 1; <= 100000)
+      bin_m: 0.5  # the walls' direction: edges measured per depth bin this deep (> 0.0; <= 20.0)
+      min_bin_points: 3  # a depth bin needs this many points of its wall (>= 1; <= 100000)
+      max_slope_disagreement: 0.08  # the two walls' edge lines must agree in slope (tan) within this, or the direction is not trusted and the term steers at the walls' centre where they are seen (>= 0.0; <= 10.0)
+      lookahead_m: 1.5  # steer towards the lane centre this far ahead (the walls' centre moved along their direction); shorter corrects an offset sooner, longer damps more (>= 0.0; <= 20.0)
+      max_offset_m: 0.6  # the measured offset is clamped to +- this (> 0.0; <= 5.0)
       downsample: 8  # wall points come from every n-th row and column (walls are metres wide) (>= 1; <= 16)
     obstacle:
       enabled: true  # check for obstacles before anything else
-      near_mm: 800  # pixels nearer than this count as obstacle (> 0)
-      min_pixels: 400  # stop when more obstacle pixels than this (given at 640x480, scaled by frame area) (>= 0)
+      near_mm: 800  # pixels nearer than this count as obstacle (> 0; <= 10000)
+      min_pixels: 400  # stop when more obstacle pixels than this (given at 640x480, scaled by frame area; at most a quarter of that frame) (>= 0; <= 76800)
       corridor_half_width_m: 0.315  # obstacle pixels lie within this of the camera's centre line (Jackal 0.215 + 0.10 m) (> 0.0; <= 5.0)
       ground_clearance_m: 0.15  # only points higher than this above the ground count (ground, mount/pitch errors) (>= 0.0; <= 2.0)
       roi_x: [0.0, 1.0]  # outer bound: columns as fractions of the width
       roi_y: [0.0, 1.0]  # outer bound: rows as fractions of the height
     cnn:
       min_confidence: 0.6  # below this top probability the robot stops (>= 0.0; <= 1.0)
-      left: [0.3, -0.5]  # camera points at the left side: turn right
-      center: [0.5, 0.0]  # camera points along the row: drive forward
-      right: [0.3, 0.5]  # camera points at the right side: turn left
+      left: [0.3, -0.5]  # camera points at the left side: turn right [linear, angular] (within control's limits)
+      center: [0.5, 0.0]  # camera points along the row: drive forward [linear, angular]
+      right: [0.3, 0.5]  # camera points at the right side: turn left [linear, angular]
     planner:
       mode: dual  # dual (depth then CNN), depth only, or cnn only (one of dual, depth, cnn)
       model: default  # ONNX model for the CNN backup: 'default', a path, or 'none'
+      max_frozen_s: 0.5  # stop when the camera is frozen this long: the same frame while the stamps advance (stamp time), or the same stamp (wall time); 0 = off (>= 0.0; <= 60.0)
+      max_frame_pixels: 12582912  # depth frames with more pixels are refused (a stop), before any pixel is read (>= 256; <= 268435456)
     ros:
       depth_topic: /camera/camera/aligned_depth_to_color/image_raw  # depth image topic (16UC1 millimetres; 32FC1 metres also accepted) [start-up only]
       color_topic: /camera/camera/color/image_raw  # colour image topic (rgb8, bgr8, rgba8 or bgra8) [start-up only]
