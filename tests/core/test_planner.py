@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from vinenav.core.frames import FrameError
-from vinenav.core.planner import Planner
+from vinenav.core.planner import Planner, bounded
 from vinenav.core.settings import ControlConfig, LaneConfig, PlannerConfig, VinenavConfig
-from vinenav.core.types import LABELS, Source
+from vinenav.core.types import LABELS, Command, Source
 from vinenav.synthetic.scenes import corridor_frame
 
 SHAPE = (480, 640)
@@ -226,3 +226,144 @@ def test_faithful_defaults() -> None:
     assert ControlConfig().smoothing_alpha == 1.0
     assert ControlConfig().max_linear_accel_m_s2 == 0.0
     assert Planner(VinenavConfig()).mode == "dual"
+
+
+# -- the reliability review's failing cases (issue 14) -----------------------------------
+
+
+@dataclasses.dataclass
+class RosTime:  # builtin_interfaces/Time: what msg.header.stamp is
+    sec: int
+    nanosec: int
+
+
+@pytest.mark.parametrize(
+    ("stamp", "seconds"),
+    [
+        (RosTime(sec=5, nanosec=500_000_000), 5.5),
+        (np.datetime64(7, "s"), 7.0),
+        (np.float64(8.25), 8.25),
+        ("12.5", 12.5),
+    ],
+)
+def test_stamps_of_every_kind_drive(stamp: object, seconds: float) -> None:
+    # finding 4: a ROS header stamp or np.datetime64 made step() raise TypeError
+    planner = Planner(config(max_linear_accel_m_s2=1.0))
+    assert planner.step(BLANK, RGB, stamp_s=seconds - 0.25).is_stop  # the shaper starts at 0
+    cmd = planner.step(WINDOW, RGB, stamp_s=stamp)
+    assert cmd.source is Source.DEPTH
+    assert cmd.linear_m_s == pytest.approx(0.25)  # 1 m/s^2 over the 0.25 s between the stamps
+
+
+@pytest.mark.parametrize(
+    ("stamp", "message"),
+    [
+        ("abc", "stamp 'abc' is not a time in seconds"),
+        (np.array([1, 2]), r"stamp array\(\[1, 2\]\) is not a time in seconds"),
+        (1j, "stamp 1j is not a time in seconds"),
+        (np.nan, "stamp nan is not a finite time"),
+        (np.datetime64("NaT"), "is not a time in seconds"),
+    ],
+)
+def test_a_stamp_that_is_no_time_is_a_frame_error_and_a_stop(stamp: object, message: str) -> None:
+    planner = Planner(config())
+    with pytest.raises(FrameError, match=message):
+        planner.plan(WINDOW, RGB, stamp_s=stamp)
+    cmd = planner.step(WINDOW, RGB, stamp_s=stamp)
+    assert cmd.is_stop and cmd.source is Source.STOP
+    assert cmd.reason.startswith("bad frame: stamp ")
+
+
+def test_step_with_an_unprintable_stamp_never_raises() -> None:
+    class Hostile:
+        def __getattr__(self, name: str) -> object:
+            raise RuntimeError("no attributes here")
+
+        def __repr__(self) -> str:
+            raise RuntimeError("no repr either")
+
+    cmd = Planner(config()).step(WINDOW, RGB, stamp_s=Hostile())
+    assert cmd.is_stop and cmd.reason == "bad frame: stamp <Hostile> is not a time in seconds"
+
+
+@pytest.mark.filterwarnings("ignore:the matrix subclass:PendingDeprecationWarning")
+def test_an_ndarray_subclass_is_read_as_an_array() -> None:
+    # np.matrix made plan() raise ValueError ("object too deep") instead of FrameError
+    cmd = Planner(config()).plan(np.asmatrix(WINDOW), RGB)
+    assert cmd.source is Source.DEPTH and cmd.d_px == 120.0
+
+
+@pytest.mark.parametrize(
+    ("shape", "message"),
+    [
+        ((20000, 2), "depth frame is too small: 20000 x 2 (each side needs at least 16 px)"),
+        ((2, 20000), "depth frame is too small: 2 x 20000 (each side needs at least 16 px)"),
+        ((8, 8), "depth frame is too small: 8 x 8 (each side needs at least 16 px)"),
+        (
+            (16, 200),
+            "depth frame 16 x 200 is too narrow: the longer side is more than 4 times the shorter",
+        ),
+        (
+            (10000, 10000),
+            "depth frame is too large: 10000 x 10000 = 100000000 pixels, above "
+            "planner.max_frame_pixels (12582912)",
+        ),
+    ],
+)
+def test_degenerate_and_huge_frames_stop_at_once(shape: tuple[int, int], message: str) -> None:
+    # findings 10 and 12: 20000 x 2 drove at 0.64 m/s; 10000 x 10000 took 14 s and 2.6 GB.
+    # The frames are broadcast views (7 m everywhere): reading the huge one's pixels would show
+    # in the time.
+    depth = np.broadcast_to(np.uint16(7000), shape)
+    cmd = Planner(config()).step(depth, None)
+    assert cmd.is_stop and cmd.reason == f"bad frame: {message}"
+    assert cmd.elapsed_s < 0.05
+
+
+def test_tiny_random_frames_never_drive() -> None:
+    # finding 12: random 2-12 px frames sometimes gave "window found"
+    rng = np.random.default_rng(0)
+    planner = Planner(config())
+    for _ in range(200):
+        h, w = rng.integers(1, 16, 2)
+        cmd = planner.step(rng.integers(0, 9000, (h, w)).astype(np.uint16), None)
+        assert cmd.is_stop and cmd.reason.startswith("bad frame: depth frame is too small")
+
+
+def test_the_frame_size_limit_is_a_setting() -> None:
+    small = dataclasses.replace(
+        config(), planner=dataclasses.replace(config().planner, max_frame_pixels=320 * 240)
+    )
+    cmd = Planner(small).step(WINDOW, RGB)
+    assert cmd.reason == (
+        "bad frame: depth frame is too large: 480 x 640 = 307200 pixels, above "
+        "planner.max_frame_pixels (76800)"
+    )
+    assert Planner(config()).step(WINDOW, RGB).source is Source.DEPTH
+
+
+def test_a_command_beyond_the_limits_is_clamped_whatever_bypassed_the_checks() -> None:
+    # finding 2: (100, 0), (-2, 0), (0.5, 50) went out as they were. The settings now refuse
+    # them; the last clamp holds even if a setting got past (here forced into the frozen config).
+    for centre, expected in (((100.0, 0.0), (1.0, 0.0)), ((-2.0, 0.0), (0.0, 0.0))):
+        cfg = config()
+        object.__setattr__(cfg.cnn, "center", centre)
+        cmd = Planner(cfg, FixedClassifier([0.0, 1.0, 0.0])).plan(BLANK, RGB)
+        assert (cmd.linear_m_s, cmd.angular_rad_s) == expected
+        if expected != (0.0, 0.0):
+            assert cmd.reason == "no valid depth; cnn center 1.00; clamped to the control limits"
+    cfg = config()
+    object.__setattr__(cfg.cnn, "center", (0.5, 50.0))
+    cmd = Planner(cfg, FixedClassifier([0.0, 1.0, 0.0])).plan(BLANK, RGB)
+    assert (cmd.linear_m_s, cmd.angular_rad_s) == (0.5, 1.0)
+    object.__setattr__(cfg.cnn, "center", (0.5, -50.0))
+    cmd = Planner(cfg, FixedClassifier([0.0, 1.0, 0.0])).plan(BLANK, RGB)
+    assert (cmd.linear_m_s, cmd.angular_rad_s) == (0.5, -1.0)
+    assert cmd.source is Source.CNN
+
+
+def test_the_clamp_leaves_commands_within_the_limits_alone() -> None:
+    cmd = Command(0.4, -0.2, Source.DEPTH, "window found")
+    assert bounded(cmd, ControlConfig()) is cmd
+    over = bounded(Command(1.0 + 1e-12, 0.0, Source.DEPTH, "window found"), ControlConfig())
+    assert (over.linear_m_s, over.reason) == (1.0, "window found")  # rounding: not reported

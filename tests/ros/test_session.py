@@ -320,6 +320,32 @@ def test_a_parameter_change_applies_and_is_logged() -> None:
             "/elsewhere",
             "ros.cmd_topic: can only be set at start-up (restart the node)",
         ),
+        # the reliability review (finding 2 and 3): each of these was accepted at run time
+        (
+            "cnn.center",
+            [100.0, 0.0],
+            "cnn.center: [100.0, 0.0]: linear 100.0 m/s is above the largest "
+            "control.max_linear_m_s (2.0)",
+        ),
+        (
+            "cnn.left",
+            [0.3, -5.0],
+            "cnn.left: [0.3, -5.0]: angular -5.0 rad/s is beyond the largest "
+            "control.max_angular_rad_s (4.0) in magnitude",
+        ),
+        ("camera.color.cx", float("inf"), "camera.color.cx: inf is not finite"),
+        ("lane.gain_rad_s_per_m", float("inf"), "lane.gain_rad_s_per_m: inf is not finite"),
+        (
+            "obstacle.min_pixels",
+            10**9,
+            "obstacle.min_pixels: 1000000000 is above the maximum 76800",
+        ),
+        # a top speed below a class command: the command must come down first
+        (
+            "control.max_linear_m_s",
+            0.3,
+            "cnn.center: [0.5, 0.0]: linear 0.5 m/s is above control.max_linear_m_s (0.3)",
+        ),
     ],
 )
 def test_a_refused_parameter_change_says_why_and_changes_nothing(
@@ -399,3 +425,19 @@ def test_a_non_finite_command_never_leaves_the_session() -> None:
     out = feed(s, *solid((255, 0, 0)), stamp=1.0)
     assert out is not None and out.command.is_stop
     assert out.command.reason.endswith("classifier output invalid: [inf, 0.0, 0.0]")
+
+
+def test_a_frozen_camera_stops_with_the_reason() -> None:
+    # finding 14: the same image re-sent with fresh stamps drove 150 of 150 pairs
+    s = make(Log())
+    pair = lane_pair(15.0)
+    outs = [feed(s, *pair, stamp=1.0 + i / 20, now=0.1 + i / 20) for i in range(16)]
+    sources = [o.command.source for o in outs if o is not None]
+    assert sources[:11] == [Source.DEPTH] * 11  # 0.5 s of one picture at 20 Hz
+    last = outs[-1]
+    assert last is not None and last.command.is_stop
+    assert last.command.reason == (
+        "frozen camera: the same frame for 0.75 s (planner.max_frozen_s 0.5)"
+    )
+    out = feed(s, *lane_pair(-15.0), stamp=1.8, now=0.9)  # the camera moves again
+    assert out is not None and out.command.source is Source.DEPTH

@@ -20,7 +20,6 @@ from vinenav.core.camera import frame_intrinsics
 from vinenav.core.control import class_command, control_law
 from vinenav.core.detector import detect_window
 from vinenav.core.frames import (
-    MIN_FRAME_SIDE_PX,
     check_depth,
     check_frame_size,
     check_rgb,
@@ -106,7 +105,7 @@ class Planner:
         """The stamp in seconds and the planner's depth; FrameError for anything wrong."""
         try:
             stamp = time.monotonic() if stamp_s is None else stamp_seconds(stamp_s)
-            arr = check_depth(depth, min_size=MIN_FRAME_SIDE_PX)
+            arr = check_depth(depth)
             check_frame_size(arr.shape, self.config.planner.max_frame_pixels)
             mm = depth_mm(arr, self.config.camera.max_depth_mm)
             if rgb is not None:
