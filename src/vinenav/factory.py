@@ -44,7 +44,7 @@ class StoppedPlanner(Planner):
         self.model_problem = reason
 
     def plan(
-        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: float | None = None
+        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: object = None
     ) -> Command:
         return Command.stop(str(self.model_problem))
 

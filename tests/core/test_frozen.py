@@ -120,12 +120,11 @@ def test_the_check_on_its_own() -> None:
 @pytest.mark.parametrize(
     ("shape", "on_grid", "off_grid"),
     [
-        # At most 128 x 128 samples: every ceil(H / 128)-th row and ceil(W / 128)-th column,
-        # starting half a step in.
+        # 16 whole rows: every ceil(H / 16)-th row, starting half a step in.
         ((16, 16), (8, 8), None),  # every pixel
-        ((120, 160), (60, 81), (60, 80)),  # every row, every 2nd column from 1
-        ((480, 640), (242, 322), (0, 0)),  # every 4th row from 2, every 5th column from 2
-        ((3072, 4096), (1548, 2064), (1549, 2064)),  # every 24th row from 12, 32nd column from 16
+        ((120, 160), (60, 159), (61, 80)),  # every 8th row from 4
+        ((480, 640), (255, 0), (0, 0)),  # every 30th row from 15
+        ((3072, 4096), (1632, 4095), (1633, 0)),  # every 192nd row from 96
     ],
 )
 def test_the_sample_grid(

@@ -21,6 +21,7 @@ import datetime
 import decimal
 import math
 import numbers
+from typing import Any
 
 import numpy as np
 
@@ -170,7 +171,9 @@ def _stamp_value(stamp: object, depth: int) -> float:
         if isinstance(stamp, np.datetime64):
             if np.isnat(stamp):
                 raise bad
-            return float((stamp - np.datetime64(0, "ns")) / np.timedelta64(1, "ns")) * 1e-9
+            # In the stamp's own unit (a conversion to ns would overflow beyond 2262).
+            delta: Any = stamp - np.datetime64(0, "s")  # numpy's stubs say datetime.timedelta
+            return float(delta / np.timedelta64(1, "s"))
         if isinstance(stamp, datetime.datetime):
             return stamp.timestamp()
         if isinstance(stamp, np.ndarray):

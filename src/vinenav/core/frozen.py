@@ -8,12 +8,13 @@ So the planner stops, with the reason, when for longer than ``planner.max_frozen
 - the frame pair is the same while the stamps advance (measured in stamp time), or
 - the stamp is the same (measured on the monotonic clock: stamp time does not move then).
 
-"The same" is a sampled comparison: a regular grid of at most about 128 x 128 pixels of the
-depth frame (and of the RGB frame when given) equals the previous frame's. For a frozen
-stream that is exact (the frames are identical, so every sample is); a live one differs in
-thousands of pixels, so the samples see it at once. The RGB frame takes part because a depth
-frame can legitimately repeat: a covered lens or full sunlight gives all-zero depth, frame
-after frame, while the colour image still moves (and the CNN backup drives on it).
+"The same" is a sampled comparison: 16 whole rows, evenly spaced, of the depth frame (and of
+the RGB frame when given) equal the previous frame's. For a frozen stream that is exact (the
+frames are identical, so every sample is); a live one differs in thousands of pixels, so the
+samples see it at once. Whole rows are a memory copy each: about 10 us a 640 x 480 pair.
+The RGB frame takes part because a depth frame can legitimately repeat: a covered lens or
+full sunlight gives all-zero depth, frame after frame, while the colour image still moves
+(and the CNN backup drives on it).
 A new frame size, a stamp going back, or :meth:`FrozenCamera.reset` start the check afresh.
 ``max_frozen_s`` = 0 switches it off.
 """
@@ -24,8 +25,8 @@ import math
 
 import numpy as np
 
-#: Sample grid: at most this many rows and columns of each frame are compared.
-SAMPLE_SIDE = 128
+#: Samples: at most this many whole rows of each frame are compared.
+SAMPLE_ROWS = 16
 
 
 class FrozenCamera:
@@ -70,9 +71,8 @@ class FrozenCamera:
 
 
 def _sample(image: np.ndarray) -> np.ndarray:
-    rows = max(1, math.ceil(image.shape[0] / SAMPLE_SIDE))
-    cols = max(1, math.ceil(image.shape[1] / SAMPLE_SIDE))
-    return image[rows // 2 :: rows, cols // 2 :: cols].copy()
+    step = max(1, math.ceil(image.shape[0] / SAMPLE_ROWS))
+    return image[step // 2 :: step].copy()
 
 
 def _equal(
