@@ -94,7 +94,7 @@ def test_unstorable_value_is_refused(tmp_path: Path) -> None:
         ({**MINIMAL, "output": "scores"}, r"output: 'scores' is not one of 'logits', 'probab"),
         ({**MINIMAL, "mean": [0.5, "x", 0.5]}, r"mean\[1\]: expected a number, got 'x'"),
         ({**MINIMAL, "std": [0.5, float("nan"), 0.5]}, r"std\[1\]: nan is not a number"),
-        ({**MINIMAL, "std": [0.5, float("inf"), 0.5]}, r"std: \[0.5, inf, 0.5\] must be finite"),
+        ({**MINIMAL, "std": [0.5, float("inf"), 0.5]}, r"std\[1\]: inf is not finite"),
         ({**MINIMAL, "input_size": [224.0, 224]}, r"input_size\[0\]: expected an integer"),
         ({**MINIMAL, "pruned_ratio": True}, r"pruned_ratio: expected a number, got True"),
         ({**MINIMAL, "parity": {"max_abs": 1.0}}, r"parity\.max_abs: unknown key"),
