@@ -89,6 +89,7 @@ MEASUREMENTS: tuple[Measurement, ...] = (
     Measurement("bench-render", ("bench", "--only", "render"), pick=_bench("render")),
     Measurement("bench-cnn", ("bench", "--only", "cnn"), pick=_bench("cnn")),
     Measurement("bench-pipeline", ("bench", "--only", "pipeline"), pick=_bench("pipeline")),
+    Measurement("geometry", ("bench", "--only", "geometry"), pick=_bench("geometry")),
     Measurement(
         "cnn-bundled",
         ("evaluate", "src/vinenav/assets/models/default.onnx", "--data", CNN_DATA),

@@ -65,3 +65,10 @@ def _pipeline(quick: bool) -> dict[str, Any]:
     from vinenav.bench.pipeline import bench_pipeline
 
     return bench_pipeline(quick=quick)
+
+
+@section("geometry", "row ends, obstacle stops, washout on independent ray-cast corridors")
+def _geometry(quick: bool) -> dict[str, Any]:
+    from vinenav.bench.geometry import bench_geometry
+
+    return bench_geometry(quick=quick)

@@ -32,14 +32,18 @@ Ground truth (:func:`truth`), in the same pixel coordinates:
   depth survive); the planner must give no window. A ``"partial"`` washout keeps the row end's
   columns readable by construction and is judged like a normal frame.
 - ``obstacle``: a person or a box in the camera's path, with its near face's distance along the
-  heading (``distance_m``); None when there is none.
+  heading (``distance_m``) and (from :func:`render`) the pixels that see it; None when there is
+  none.
+- ``path_clear_m``: how far along the heading the robot's path (0.3 m either side) is free of
+  canopy and trunks (drawn scenes keep it beyond 1 m).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import cv2
@@ -58,6 +62,13 @@ ROWS_PER_SIDE = 3
 BEHIND_M = 3.0
 #: Trunks: square posts this wide under the canopy.
 TRUNK_M = 0.10
+#: The robot's path: a strip this wide either side of the camera's heading; anything in it
+#: higher than PATH_CLEARANCE_M (and lower than the camera) blocks it.
+PATH_HALF_WIDTH_M = 0.30
+PATH_CLEARANCE_M = 0.15
+#: Drawn scenes keep the canopy at least this far ahead in the path (a robot already about to
+#: run into the canopy is not a row-following frame).
+CLEAR_AHEAD_M = 1.0
 #: D435i stereo baseline: the invalid "shadow" left of a near object's edge is baseline x fx x
 #: (1/z_near - 1/z_far) pixels wide (the depth is registered to the left imager).
 BASELINE_M = 0.050
@@ -197,7 +208,8 @@ def _boxes(scene: Corridor) -> tuple[list[tuple[Box, list[Box]]], list[Box], lis
     for k in range(-ROWS_PER_SIDE, ROWS_PER_SIDE):
         yc = (k + 0.5) * s
         wall = Box(
-            (-BEHIND_M, yc - half_t, scene.canopy_bottom_m), (length, yc + half_t, scene.canopy_top_m)
+            (-BEHIND_M, yc - half_t, scene.canopy_bottom_m),
+            (length, yc + half_t, scene.canopy_top_m),
         )
         cut = [h for h in scene.holes if h.lo[1] < wall.hi[1] and h.hi[1] > wall.lo[1]]
         walls.append((wall, sorted(cut, key=lambda h: h.lo[0])))
@@ -236,6 +248,28 @@ def obstacle_box(scene: Corridor) -> Box | None:
         (centre[0] - depth / 2, centre[1] - width / 2, 0.0),
         (centre[0] + depth / 2, centre[1] + width / 2, height),
     )
+
+
+def path_clear_m(scene: Corridor, reach_m: float = 3.0, with_obstacle: bool = False) -> float:
+    """Distance along the heading to the first canopy, trunk (or, ``with_obstacle``, the
+    obstacle) in the robot's path, up to ``reach_m`` (inf when clear that far). Holes are
+    ignored: a gap does not make a canopy passable."""
+    walls, trunks, _ = _boxes(dataclasses.replace(scene, obstacle="none"))
+    boxes = [w for w, _ in walls] + trunks
+    box = obstacle_box(scene)
+    if with_obstacle and box is not None:
+        boxes.append(box)
+    boxes = [b for b in boxes if b.hi[2] > PATH_CLEARANCE_M and b.lo[2] < scene.height_m]
+    yaw = math.radians(scene.yaw_deg)
+    f = np.arange(0.0, reach_m, 0.01)[:, None]
+    lat = np.linspace(-PATH_HALF_WIDTH_M, PATH_HALF_WIDTH_M, 13)[None, :]
+    x = f * math.cos(yaw) - lat * math.sin(yaw)
+    y = scene.offset_m + f * math.sin(yaw) + lat * math.cos(yaw)
+    hit = np.zeros(x.shape, bool)
+    for b in boxes:
+        hit |= (x >= b.lo[0]) & (x <= b.hi[0]) & (y >= b.lo[1]) & (y <= b.hi[1])
+    rows = np.flatnonzero(hit.any(axis=1))
+    return float(f[rows[0], 0]) if rows.size else math.inf
 
 
 # ---------------------------------------------------------------------------------------------
@@ -420,6 +454,7 @@ def true_depth_m(scene: Corridor, intr: Intrinsics) -> np.ndarray:
         caster.curtain(scene.row_length_m + scene.end_distance_m, width / 2, top, y_top)
     return caster.best.reshape(intr.height, intr.width)
 
+
 # ---------------------------------------------------------------------------------------------
 # The sensor
 
@@ -475,7 +510,7 @@ def _stereo_shadow(depth_m: np.ndarray, fx: float, max_px: int = 30) -> np.ndarr
     with np.errstate(invalid="ignore", divide="ignore"):
         step = BASELINE_M * fx * (1.0 / right - 1.0 / left)
     width = np.where(left > 1.15 * right, np.minimum(step, max_px), 0.0)
-    mask = np.zeros(depth_m.shape, bool)
+    mask: np.ndarray = np.zeros(depth_m.shape, dtype=bool)
     for k in range(1, max_px + 1):
         hit = width[:, k - 1 :] >= k
         mask[:, : mask.shape[1] - k] |= hit
@@ -506,8 +541,14 @@ def washout_mask(
 
 
 def render(scene: Corridor, intr: Intrinsics) -> tuple[np.ndarray, dict[str, Any]]:
-    """(uint16 mm depth, ground truth) of one scene."""
-    return sense(scene, intr, true_depth_m(scene, intr)), truth(scene, intr)
+    """(uint16 mm depth, ground truth) of one scene; the truth's obstacle also says how many
+    pixels see it (``pixels``: a box low and near can lie below the camera's view)."""
+    depth = true_depth_m(scene, intr)
+    t = truth(scene, intr)
+    if t["obstacle"] is not None:
+        without = true_depth_m(dataclasses.replace(scene, obstacle="none"), intr)
+        t["obstacle"]["pixels"] = int(np.count_nonzero(depth < without - 1e-9))
+    return sense(scene, intr, depth), t
 
 
 # ---------------------------------------------------------------------------------------------
@@ -549,6 +590,7 @@ def truth(scene: Corridor, intr: Intrinsics) -> dict[str, Any]:
         "vanishing_u": float(far[0]),
         "row_end_in_range": bool(math.hypot(length, scene.offset_m) <= scene.range_m),
         "washed": scene.washout == "full",
+        "path_clear_m": path_clear_m(scene),
         "obstacle": obstacle,
     }
 
@@ -606,6 +648,21 @@ def draw(rng: np.random.Generator, seed: int) -> Corridor:
         "vehicle": (u(3, 5), u(2.2, 3.2)),
     }[end]
     yaw = float(u(-25.0, 25.0))
+    for _ in range(100):  # redraw the heading while it runs into the canopy right ahead
+        probe = Corridor(
+            spacing_m=spacing,
+            canopy_thickness_m=thickness,
+            offset_m=offset,
+            yaw_deg=yaw,
+            canopy_top_m=top,
+            canopy_bottom_m=bottom,
+            row_length_m=length,
+            height_m=1.2,
+        )
+        if path_clear_m(probe, CLEAR_AHEAD_M) > CLEAR_AHEAD_M:
+            break
+        yaw = float(u(-25.0, 25.0))
+        offset = float(np.clip(u(-0.5, 0.5), -(free_half - 0.2), free_half - 0.2))
     obstacle = str(rng.choice(OBSTACLE_KINDS, p=[0.76, 0.12, 0.12]))
     o_dist = float(u(0.5, 0.8) if rng.random() < 0.5 else u(0.8, 3.0))
     o_size = (

@@ -30,7 +30,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--only", metavar="SECTIONS", help="comma-separated sections (default: all)")
     p.add_argument("--quick", action="store_true", help="fewer repeats (a smoke test)")
     p.set_defaults(func=run)
-    sub = p.add_subparsers(dest="bench_command", metavar="middleware")
+    sub = p.add_subparsers(dest="bench_command", metavar="middleware|geometry")
     m = sub.add_parser(
         "middleware",
         help="a node's latency through the middleware (frames in, commands out)",
@@ -57,6 +57,37 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     m.add_argument("--reliable", action="store_true", help="ROS 2: reliable image subscriptions")
     m.set_defaults(func=run_middleware)
+    g = sub.add_parser(
+        "geometry",
+        help="the geometry benchmark's scenes as files, or score 'vinenav window' on them",
+        description="Independent ray-cast corridor scenes (vinenav.bench.corridor). --write DIR: "
+        "the scenes as 16-bit depth PNGs (mm, the D435i depth intrinsics) and DIR/truth.json; "
+        "then 'vinenav window --set camera.aligned=false DIR/*.png --json > W.jsonl' and "
+        "'vinenav bench geometry --score DIR/truth.json W.jsonl' give the section's figures. "
+        "With neither, run the section with these scenes.",
+    )
+    g.add_argument("--scenes", type=int, default=None, help="number of scenes (default 300)")
+    g.add_argument("--seed", type=int, default=None, help="scene seed (default 13)")
+    g.add_argument("--write", type=Path, metavar="DIR", help="write the PNGs and truth.json here")
+    g.add_argument(
+        "--score",
+        nargs=2,
+        type=Path,
+        metavar=("TRUTH", "JSONL"),
+        help="score 'vinenav window --json' lines against a truth.json",
+    )
+    g.add_argument(
+        "--stop-distance",
+        type=float,
+        default=0.8,
+        help="--score: obstacles nearer than this (m) must be stopped for (default 0.8, the "
+        "default obstacle.near_mm)",
+    )
+    g.add_argument("--quick", action="store_true", help="24 scenes (a smoke test)")
+    g.add_argument(
+        "--json", dest="geometry_json", type=Path, metavar="OUT", help="also write the figures"
+    )
+    g.set_defaults(func=run_geometry)
 
 
 def table_rows(record: dict[str, Any]) -> list[tuple[str, Any]]:
@@ -112,4 +143,43 @@ def run_middleware(args: argparse.Namespace) -> int:
     result = bench_middleware(options)
     print(json.dumps(result, indent=2))
     print(f"wrote {options.out_path}")
+    return 0
+
+
+def run_geometry(args: argparse.Namespace) -> int:
+    from vinenav.bench import geometry
+
+    n = geometry.DEFAULT_SCENES if args.scenes is None else args.scenes
+    seed = geometry.DEFAULT_SEED if args.seed is None else args.seed
+    if n < 1:
+        raise UsageError(f"--scenes {n}: must be at least 1")
+    if args.write is not None and args.score is not None:
+        raise UsageError("--write and --score are separate steps: give one")
+    if args.write is not None:
+        paths, truth = geometry.write_scenes(args.write, n, seed)
+        print(f"wrote {len(paths)} depth PNGs and {truth}")
+        print(
+            f"next: vinenav window --set camera.aligned=false {args.write}/geometry_*.png "
+            f"--json > W.jsonl && vinenav bench geometry --score {truth} W.jsonl"
+        )
+        return 0
+    if args.score is not None:
+        truth_path, lines_path = args.score
+        for path in (truth_path, lines_path):
+            if not path.is_file():
+                raise UsageError(f"{path}: no such file")
+        try:
+            record = geometry.score_files(
+                truth_path, lines_path.read_text(encoding="utf-8").splitlines(), args.stop_distance
+            )
+        except (ValueError, KeyError) as exc:
+            raise UsageError(f"--score: {exc}") from exc
+    else:
+        record = geometry.bench_geometry(n, seed, quick=args.quick)
+    print_section("geometry", record)
+    if args.geometry_json is not None:
+        args.geometry_json.parent.mkdir(parents=True, exist_ok=True)
+        text = json.dumps(record, indent=2, default=str) + "\n"
+        args.geometry_json.write_text(text, encoding="utf-8")
+        print(f"wrote {args.geometry_json}")
     return 0
