@@ -193,6 +193,25 @@ def _worst(r: dict[str, Any]) -> str:
     )
 
 
+def _geometry_text(g: dict[str, Any]) -> str:
+    return (
+        f"{_pct(g['within_40px'])} within 40 px, {_pct(g['off_80px'], 1)} off > 80 px, "
+        f"{_pct(g['false_obstacle_stops'], 1)} false stops, {_pct(g['washout_rejected'])} "
+        f"washout rejected, {g['missed_obstacles']}/{g['obstacles_within_stop_distance']} "
+        "obstacles missed"
+    )
+
+
+def _geometry_ok(g: dict[str, Any]) -> bool:
+    return bool(
+        g["within_40px"] >= 0.97
+        and g["off_80px"] <= 0.005
+        and g["false_obstacle_stops"] <= 0.005
+        and g["washout_rejected"] >= 0.99
+        and g["missed_obstacles"] == 0
+    )
+
+
 def _worst_ok(r: dict[str, Any]) -> bool:
     return bool(get(r, "worst_case.fps") >= 200 and get(r, "memory.vmrss_mb") < 300)
 
@@ -279,6 +298,14 @@ ROWS: tuple[Row, ...] = (
         _worst_ok,
     ),
     Row("the first command: `vinenav sim --episodes 3`", "sim-quick", _sim_rows),
+    Row(
+        "independent geometry benchmark (ray-cast corridors, depth intrinsics), defaults",
+        "geometry",
+        lambda r: _geometry_text(get(r, "defaults")),
+        ">= 97 % within 40 px, <= 0.5 % off > 80 px and false stops, >= 99 % washout "
+        "rejected, all obstacles stopped",
+        lambda r: _geometry_ok(get(r, "defaults")),
+    ),
 )
 
 
@@ -404,6 +431,43 @@ def results_detector(results: dict[str, dict[str, Any]]) -> str:
             f"{a['outside_median_px']:.0f} / {a['outside_max_px']:.0f} |"
         )
     return "\n".join(lines) + "\n\n" + provenance("robustness", r)
+
+
+GEOMETRY_VARIANTS = (
+    ("defaults", "defaults (as `vinenav window`, depth intrinsics)"),
+    ("paper_plain", "the paper's plain detector and law"),
+    ("true_mount", "defaults told the true camera mount"),
+)
+
+
+def results_geometry(results: dict[str, dict[str, Any]]) -> str:
+    r = results.get("geometry")
+    if r is None:
+        return _missing(["geometry"])
+    r = {**r, "_name": "geometry"}
+    lines = [
+        "| planner | within 40 px | off > 80 px | false obstacle stops | washout rejected | "
+        "obstacles missed |",
+        "|---|---|---|---|---|---|",
+    ]
+    for key, label in GEOMETRY_VARIANTS:
+        g = get(r, (key,))
+        lines.append(
+            f"| {label} | **{_pct(g['within_40px'])}** | {_pct(g['off_80px'], 1)} | "
+            f"{_pct(g['false_obstacle_stops'], 1)} | {_pct(g['washout_rejected'])} | "
+            f"{g['missed_obstacles']} of {g['obstacles_within_stop_distance']} |"
+        )
+    g = get(r, ("defaults",))
+    lines += [
+        "",
+        f"{get(r, ('scenes',))} scenes: {g['normal_frames']} judged for the row end, "
+        f"{g['washed_frames']} washed out, {g['obstacle_frames']} with an obstacle "
+        f"({g['obstacles_out_of_view']} of them out of the camera's view). Worst categories "
+        "(defaults):",
+        "",
+        *[f"- {c}" for c in g["worst_categories"]],
+    ]
+    return "\n".join(lines) + "\n\n" + provenance("geometry", r)
 
 
 def _ms(t: dict[str, Any]) -> str:
@@ -687,6 +751,7 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "results-files": lambda: results_files(load_results()),
     "results-sim": lambda: results_sim(load_results()),
     "results-detector": lambda: results_detector(load_results()),
+    "results-geometry": lambda: results_geometry(load_results()),
     "results-bench": lambda: results_bench(load_results()),
     "results-cnn": lambda: results_cnn(load_results()),
     "measurements": measurements_list,
