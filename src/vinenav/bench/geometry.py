@@ -258,6 +258,7 @@ def score(
 
 def window_record(planner: Any, depth: np.ndarray, name: str) -> Record:
     """What ``vinenav window --json`` prints for one frame."""
+    planner.reset()  # independent stills, as vinenav window plans them: no state between
     cmd = planner.plan(depth, None, stamp_s=0.0)
     return {
         "file": name,
