@@ -25,6 +25,7 @@ from typing import Literal
 
 import numpy as np
 
+from vinenav.core.camera import Intrinsics
 from vinenav.core.planner import Planner
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import Classifier, Command
@@ -44,7 +45,11 @@ class StoppedPlanner(Planner):
         self.model_problem = reason
 
     def plan(
-        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: float | None = None
+        self,
+        depth: np.ndarray,
+        rgb: np.ndarray | None = None,
+        stamp_s: float | None = None,
+        intrinsics: Intrinsics | None = None,
     ) -> Command:
         return Command.stop(str(self.model_problem))
 

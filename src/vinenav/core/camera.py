@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from vinenav.config import spec
+from vinenav.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -69,6 +70,48 @@ class CameraMount:
 
 
 @dataclass(frozen=True)
+class MountEstimateConfig:
+    """The camera mount estimated from the ground plane (``camera.mount_estimate``)."""
+
+    enabled: bool = spec(
+        True, "estimate height, pitch and roll from the ground (off: the configured mount)"
+    )
+    every_n_frames: int = spec(10, "fit the ground on every n-th frame (speed)", ge=1, le=1000)
+    grid_px: int = spec(16, "ground points from every n-th row and column", ge=1, le=64)
+    top_row_fraction: float = spec(
+        0.5, "ground points from this fraction of the image height down", ge=0.0, lt=1.0
+    )
+    min_range_m: float = spec(0.3, "ground points from this depth ...", gt=0.0)
+    max_range_m: float = spec(
+        4.0, "... to this depth (stereo noise grows with the square of depth)", gt=0.0, le=20.0
+    )
+    inlier_m: float = spec(0.03, "points within this of a plane count for it", gt=0.0, le=0.5)
+    hypotheses: int = spec(48, "RANSAC planes tried per fit", ge=1, le=1000)
+    min_points: int = spec(40, "a fit needs at least this many ground points (inliers)", ge=3)
+    min_inlier_fraction: float = spec(
+        0.3, "and this fraction of the candidate points must lie on it", ge=0.0, le=1.0
+    )
+    max_height_error_m: float = spec(
+        0.25, "fits more than this from the configured height are refused", gt=0.0, le=2.0
+    )
+    max_angle_error_deg: float = spec(
+        10.0, "fits tilted more than this from the configured mount are refused", gt=0.0, le=45.0
+    )
+    alpha: float = spec(0.3, "exponential filter weight of the newest fit", gt=0.0, le=1.0)
+    update_height_m: float = spec(
+        0.02, "the planner changes its mount when the estimate moves more than this ...", ge=0.0
+    )
+    update_angle_deg: float = spec(0.5, "... or more than this in pitch or roll", ge=0.0)
+
+    def __post_init__(self) -> None:
+        if self.min_range_m >= self.max_range_m:
+            raise ConfigError(
+                f"{self.min_range_m} must be below max_range_m ({self.max_range_m})",
+                key="min_range_m",
+            )
+
+
+@dataclass(frozen=True)
 class CameraConfig:
     """The RGB-D camera: Intel RealSense D435i at 640x480, and its mount."""
 
@@ -80,6 +123,10 @@ class CameraConfig:
     aligned: bool = spec(True, "depth is aligned to colour (the authors' node used aligned depth)")
     mount: CameraMount = field(
         default_factory=CameraMount, metadata={"help": "where the camera sits on the robot"}
+    )
+    mount_estimate: MountEstimateConfig = field(
+        default_factory=MountEstimateConfig,
+        metadata={"help": "the mount checked against the ground plane (vinenav.core.ground)"},
     )
 
 

@@ -9,22 +9,26 @@ double in the unit tests), so importing the planner never loads torch, ROS or on
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from dataclasses import replace
 
 import numpy as np
 
-from vinenav.core.camera import frame_intrinsics
+from vinenav.core.camera import Intrinsics, frame_intrinsics
 from vinenav.core.control import class_command, control_law
 from vinenav.core.detector import detect_window
 from vinenav.core.frames import check_rgb, depth_mm
+from vinenav.core.ground import MountTracker
 from vinenav.core.lane import LaneEstimate, centring_rad_s, estimate_lane
 from vinenav.core.obstacle import check_obstacle
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.shaping import CommandShaper
 from vinenav.core.types import LABELS, Classifier, Command, Detection, Source
 from vinenav.errors import FrameError
+
+log = logging.getLogger(__name__)
 
 OBSTACLE = "obstacle"
 NO_CLASSIFIER = "no classifier"
@@ -40,42 +44,80 @@ class Planner:
         self.shaper = CommandShaper(config.control)
         self.last_detection: Detection | None = None
         self.last_lane: LaneEstimate | None = None
+        #: The camera mount in use: the configured one, checked against the ground.
+        self.ground = MountTracker(config.camera.mount, config.camera.mount_estimate)
+        self._said_intrinsics = False
         #: Why the configured classifier is absent, if it is (set by vinenav.factory).
         self.model_problem: str | None = None
         if classifier is not None and tuple(classifier.labels) != LABELS:
             raise ValueError(f"classifier labels {tuple(classifier.labels)} differ from {LABELS}")
 
     def reset(self) -> None:
-        """Forget smoothing and acceleration state (e.g. after a pause)."""
+        """Forget smoothing and acceleration state and the mount estimate (e.g. after a
+        pause), so the same frames give the same commands whatever came before."""
         self.shaper.reset()
+        self.ground.reset()
+
+    def intrinsics_for(self, given: Intrinsics | None) -> Intrinsics:
+        """The frame's intrinsics: ``given`` (a recording's camera_info, the command line),
+        else the configured ones (``camera.color`` when ``camera.aligned``, else
+        ``camera.depth``), logged once per planner."""
+        if given is not None:
+            return given
+        intr = frame_intrinsics(self.config.camera)
+        if not self._said_intrinsics:
+            self._said_intrinsics = True
+            which = "camera.color (camera.aligned)" if self.config.camera.aligned else "camera.depth"
+            log.info(
+                "no intrinsics came with the frames: the planner uses the configured %s, "
+                "fx %.2f fy %.2f cx %.2f cy %.2f at %dx%d",
+                which,
+                intr.fx,
+                intr.fy,
+                intr.cx,
+                intr.cy,
+                intr.width,
+                intr.height,
+            )
+        return intr
 
     def plan(
-        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: float | None = None
+        self,
+        depth: np.ndarray,
+        rgb: np.ndarray | None = None,
+        stamp_s: float | None = None,
+        intrinsics: Intrinsics | None = None,
     ) -> Command:
         """The command for one frame pair; raises :class:`FrameError` on bad input.
 
         ``depth`` is uint16 mm or float metres, converted by
-        :func:`vinenav.core.frames.depth_mm` (beyond range, NaN, inf, <= 0: no reading)."""
+        :func:`vinenav.core.frames.depth_mm` (beyond range, NaN, inf, <= 0: no reading).
+        ``intrinsics`` are the depth frame's (scaled to its size where they differ); None:
+        the configured ones (:meth:`intrinsics_for`)."""
         start = time.perf_counter()
         stamp = time.monotonic() if stamp_s is None else float(stamp_s)
         depth = depth_mm(depth, self.config.camera.max_depth_mm, min_size=2)
         if rgb is not None:
             check_rgb(rgb, depth.shape)
-        cmd = self._decide(depth, rgb)
+        cmd = self._decide(depth, rgb, self.intrinsics_for(intrinsics))
         if cmd.is_stop:
             self.shaper.stopped(stamp)
         else:
             lin, ang = self.shaper(cmd.linear_m_s, cmd.angular_rad_s, stamp)
             cmd = _with(cmd, linear_m_s=lin, angular_rad_s=ang)
-        return _with(cmd, elapsed_s=time.perf_counter() - start)
+        return _with(cmd, elapsed_s=time.perf_counter() - start, mount=self.ground.state)
 
     def step(
-        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: float | None = None
+        self,
+        depth: np.ndarray,
+        rgb: np.ndarray | None = None,
+        stamp_s: float | None = None,
+        intrinsics: Intrinsics | None = None,
     ) -> Command:
         """Like :meth:`plan`, but never raises: any problem is a stop with its reason."""
         start = time.perf_counter()
         try:
-            return self.plan(depth, rgb, stamp_s)
+            return self.plan(depth, rgb, stamp_s, intrinsics)
         except FrameError as exc:
             reason = f"bad frame: {exc}"
         except Exception as exc:  # noqa: BLE001 - the control loop must never die
@@ -83,11 +125,10 @@ class Planner:
         self.shaper.stopped(time.monotonic() if stamp_s is None else float(stamp_s))
         return Command.stop(reason, elapsed_s=time.perf_counter() - start)
 
-    def _decide(self, depth_mm: np.ndarray, rgb: np.ndarray | None) -> Command:
+    def _decide(self, depth_mm: np.ndarray, rgb: np.ndarray | None, intr: Intrinsics) -> Command:
         cfg = self.config
-        stop, near = check_obstacle(
-            depth_mm, cfg.obstacle, frame_intrinsics(cfg.camera), cfg.camera.mount
-        )
+        mount = self.ground.update(depth_mm, intr)
+        stop, near = check_obstacle(depth_mm, cfg.obstacle, intr, mount)
         if stop:
             return Command.stop(OBSTACLE, source=Source.OBSTACLE)
         why = "depth layer off"
@@ -96,20 +137,22 @@ class Planner:
             self.last_detection = det
             if det.window is not None:
                 lin, ang = control_law(det.window.d_px, depth_mm.shape[1], cfg.control)
-                ang, reason = self._centre(depth_mm, ang, det.reason)
+                ang, reason = self._centre(depth_mm, ang, det.reason, intr)
                 return Command(lin, ang, Source.DEPTH, reason, det.window.d_px, det.window)
             why = det.reason
             if self.mode == "depth":
                 return Command.stop(why)
         return self._backup(rgb, why)
 
-    def _centre(self, depth_mm: np.ndarray, angular: float, reason: str) -> tuple[float, str]:
+    def _centre(
+        self, depth_mm: np.ndarray, angular: float, reason: str, intr: Intrinsics
+    ) -> tuple[float, str]:
         """Add the lane-centring term (off when its gain is 0), within the angular limit."""
         cfg = self.config
         self.last_lane = None
         if cfg.lane.gain_rad_s_per_m == 0.0:
             return angular, reason
-        lane = estimate_lane(depth_mm, cfg.lane, frame_intrinsics(cfg.camera), cfg.camera.mount)
+        lane = estimate_lane(depth_mm, cfg.lane, intr, self.ground.mount)
         self.last_lane = lane
         if lane is None:
             return angular, f"{reason}; lane walls not seen"

@@ -60,6 +60,35 @@ class Detection:
 
 
 @dataclass(frozen=True)
+class MountState:
+    """The camera mount the planner used for a frame (:mod:`vinenav.core.ground`).
+
+    ``estimated`` is False while the configured mount is in use (no ground fit yet, fits that
+    agree with it, or estimation off); ``seen`` is the filtered ground-plane estimate
+    (height m, pitch deg, roll deg), None before the first accepted fit.
+    """
+
+    height_m: float
+    pitch_deg: float
+    roll_deg: float
+    estimated: bool
+    fits: int = 0
+    rejected: int = 0
+    seen: tuple[float, float, float] | None = None
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "height_m": self.height_m,
+            "pitch_deg": self.pitch_deg,
+            "roll_deg": self.roll_deg,
+            "estimated": self.estimated,
+            "fits": self.fits,
+            "rejected": self.rejected,
+            "seen": None if self.seen is None else [round(v, 4) for v in self.seen],
+        }
+
+
+@dataclass(frozen=True)
 class Command:
     """An immutable velocity command with its provenance."""
 
@@ -71,6 +100,8 @@ class Command:
     window: Window | None = None
     probabilities: tuple[float, ...] | None = None
     elapsed_s: float = 0.0
+    #: The camera mount the obstacle check and lane term used (None: not planned).
+    mount: MountState | None = None
 
     @staticmethod
     def stop(reason: str, source: Source = Source.STOP, elapsed_s: float = 0.0) -> Command:

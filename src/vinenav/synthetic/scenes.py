@@ -8,7 +8,8 @@ World frame (the row's): X to the right of the lane centre, Y up from the ground
 along the row. The camera sits at (``lateral_offset_m``, ``camera_height_m``, 0). Its yaw follows
 ROS REP 103: positive when it is turned to the left (counter-clockwise seen from above, as the
 data sets' "left" images at about +45 deg), so the row's vanishing point lies at column
-cx + fx * tan(yaw). Its pitch is positive when tilted down.
+cx + fx * tan(yaw). Its pitch is positive when tilted down; its roll (``roll_deg``) follows
+:mod:`vinenav.core.camera`: positive tilts the image's right side down.
 
 Canopy rows are slabs centred at X = +-(k + 1/2) * ``row_spacing_m`` (k = 0, 1), from the
 ground to ``canopy_height_m``, from behind the camera to ``row_end_m``; beyond the row end
@@ -49,6 +50,7 @@ class RowScene:
     lateral_offset_m: float = 0.0
     yaw_deg: float = 0.0
     pitch_deg: float = 0.0
+    roll_deg: float = 0.0
     sky: str = "invalid"
     beyond: str = "invalid"
     range_m: float = 8.0
@@ -96,6 +98,9 @@ def _axes(scene: RowScene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     )
     right = np.array([math.cos(psi), 0.0, -math.sin(psi)])
     down = np.cross(right, forward)  # x cross z = -y: image rows grow downwards
+    if scene.roll_deg:
+        c, s = math.cos(math.radians(scene.roll_deg)), math.sin(math.radians(scene.roll_deg))
+        right, down = c * right + s * down, c * down - s * right
     return right, down, forward
 
 

@@ -1,0 +1,220 @@
+"""Mount self-calibration: the camera's height, pitch and roll from the ground in the depth frame.
+
+The obstacle check and the lane term turn depth into heights above the ground with the mount
+(``camera.mount``); a camera that sits 10 cm lower or looks 5 deg further down than
+configured reads the ground 0.7 m ahead as an obstacle, one that sits higher hides low boxes.
+The ground itself says where the camera is:
+
+1. On a sparse grid (every ``grid_px``-th row and column) of the lower image, the valid
+   readings between ``min_range_m`` and ``max_range_m`` are back-projected (camera frame:
+   x right, y down, z forward; p = z ((u - cx) / fx, (v - cy) / fy, 1)).
+2. Points that no plausible mount could put on the ground (further from the configured
+   mount's ground plane than ``max_height_error_m`` + |p| sin(``max_angle_error_deg``)) are
+   dropped: canopy, posts, the row end.
+3. RANSAC: ``hypotheses`` planes through three points each; those whose tilt or height are
+   implausible (beyond ``max_angle_error_deg`` / ``max_height_error_m`` from the configured
+   mount) are discarded, the one with most points within ``inlier_m`` wins (it must hold
+   ``min_inlier_fraction`` of the candidates: a plane that only grazes the ground is not it),
+   and it is refined by least squares (the normal is the smallest principal axis of its
+   inliers).
+4. The plane n . p + h = 0 with unit n pointing up gives the mount: height h; with the
+   obstacle check's convention (height above ground = h + z sin(pitch) - y_level cos(pitch),
+   y_level = x sin(roll) + y cos(roll)) the up vector in the camera frame is
+   (-sin(roll) cos(pitch), -cos(roll) cos(pitch), sin(pitch)), so pitch = asin(n_z) and
+   roll = atan2(-n_x, -n_y).
+5. Accepted fits are tracked with an exponential filter (weight ``alpha`` for the newest; the
+   first accepted fit is taken as it is). The planner uses the filtered mount only when it
+   differs from the one in use by more than ``update_height_m`` / ``update_angle_deg``: each
+   change recomputes the obstacle check's per-pixel depth limits, and a mount that agrees
+   with the configured one leaves the planner exactly as configured.
+
+The fit runs on the first frame after a reset and then every ``every_n_frames``-th frame, so
+it costs a few microseconds per frame on average (a fit is ~0.1-0.3 ms).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from functools import lru_cache
+
+import numpy as np
+
+from vinenav.core.camera import CameraMount, Intrinsics, MountEstimateConfig, scaled
+from vinenav.core.types import MountState
+
+
+@dataclass(frozen=True)
+class GroundFit:
+    """One frame's ground plane as a mount, and how many grid points lay on it."""
+
+    height_m: float
+    pitch_deg: float
+    roll_deg: float
+    inliers: int
+
+
+def up_vector(mount: CameraMount) -> np.ndarray:
+    """The ground's up direction in the camera frame (x right, y down, z forward)."""
+    p, r = math.radians(mount.pitch_deg), math.radians(mount.roll_deg)
+    return np.array([-math.sin(r) * math.cos(p), -math.cos(r) * math.cos(p), math.sin(p)])
+
+
+def mount_from_plane(normal: np.ndarray, height_m: float) -> tuple[float, float, float]:
+    """(height m, pitch deg, roll deg) of the plane n . p + h = 0 (unit n pointing up)."""
+    nx, ny, nz = (float(v) for v in normal)
+    pitch = math.degrees(math.asin(min(max(nz, -1.0), 1.0)))
+    roll = math.degrees(math.atan2(-nx, -ny))
+    return height_m, pitch, roll
+
+
+@lru_cache(maxsize=16)
+def _grid(
+    shape: tuple[int, int], intr: Intrinsics, cfg: MountEstimateConfig
+) -> tuple[tuple[slice, slice], np.ndarray, np.ndarray]:
+    """The sampled rows/columns and each sample's ray (x / z, y / z), once per frame size."""
+    rows_px, cols_px = shape
+    frame = scaled(intr, cols_px, rows_px)
+    step = cfg.grid_px
+    top = int(cfg.top_row_fraction * rows_px)
+    rows = slice(top + step // 2, rows_px, step)
+    cols = slice(step // 2, cols_px, step)
+    v = np.arange(rows_px, dtype=np.float64)[rows]
+    u = np.arange(cols_px, dtype=np.float64)[cols]
+    kx = np.broadcast_to(((u - frame.cx) / frame.fx)[None, :], (v.size, u.size)).copy()
+    ky = np.broadcast_to(((v - frame.cy) / frame.fy)[:, None], (v.size, u.size)).copy()
+    for a in (kx, ky):
+        a.setflags(write=False)
+    return (rows, cols), kx, ky
+
+
+def fit_ground(
+    depth_mm: np.ndarray,
+    intr: Intrinsics,
+    prior: CameraMount,
+    cfg: MountEstimateConfig,
+    rng: np.random.Generator,
+) -> GroundFit | str:
+    """The ground plane of one uint16 mm frame as a mount, or why there is none."""
+    shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
+    (rows, cols), kx, ky = _grid(shape, intr, cfg)
+    z = depth_mm[rows, cols].astype(np.float64) * 1e-3
+    ok = (z >= cfg.min_range_m) & (z <= cfg.max_range_m)
+    z = z[ok]
+    pts = np.empty((z.size, 3))
+    pts[:, 0], pts[:, 1], pts[:, 2] = kx[ok] * z, ky[ok] * z, z
+    up0, h0 = up_vector(prior), prior.height_m
+    sin_max = math.sin(math.radians(cfg.max_angle_error_deg))
+    # No plausible mount puts these on the ground: canopy, posts, the row end.
+    room = cfg.max_height_error_m + cfg.inlier_m + np.sqrt(np.square(pts).sum(axis=1)) * sin_max
+    pts = pts[np.abs(pts @ up0 + h0) <= room]
+    n = pts.shape[0]
+    if n < cfg.min_points:
+        return f"{n} ground points, fewer than {cfg.min_points}"
+    idx = rng.integers(0, n, size=(cfg.hypotheses, 3))
+    a = pts[idx[:, 0]]
+    e1, e2 = pts[idx[:, 1]] - a, pts[idx[:, 2]] - a
+    normals = np.empty_like(a)  # e1 x e2, written out: np.cross costs more than the rest
+    normals[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
+    normals[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
+    normals[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    along = normals @ up0
+    length = np.sqrt(np.square(normals).sum(axis=1)) * np.where(along < 0, -1.0, 1.0)
+    good = np.abs(length) > 1e-9
+    normals = normals[good] / length[good, None]  # unit, pointing up
+    heights = -(normals * a[good]).sum(axis=1)
+    cos_max = math.cos(math.radians(cfg.max_angle_error_deg))
+    plausible = (normals @ up0 >= cos_max) & (np.abs(heights - h0) <= cfg.max_height_error_m)
+    if not np.any(plausible):
+        return "no plausible ground plane"
+    normals, heights = normals[plausible], heights[plausible]
+    counts = np.count_nonzero(np.abs(pts @ normals.T + heights) < cfg.inlier_m, axis=0)
+    best = int(np.argmax(counts))
+    inliers = pts[np.abs(pts @ normals[best] + heights[best]) < cfg.inlier_m]
+    if inliers.shape[0] < cfg.min_points:
+        return f"{inliers.shape[0]} points on the ground plane, fewer than {cfg.min_points}"
+    if inliers.shape[0] < cfg.min_inlier_fraction * n:
+        # A plane through a corner of the ground, the true one being implausibly far away.
+        return f"only {inliers.shape[0]} of {n} candidate points on the best plausible plane"
+    # Least squares: the normal is the inliers' direction of least spread.
+    centre = inliers.mean(axis=0)
+    rel = inliers - centre
+    _, vectors = np.linalg.eigh(rel.T @ rel)
+    normal = vectors[:, 0]
+    if normal @ up0 < 0:
+        normal = -normal
+    height = -float(normal @ centre)
+    if normal @ up0 < cos_max or abs(height - h0) > cfg.max_height_error_m:
+        return "refined ground plane implausible"
+    h, pitch, roll = mount_from_plane(normal, height)
+    return GroundFit(h, pitch, roll, int(inliers.shape[0]))
+
+
+class MountTracker:
+    """The planner's mount: the configured one until the ground says otherwise."""
+
+    def __init__(self, prior: CameraMount, cfg: MountEstimateConfig) -> None:
+        self.prior, self.cfg = prior, cfg
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the configured mount (the same frames then give the same estimates)."""
+        self.mount = self.prior
+        self._filtered: tuple[float, float, float] | None = None
+        self._frames = 0
+        self.fits = 0
+        self.rejected = 0
+        self.last_problem = ""
+        self._rng = np.random.default_rng(0)
+
+    def update(self, depth_mm: np.ndarray, intr: Intrinsics) -> CameraMount:
+        """Fit on this frame if it is a fitting frame; the mount to use for it."""
+        if not self.cfg.enabled:
+            return self.mount
+        due = self._frames % self.cfg.every_n_frames == 0
+        self._frames += 1
+        if not due:
+            return self.mount
+        fit = fit_ground(depth_mm, intr, self.prior, self.cfg, self._rng)
+        if isinstance(fit, str):
+            self.rejected += 1
+            self.last_problem = fit
+            return self.mount
+        self.fits += 1
+        self.last_problem = ""
+        new = (fit.height_m, fit.pitch_deg, fit.roll_deg)
+        if self._filtered is None:
+            self._filtered = new
+        else:
+            k = self.cfg.alpha
+            self._filtered = tuple(  # type: ignore[assignment]
+                old + k * (value - old) for old, value in zip(self._filtered, new, strict=True)
+            )
+        h, p, r = self._filtered
+        m = self.mount
+        if (
+            abs(h - m.height_m) > self.cfg.update_height_m
+            or abs(p - m.pitch_deg) > self.cfg.update_angle_deg
+            or abs(r - m.roll_deg) > self.cfg.update_angle_deg
+        ):
+            # Rounded (mm, 0.01 deg): the obstacle check caches its limits per mount.
+            self.mount = replace(
+                self.prior,
+                height_m=round(h, 3),
+                pitch_deg=round(p, 2),
+                roll_deg=round(r, 2),
+            )
+        return self.mount
+
+    @property
+    def state(self) -> MountState:
+        m = self.mount
+        return MountState(
+            height_m=m.height_m,
+            pitch_deg=m.pitch_deg,
+            roll_deg=m.roll_deg,
+            estimated=m != self.prior,
+            fits=self.fits,
+            rejected=self.rejected,
+            seen=self._filtered,
+        )
