@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from vinenav.cli import main as cli
-from vinenav.synthetic.scenes import corridor_frame
+from vinenav.core.camera import Intrinsics
+from vinenav.synthetic.scenes import RowScene, corridor_frame, render
 
 
 def png(path: Path, image: np.ndarray) -> Path:
@@ -32,7 +33,21 @@ def test_json_lines(
     right, blank = frames
     assert cli.main(["window", str(right), str(blank), "--json", "--config", str(paper_law)]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert [json.loads(line) for line in lines] == [
+    records = [json.loads(line) for line in lines]
+    # Nobody said which camera: the depth stream's (Table 4), and the record says so.
+    assert [r.pop("camera") for r in records] == [DEPTH_ASSUMED, DEPTH_ASSUMED]
+    # The corridor's near field is a wall 1.5 m ahead: no ground, the configured mount.
+    mounts = [r.pop("mount") for r in records]
+    assert mounts[0] == {
+        "height_m": 0.45,
+        "pitch_deg": 0.0,
+        "roll_deg": 0.0,
+        "estimated": False,
+        "fits": 0,
+        "rejected": 1,
+        "seen": None,
+    }
+    assert records == [
         {
             "file": str(right),
             "window": {"x": 400, "y": 200, "w": 80, "h": 80, "area": 6400},
@@ -59,12 +74,152 @@ def test_json_lines(
     ]
 
 
+DEPTH = {
+    "source": "depth",
+    "fx": 387.342498779297,
+    "fy": 387.342498779297,
+    "cx": 321.910675048828,
+    "cy": 236.759078979492,
+    "width": 640,
+    "height": 480,
+}
+DEPTH_ASSUMED = {**DEPTH, "assumed": True}
+
+
+def lane_png(path: Path, fx: float, size: tuple[int, int] = (640, 480)) -> Path:
+    """A lane from 0.45 m seen with focal length ``fx`` (Table 4's principal point, scaled)."""
+    w, h = size
+    intr = Intrinsics(width=w, height=h, fx=fx, fy=fx, cx=321.91 * w / 640, cy=236.76 * h / 480)
+    return png(path, render(RowScene(camera_height_m=0.45, noise_k=0.01), intr, 1)[0])
+
+
+def records(capsys: pytest.CaptureFixture[str]) -> list[dict[str, object]]:
+    return [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+
+
+def test_camera_depth_is_the_configured_depth_stream(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = lane_png(tmp_path / "lane.png", 387.342498779297)
+    assert cli.main(["window", "--camera", "depth", str(path), "--json"]) == 0
+    captured = capsys.readouterr()
+    (record,) = [json.loads(line) for line in captured.out.splitlines()]
+    assert record["camera"] == DEPTH and captured.err == ""
+    assert record["command"]["source"] == "depth"  # not an obstacle stop: the ground is ground
+    assert {"window", "d_px"} <= set(record) and "reason" in record["command"]
+    # The ground confirms the configured mount (0.45 m, level): it is kept as configured.
+    assert record["mount"]["fits"] == 1 and record["mount"]["estimated"] is False
+
+
+def test_another_png_size_scales_the_intrinsics(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = lane_png(tmp_path / "small.png", 387.342498779297 / 2, (320, 240))
+    assert cli.main(["window", "--camera", "depth", str(path), "--json"]) == 0
+    (record,) = records(capsys)
+    assert record["camera"] == {
+        "source": "depth",
+        "fx": 387.342498779297 / 2,
+        "fy": 387.342498779297 / 2,
+        "cx": 321.910675048828 / 2,
+        "cy": 236.759078979492 / 2,
+        "width": 320,
+        "height": 240,
+    }
+
+
+def test_camera_color_and_a_config_that_says_aligned(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = lane_png(tmp_path / "lane.png", 617.4224243164)
+    colour = {"fx": 617.4224243164, "fy": 617.789978027344, "cx": 316.722351074219}
+    assert cli.main(["window", "--camera", "color", str(path), "--json"]) == 0
+    (record,) = records(capsys)
+    assert record["camera"]["source"] == "color"
+    assert {k: record["camera"][k] for k in colour} == colour
+    # camera.aligned set in the configuration decides when no flag is given, without a warning.
+    assert cli.main(["window", str(path), "--json", "--set", "camera.aligned=true"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["camera"]["source"] == "color" and captured.err == ""
+    assert cli.main(["window", str(path), "--json", "--set", "camera.aligned=false"]) == 0
+    assert json.loads(capsys.readouterr().out)["camera"] == DEPTH
+
+
+def test_the_default_warns_which_camera_it_assumed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = lane_png(tmp_path / "lane.png", 387.342498779297)
+    assert cli.main(["window", str(path)]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.splitlines()[0] == (
+        "camera: depth (assumed): fx 387.34 fy 387.34 cx 321.91 cy 236.76 at 640x480 "
+        "(scaled to each PNG's size)"
+    )
+    assert "no --camera or --camera-info: the PNGs are read with the DEPTH stream's" in captured.err
+
+
+@pytest.mark.parametrize(
+    ("name", "text"),
+    [
+        (
+            "ost.yaml",
+            "image_width: 640\nimage_height: 480\ncamera_name: depth\ncamera_matrix:\n"
+            "  rows: 3\n  cols: 3\n  data: [400.0, 0.0, 320.5, 0.0, 401.0, 240.5, 0.0, 0.0, 1.0]\n"
+            "distortion_model: plumb_bob\n",
+        ),
+        (
+            "info.json",
+            '{"header": {"frame_id": "d"}, "height": 480, "width": 640, "distortion_model": '
+            '"plumb_bob", "d": [0, 0, 0, 0, 0], '
+            '"k": [400.0, 0.0, 320.5, 0.0, 401.0, 240.5, 0.0, 0.0, 1.0]}',
+        ),
+        (
+            "rs.json",
+            '{"width": 640, "height": 480, "fx": 400.0, "fy": 401.0, "ppx": 320.5, '
+            '"ppy": 240.5, "model": "Brown Conrady", "coeffs": [0, 0, 0, 0, 0]}',
+        ),
+    ],
+)
+def test_camera_info_files(
+    tmp_path: Path, name: str, text: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    info = tmp_path / name
+    info.write_text(text)
+    path = lane_png(tmp_path / "lane.png", 400.0)
+    assert cli.main(["window", "--camera-info", str(info), str(path), "--json"]) == 0
+    (record,) = records(capsys)
+    assert record["camera"] == {
+        "source": str(info),
+        "fx": 400.0,
+        "fy": 401.0,
+        "cx": 320.5,
+        "cy": 240.5,
+        "width": 640,
+        "height": 480,
+    }
+
+
+def test_bad_camera_info_is_one_error_line(
+    tmp_path: Path, frames: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    info = tmp_path / "bad.yaml"
+    info.write_text("image_width: 640\nimage_height: 480\ncamera_matrix: {data: [1, 2]}\n")
+    assert cli.main(["window", "--camera-info", str(info), str(frames[0])]) == 1
+    assert capsys.readouterr().err == (
+        f"ERROR: {info}: camera_matrix must hold 9 numbers (row-major 3x3), got [1, 2]\n"
+    )
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["window", "--camera", "depth", "--camera-info", str(info), str(frames[0])])
+    assert exc.value.code == 2
+    assert "argument --camera-info: not allowed with argument --camera" in capsys.readouterr().err
+
+
 def test_human_output(
     frames: tuple[Path, Path], capsys: pytest.CaptureFixture[str], paper_law: Path
 ) -> None:
     right, blank = frames
     assert cli.main(["window", str(right), str(blank), "--config", str(paper_law)]) == 0
-    out = capsys.readouterr().out.splitlines()
+    out = capsys.readouterr().out.splitlines()[1:]  # after the camera line
     assert (
         out[0]
         == f"{right}: d  +120 px  linear 0.859 m/s  angular -0.141 rad/s  [depth: window found]"
