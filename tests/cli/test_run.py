@@ -7,7 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rosbags.highlevel import AnyReader
+
 from vinenav.cli.main import main
+from vinenav.core.camera import CameraConfig, scaled
 from vinenav.io.bags import BagFamily, write_frames_bag
 from vinenav.io.commands import read_commands_csv
 
@@ -144,6 +147,17 @@ def test_record_writes_the_frames_as_a_bag(tmp_path: Path, name: str, family: st
     got = list(BagFrames(out))
     assert [f.stamp_s for f in got] == [1.0, 2.0, 3.0]
     assert all(np.array_equal(f.depth, d) for f, (_, d, _) in zip(got, frames, strict=True))
+    # CameraInfo beside both images: the source bag had none, so the configured camera's
+    # (aligned: colour, Table 4) scaled to the 64 x 48 frames: fx 617.42 / 10.
+    colour = scaled(CameraConfig().color, W, H)
+    assert all(f.intrinsics == colour for f in got)
+    with AnyReader([out]) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        infos = [c for c in reader.connections if c.topic.endswith("camera_info")]
+        counts = {c.topic: c.msgcount for c in infos}
+    assert types["/camera/camera/aligned_depth_to_color/camera_info"].endswith("CameraInfo")
+    assert types["/camera/camera/color/camera_info"].endswith("CameraInfo")
+    assert set(counts.values()) == {3}
 
 
 def test_sdk_playback_and_rosbags_replay_agree(

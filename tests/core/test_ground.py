@@ -77,9 +77,7 @@ def test_fit_finds_the_mount_the_frame_was_rendered_at(
 
 def test_fits_outside_the_plausible_range_are_refused() -> None:
     # The camera 0.80 m up is 0.35 m from the configured 0.45 m (more than 0.25 m).
-    fit = fit_ground(
-        frame(camera_height_m=0.8), INTR, CameraMount(), EST, np.random.default_rng(0)
-    )
+    fit = fit_ground(frame(camera_height_m=0.8), INTR, CameraMount(), EST, np.random.default_rng(0))
     # Planes within the limits only graze the ground's corner: few of the points lie on them.
     assert isinstance(fit, str) and fit.startswith("only ")
     assert fit.endswith("candidate points on the best plausible plane")
@@ -88,7 +86,9 @@ def test_fits_outside_the_plausible_range_are_refused() -> None:
     fit = fit_ground(wall, INTR, CameraMount(), EST, np.random.default_rng(0))
     assert fit == "no plausible ground plane"
     # Nothing valid in the lower image: no points at all.
-    fit = fit_ground(np.zeros((480, 640), np.uint16), INTR, CameraMount(), EST, np.random.default_rng(0))
+    fit = fit_ground(
+        np.zeros((480, 640), np.uint16), INTR, CameraMount(), EST, np.random.default_rng(0)
+    )
     assert fit == f"0 ground points, fewer than {EST.min_points}"
 
 
@@ -125,8 +125,11 @@ def test_tracker_fits_every_nth_frame_and_filters() -> None:
         ({"camera_height_m": 0.40, "pitch_deg": 5.0, "roll_deg": 3.0}, False, False),
         ({"camera_height_m": 0.35}, False, False),
         ({"camera_height_m": 0.55, "obstacle_m": (0.0, 0.7, 0.4, 0.25)}, False, True),
-        ({"pitch_deg": -5.0, "camera_height_m": 0.55, "obstacle_m": (0.0, 0.7, 0.4, 0.25)},
-         False, True),
+        (
+            {"pitch_deg": -5.0, "camera_height_m": 0.55, "obstacle_m": (0.0, 0.7, 0.4, 0.25)},
+            False,
+            True,
+        ),
         ({"pitch_deg": 5.0, "obstacle_m": (0.0, 0.7, 0.4, 0.25)}, True, True),
         ({"camera_height_m": 0.35, "obstacle_m": (0.0, 0.7, 0.4, 0.4)}, True, True),
     ],
@@ -150,7 +153,13 @@ def test_the_command_says_which_mount_it_used() -> None:
     assert math.isclose(cmd.mount.pitch_deg, -5.0, abs_tol=0.3)
     record = cmd.mount.as_dict()
     assert set(record) == {
-        "height_m", "pitch_deg", "roll_deg", "estimated", "fits", "rejected", "seen"
+        "height_m",
+        "pitch_deg",
+        "roll_deg",
+        "estimated",
+        "fits",
+        "rejected",
+        "seen",
     }
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from vinenav.core.camera import Intrinsics
 from vinenav.core.types import Command, Source
 from vinenav.io.bags import (
     BagError,
@@ -18,6 +19,7 @@ from vinenav.io.bags import (
     bag_family,
     commands_bag_path,
     image_message,
+    info_topics_for,
     read_commands_bag,
     write_commands_bag,
     write_frames_bag,
@@ -220,3 +222,50 @@ def test_commands_round_trip_as_twist_stamped(tmp_path: Path, family: BagFamily)
     assert read_commands_bag(path) == [(10.25, 0.75, -0.25)]
     with pytest.raises(BagError, match=r"no topic /other"):
         read_commands_bag(path, topic="/other")
+
+
+@pytest.mark.parametrize(("family", "name", "compressed", "encoding"), CASES)
+def test_camera_info_beside_the_images_travels_with_the_frames(
+    tmp_path: Path,
+    make_frames: Frames,
+    family: BagFamily,
+    name: str,
+    compressed: bool,
+    encoding: str,
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    frames = make_frames(2)
+    h, w = frames[0][1].shape
+    intr = Intrinsics(width=w * 2, height=h * 2, fx=100.0, fy=101.0, cx=w - 0.5, cy=h + 0.5)
+    path = tmp_path / name
+    write_frames_bag(
+        path, family, frames, color_encoding=encoding, compressed=compressed, depth_info=intr
+    )
+    reader = BagFrames(path)
+    # Written at the image's size: the recorder scales the given intrinsics (halved here).
+    half = Intrinsics(width=w, height=h, fx=50.0, fy=50.5, cx=(w - 0.5) / 2, cy=(h + 0.5) / 2)
+    assert reader.info.intrinsics == half
+    assert reader.info.info_topic == "/camera/camera/aligned_depth_to_color/camera_info"
+    assert [f.intrinsics for f in reader] == [half, half]
+    # Without CameraInfo: None on the frames, and a warning that says what the planner uses.
+    bare = tmp_path / f"bare_{name}"
+    write_frames_bag(bare, family, frames, color_encoding=encoding, compressed=compressed)
+    with caplog.at_level("WARNING", logger="vinenav.io.bags"):
+        reader = BagFrames(bare)
+    assert reader.info.intrinsics is None
+    assert all(f.intrinsics is None for f in reader)
+    assert (
+        "no /camera/camera/aligned_depth_to_color/camera_info topic; the planner uses the "
+        "configured intrinsics" in caplog.text
+    )
+
+
+def test_camera_info_topic_names() -> None:
+    assert info_topics_for("/cam/aligned_depth_to_color/image_raw") == (
+        "/cam/aligned_depth_to_color/camera_info",
+    )
+    assert info_topics_for("/cam/depth/image_raw/compressedDepth") == ("/cam/depth/camera_info",)
+    assert info_topics_for("/device_0/sensor_0/Depth_0/image/data") == (
+        "/device_0/sensor_0/Depth_0/image/camera_info",
+        "/device_0/sensor_0/Depth_0/info/camera_info",
+    )

@@ -103,15 +103,24 @@ def run(args: argparse.Namespace) -> int:
     planner = create_planner(settings["planner"])  # a missing model: every command a stop
     recorder = None
     if args.record is not None:
+        from vinenav.core.camera import frame_intrinsics
         from vinenav.io.bags import FrameRecorder, family_for_output
 
-        recorder = FrameRecorder(args.record, family_for_output(args.record))
+        # CameraInfo beside both images: the frame's own intrinsics where the source gives
+        # them (RealSense, a bag's camera_info), else the camera the frames come from.
+        camera = sim.camera if sim is not None else settings["planner"].camera
+        recorder = FrameRecorder(
+            args.record,
+            family_for_output(args.record),
+            depth_info=frame_intrinsics(camera),
+            color_info=camera.color,
+        )
     log = CommandLog(args.csv if args.csv is not None else sys.stdout)
 
     def on_command(frame: Frame, cmd: Command) -> None:
         log.write(frame.stamp_s, cmd)
         if recorder is not None and frame.ok:
-            recorder.write(frame.stamp_s, frame.depth, frame.rgb)  # type: ignore[arg-type]
+            recorder.write(frame.stamp_s, frame.depth, frame.rgb, frame.intrinsics)  # type: ignore[arg-type]
 
     try:
         stats = drive(source, planner, on_command, max_frames=args.frames)

@@ -67,7 +67,9 @@ class Planner:
         intr = frame_intrinsics(self.config.camera)
         if not self._said_intrinsics:
             self._said_intrinsics = True
-            which = "camera.color (camera.aligned)" if self.config.camera.aligned else "camera.depth"
+            which = (
+                "camera.color (camera.aligned)" if self.config.camera.aligned else "camera.depth"
+            )
             log.info(
                 "no intrinsics came with the frames: the planner uses the configured %s, "
                 "fx %.2f fy %.2f cx %.2f cy %.2f at %dx%d",

@@ -12,9 +12,10 @@ Commands are written as ``geometry_msgs/TwistStamped`` in the same family as the
 
 from __future__ import annotations
 
+import logging
 import shutil
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
@@ -22,8 +23,10 @@ from typing import Any
 import cv2
 import numpy as np
 
+from vinenav.core.camera import Intrinsics, scaled
 from vinenav.core.types import Command
-from vinenav.errors import BagError
+from vinenav.errors import BagError, ConfigError
+from vinenav.io.camera_info import intrinsics_from_message
 from vinenav.io.images import (
     ImageError,
     depth_from_compressed,
@@ -36,8 +39,11 @@ from vinenav.io.images import (
 from vinenav.io.pairing import Pairer, Stream
 from vinenav.io.sources import Frame
 
+log = logging.getLogger(__name__)
+
 IMAGE = "sensor_msgs/Image"
 COMPRESSED = "sensor_msgs/CompressedImage"
+CAMERA_INFO = "sensor_msgs/CameraInfo"
 TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 CMD_TOPIC = "/cmd_vel"
 
@@ -95,6 +101,9 @@ class BagInfo:
     realsense: bool
     depth_unit_mm: float = 1.0
     image_topics: dict[str, str] = field(default_factory=dict)  # topic -> encoding / format
+    #: The depth image's intrinsics from its CameraInfo topic, and that topic (None: none).
+    intrinsics: Intrinsics | None = None
+    info_topic: str | None = None
 
 
 def _stamp_s(msg: Any, fallback_ns: int) -> float:
@@ -114,6 +123,20 @@ def _metadata_topic(image_topic: str) -> str:
     # /device_0/sensor_0/Depth_0/image/data[/compressedDepth] -> .../Depth_0/image/metadata
     head = image_topic.split("/image/data")[0]
     return f"{head}/image/metadata"
+
+
+def info_topics_for(image_topic: str) -> tuple[str, ...]:
+    """The CameraInfo topics that may sit beside an image topic, the usual one first:
+    ``/ns/image_raw`` -> ``/ns/camera_info`` (camera drivers); a RealSense recording's
+    ``/device_0/sensor_0/Depth_0/image/data`` -> ``.../Depth_0/image/camera_info`` (SDK 2.5x)
+    or ``.../Depth_0/info/camera_info`` (older SDKs)."""
+    if "/image/data" in image_topic:
+        head = image_topic.split("/image/data")[0]
+        return f"{head}/image/camera_info", f"{head}/info/camera_info"
+    topic = image_topic
+    if topic.endswith(("/compressed", "/compressedDepth")):  # image_transport's suffix
+        topic = topic.rsplit("/", 1)[0]
+    return (f"{topic.rsplit('/', 1)[0]}/camera_info",)
 
 
 def _parse_kv(text: str) -> dict[str, str]:
@@ -166,6 +189,18 @@ class BagFrames:
                         msg = reader.deserialize(raw, c.msgtype)
                         image_topics[topic] = str(getattr(msg, "encoding", None) or msg.format)
                         break
+                infos: dict[str, Intrinsics | str] = {}
+                for topic, conn in sorted(conns.items()):
+                    if _norm(conn.msgtype) != CAMERA_INFO:
+                        continue
+                    for c, _t, raw in reader.messages(connections=[conn]):
+                        try:
+                            infos[topic] = intrinsics_from_message(
+                                reader.deserialize(raw, c.msgtype)
+                            )
+                        except ConfigError as exc:
+                            infos[topic] = str(exc)
+                        break
                 units = next((t for t in conns if t.endswith("/option/Depth_Units/value")), None)
                 if units is not None:
                     for c, _t, raw in reader.messages(connections=[conns[units]]):
@@ -211,15 +246,48 @@ class BagFrames:
                     return preferred[0]
             return found[0]
 
+        depth = pick(depth_topic, is_depth, ("aligned", "depth"), "depth")
+        intrinsics, info_topic = self._depth_intrinsics(depth, infos)
         return BagInfo(
             path=self.path,
             family=self.family,
-            depth_topic=pick(depth_topic, is_depth, ("aligned", "depth"), "depth"),
+            depth_topic=depth,
             color_topic=pick(color_topic, is_color, ("color", "colour", "rgb"), "colour"),
             realsense=realsense,
             depth_unit_mm=depth_unit_mm if realsense else 1.0,
             image_topics=image_topics,
+            intrinsics=intrinsics,
+            info_topic=info_topic,
         )
+
+    def _depth_intrinsics(
+        self, depth_topic: str, infos: dict[str, Intrinsics | str]
+    ) -> tuple[Intrinsics | None, str | None]:
+        """The depth topic's CameraInfo (the one beside it), logged either way."""
+        candidates = info_topics_for(depth_topic)
+        topic = next((t for t in candidates if t in infos), candidates[0])
+        found = infos.get(topic)
+        if isinstance(found, Intrinsics):
+            log.info(
+                "%s: depth intrinsics from %s: fx %.2f fy %.2f cx %.2f cy %.2f at %dx%d",
+                self.path,
+                topic,
+                found.fx,
+                found.fy,
+                found.cx,
+                found.cy,
+                found.width,
+                found.height,
+            )
+            return found, topic
+        why = f"{topic}: {found}" if isinstance(found, str) else f"no {topic} topic"
+        log.warning(
+            "%s: %s; the planner uses the configured intrinsics (camera.aligned: camera.color, "
+            "else camera.depth)",
+            self.path,
+            why,
+        )
+        return None, None
 
     def _decode(self, kind: str, msg: Any) -> np.ndarray:
         unit = self.info.depth_unit_mm
@@ -282,7 +350,8 @@ class BagFrames:
             return
         frame = self.pairer.push(kind, stamp, arr)
         if frame is not None:
-            yield frame
+            intr = self.info.intrinsics
+            yield frame if intr is None or frame.error else replace(frame, intrinsics=intr)
 
     def feedback(self, command: Command) -> None:
         """A recording does not react to commands."""
@@ -444,6 +513,30 @@ def compressed_message(
     )
 
 
+def camera_info_message(
+    ts: Any, family: BagFamily, intr: Intrinsics, stamp_s: float, frame_id: str, seq: int = 0
+) -> Any:
+    """A sensor_msgs/CameraInfo of pinhole intrinsics (no distortion: plumb_bob, zeros)."""
+    k = np.array([intr.fx, 0.0, intr.cx, 0.0, intr.fy, intr.cy, 0.0, 0.0, 1.0])
+    p = np.array([intr.fx, 0.0, intr.cx, 0.0, 0.0, intr.fy, intr.cy, 0.0, 0.0, 0.0, 1.0, 0.0])
+    roi = ts.types["sensor_msgs/msg/RegionOfInterest"](
+        x_offset=0, y_offset=0, height=0, width=0, do_rectify=False
+    )
+    values = {"d": np.zeros(5), "k": k, "r": np.eye(3).ravel(), "p": p}
+    if family is BagFamily.ROS1:
+        values = {name.upper(): value for name, value in values.items()}
+    return ts.types["sensor_msgs/msg/CameraInfo"](
+        header=_header(ts, family, stamp_s, frame_id, seq),
+        height=intr.height,
+        width=intr.width,
+        distortion_model="plumb_bob",
+        binning_x=0,
+        binning_y=0,
+        roi=roi,
+        **values,
+    )
+
+
 DEPTH_TOPIC = "/camera/camera/aligned_depth_to_color/image_raw"
 COLOR_TOPIC = "/camera/camera/color/image_raw"
 
@@ -472,9 +565,13 @@ class FrameRecorder:
         color_topic: str = COLOR_TOPIC,
         color_encoding: str = "rgb8",
         compressed: bool = False,
+        depth_info: Intrinsics | None = None,
+        color_info: Intrinsics | None = None,
     ) -> None:
         if color_encoding not in ("rgb8", "bgr8"):
             raise BagError(f"color_encoding {color_encoding!r} is not rgb8 or bgr8")
+        #: CameraInfo written beside each image topic (scaled to the image's size), if given.
+        self.infos = (depth_info, color_info)
         self.family = family
         self.topics = (depth_topic, color_topic)
         self.color_encoding, self.compressed = color_encoding, compressed
@@ -482,7 +579,14 @@ class FrameRecorder:
         self._w.__enter__()
         self.frames = 0
 
-    def write(self, stamp: float, depth: np.ndarray, rgb: np.ndarray) -> None:
+    def write(
+        self,
+        stamp: float,
+        depth: np.ndarray,
+        rgb: np.ndarray,
+        depth_info: Intrinsics | None = None,
+    ) -> None:
+        """One frame pair; ``depth_info`` (the frame's own intrinsics) before the recorder's."""
         w, family, n = self._w, self.family, self.frames
         if self.compressed:
             dmsg = compressed_message(w.ts, family, depth, True, stamp, n)
@@ -493,6 +597,21 @@ class FrameRecorder:
             cmsg = image_message(w.ts, family, color, self.color_encoding, stamp, seq=n)
         w.write(self.topics[0], dmsg, stamp)
         w.write(self.topics[1], cmsg, stamp)
+        infos = (depth_info or self.infos[0], self.infos[1])
+        for topic, intr, image, frame_id in zip(
+            self.topics,
+            infos,
+            (depth, rgb),
+            ("camera_depth_optical_frame", "camera_color_optical_frame"),
+            strict=True,
+        ):
+            if intr is not None:
+                intr = scaled(intr, int(image.shape[1]), int(image.shape[0]))
+                w.write(
+                    info_topics_for(topic)[0],
+                    camera_info_message(w.ts, family, intr, stamp, frame_id, n),
+                    stamp,
+                )
         self.frames += 1
 
     def close(self) -> None:
@@ -507,9 +626,21 @@ def write_frames_bag(
     color_topic: str = COLOR_TOPIC,
     color_encoding: str = "rgb8",
     compressed: bool = False,
+    depth_info: Intrinsics | None = None,
+    color_info: Intrinsics | None = None,
 ) -> int:
-    """Record ``(stamp_s, depth_mm, rgb)`` frames as a bag; returns the frame count."""
-    rec = FrameRecorder(path, family, depth_topic, color_topic, color_encoding, compressed)
+    """Record ``(stamp_s, depth_mm, rgb)`` frames as a bag (with CameraInfo topics beside the
+    images when ``depth_info`` / ``color_info`` are given); returns the frame count."""
+    rec = FrameRecorder(
+        path,
+        family,
+        depth_topic,
+        color_topic,
+        color_encoding,
+        compressed,
+        depth_info=depth_info,
+        color_info=color_info,
+    )
     try:
         for stamp, depth, rgb in frames:
             rec.write(stamp, depth, rgb)

@@ -70,8 +70,7 @@ def intrinsics_from_mapping(data: Any, where: str = "camera info") -> Intrinsics
         fx, cx, fy, cy = float(k[0]), float(k[2]), float(k[4]), float(k[5])
     else:
         values = [
-            _number(data, keys, where)
-            for keys in (("fx",), ("fy",), ("ppx", "cx"), ("ppy", "cy"))
+            _number(data, keys, where) for keys in (("fx",), ("fy",), ("ppx", "cx"), ("ppy", "cy"))
         ]
         if any(v is None for v in values):
             raise ConfigError(
@@ -79,7 +78,9 @@ def intrinsics_from_mapping(data: Any, where: str = "camera info") -> Intrinsics
             )
         fx, fy, cx, cy = (float(v) for v in values)  # type: ignore[arg-type]
     if width != int(width) or height != int(height) or width <= 0 or height <= 0:
-        raise ConfigError(f"{where}: image size {width:g} x {height:g} is not positive whole pixels")
+        raise ConfigError(
+            f"{where}: image size {width:g} x {height:g} is not positive whole pixels"
+        )
     if not (fx > 0 and fy > 0):
         raise ConfigError(f"{where}: focal lengths fx {fx:g}, fy {fy:g} must be positive")
     return Intrinsics(width=int(width), height=int(height), fx=fx, fy=fy, cx=cx, cy=cy)

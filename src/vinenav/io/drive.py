@@ -40,7 +40,7 @@ def command_for(planner: Planner, frame: Frame) -> Command:
     if frame.error:
         planner.reset()  # stale smoothing state must not carry over a gap
         return Command.stop(frame.error)
-    return planner.step(frame.depth, frame.rgb, frame.stamp_s)  # type: ignore[arg-type]
+    return planner.step(frame.depth, frame.rgb, frame.stamp_s, frame.intrinsics)  # type: ignore[arg-type]
 
 
 def drive(

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from vinenav.core.camera import Intrinsics
 from vinenav.core.types import Command
 from vinenav.errors import DeviceError, FrameError
 from vinenav.io.align import Pinhole, align_depth_to_color
@@ -66,6 +67,8 @@ class _PipelineSource:
         self.align: Any = None
         self.depth_unit_mm = 1.0
         self.frames_read = 0
+        #: The depth frames' intrinsics as the SDK gives them (colour's once aligned).
+        self.intrinsics: Intrinsics | None = None
 
     def _start(self, config: Any) -> Any:
         rs = _rs()
@@ -78,6 +81,10 @@ class _PipelineSource:
         self.depth_unit_mm = float(sensor.get_depth_scale()) * 1000.0
         # Aligning streams that already coincide only adds the SDK's rounding holes.
         self.align = rs.align(rs.stream.color) if _needs_align(profile) else None
+        stream = rs.stream.depth if self.align is None else rs.stream.color
+        self.intrinsics = _intrinsics(
+            _pinhole(profile.get_stream(stream).as_video_stream_profile().get_intrinsics())
+        )
         return profile
 
     def _frame(self, frames: Any) -> Frame:
@@ -95,7 +102,9 @@ class _PipelineSource:
         if color.get_profile().format() == _rs().format.bgr8:
             rgb = rgb[:, :, ::-1]
         self.frames_read += 1
-        return Frame(stamp, np.array(d, np.uint16), np.ascontiguousarray(rgb))
+        return Frame(
+            stamp, np.array(d, np.uint16), np.ascontiguousarray(rgb), intrinsics=self.intrinsics
+        )
 
     def feedback(self, command: Command) -> None:
         """A camera does not react to commands."""
@@ -241,7 +250,9 @@ class RealSensePlayback:
             depth = align_depth_to_color(
                 depth, self.depth_cam, self.color_cam, self.rotation, self.translation
             )
-        return Frame(stamp, depth.astype(np.uint16), rgb)
+        # The SDK's stream intrinsics: the colour camera's once depth is aligned to it.
+        intr = _intrinsics(self.color_cam if self.aligned else self.depth_cam)
+        return Frame(stamp, depth.astype(np.uint16), rgb, intrinsics=intr)
 
     def __iter__(self) -> Iterator[Frame]:
         rs = _rs()
@@ -298,6 +309,12 @@ def _pinhole(intr: Any) -> Pinhole:
         float(intr.fy),
         float(intr.ppx),
         float(intr.ppy),
+    )
+
+
+def _intrinsics(cam: Pinhole) -> Intrinsics:
+    return Intrinsics(
+        width=cam.width, height=cam.height, fx=cam.fx, fy=cam.fy, cx=cam.cx, cy=cam.cy
     )
 
 

@@ -15,6 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
+from vinenav.core.camera import Intrinsics
 from vinenav.core.types import Command
 
 
@@ -27,6 +28,9 @@ class Frame:
     rgb: np.ndarray | None  # HxWx3 uint8, RGB order
     error: str = ""
     info: dict[str, object] = field(default_factory=dict)  # ground truth (simulator), if any
+    #: The depth frame's intrinsics as the recording or camera gives them (camera_info, the
+    #: RealSense stream); None: the planner uses the configured ones and logs which.
+    intrinsics: Intrinsics | None = None
 
     @property
     def ok(self) -> bool:
