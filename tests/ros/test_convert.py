@@ -2,10 +2,11 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import pytest
 
-from vinenav.core.types import Command, Source, Window
+from vinenav.core.types import Command, MountState, Source, Window
 from vinenav.ros.convert import split_stamp, state_dict, state_json
 
 
@@ -31,6 +32,18 @@ def test_state_json_fields() -> None:
         "probabilities": None,
         "window": {"x": 10, "y": 5, "w": 20, "h": 8, "area": 160},
         "elapsed_ms": 1.5,
+        "mount": None,
+    }
+    mount = MountState(0.4, -5.0, 1.0, True, fits=3, rejected=1, seen=(0.40004, -4.99996, 1.0))
+    state = json.loads(state_json(replace(cmd, mount=mount), 4.25))
+    assert state["mount"] == {
+        "height_m": 0.4,
+        "pitch_deg": -5.0,
+        "roll_deg": 1.0,
+        "estimated": True,
+        "fits": 3,
+        "rejected": 1,
+        "seen": [0.4, -5.0, 1.0],
     }
 
 

@@ -189,6 +189,12 @@ def test_diagnostics(node: Any) -> None:
     values = {kv.key: kv.value for kv in status.values}
     assert int(values["pairs"]) >= 1 and int(values["color frames"]) >= 1
     assert values["mode"] == "dual" and values["model"] == "none"
+    # Which camera mount the obstacle check used, and whether the ground confirmed it.
+    assert re.fullmatch(
+        r"\d\.\d{3} m, pitch [+-]\d+\.\d\d deg, roll [+-]\d+\.\d\d deg "
+        r"\((configured|estimated from the ground); \d+ fits, \d+ refused\)",
+        values["mount"],
+    ), values["mount"]
     assert status.hardware_id == "vinenav"
 
 

@@ -44,6 +44,8 @@ def state_dict(cmd: Command, stamp_s: float | None) -> dict[str, Any]:
         "probabilities": probs,
         "window": cmd.window.as_dict() if cmd.window is not None else None,
         "elapsed_ms": round(cmd.elapsed_s * 1000.0, 3),
+        # The camera mount the obstacle check and lane term used (vinenav.core.ground).
+        "mount": cmd.mount.as_dict() if cmd.mount is not None else None,
     }
 
 

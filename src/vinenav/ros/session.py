@@ -297,6 +297,7 @@ class PlannerSession:
             ("last fault", c.last_fault or "-"),
             ("source", last.source.value if last else "-"),
             ("reason", last.reason if last else "-"),
+            ("mount", _mount_text(last)),
             ("mode", self._config.planner.planner.mode),
             ("model", self._config.planner.planner.model),
             ("watchdog timeout (s)", self._config.ros.watchdog_timeout_s),
@@ -314,3 +315,15 @@ class PlannerSession:
         else:
             level, message = OK, f"running ({last.source.value})" if last else "waiting for frames"
         return Health(level, message, [(k, str(v)) for k, v in values])
+
+
+def _mount_text(cmd: Command | None) -> str:
+    """The camera mount of the last planned command, for diagnostics."""
+    m = None if cmd is None else cmd.mount
+    if m is None:
+        return "-"
+    how = "estimated from the ground" if m.estimated else "configured"
+    return (
+        f"{m.height_m:.3f} m, pitch {m.pitch_deg:+.2f} deg, roll {m.roll_deg:+.2f} deg "
+        f"({how}; {m.fits} fits, {m.rejected} refused)"
+    )
