@@ -26,6 +26,7 @@ CONFIGS = sorted((Path(__file__).resolve().parents[1] / "configs").glob("*.yaml"
 #: command -> its arguments besides --config (a folder to write into is given)
 ARGS: dict[str, Callable[[Path], list[str]]] = {
     "window": lambda tmp: [str(tmp / "d.png")],
+    "calibrate": lambda tmp: [str(tmp / "d.png")],
     "config": lambda tmp: [],
     "replay": lambda tmp: [str(tmp / "run.bag")],
     "run": lambda tmp: ["--source", "sim"],

@@ -22,6 +22,10 @@ from vinenav.errors import UsageError, VinenavError
 # optional dependencies are missing) leaves the command out with a clear message.
 COMMANDS: dict[str, tuple[str, str]] = {
     "window": ("vinenav.cli.window", "find the row-end window in depth PNGs; compute commands"),
+    "calibrate": (
+        "vinenav.cli.calibrate",
+        "the camera mount and detector thresholds a recording or PNGs show; a YAML",
+    ),
     "config": ("vinenav.cli.config_cmd", "print the resolved configuration as YAML"),
     "bench": ("vinenav.cli.bench", "benchmark the planner pipeline on one thread"),
     "samples": ("vinenav.cli.samples", "write the synthetic sample frames (depth + colour PNGs)"),
