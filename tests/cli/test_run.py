@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from rosbags.highlevel import AnyReader
 
 from vinenav.cli.main import main

@@ -1,4 +1,4 @@
-"""What a recording says about the camera mount and the detector's thresholds (``vinenav calibrate``).
+"""What a recording says about the camera mount and the detector thresholds (calibrate).
 
 Per depth frame:
 

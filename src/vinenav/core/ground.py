@@ -182,15 +182,14 @@ class MountTracker:
             return self.mount
         self.fits += 1
         self.last_problem = ""
-        new = (fit.height_m, fit.pitch_deg, fit.roll_deg)
         if self._filtered is None:
-            self._filtered = new
+            h, p, r = fit.height_m, fit.pitch_deg, fit.roll_deg
         else:
-            k = self.cfg.alpha
-            self._filtered = tuple(  # type: ignore[assignment]
-                old + k * (value - old) for old, value in zip(self._filtered, new, strict=True)
-            )
-        h, p, r = self._filtered
+            k, (h0, p0, r0) = self.cfg.alpha, self._filtered
+            h = h0 + k * (fit.height_m - h0)
+            p = p0 + k * (fit.pitch_deg - p0)
+            r = r0 + k * (fit.roll_deg - r0)
+        self._filtered = (h, p, r)
         m = self.mount
         if (
             abs(h - m.height_m) > self.cfg.update_height_m

@@ -106,6 +106,8 @@ def intrinsics_from_message(msg: Any) -> Intrinsics:
     k = getattr(msg, "k", None)
     if k is None:
         k = getattr(msg, "K", None)
+    if k is None:
+        raise ConfigError("CameraInfo message: no k / K camera matrix")
     data = {"width": int(msg.width), "height": int(msg.height), "k": [float(v) for v in k]}
     return intrinsics_from_mapping(data, "CameraInfo message")
 
