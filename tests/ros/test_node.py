@@ -189,12 +189,19 @@ def test_diagnostics(node: Any) -> None:
     values = {kv.key: kv.value for kv in status.values}
     assert int(values["pairs"]) >= 1 and int(values["color frames"]) >= 1
     assert values["mode"] == "dual" and values["model"] == "none"
-    # Which camera mount the obstacle check used, and whether the ground confirmed it.
+
+    # Which camera mount the obstacle check used, and whether the ground confirmed it (the
+    # middleware may publish diagnostics while the first pair is still being planned).
+    def mount() -> str:
+        st = node.planner_status(seen)
+        return "-" if st is None else {kv.key: kv.value for kv in st.values}.get("mount", "-")
+
+    assert node.spin_until(lambda: mount() != "-", 5.0)
     assert re.fullmatch(
         r"\d\.\d{3} m, pitch [+-]\d+\.\d\d deg, roll [+-]\d+\.\d\d deg "
         r"\((configured|estimated from the ground); \d+ fits, \d+ refused\)",
-        values["mount"],
-    ), values["mount"]
+        mount(),
+    ), mount()
     assert status.hardware_id == "vinenav"
 
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from vinenav.core.frames import check_rgb
 from vinenav.core.planner import Planner
-from vinenav.core.types import Classifier, Command, Source
+from vinenav.core.types import Classifier, Command, MountState, Source
 from vinenav.errors import FrameError
 from vinenav.factory import create_planner
 from vinenav.io.images import ImageError, ImageFields, depth_from_image, rgb_from_image
@@ -97,6 +97,7 @@ class PlannerSession:
         self.model_error: str | None = None
         self._count = _Counters(window_start_s=now_s)
         self._last: Command | None = None
+        self._mount: MountState | None = None  # the last planned command's (stops have none)
         # The robot must not act on a time base that jumped: out of order is a stop.
         self._pairer = Pairer(config.ros.pair_slop_s, on_out_of_order="fault")
         self.watchdog = Watchdog(config.ros.watchdog_timeout_s, started_s=now_s)
@@ -214,6 +215,7 @@ class PlannerSession:
             cmd = Command.stop(blocked)
         else:  # Planner.step never raises and never gives a non-finite command
             cmd = self._planner.step(depth, rgb, stamp_s=pair.stamp_s)
+            self._mount = cmd.mount or self._mount
         self._note(cmd)
         debug = None
         if self._config.ros.publish_debug_image:
@@ -297,7 +299,7 @@ class PlannerSession:
             ("last fault", c.last_fault or "-"),
             ("source", last.source.value if last else "-"),
             ("reason", last.reason if last else "-"),
-            ("mount", _mount_text(last)),
+            ("mount", _mount_text(self._mount)),
             ("mode", self._config.planner.planner.mode),
             ("model", self._config.planner.planner.model),
             ("watchdog timeout (s)", self._config.ros.watchdog_timeout_s),
@@ -317,9 +319,8 @@ class PlannerSession:
         return Health(level, message, [(k, str(v)) for k, v in values])
 
 
-def _mount_text(cmd: Command | None) -> str:
-    """The camera mount of the last planned command, for diagnostics."""
-    m = None if cmd is None else cmd.mount
+def _mount_text(m: MountState | None) -> str:
+    """The camera mount the planner last used, for diagnostics."""
     if m is None:
         return "-"
     how = "estimated from the ground" if m.estimated else "configured"
