@@ -120,6 +120,10 @@ def configs(draw: st.DrawFn, only: tuple[str, ...] | None = None) -> VinenavConf
     lane["min_height_m"], lane["max_height_m"] = draw(_sorted_pair(0.0, 5.0))
     if only is None or "lane" in only:
         tree["lane"] = lane
+    if only is None or "camera" in only:
+        estimate = dict(tree["camera"]["mount_estimate"])
+        estimate["min_range_m"], estimate["max_range_m"] = draw(_sorted_pair(0.05, 10.0))
+        tree["camera"] = {**tree["camera"], "mount_estimate": estimate}
     if only is None or "obstacle" in only:
         tree["obstacle"] = {
             **tree["obstacle"],

@@ -16,7 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from vinenav.core.camera import frame_intrinsics
+from vinenav.core.camera import Intrinsics, frame_intrinsics
 from vinenav.core.control import class_command, control_law
 from vinenav.core.detector import detect_window
 from vinenav.core.frames import (
@@ -27,6 +27,7 @@ from vinenav.core.frames import (
     stamp_seconds,
 )
 from vinenav.core.frozen import FrozenCamera
+from vinenav.core.ground import MountTracker
 from vinenav.core.lane import LaneEstimate, centring_rad_s, estimate_lane
 from vinenav.core.obstacle import check_obstacle
 from vinenav.core.settings import ControlConfig, VinenavConfig
@@ -51,18 +52,52 @@ class Planner:
         self.frozen = FrozenCamera(config.planner.max_frozen_s)
         self.last_detection: Detection | None = None
         self.last_lane: LaneEstimate | None = None
+        #: The camera mount in use: the configured one, checked against the ground.
+        self.ground = MountTracker(config.camera.mount, config.camera.mount_estimate)
+        self._said_intrinsics = False
         #: Why the configured classifier is absent, if it is (set by vinenav.factory).
         self.model_problem: str | None = None
         if classifier is not None and tuple(classifier.labels) != LABELS:
             raise ValueError(f"classifier labels {tuple(classifier.labels)} differ from {LABELS}")
 
     def reset(self) -> None:
-        """Forget smoothing, acceleration and frozen-camera state (e.g. after a pause)."""
+        """Forget smoothing, acceleration, frozen-camera state and the mount estimate (e.g.
+        after a pause), so the same frames give the same commands whatever came before."""
         self.shaper.reset()
         self.frozen.reset()
+        self.ground.reset()
+
+    def intrinsics_for(self, given: Intrinsics | None) -> Intrinsics:
+        """The frame's intrinsics: ``given`` (a recording's camera_info, the command line),
+        else the configured ones (``camera.color`` when ``camera.aligned``, else
+        ``camera.depth``), logged once per planner."""
+        if given is not None:
+            return given
+        intr = frame_intrinsics(self.config.camera)
+        if not self._said_intrinsics:
+            self._said_intrinsics = True
+            which = (
+                "camera.color (camera.aligned)" if self.config.camera.aligned else "camera.depth"
+            )
+            log.info(
+                "no intrinsics came with the frames: the planner uses the configured %s, "
+                "fx %.2f fy %.2f cx %.2f cy %.2f at %dx%d",
+                which,
+                intr.fx,
+                intr.fy,
+                intr.cx,
+                intr.cy,
+                intr.width,
+                intr.height,
+            )
+        return intr
 
     def plan(
-        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: object = None
+        self,
+        depth: np.ndarray,
+        rgb: np.ndarray | None = None,
+        stamp_s: object = None,
+        intrinsics: Intrinsics | None = None,
     ) -> Command:
         """The command for one frame pair; raises :class:`FrameError` on bad input (and only
         that: a bad frame, a frame beyond the limits, a stamp that is not a time).
@@ -71,25 +106,36 @@ class Planner:
         :func:`vinenav.core.frames.depth_mm` (beyond range, NaN, inf, <= 0: no reading).
         ``stamp_s`` (None: the monotonic clock) is read by
         :func:`vinenav.core.frames.stamp_seconds` (numbers, ROS times, ``np.datetime64`` ...).
-        Every command is within the control limits (:func:`bounded`)."""
+        ``intrinsics`` are the depth frame's (scaled to its size where they differ); None:
+        the configured ones (:meth:`intrinsics_for`). Every command is within the control
+        limits (:func:`bounded`)."""
         start = time.perf_counter()
         stamp, depth = self._inputs(depth, rgb, stamp_s)
         frozen = self.frozen.check(depth, rgb, stamp, time.monotonic())
-        cmd = Command.stop(frozen) if frozen else self._decide(depth, rgb)
+        cmd = (
+            Command.stop(frozen)
+            if frozen
+            else self._decide(depth, rgb, self.intrinsics_for(intrinsics))
+        )
         if cmd.is_stop:
             self.shaper.stopped(stamp)
         else:
             lin, ang = self.shaper(cmd.linear_m_s, cmd.angular_rad_s, stamp)
             cmd = _with(cmd, linear_m_s=lin, angular_rad_s=ang)
-        return _with(bounded(cmd, self.config.control), elapsed_s=time.perf_counter() - start)
+        cmd = bounded(cmd, self.config.control)
+        return _with(cmd, elapsed_s=time.perf_counter() - start, mount=self.ground.state)
 
     def step(
-        self, depth: np.ndarray, rgb: np.ndarray | None = None, stamp_s: object = None
+        self,
+        depth: np.ndarray,
+        rgb: np.ndarray | None = None,
+        stamp_s: object = None,
+        intrinsics: Intrinsics | None = None,
     ) -> Command:
         """Like :meth:`plan`, but never raises: any problem is a stop with its reason."""
         start = time.perf_counter()
         try:
-            return self.plan(depth, rgb, stamp_s)
+            return self.plan(depth, rgb, stamp_s, intrinsics)
         except FrameError as exc:
             reason = f"bad frame: {exc}"
         except Exception as exc:  # noqa: BLE001 - the control loop must never die
@@ -116,11 +162,10 @@ class Planner:
             raise FrameError(f"frame cannot be read: {type(exc).__name__}: {exc}") from exc
         return stamp, mm
 
-    def _decide(self, depth_mm: np.ndarray, rgb: np.ndarray | None) -> Command:
+    def _decide(self, depth_mm: np.ndarray, rgb: np.ndarray | None, intr: Intrinsics) -> Command:
         cfg = self.config
-        stop, near = check_obstacle(
-            depth_mm, cfg.obstacle, frame_intrinsics(cfg.camera), cfg.camera.mount
-        )
+        mount = self.ground.update(depth_mm, intr)
+        stop, near = check_obstacle(depth_mm, cfg.obstacle, intr, mount)
         if stop:
             return Command.stop(OBSTACLE, source=Source.OBSTACLE)
         why = "depth layer off"
@@ -129,20 +174,22 @@ class Planner:
             self.last_detection = det
             if det.window is not None:
                 lin, ang = control_law(det.window.d_px, depth_mm.shape[1], cfg.control)
-                ang, reason = self._centre(depth_mm, ang, det.reason)
+                ang, reason = self._centre(depth_mm, ang, det.reason, intr)
                 return Command(lin, ang, Source.DEPTH, reason, det.window.d_px, det.window)
             why = det.reason
             if self.mode == "depth":
                 return Command.stop(why)
         return self._backup(rgb, why)
 
-    def _centre(self, depth_mm: np.ndarray, angular: float, reason: str) -> tuple[float, str]:
+    def _centre(
+        self, depth_mm: np.ndarray, angular: float, reason: str, intr: Intrinsics
+    ) -> tuple[float, str]:
         """Add the lane-centring term (off when its gain is 0), within the angular limit."""
         cfg = self.config
         self.last_lane = None
         if cfg.lane.gain_rad_s_per_m == 0.0:
             return angular, reason
-        lane = estimate_lane(depth_mm, cfg.lane, frame_intrinsics(cfg.camera), cfg.camera.mount)
+        lane = estimate_lane(depth_mm, cfg.lane, intr, self.ground.mount)
         self.last_lane = lane
         if lane is None:
             return angular, f"{reason}; lane walls not seen"
