@@ -20,6 +20,7 @@ __all__ = [
     "FrameError",
     "ImageError",
     "ModelError",
+    "OutputError",
     "PruneError",
     "QuantizeError",
     "SourceError",
@@ -61,6 +62,11 @@ class ImageError(VinenavError, ValueError):
 
 class BagError(VinenavError, ValueError):
     """A bag cannot be read or written; the message names the file."""
+
+
+class OutputError(VinenavError):
+    """An output path may not be written: it exists (without ``--overwrite``) or it is, holds
+    or lies inside an input of the same command; the message names the path."""
 
 
 class DeviceError(VinenavError, RuntimeError):

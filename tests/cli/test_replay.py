@@ -74,11 +74,11 @@ def test_replay_writes_commands_as_bag_csv_and_video(
 
 
 def test_faulty_frames_become_stops_with_reasons(tmp_path: Path) -> None:
-    from vinenav.io.bags import _Writer, image_message
+    from vinenav.io.bags import BagWriter, image_message
 
     bag = tmp_path / "faults.bag"
     (t0, d, c), (t1, _, _), (t2, _, _) = frames(3)
-    with _Writer(bag, BagFamily.ROS1) as w:
+    with BagWriter(bag, BagFamily.ROS1) as w:
         w.write("/d", image_message(w.ts, BagFamily.ROS1, d, "16UC1", t0), t0)
         w.write("/c", image_message(w.ts, BagFamily.ROS1, c[:10], "rgb8", t0), t0)  # other size
         w.write("/d", image_message(w.ts, BagFamily.ROS1, d.astype(np.uint8), "mono8", t1), t1)

@@ -9,16 +9,17 @@ import numpy as np
 import pytest
 
 from vinenav.core.types import Command, Source
+from vinenav.errors import OutputError
 from vinenav.io.bags import (
     BagError,
     BagFamily,
     BagFrames,
-    _typestore,
-    _Writer,
+    BagWriter,
     bag_family,
     commands_bag_path,
     image_message,
     read_commands_bag,
+    typestore,
     write_commands_bag,
     write_frames_bag,
 )
@@ -64,7 +65,7 @@ def test_topics_are_found_by_encoding_and_aligned_depth_is_preferred(
 ) -> None:
     path = tmp_path / "many.bag"
     frames = make_frames(1)
-    with _Writer(path, BagFamily.ROS1) as w:
+    with BagWriter(path, BagFamily.ROS1) as w:
         t, depth, rgb = frames[0]
         w.write(
             "/cam/depth/image_rect_raw",
@@ -123,7 +124,7 @@ def test_a_bag_without_depth_says_which_image_topics_it_has(
 ) -> None:
     path = tmp_path / "colour_only"
     t, _, rgb = make_frames(1)[0]
-    with _Writer(path, BagFamily.SQLITE3) as w:
+    with BagWriter(path, BagFamily.SQLITE3) as w:
         w.write("/image", image_message(w.ts, BagFamily.SQLITE3, rgb, "rgb8", t), t)
     with pytest.raises(
         BagError, match=r"colour_only: no depth image topic found \(image topics: /image \[rgb8\]\)"
@@ -136,7 +137,7 @@ def test_undecodable_and_mismatched_messages_become_frames_with_reasons(
 ) -> None:
     path = tmp_path / "faults.bag"
     (t0, depth, rgb), (t1, _, _) = make_frames(2)
-    with _Writer(path, BagFamily.ROS1) as w:
+    with BagWriter(path, BagFamily.ROS1) as w:
         good = image_message(w.ts, BagFamily.ROS1, depth, "16UC1", t0)
         w.write("/depth", good, t0)
         w.write("/color", image_message(w.ts, BagFamily.ROS1, rgb, "rgb8", t0), t0)
@@ -155,7 +156,7 @@ def test_undecodable_and_mismatched_messages_become_frames_with_reasons(
 def test_a_frame_out_of_order_is_a_stop_reason(tmp_path: Path, make_frames: Frames) -> None:
     path = tmp_path / "jumbled.bag"
     (t0, d, c), (t1, _, _) = make_frames(2)
-    with _Writer(path, BagFamily.ROS1) as w:
+    with BagWriter(path, BagFamily.ROS1) as w:
         # Recorded (bag time 1..4) in the order t1, t0: the header stamps go backwards.
         for i, t in enumerate((t1, t0)):
             w.write("/d", image_message(w.ts, BagFamily.ROS1, d, "16UC1", t), 1.0 + 2 * i)
@@ -177,9 +178,9 @@ def test_realsense_style_ros1_bag_uses_metadata_stamps_and_depth_units(
     # The layout older RealSense SDKs (rs-record, ROS 1 bags) write.
     path = tmp_path / "d435i.bag"
     frames = make_frames(2)
-    ts = _typestore(BagFamily.ROS1)
+    ts = typestore(BagFamily.ROS1)
     string = ts.types["std_msgs/msg/String"]
-    with _Writer(path, BagFamily.ROS1) as w:
+    with BagWriter(path, BagFamily.ROS1) as w:
         w.write("/device_0/sensor_0/option/Depth_Units/value", string(data="0.000100"), 0.0)
         for i, (_t, depth, rgb) in enumerate(frames):
             wall = 5000.0 + 0.5 * i  # recording time, unrelated to the camera's clock
@@ -219,7 +220,12 @@ def test_commands_round_trip_as_twist_stamped(tmp_path: Path, family: BagFamily)
     assert write_commands_bag(path, family, cmds) == 2
     assert bag_family(path) is family
     assert read_commands_bag(path) == [(10.25, 0.75, -0.25), (10.5, 0.0, 0.0)]
-    write_commands_bag(path, family, cmds[:1])  # overwrites the earlier output
+    # An existing bag is replaced only when asked, and then as a whole.
+    with pytest.raises(OutputError, match=r"commands(\.bag)? exists; pass --overwrite"):
+        write_commands_bag(path, family, cmds[:1])
+    assert read_commands_bag(path) == [(10.25, 0.75, -0.25), (10.5, 0.0, 0.0)]
+    write_commands_bag(path, family, cmds[:1], overwrite=True)
     assert read_commands_bag(path) == [(10.25, 0.75, -0.25)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]  # no temporaries left
     with pytest.raises(BagError, match=r"no topic /other"):
         read_commands_bag(path, topic="/other")

@@ -60,3 +60,13 @@ def load_sections(
         return apply_overrides(loaded, sets) if sets else loaded
     except ConfigError as exc:
         raise ConfigError(f"--set: {exc}") from exc
+
+
+def add_overwrite_option(p: argparse.ArgumentParser) -> None:
+    """``--overwrite``: the one switch that lets a command replace existing outputs
+    (:mod:`vinenav.io.outputs`; inputs of the command are never replaced)."""
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace outputs that already exist (never an input of this command)",
+    )

@@ -2,24 +2,29 @@
 
 Writes, under ``--out``: the commands as a bag of the input's family (``commands.bag`` for
 ROS 1, a rosbag2 directory ``commands/`` otherwise), ``commands.csv``, ``overlay.mp4`` and
-``summary.json``.
+``summary.json``. None of them may exist unless ``--overwrite`` is given, and none may be
+the input (or inside it). A message that cannot be read is a stop, counted in the summary;
+the summary is always written.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import math
 import sys
 import time
 from pathlib import Path
 
 from tqdm import tqdm
 
-from vinenav.cli.options import add_config_options, load_sections
+from vinenav.cli.options import add_config_options, add_overwrite_option, load_sections
 from vinenav.core.planner import Planner
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import Command
 from vinenav.errors import UsageError
+from vinenav.io.outputs import atomic_output, claim_outputs, write_text
 from vinenav.io.sources import Frame
 
 
@@ -53,6 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     p.add_argument("--no-video", action="store_true", help="skip the overlay video")
     p.add_argument("--fps", type=float, default=15.0, help="overlay video frame rate")
+    add_overwrite_option(p)
     p.set_defaults(func=run)
 
 
@@ -74,23 +80,51 @@ def make_planner(cfg: VinenavConfig) -> Planner:
     return planner
 
 
+def check_numbers(args: argparse.Namespace) -> None:
+    """The numeric options, refused before any work (NaN fails every comparison)."""
+    if not (0 <= args.tolerance_ms < math.inf):
+        raise UsageError(f"--tolerance-ms {args.tolerance_ms} must be >= 0 and finite")
+    if not args.no_video and not (0 < args.fps < math.inf):
+        raise UsageError(f"--fps {args.fps} must be > 0 and finite (or pass --no-video)")
+
+
 def run(args: argparse.Namespace) -> int:
-    from vinenav.io.bags import BagError, BagFrames, commands_bag_path, write_commands_bag
+    from vinenav.io.bags import (
+        BagError,
+        BagFrames,
+        bag_family,
+        commands_bag_path,
+        write_commands_bag,
+    )
     from vinenav.io.commands import CommandLog
     from vinenav.io.drive import drive
     from vinenav.io.video import OverlayVideo
 
     bag = Path(args.bag)
     cfg = load_settings(args)  # a bad config is named before the bag is opened
-    if args.tolerance_ms < 0:
-        raise UsageError(f"--tolerance-ms {args.tolerance_ms} must be >= 0")
+    check_numbers(args)
+    try:
+        family = bag_family(bag)
+    except BagError as exc:
+        raise UsageError(str(exc)) from exc
+    out = Path(args.out) if args.out is not None else Path("runs/replay") / bag.stem
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: is a file, not a folder")
+    paths = {
+        "bag": commands_bag_path(out, family),
+        "csv": out / "commands.csv",
+        "video": None if args.no_video else out / "overlay.mp4",
+        "summary": out / "summary.json",
+    }
+    inputs = [bag, args.config]
+    # All outputs are claimed before any work: an existing one needs --overwrite, and none
+    # may be (or hold, or lie inside) the input.
+    claim_outputs(paths.values(), overwrite=args.overwrite, inputs=inputs)
     try:
         frames = BagFrames(bag, args.depth_topic, args.color_topic, args.tolerance_ms / 1000.0)
     except BagError as exc:
         raise UsageError(str(exc)) from exc
     planner = make_planner(cfg)
-    out = Path(args.out) if args.out is not None else Path("runs/replay") / bag.stem
-    out.mkdir(parents=True, exist_ok=True)
     info = frames.info
     print(
         f"{bag}: {info.family} bag, depth {info.depth_topic}, colour {info.color_topic}"
@@ -98,29 +132,41 @@ def run(args: argparse.Namespace) -> int:
     )
 
     records: list[tuple[float, Command]] = []
-    video = None if args.no_video else OverlayVideo(out / "overlay.mp4", fps=args.fps)
-    bar = tqdm(desc="replay", unit="frame", leave=False)
-    with CommandLog(out / "commands.csv") as log:
+    ow = bool(args.overwrite)
+    with contextlib.ExitStack() as outputs:
+        # Written under temporary names, renamed into place when the stack closes.
+        csv_path = outputs.enter_context(atomic_output(paths["csv"], overwrite=ow, inputs=inputs))
+        video = None
+        if paths["video"] is not None:
+            video_path = outputs.enter_context(
+                atomic_output(paths["video"], overwrite=ow, inputs=inputs)
+            )
+            video = OverlayVideo(video_path, fps=args.fps)
+        bar = tqdm(desc="replay", unit="frame", leave=False)
+        with CommandLog(csv_path) as log:
 
-        def on_command(frame: Frame, cmd: Command) -> None:
-            log.write(frame.stamp_s, cmd)
-            records.append((frame.stamp_s, cmd))
-            if video is not None:
-                video.add(frame.rgb, frame.depth, cmd)
-            bar.update()
+            def on_command(frame: Frame, cmd: Command) -> None:
+                log.write(frame.stamp_s, cmd)
+                records.append((frame.stamp_s, cmd))
+                if video is not None:
+                    video.add(frame.rgb, frame.depth, cmd)
+                bar.update()
 
-        start = time.perf_counter()
-        try:
-            stats = drive(frames, planner, on_command)
-        except BagError as exc:
-            raise UsageError(str(exc)) from exc
-        finally:
-            bar.close()
-            if video is not None:
-                video.close()
-    wall = time.perf_counter() - start
-    bag_out = commands_bag_path(out, info.family)
-    write_commands_bag(bag_out, info.family, records)
+            start = time.perf_counter()
+            try:
+                stats = drive(frames, planner, on_command)
+            except BagError as exc:
+                raise UsageError(str(exc)) from exc
+            finally:
+                bar.close()
+                if video is not None:
+                    video.close()
+        wall = time.perf_counter() - start
+    write_commands_bag(paths["bag"], info.family, records, overwrite=ow, inputs=inputs)
+    for reason, count in frames.skipped.items():
+        print(f"WARNING: {count} x {reason} (skipped, a stop each)", file=sys.stderr)
+    if frames.note:
+        print(f"WARNING: {frames.note}", file=sys.stderr)
     summary = {
         "bag": str(bag),
         "family": info.family.value,
@@ -129,16 +175,19 @@ def run(args: argparse.Namespace) -> int:
         "color_topic": info.color_topic,
         "pairing": vars(frames.pairer.stats),
         **stats.as_dict(),
+        "skipped_messages": dict(frames.skipped),
+        "complete": not frames.note,
+        "note": frames.note or None,
         "wall_s": wall,
         "frames_per_s": stats.frames / wall if wall > 0 else None,
         "outputs": {
-            "bag": str(bag_out),
-            "csv": str(out / "commands.csv"),
-            "video": None if video is None or not video.frames else str(video.path),
+            "bag": str(paths["bag"]),
+            "csv": str(paths["csv"]),
+            "video": None if video is None or not video.frames else str(paths["video"]),
         },
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    print(f"{stats.frames} commands ({stats.stops} stops) -> {bag_out}, {out / 'commands.csv'}")
+    write_text(paths["summary"], json.dumps(summary, indent=2) + "\n", overwrite=ow, inputs=inputs)
+    print(f"{stats.frames} commands ({stats.stops} stops) -> {paths['bag']}, {paths['csv']}")
     if stats.frames == 0:
         raise UsageError(f"{bag}: no depth/colour pairs within {args.tolerance_ms:g} ms")
     return 0

@@ -9,15 +9,17 @@ rosbags); ``sim`` drives the MuJoCo vineyard simulator in closed loop.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import sys
 from pathlib import Path
 from typing import Any
 
-from vinenav.cli.options import add_config_options, load_sections
+from vinenav.cli.options import add_config_options, add_overwrite_option, load_sections
 from vinenav.config import Loaded
 from vinenav.core.types import Command
 from vinenav.errors import UsageError
+from vinenav.io.outputs import atomic_output, claim_outputs
 from vinenav.io.sources import Frame
 
 logger = logging.getLogger(__name__)
@@ -59,8 +61,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "--record",
         type=Path,
         default=None,
-        help="also record the frames as a bag (.bag: ROS 1, .mcap: mcap, else rosbag2 sqlite3)",
+        help="also record the frames as a bag: NAME.bag (ROS 1), NAME.mcap or NAME.db3 (that "
+        "one rosbag2 storage file), any other NAME a rosbag2 sqlite3 folder",
     )
+    add_overwrite_option(p)
     p.set_defaults(func=run)
 
 
@@ -96,29 +100,55 @@ def run(args: argparse.Namespace) -> int:
         )
         if warning:
             logger.warning("%s", warning)
+    bag_input = Path(args.source[1]) if args.source[0] == "bag" and len(args.source) > 1 else None
+    inputs = [bag_input, args.config]
+    # Outputs are claimed before the source opens: an existing one needs --overwrite, and
+    # none may be (or hold, or lie inside) the recording being played.
+    claim_outputs([args.csv, args.record], overwrite=args.overwrite, inputs=inputs)
+    family = None
+    if args.record is not None:
+        from vinenav.io.bags import BagError, family_for_output
+
+        try:
+            family = family_for_output(args.record)
+        except BagError as exc:
+            raise UsageError(f"--record {exc}") from exc
     source = open_source(
         args.source, width=args.width, height=args.height, fps=args.fps, sim=sim, seed=args.seed
     )
     planner = make_planner(settings["planner"])
-    recorder = None
-    if args.record is not None:
-        from vinenav.io.bags import FrameRecorder, family_for_output
+    with contextlib.ExitStack() as outputs:
+        recorder = None
+        if args.record is not None and family is not None:
+            from vinenav.io.bags import FrameRecorder
 
-        recorder = FrameRecorder(args.record, family_for_output(args.record))
-    log = CommandLog(args.csv if args.csv is not None else sys.stdout)
+            recorder = FrameRecorder(args.record, family, overwrite=args.overwrite, inputs=inputs)
+            # Closed also when the run is interrupted: the bag then holds the frames so far.
+            outputs.callback(recorder.close)
+        if args.csv is not None:
+            csv_path = outputs.enter_context(
+                atomic_output(args.csv, overwrite=args.overwrite, inputs=inputs)
+            )
+            log = CommandLog(csv_path)
+        else:
+            log = CommandLog(sys.stdout)
 
-    def on_command(frame: Frame, cmd: Command) -> None:
-        log.write(frame.stamp_s, cmd)
-        if recorder is not None and frame.ok:
-            recorder.write(frame.stamp_s, frame.depth, frame.rgb)  # type: ignore[arg-type]
+        def on_command(frame: Frame, cmd: Command) -> None:
+            log.write(frame.stamp_s, cmd)
+            if recorder is not None and frame.ok:
+                recorder.write(frame.stamp_s, frame.depth, frame.rgb)  # type: ignore[arg-type]
 
-    try:
-        stats = drive(source, planner, on_command, max_frames=args.frames)
-    finally:
-        log.close()
-        source.close()
-        if recorder is not None:
-            recorder.close()
+        interrupted = False
+        try:
+            stats = drive(source, planner, on_command, max_frames=args.frames)
+        except KeyboardInterrupt:
+            # Ctrl-C is how a live run ends: the CSV and the recording are kept, complete.
+            interrupted = True
+        finally:
+            log.close()
+            source.close()
+    if interrupted:
+        raise KeyboardInterrupt
     outcome = getattr(source, "outcome", "")
     print(
         f"{stats.frames} frames, {stats.stops} stops"

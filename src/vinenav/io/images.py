@@ -169,12 +169,35 @@ def rgb_to_fields(rgb: np.ndarray, stamp_s: float = 0.0, frame_id: str = "") -> 
     return ImageFields("rgb8", h, w, w * 3, data, False, stamp_s, frame_id)
 
 
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _png_cut_short(data: bytes) -> bool:
+    """True for a PNG whose chunks end before ``IEND`` (a truncated file); other files,
+    PNG or not, are left to the decoder."""
+    if not data.startswith(_PNG_SIGNATURE):
+        return False
+    at = len(_PNG_SIGNATURE)
+    while at + 8 <= len(data):
+        length = int.from_bytes(data[at : at + 4], "big")
+        kind = data[at + 4 : at + 8]
+        at += 12 + length  # length, type, data, CRC
+        if kind == b"IEND":
+            return at > len(data)
+    return True
+
+
 def read_depth_png(path: Path) -> np.ndarray:
     """A 16-bit single-channel depth PNG (mm) as H x W uint16, or an ImageError naming the
     file. The readings are returned as stored (the planner applies the depth policy)."""
+    if path.is_dir():
+        raise ImageError(f"{path}: is a directory, not a depth PNG")
     if not path.is_file():
         raise ImageError(f"{path}: no such file")
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    data = path.read_bytes()
+    if _png_cut_short(data):  # said here, before libpng prints its own "Read Error" line
+        raise ImageError(f"{path}: a PNG cut short (it ends before its last chunk)")
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
     if image is None:
         raise ImageError(f"{path}: not an image OpenCV can read")
     if image.dtype != np.uint16 or image.ndim != 2:
