@@ -239,3 +239,141 @@ def test_without_depth_the_onnx_backup_steers(tmp_path: Path) -> None:
         (0.3, 0.5, "cnn"),
     ]
     assert rows[0].reason == "no valid depth; cnn left 1.00"
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {
+        str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()
+    }
+
+
+def test_replay_never_deletes_an_existing_commands_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Review finding 1: 'replay --out D' deleted D/commands/notes.txt and D/commands/sub/.
+    bag = tmp_path / "rec"
+    write_frames_bag(bag, BagFamily.MCAP, frames(2))
+    out = tmp_path / "out"
+    (out / "commands" / "sub").mkdir(parents=True)
+    (out / "commands" / "notes.txt").write_text("notes")
+    before = _tree(out)
+    args = ["replay", str(bag), "--out", str(out), "--model", "none", "--no-video"]
+    assert main(args) == 1
+    assert capsys.readouterr().err == (
+        f"ERROR: {out / 'commands'} exists; pass --overwrite to replace it\n"
+    )
+    assert _tree(out) == before  # nothing written, nothing removed
+    assert main([*args, "--overwrite"]) == 0
+    assert [(t, v) for t, v, _ in read_commands_bag(out / "commands")] == [
+        (50.0, 0.75),
+        (50.1, 0.75),
+    ]
+    assert sorted(p.name for p in out.iterdir()) == ["commands", "commands.csv", "summary.json"]
+
+
+@pytest.mark.parametrize("overwrite", [False, True])
+def test_replay_never_writes_its_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], overwrite: bool
+) -> None:
+    # Review finding 1: 'replay field/commands.bag --out field' overwrote the input bag.
+    field = tmp_path / "field"
+    field.mkdir()
+    bag = field / "commands.bag"
+    write_frames_bag(bag, BagFamily.ROS1, frames(2))
+    before = bag.read_bytes()
+    args = ["replay", str(bag), "--out", str(field), "--model", "none", "--no-video"]
+    assert main(args + (["--overwrite"] if overwrite else [])) == 1
+    assert capsys.readouterr().err == (
+        f"ERROR: {bag} is the input of this command; write the output elsewhere\n"
+    )
+    assert bag.read_bytes() == before
+    assert sorted(p.name for p in field.iterdir()) == ["commands.bag"]
+    # A rosbag2 folder as the input: outputs inside it are refused too.
+    rec = tmp_path / "rec"
+    write_frames_bag(rec, BagFamily.SQLITE3, frames(2))
+    assert main(["replay", str(rec), "--out", str(rec), "--model", "none", "--no-video"]) == 1
+    assert f"is inside {rec}, an input of this command" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fps", ["0", "-5", "nan", "inf"])
+def test_a_bad_fps_is_refused_at_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], fps: str
+) -> None:
+    bag = tmp_path / "rec.bag"
+    write_frames_bag(bag, BagFamily.ROS1, frames(1))
+    out = tmp_path / "out"
+    assert main(["replay", str(bag), "--out", str(out), "--model", "none", "--fps", fps]) == 1
+    assert capsys.readouterr().err == (
+        f"ERROR: --fps {float(fps)} must be > 0 and finite (or pass --no-video)\n"
+    )
+    assert not out.exists()  # no partial commands.csv
+
+
+def _corrupt_colour_message(bag: Path, index: int) -> None:
+    """Bit rot in one colour message's ``encoding`` string: its 4-byte length field (CDR and
+    ROS 1 both put a little-endian uint32 in front of the text) becomes 0x7fffffff, so the
+    message can no longer be deserialised. The rest of the file is left as it is."""
+    storage = bag if bag.is_file() else next(p for p in bag.iterdir() if p.suffix != ".yaml")
+    data = bytearray(storage.read_bytes())
+    at = [i for i in range(len(data) - 4) if data[i : i + 4] == b"rgb8"][index]
+    data[at - 4 : at] = b"\xff\xff\xff\x7f"
+    storage.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize(
+    ("family", "name"),
+    [(BagFamily.MCAP, "rec.mcap"), (BagFamily.ROS1, "rec.bag"), (BagFamily.SQLITE3, "rec")],
+)
+def test_an_undeserialisable_message_is_a_counted_stop(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], family: BagFamily, name: str
+) -> None:
+    # Review finding 5: one such message ended the replay (10 of 30 frames, no summary).
+    bag = tmp_path / name
+    write_frames_bag(bag, family, frames(6))
+    _corrupt_colour_message(bag, 2)
+    out = tmp_path / "out"
+    assert main(["replay", str(bag), "--out", str(out), "--model", "none", "--no-video"]) == 0
+    reason = "color message on /camera/camera/color/image_raw cannot be deserialised"
+    assert f"WARNING: 1 x {reason} (skipped, a stop each)" in capsys.readouterr().err
+    rows = read_commands_csv(out / "commands.csv")
+    # Frames 0, 1, 3, 4, 5 pair and drive; the lost colour message is one stop at its log
+    # time (50.2 s); frame 2's depth never pairs.
+    assert [(r.stamp, r.source, r.reason) for r in rows if r.source == "stop"] == [
+        (50.2, "stop", reason)
+    ]
+    assert [round(r.stamp, 6) for r in rows if r.source == "depth"] == [
+        50.0,
+        50.1,
+        50.3,
+        50.4,
+        50.5,
+    ]
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["frames"], summary["stops"]) == (6, 1)
+    assert summary["skipped_messages"] == {reason: 1}
+    assert summary["complete"] is True
+    assert (
+        len(read_commands_bag(out / ("commands.bag" if family is BagFamily.ROS1 else "commands")))
+        == 6
+    )
+
+
+@pytest.mark.parametrize("name", ["rec.mcap", "rec.bag", "rec.db3"])
+def test_a_cut_recording_is_named_with_a_way_out(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str
+) -> None:
+    bag = tmp_path / name
+    write_frames_bag(
+        bag,
+        {".mcap": BagFamily.MCAP, ".bag": BagFamily.ROS1}.get(bag.suffix, BagFamily.SQLITE3),
+        frames(4),
+    )
+    data = bag.read_bytes()
+    bag.write_bytes(data[: len(data) // 2])
+    out = tmp_path / "out"
+    assert main(["replay", str(bag), "--out", str(out), "--model", "none", "--no-video"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"ERROR: {bag}: cannot read bag (") and err.count("\n") == 1
+    hint = {".mcap": "'mcap recover'", ".bag": "'rosbag reindex'", ".db3": "'.recover'"}
+    assert hint[bag.suffix] in err
+    assert not out.exists()

@@ -113,7 +113,8 @@ def test_the_simulator_in_closed_loop(tmp_path: Path, capsys: pytest.CaptureFixt
 
 
 @pytest.mark.parametrize(
-    ("name", "family"), [("rec.bag", "ros1"), ("rec.mcap", "mcap"), ("rec", "sqlite3")]
+    ("name", "family"),
+    [("rec.bag", "ros1"), ("rec.mcap", "mcap"), ("rec.db3", "sqlite3"), ("rec", "sqlite3")],
 )
 def test_record_writes_the_frames_as_a_bag(tmp_path: Path, name: str, family: str) -> None:
     from vinenav.io.bags import BagFrames, bag_family
@@ -141,6 +142,12 @@ def test_record_writes_the_frames_as_a_bag(tmp_path: Path, name: str, family: st
         == 0
     )
     assert str(bag_family(out)) == family
+    # Review finding 13: the path given is the path written (rec.mcap is a file, not a
+    # folder holding rec.mcap.mcap); only a name without a bag suffix is a rosbag2 folder.
+    assert out.is_file() == (name != "rec")
+    if name == "rec":
+        assert sorted(p.name for p in out.iterdir()) == ["metadata.yaml", "rec.db3"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["src.bag", "c.csv", name])
     got = list(BagFrames(out))
     assert [f.stamp_s for f in got] == [1.0, 2.0, 3.0]
     assert all(np.array_equal(f.depth, d) for f, (_, d, _) in zip(got, frames, strict=True))
@@ -161,3 +168,59 @@ def test_sdk_playback_and_rosbags_replay_agree(
     assert main(["replay", str(rec), "--out", str(out), "--model", "none", "--no-video"]) == 0
     assert csv.read_text() == (out / "commands.csv").read_text()
     assert [r.d_px for r in read_commands_csv(csv)] == [-16.0, 8.0, 16.0]
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {
+        str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()
+    }
+
+
+def _bag_args(src: Path, *more: str) -> list[str]:
+    return ["run", "--source", "bag", str(src), "--model", "none", *more]
+
+
+def test_record_never_deletes_an_existing_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Review finding 1: '--record mydata' deleted README and sub/rec1.txt of an existing folder.
+    src = tmp_path / "src.bag"
+    write_frames_bag(src, BagFamily.ROS1, [(1.0 + i, corridor(24), RGB) for i in range(2)])
+    mydata = tmp_path / "mydata"
+    (mydata / "sub").mkdir(parents=True)
+    (mydata / "sub" / "rec1.txt").write_text("field data")
+    (mydata / "README").write_text("more")
+    before = _tree(mydata)
+    csv = tmp_path / "run.csv"
+    assert main(_bag_args(src, "--record", str(mydata), "--csv", str(csv))) == 1
+    assert capsys.readouterr().err == f"ERROR: {mydata} exists; pass --overwrite to replace it\n"
+    assert _tree(mydata) == before
+    assert not csv.exists()  # refused before any work
+    (tmp_path / "old.csv").write_text("mine")
+    assert main(_bag_args(src, "--csv", str(tmp_path / "old.csv"))) == 1
+    assert (tmp_path / "old.csv").read_text() == "mine"
+    # With --overwrite the folder is replaced, as a whole, by the recording.
+    assert main(_bag_args(src, "--record", str(mydata), "--csv", str(csv), "--overwrite")) == 0
+    assert sorted(p.name for p in mydata.iterdir()) == ["metadata.yaml", "mydata.db3"]
+    assert len(read_commands_csv(csv)) == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mydata", "old.csv", "run.csv", "src.bag"]
+
+
+@pytest.mark.parametrize("where", ["same", "inside", "around"])
+def test_record_never_writes_the_input_recording(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], where: str
+) -> None:
+    # Review finding 1: 'run --source bag src_rec --record src_rec' destroyed the recording.
+    src = tmp_path / "field" / "src_rec"
+    write_frames_bag(src, BagFamily.SQLITE3, [(1.0 + i, corridor(24), RGB) for i in range(2)])
+    before = _tree(src)
+    record = {"same": src, "inside": src / "again.mcap", "around": tmp_path / "field"}[where]
+    assert main(_bag_args(src, "--record", str(record), "--overwrite")) == 1
+    err = capsys.readouterr().err
+    expected = {
+        "same": f"ERROR: {src} is the input of this command",
+        "inside": f"ERROR: {record} is inside {src}, an input of this command",
+        "around": f"ERROR: {record} holds {src}, an input of this command",
+    }[where]
+    assert err.startswith(expected) and err.count("\n") == 1
+    assert _tree(src) == before
