@@ -31,16 +31,16 @@ if [ -z "${SKIP_TRAIN:-}" ]; then  # SKIP_TRAIN=1: export an existing runs/defau
     --lr 3e-4 --zoom 0.15 --brightness 0.3 --mirror --seed 0 --threads "$THREADS"
 fi
 $PY -m vinenav evaluate "$RUN" --data "$DATA" --split test --out "$RUN/eval" \
-  --json "$RUN/eval/report.json" --threads "$THREADS"
+  --json "$RUN/eval/report.json" --threads "$THREADS" --overwrite
 $PY -m vinenav evaluate "$RUN" --data "$DATA" --split test --mirror-average \
-  --out "$RUN/eval_mirror" --json "$RUN/eval_mirror/report.json" --threads "$THREADS"
+  --out "$RUN/eval_mirror" --json "$RUN/eval_mirror/report.json" --threads "$THREADS" --overwrite
 
 $PY -m vinenav export "$RUN" --out "$RUN/export" --name default --fp16 --int8 --calib 200 \
   --mirror-average
 for m in "$RUN"/export/default*.onnx; do
   n=$(basename "$m" .onnx)
   $PY -m vinenav evaluate "$m" --data "$DATA" --split test --out "$RUN/eval_$n" \
-    --json "$RUN/eval_$n/report.json" --threads "$THREADS"
+    --json "$RUN/eval_$n/report.json" --threads "$THREADS" --overwrite
 done
 $PY - "$RUN" <<'PY'
 import json, shutil, sys

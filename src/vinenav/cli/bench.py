@@ -14,6 +14,7 @@ from typing import Any
 
 from vinenav.bench import SECTIONS
 from vinenav.cli.main import COMMANDS
+from vinenav.cli.options import add_overwrite_option
 from vinenav.errors import UsageError
 
 
@@ -28,6 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--json", type=Path, metavar="OUT", help="also write the results here")
     p.add_argument("--only", metavar="SECTIONS", help="comma-separated sections (default: all)")
     p.add_argument("--quick", action="store_true", help="fewer repeats (a smoke test)")
+    add_overwrite_option(p)
     p.set_defaults(func=run)
     sub = p.add_subparsers(dest="bench_command", metavar="middleware")
     m = sub.add_parser(
@@ -86,10 +88,13 @@ def print_section(name: str, record: dict[str, Any]) -> None:
 def run(args: argparse.Namespace) -> int:
     from vinenav.bench.runner import run_sections, select
 
+    from vinenav.io.outputs import claim_outputs, write_text
+
+    claim_outputs([args.json], overwrite=args.overwrite)  # refused before the minutes of work
     results = run_sections(select(args.only), args.quick, on_record=print_section)
     if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2, default=str) + "\n", encoding="utf-8")
+        text = json.dumps(results, indent=2, default=str) + "\n"
+        write_text(args.json, text, overwrite=args.overwrite)
         print(f"wrote {args.json}")
     if any("error" in record for record in results["sections"].values()):
         raise UsageError("some bench sections failed (see 'error' above)")

@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from vinenav.cli.options import add_overwrite_option
 from vinenav.errors import UsageError
 
 
@@ -26,6 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--json", help="write the report as JSON here")
     p.add_argument("--out", help="folder for report.json, report.md and confusion.png")
     p.add_argument("--threads", type=int, default=0, help="CPU threads (0: default)")
+    add_overwrite_option(p)
     p.add_argument(
         "--mirror-average",
         action="store_true",
@@ -36,8 +38,19 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
+    from vinenav.io.outputs import claim_outputs, write_text
     from vinenav.training.evaluate import evaluate, markdown
 
+    folder = None if args.out is None else Path(args.out)
+    names = ("report.json", "report.md", "confusion.png")
+    in_folder = [] if folder is None else [folder / n for n in names]
+    # --json may name the folder's own report.json (the same text): then it is written once.
+    json_path = None if args.json is None else Path(args.json)
+    if json_path is not None and any(json_path.resolve() == p.resolve() for p in in_folder):
+        json_path = None
+    claim_outputs(
+        [json_path, *in_folder], overwrite=args.overwrite, inputs=[args.model, args.data]
+    )
     try:
         result = evaluate(
             args.model, args.data, args.split, args.out, args.threads, args.mirror_average
@@ -45,7 +58,6 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UsageError(str(exc)) from exc
     print(markdown(result))
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result, indent=2), encoding="utf-8")
+    if json_path is not None:
+        write_text(json_path, json.dumps(result, indent=2), overwrite=args.overwrite)
     return 0

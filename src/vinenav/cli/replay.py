@@ -110,16 +110,18 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out is not None else Path("runs/replay") / bag.stem
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: is a file, not a folder")
-    paths = {
-        "bag": commands_bag_path(out, family),
-        "csv": out / "commands.csv",
-        "video": None if args.no_video else out / "overlay.mp4",
-        "summary": out / "summary.json",
-    }
+    bag_out, csv_out, summary_out = (
+        commands_bag_path(out, family),
+        out / "commands.csv",
+        out / "summary.json",
+    )
+    video_out = None if args.no_video else out / "overlay.mp4"
     inputs = [bag, args.config]
     # All outputs are claimed before any work: an existing one needs --overwrite, and none
     # may be (or hold, or lie inside) the input.
-    claim_outputs(paths.values(), overwrite=args.overwrite, inputs=inputs)
+    claim_outputs(
+        [bag_out, csv_out, video_out, summary_out], overwrite=args.overwrite, inputs=inputs
+    )
     try:
         frames = BagFrames(bag, args.depth_topic, args.color_topic, args.tolerance_ms / 1000.0)
     except BagError as exc:
@@ -135,11 +137,11 @@ def run(args: argparse.Namespace) -> int:
     ow = bool(args.overwrite)
     with contextlib.ExitStack() as outputs:
         # Written under temporary names, renamed into place when the stack closes.
-        csv_path = outputs.enter_context(atomic_output(paths["csv"], overwrite=ow, inputs=inputs))
+        csv_path = outputs.enter_context(atomic_output(csv_out, overwrite=ow, inputs=inputs))
         video = None
-        if paths["video"] is not None:
+        if video_out is not None:
             video_path = outputs.enter_context(
-                atomic_output(paths["video"], overwrite=ow, inputs=inputs)
+                atomic_output(video_out, overwrite=ow, inputs=inputs)
             )
             video = OverlayVideo(video_path, fps=args.fps)
         bar = tqdm(desc="replay", unit="frame", leave=False)
@@ -162,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
                 if video is not None:
                     video.close()
         wall = time.perf_counter() - start
-    write_commands_bag(paths["bag"], info.family, records, overwrite=ow, inputs=inputs)
+    write_commands_bag(bag_out, info.family, records, overwrite=ow, inputs=inputs)
     for reason, count in frames.skipped.items():
         print(f"WARNING: {count} x {reason} (skipped, a stop each)", file=sys.stderr)
     if frames.note:
@@ -181,13 +183,13 @@ def run(args: argparse.Namespace) -> int:
         "wall_s": wall,
         "frames_per_s": stats.frames / wall if wall > 0 else None,
         "outputs": {
-            "bag": str(paths["bag"]),
-            "csv": str(paths["csv"]),
-            "video": None if video is None or not video.frames else str(paths["video"]),
+            "bag": str(bag_out),
+            "csv": str(csv_out),
+            "video": None if video is None or not video.frames else str(video_out),
         },
     }
-    write_text(paths["summary"], json.dumps(summary, indent=2) + "\n", overwrite=ow, inputs=inputs)
-    print(f"{stats.frames} commands ({stats.stops} stops) -> {paths['bag']}, {paths['csv']}")
+    write_text(summary_out, json.dumps(summary, indent=2) + "\n", overwrite=ow, inputs=inputs)
+    print(f"{stats.frames} commands ({stats.stops} stops) -> {bag_out}, {csv_out}")
     if stats.frames == 0:
         raise UsageError(f"{bag}: no depth/colour pairs within {args.tolerance_ms:g} ms")
     return 0

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from vinenav.cli.options import add_config_options, load_sections
+from vinenav.cli.options import add_config_options, add_overwrite_option, load_sections
 from vinenav.config import Loaded
 from vinenav.errors import UsageError
 
@@ -47,6 +47,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--model", help="CNN model: 'default', a path to NAME.onnx, or 'none'")
     p.add_argument("--json", type=Path, metavar="OUT", help="write the figures as JSON here")
     p.add_argument("--report", type=Path, metavar="DIR", help="write plots and an animation here")
+    add_overwrite_option(p)
     add_config_options(p, "the planner sections and 'sim:'")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -73,9 +74,15 @@ def run(args: argparse.Namespace) -> int:
     from vinenav.factory import create_planner
     from vinenav.sim.config import simulated_camera
 
+    from vinenav.io.outputs import claim_outputs
+    from vinenav.sim.report import REPORT_FILES
+
     if args.episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
     settings = load_settings(args)
+    report = [] if args.report is None else [args.report / n for n in REPORT_FILES]
+    # Claimed before the episodes run: an existing output needs --overwrite.
+    claim_outputs([args.json, *report], overwrite=args.overwrite, inputs=[args.config])
     vin = settings["planner"]
     sim, camera_warning = simulated_camera(
         settings["sim"], vin.camera, settings.gives("sim.camera")

@@ -309,6 +309,8 @@ def record_synthetic(
     depth_unit_m: float = 0.001,
     compressed: bool = False,
     baseline_m: float = 0.0,
+    *,
+    overwrite: bool = False,
 ) -> int:
     """Record ``(depth counts uint16, rgb uint8)`` frames as a genuine RealSense recording.
 
@@ -325,9 +327,12 @@ def record_synthetic(
     if not items:
         raise DeviceError("no frames to record")
     h, w = items[0][0].shape
+    from vinenav.io.outputs import claim_output
+
+    claim_output(path, overwrite=overwrite)  # an existing recording is replaced only if asked
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.exists():
-        path.unlink()
+        path.unlink()  # the SDK's recorder writes the named file itself
 
     dev = rs.software_device()
     sensors, profiles = [], []

@@ -91,6 +91,10 @@ def write_animation(frames: list[np.ndarray], path: Path, fps: float) -> Path | 
     return path
 
 
+#: The files :func:`write_report` writes into its folder.
+REPORT_FILES = ("trajectories.png", "lateral.png", "overlay.gif", "summary.json")
+
+
 def write_report(
     logs: list[EpisodeLog], summary: dict[str, Any], out_dir: str | Path, fps: float
 ) -> Path:

@@ -237,7 +237,7 @@ class BagFrames:
         pending: dict[Stream, tuple[float, np.ndarray]] = {}
         # A replay must stop where the node stopped on the same messages: out of order is a fault.
         self.pairer = Pairer(self.tolerance_s, on_out_of_order="fault")
-        self.skipped: Counter[str] = Counter()
+        self.skipped = Counter()
         self.note = ""
         with self._reader() as reader:
             conns = [c for c in reader.connections if c.topic in kinds or c.topic in meta_topics]
