@@ -377,3 +377,26 @@ def test_a_cut_recording_is_named_with_a_way_out(
     hint = {".mcap": "'mcap recover'", ".bag": "'rosbag reindex'", ".db3": "'.recover'"}
     assert hint[bag.suffix] in err
     assert not out.exists()
+
+
+def test_an_mcap_cut_short_replays_its_complete_chunks(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # rosbags' writer closes a chunk once it passes 1 MiB: 100 frames of 48 x 64 (about 15 kB
+    # each) make a complete first chunk and a second one that the cut at 90 % leaves partial.
+    bag = tmp_path / "rec.mcap"
+    recorded = frames(100)
+    write_frames_bag(bag, BagFamily.MCAP, recorded)
+    data = bag.read_bytes()
+    bag.write_bytes(data[: int(len(data) * 0.9)])
+    out = tmp_path / "out"
+    assert main(["replay", str(bag), "--out", str(out), "--model", "none", "--no-video"]) == 0
+    err = capsys.readouterr().err
+    assert f"WARNING: {bag}: cut short (File end magic is invalid.); replayed the " in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is False and "the rest is lost" in summary["note"]
+    rows = read_commands_csv(out / "commands.csv")
+    assert 0 < len(rows) < 100
+    # What came back is the recording's beginning, in order, every frame driving.
+    assert [round(r.stamp, 6) for r in rows] == [round(t, 6) for t, _, _ in recorded[: len(rows)]]
+    assert {r.source for r in rows} == {"depth"}

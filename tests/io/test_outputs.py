@@ -47,12 +47,14 @@ def test_two_outputs_may_not_be_one_path(tmp_path: Path) -> None:
 def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path: Path) -> None:
     path = tmp_path / "summary.json"
     path.write_text("old")
-    with pytest.raises(RuntimeError, match="crash"):
-        with atomic_output(path, overwrite=True) as temporary:
-            temporary.write_text("half")
-            assert temporary.parent == tmp_path and temporary.name.startswith(".summary.")
-            assert temporary.suffix == ".json"  # OpenCV picks formats by the suffix
-            raise RuntimeError("crash")
+    with (
+        pytest.raises(RuntimeError, match="crash"),
+        atomic_output(path, overwrite=True) as temporary,
+    ):
+        temporary.write_text("half")
+        assert temporary.parent == tmp_path and temporary.name.startswith(".summary.")
+        assert temporary.suffix == ".json"  # OpenCV picks formats by the suffix
+        raise RuntimeError("crash")
     assert path.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
 

@@ -87,7 +87,6 @@ def print_section(name: str, record: dict[str, Any]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from vinenav.bench.runner import run_sections, select
-
     from vinenav.io.outputs import claim_outputs, write_text
 
     claim_outputs([args.json], overwrite=args.overwrite)  # refused before the minutes of work

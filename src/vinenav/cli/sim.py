@@ -72,9 +72,8 @@ def load_settings(args: argparse.Namespace) -> Loaded:
 
 def run(args: argparse.Namespace) -> int:
     from vinenav.factory import create_planner
-    from vinenav.sim.config import simulated_camera
-
     from vinenav.io.outputs import claim_outputs
+    from vinenav.sim.config import simulated_camera
     from vinenav.sim.report import REPORT_FILES
 
     if args.episodes < 1:

@@ -15,6 +15,7 @@ the frames there, with the reason in :attr:`BagFrames.note`.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 from collections import Counter
 from collections.abc import Iterator, Sequence
@@ -63,8 +64,8 @@ def _norm(msgtype: str) -> str:
     return msgtype.replace("/msg/", "/")
 
 
-def _cannot(path: Path, family: BagFamily, verb: str, exc: Exception) -> BagError:
-    return BagError(f"{path}: cannot {verb} bag ({type(exc).__name__}: {exc}); {_RECOVERY[family]}")
+def _cannot(path: Path, family: BagFamily, exc: Exception) -> BagError:
+    return BagError(f"{path}: cannot read bag ({type(exc).__name__}: {exc}); {_RECOVERY[family]}")
 
 
 @dataclass(frozen=True)
@@ -136,6 +137,7 @@ class BagFrames:
     ) -> None:
         self.path = Path(path)
         self.family = bag_family(self.path)
+        self._salvage_note = ""
         self.tolerance_s = tolerance_s
         self.pairer = Pairer(tolerance_s, on_out_of_order="fault")
         self.info = self._inspect(depth_topic, color_topic)
@@ -144,13 +146,43 @@ class BagFrames:
         #: Why the last iteration ended before the end of the bag ("" if it did not).
         self.note = ""
 
-    def _reader(self) -> Any:
+    @contextlib.contextmanager
+    def _reader(self) -> Iterator[Any]:
+        """The open bag (rosbags' AnyReader), or what an mcap cut short still holds."""
         from rosbags.highlevel import AnyReader
 
         try:
-            return AnyReader([self.path], default_typestore=typestore(self.family))
+            reader = AnyReader([self.path], default_typestore=typestore(self.family))
+            reader.open()
         except Exception as exc:  # noqa: BLE001 - rosbags raises several unrelated types
-            raise _cannot(self.path, self.family, "open", exc) from exc
+            salvage = self._salvage(exc)
+            if salvage is None:
+                raise _cannot(self.path, self.family, exc) from exc
+            yield salvage
+            return
+        try:
+            yield reader
+        finally:
+            reader.close()
+
+    def _salvage(self, exc: Exception) -> Any:
+        """An mcap cut short: its complete chunks, as a reader (None if nothing is left)."""
+        if self.family is not BagFamily.MCAP:
+            return None
+        from vinenav.io.bags.salvage import McapSalvage
+
+        files = [self.path] if self.path.is_file() else sorted(self.path.glob("*.mcap"))
+        try:
+            salvage = McapSalvage(files[0], typestore(self.family))
+        except Exception:  # noqa: BLE001 - then it cannot be salvaged either
+            return None
+        if not salvage.message_count:
+            return None
+        self._salvage_note = (
+            f"{self.path}: cut short ({exc}); replayed the {salvage.message_count} messages "
+            f"of its {salvage.chunks} complete chunk(s); the rest is lost"
+        )
+        return salvage
 
     def _inspect(self, depth_topic: str | None, color_topic: str | None) -> BagInfo:
         image_topics: dict[str, str] = {}
@@ -172,7 +204,7 @@ class BagFrames:
         except BagError:
             raise
         except Exception as exc:  # noqa: BLE001
-            raise _cannot(self.path, self.family, "read", exc) from exc
+            raise _cannot(self.path, self.family, exc) from exc
         realsense = any(t.startswith("/device_") for t in image_topics)
         listing = ", ".join(f"{t} [{e}]" for t, e in image_topics.items()) or "none"
 
@@ -238,8 +270,10 @@ class BagFrames:
         # A replay must stop where the node stopped on the same messages: out of order is a fault.
         self.pairer = Pairer(self.tolerance_s, on_out_of_order="fault")
         self.skipped = Counter()
-        self.note = ""
         with self._reader() as reader:
+            self.note = self._salvage_note
+            if self.note:
+                logger.warning("%s", self.note)
             conns = [c for c in reader.connections if c.topic in kinds or c.topic in meta_topics]
             messages = reader.messages(connections=conns)
             while True:
