@@ -126,8 +126,10 @@ class BagWriter:
         try:
             self.writer.close()
             if self._stage is not None:
+                # rosbags names the storage file NAME.mcap / NAME.db3 whatever the case given.
+                storage = ".mcap" if self.family is BagFamily.MCAP else ".db3"
                 inner = (
-                    self._bag_dir / f"{self._bag_dir.name}{self.path.suffix}"
+                    self._bag_dir / f"{self._bag_dir.name}{storage}"
                     if self.path.suffix.lower() in FILE_SUFFIXES
                     else self._bag_dir
                 )
