@@ -8,7 +8,7 @@ import pytest
 
 from vinenav.core.camera import Intrinsics
 from vinenav.errors import ConfigError
-from vinenav.io.bags import BagFamily, _typestore, camera_info_message
+from vinenav.io.bags import BagFamily, camera_info_message, typestore
 from vinenav.io.camera_info import (
     as_record,
     intrinsics_from_mapping,
@@ -85,7 +85,7 @@ def test_files_yaml_and_json(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("family", [BagFamily.ROS1, BagFamily.MCAP])
 def test_camera_info_messages_round_trip(family: BagFamily) -> None:
-    msg = camera_info_message(_typestore(family), family, EXPECTED, 1.5, "camera_depth")
+    msg = camera_info_message(typestore(family), family, EXPECTED, 1.5, "camera_depth")
     assert intrinsics_from_message(msg) == EXPECTED
     assert as_record(EXPECTED, "depth") == {
         "source": "depth",
