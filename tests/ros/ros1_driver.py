@@ -17,15 +17,24 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import rosgraph
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped
-from ros_helpers import COLOR, DEPTH, DriverBase, Raw, free_port, start_process, stop_process
+from ros_helpers import (
+    COLOR_ROS1,
+    DEPTH_ROS1,
+    DriverBase,
+    Raw,
+    free_port,
+    start_process,
+    stop_process,
+)
 from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
-PARAMS = Path(__file__).resolve().parents[2] / "src/vinenav/ros/params/vinenav.yaml"
+PARAMS = Path(__file__).resolve().parents[2] / "src/vinenav/ros/params/vinenav_ros1.yaml"
 
 
 def spin_until(pred: Callable[[], bool], timeout: float = 8.0) -> bool:
@@ -47,25 +56,32 @@ class Driver(DriverBase):
     middleware = "ros1"
     #: how vinenav refuses a start-up only parameter (rospy has no read-only parameters)
     startup_only_refusal = r"can only be set at start-up \(restart the node\)"
+
+    @staticmethod
+    def range_refusal(name: str, low: float, high: float, value: float) -> str:
+        """How vinenav refuses a value outside the spec's bounds (rospy has no ranges)."""
+        return re.escape(name) + rf": {value} is (above the maximum {high}|below the minimum {low})"
+
     levels = {"debug": Log.DEBUG, "info": Log.INFO, "warn": Log.WARN, "error": Log.ERROR}
 
     def __init__(self, proc: Any, name: str, prefix: str, twist_stamped: bool) -> None:
         super().__init__()
-        self.proc, self.log_name = proc, "/" + name
+        self.proc, self.log_name = proc, f"{prefix}/{name}"
+        self.fqn = self.log_name
         kw = {"queue_size": 10}
         self.pubs = {
-            "depth": rospy.Publisher(prefix + DEPTH, Image, **kw),
-            "color": rospy.Publisher(prefix + COLOR, Image, **kw),
+            "depth": rospy.Publisher(prefix + DEPTH_ROS1, Image, **kw),
+            "color": rospy.Publisher(prefix + COLOR_ROS1, Image, **kw),
         }
         cls = TwistStamped if twist_stamped else Twist
         self.subs = [
             rospy.Subscriber(prefix + "/cmd_vel", cls, self.cmds.append),
             rospy.Subscriber(
-                prefix + "/vinenav/state", String, lambda m: self.states.append(json.loads(m.data))
+                self.fqn + "/state", String, lambda m: self.states.append(json.loads(m.data))
             ),
             rospy.Subscriber("/rosout", Log, self.logs.append),
             rospy.Subscriber("/diagnostics", DiagnosticArray, self.diags.append),
-            rospy.Subscriber(prefix + "/vinenav/debug_image", Image, self.debug.append),
+            rospy.Subscriber(self.fqn + "/debug_image", Image, self.debug.append),
         ]
 
     def close(self) -> None:
@@ -113,6 +129,14 @@ class Driver(DriverBase):
     def cmd_stamp(cmd: Any) -> tuple[int, int]:
         return (cmd.header.stamp.secs, cmd.header.stamp.nsecs)
 
+    def node_topics(self) -> tuple[set[str], set[str]]:
+        """(published, subscribed) topic names of the node, from the rosmaster."""
+        pubs, subs, _ = rosgraph.Master("/vinenav_test").getSystemState()
+        return (
+            {t for t, nodes in pubs if self.fqn in nodes},
+            {t for t, nodes in subs if self.fqn in nodes},
+        )
+
     def _key(self, name: str) -> str:
         return f"{self.log_name}/{name.replace('.', '/')}"
 
@@ -139,6 +163,8 @@ class Driver(DriverBase):
 class Middleware:
     name = "ros1"
     lossless = True  # TCPROS
+    #: the node's default camera topics in the root namespace
+    depth_topic, color_topic = DEPTH_ROS1, COLOR_ROS1
 
     def start_node(
         self,
@@ -149,17 +175,18 @@ class Middleware:
         twist_stamped: bool = True,
         params_file: Path | None = PARAMS,
     ) -> Driver:
-        """A node process with the shipped parameter file, then ``overrides`` by dotted name
-        as private parameters (``_control/max_linear_m_s:=0.5``), every topic remapped under
-        ``prefix``, and a fast parameter poll; and a driver talking to it."""
+        """A node process with the shipped ROS 1 parameter file, then ``overrides`` by dotted
+        name as private parameters (``_control/max_linear_m_s:=0.5``), in the namespace
+        ``prefix`` (``__ns:=``), with a fast parameter poll (and TwistStamped where the driver
+        listens for it: ROS 1's default is Twist); and a driver talking to it."""
         args = [f"__name:={name}"]
+        if prefix:
+            args.append(f"__ns:={prefix}")
         if params_file is not None:
             args += ["--params-file", str(params_file)]
-        given = {"ros.param_poll_s": 0.2, **(overrides or {})}
+        stamped = {"ros.cmd_type": "twist_stamped"} if twist_stamped else {}
+        given = {"ros.param_poll_s": 0.2, **stamped, **(overrides or {})}
         args += [f"_{k.replace('.', '/')}:={_text(v)}" for k, v in given.items()]
-        if prefix:
-            topics = (DEPTH, COLOR, "/cmd_vel", "/vinenav/state", "/vinenav/debug_image")
-            args += [f"{t}:={prefix}{t}" for t in topics]
         cmd = [sys.executable, "-m", "vinenav.ros.ros1_node", *args]
         driver = Driver(start_process(cmd, log_path), name, prefix, twist_stamped)
         try:

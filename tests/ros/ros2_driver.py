@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
+import re
 import time
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
@@ -44,11 +45,20 @@ class Driver(DriverBase):
     middleware = "ros2"
     #: how rclpy refuses a read-only (start-up only) parameter, before vinenav sees it
     startup_only_refusal = r"read-only"
+
+    @staticmethod
+    def range_refusal(name: str, low: float, high: float, value: float) -> str:
+        """How rclpy refuses a value outside the descriptor's FloatingPointRange."""
+        return re.escape(f"Parameter {name} out of range Min: {low}, Max: {high}, value: {value}")
+
     levels = {"debug": Log.DEBUG, "info": Log.INFO, "warn": Log.WARN, "error": Log.ERROR}
 
     def __init__(self, proc: Any, name: str, prefix: str, twist_stamped: bool) -> None:
         super().__init__()
-        self.proc, self.log_name = proc, name
+        # rosout names a node in /b "b.vinenav_b"
+        self.proc, self.name, self.namespace = proc, name, prefix or "/"
+        self.fqn = f"{prefix}/{name}"
+        self.log_name = f"{prefix.strip('/').replace('/', '.')}.{name}" if prefix else name
         self.node = rclpy.create_node(f"vinenav_test_{name}")
         qos = qos_profile_sensor_data
         self.pubs = {
@@ -60,16 +70,16 @@ class Driver(DriverBase):
             cmd_type, prefix + "/cmd_vel", self.cmds.append, 50
         )
         self.state_sub = self.node.create_subscription(
-            String, prefix + "/vinenav/state", lambda m: self.states.append(json.loads(m.data)), 50
+            String, self.fqn + "/state", lambda m: self.states.append(json.loads(m.data)), 50
         )
         # transient local: the log lines from before this subscription matched arrive too
         rosout_qos = QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.node.create_subscription(Log, "/rosout", self.logs.append, rosout_qos)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, 10)
         self.debug_sub = self.node.create_subscription(
-            Image, prefix + "/vinenav/debug_image", self.debug.append, 5
+            Image, self.fqn + "/debug_image", self.debug.append, 5
         )
-        self.params = AsyncParameterClient(self.node, name)
+        self.params = AsyncParameterClient(self.node, self.fqn)
 
     def close(self) -> None:
         stop_process(self.proc)
@@ -118,6 +128,12 @@ class Driver(DriverBase):
     def cmd_stamp(cmd: Any) -> tuple[int, int]:
         return (cmd.header.stamp.sec, cmd.header.stamp.nanosec)
 
+    def node_topics(self) -> tuple[set[str], set[str]]:
+        """(published, subscribed) topic names of the node, from the ROS graph."""
+        pubs = self.node.get_publisher_names_and_types_by_node(self.name, self.namespace)
+        subs = self.node.get_subscriber_names_and_types_by_node(self.name, self.namespace)
+        return {t for t, _ in pubs}, {t for t, _ in subs}
+
     def set_param(self, name: str, value: Any) -> str | None:
         """Through the node's parameter service: None once taken, else the reason given."""
         assert self.params.wait_for_services(timeout_sec=10.0)
@@ -136,6 +152,8 @@ class Driver(DriverBase):
 class Middleware:
     name = "ros2"
     lossless = False  # images go with sensor-data QoS: best effort
+    #: the node's default camera topics in the root namespace
+    depth_topic, color_topic = DEPTH, COLOR
 
     def start_node(
         self,
@@ -146,16 +164,9 @@ class Middleware:
         twist_stamped: bool = True,
     ) -> Driver:
         """A node process from the launch file's command line (the shipped parameter file, then
-        ``overrides`` by dotted name; every topic under ``prefix``) and a driver talking to it."""
-        topics = {
-            "ros.depth_topic": DEPTH,
-            "ros.color_topic": COLOR,
-            "ros.cmd_topic": "/cmd_vel",
-            "ros.state_topic": "/vinenav/state",
-            "ros.debug_image_topic": "/vinenav/debug_image",
-        }
-        params = {k: prefix + t for k, t in topics.items()} if prefix else {}
-        cmd = launch_module().node_command(overrides={**params, **(overrides or {})}, name=name)
+        ``overrides`` by dotted name; started in the namespace ``prefix``, ``-r __ns:=``) and a
+        driver talking to it."""
+        cmd = launch_module().node_command(overrides=overrides, name=name, namespace=prefix)
         driver = Driver(start_process(cmd, log_path), name, prefix, twist_stamped)
         try:
             driver.wait_ready()

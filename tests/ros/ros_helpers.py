@@ -29,9 +29,15 @@ from vinenav.synthetic.scenes import RowScene, render, vanishing_column
 
 W, H = 160, 120
 INTR = Intrinsics(width=W, height=H, fx=96.8, fy=96.8, cx=80.0, cy=60.0)
-#: the RealSense driver's topics, the nodes' defaults
+#: the RealSense driver's topics (realsense-ros 4.x), the ROS 2 node's defaults in the root
+#: namespace
 DEPTH = "/camera/camera/aligned_depth_to_color/image_raw"
 COLOR = "/camera/camera/color/image_raw"
+#: the ROS 1 driver's (realsense2_camera) topics, the ROS 1 node's defaults
+DEPTH_ROS1 = "/camera/aligned_depth_to_color/image_raw"
+COLOR_ROS1 = "/camera/color/image_raw"
+#: topics every node has outside its namespace, by ROS convention
+GLOBAL_TOPICS = frozenset({"/diagnostics", "/rosout", "/parameter_events", "/clock"})
 _ms = itertools.count(1_000_000, 100)  # frame stamps in ms, 100 ms apart, never reused
 
 
@@ -195,6 +201,8 @@ class DriverBase:
     levels: dict[str, int]
     #: the node's logger name on rosout
     log_name: str
+    #: the node's fully qualified name (``/ns/name``)
+    fqn: str
 
     def __init__(self) -> None:
         self.cmds: list[Any] = []
@@ -263,7 +271,7 @@ class DriverBase:
         """The newest "<node>: planner" diagnostics status among those from number ``since`` on."""
         for arr in reversed(list(self.diags)[since:]):
             for st in arr.status:
-                if st.name == f"{self.log_name.lstrip('/')}: planner":
+                if st.name == f"{self.fqn.lstrip('/')}: planner":
                     return st
         return None
 

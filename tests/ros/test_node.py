@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 from ros_helpers import (
     FAULTS,
+    GLOBAL_TOPICS,
     H,
     W,
     depth_raw,
@@ -153,14 +154,17 @@ def test_parameter_change_takes_effect_and_bad_values_are_refused(node: Any) -> 
     assert after["linear"] == pytest.approx(before["linear"] / 2)
 
     above = f"{name}: 5.0 is above the maximum 2.0"
-    assert node.set_param(name, 5.0) == above
-    assert node.logged(rf"parameter change refused: {above}", level="warn")
+    refused = node.set_param(name, 5.0)
+    assert refused is not None and re.fullmatch(node.range_refusal(name, 0.0, 2.0, 5.0), refused)
+    if node.middleware == "ros1":  # (ROS 2: rclpy refuses it by the descriptor's range)
+        assert refused == above
+        assert node.logged(rf"parameter change refused: {above}", level="warn")
     assert node.spin_until(lambda: node.get_param(name) == 0.5, 3.0)  # the accepted value
     wrong_type = "ros.watchdog_timeout_s: expected a number, got 'soon'"
     assert node.set_param("ros.watchdog_timeout_s", "soon") == wrong_type
     startup = node.set_param("ros.cmd_topic", "/elsewhere")
     assert startup is not None and re.search(node.startup_only_refusal, startup), startup
-    assert node.spin_until(lambda: node.get_param("ros.cmd_topic") == "/cmd_vel", 3.0)
+    assert node.spin_until(lambda: node.get_param("ros.cmd_topic") == "cmd_vel", 3.0)
     still = node.state_for(node.send_pair(*frames))
     assert still["linear"] == pytest.approx(after["linear"])  # the refused values never applied
     assert node.set_param(name, 1) is None  # an int for a float is fine (back to the default)
@@ -190,6 +194,26 @@ def test_diagnostics(node: Any) -> None:
     assert int(values["pairs"]) >= 1 and int(values["color frames"]) >= 1
     assert values["mode"] == "dual" and values["model"] == "none"
     assert status.hardware_id == "vinenav"
+
+
+def test_every_topic_lands_under_the_namespace(middleware: Any, tmp_path: Path) -> None:
+    """Started with ``__ns:=/j100_0001`` (a Clearpath robot's namespace) and the defaults: the
+    camera and command topics are relative, state and debug image private (under the node's
+    name); only the conventional global topics stay at the root."""
+    ns = "/j100_0001"
+    driver = middleware.start_node(
+        tmp_path / "node_ns.log", "vinenav", ns, {"planner.model": "none"}
+    )
+    try:
+        pubs, subs = driver.node_topics()
+        assert {f"{ns}/cmd_vel", f"{ns}/vinenav/state", f"{ns}/vinenav/debug_image"} <= pubs
+        assert {ns + middleware.depth_topic, ns + middleware.color_topic} <= subs
+        for topic in (pubs | subs) - GLOBAL_TOPICS:
+            assert topic.startswith(ns + "/"), topic
+        # and it drives there: the driver talks only to the namespaced topics
+        assert driver.state_for(driver.send_pair(*lane_pair(15.0)))["source"] == "depth"
+    finally:
+        driver.close()
 
 
 def test_missing_model_twist_debug_image_and_shutdown(middleware: Any, tmp_path: Path) -> None:

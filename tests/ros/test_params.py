@@ -7,6 +7,8 @@ import pytest
 from vinenav.config import ConfigError
 from vinenav.ros.params import (
     PARAMS_FILE,
+    ROS1_CONFIG,
+    ROS1_PARAMS_FILE,
     ParamState,
     apply_changes,
     flatten_tree,
@@ -137,7 +139,9 @@ def test_shipped_params_file_loads_with_the_paper_defaults() -> None:
     assert cfg.planner.control.max_linear_m_s == 1.0  # paper: 1 m/s
     assert cfg.planner.control.max_angular_rad_s == 1.0  # paper: 1 rad/s
     assert cfg.planner.camera.max_depth_mm == 8000  # paper: 0..8 m
-    assert cfg.ros.depth_topic == "/camera/camera/aligned_depth_to_color/image_raw"
+    # relative: under __ns:=/robot they resolve to /robot/camera/camera/... and /robot/cmd_vel
+    assert cfg.ros.depth_topic == "camera/camera/aligned_depth_to_color/image_raw"
+    assert (cfg.ros.cmd_topic, cfg.ros.state_topic) == ("cmd_vel", "~/state")
     assert cfg.ros.cmd_type == "twist_stamped"
     assert cfg.ros.watchdog_timeout_s == 0.5
     # every key in the file is a parameter (from_tree refuses unknown keys too); the file is
@@ -145,6 +149,31 @@ def test_shipped_params_file_loads_with_the_paper_defaults() -> None:
     names = {s.name for s in param_specs()}
     assert set(flatten_tree(tree)) <= names
     assert {"ros.cmd_type", "control.max_linear_m_s", "planner.model"} <= set(flatten_tree(tree))
+    # the key matches the node in any namespace (``vinenav:`` would mean /vinenav only)
+    assert PARAMS_FILE.read_text().startswith("/**:\n  ros__parameters:\n")
+    assert PARAMS_FILE.read_text() == params_yaml()
+
+
+def test_shipped_ros1_params_file_has_ros1s_defaults() -> None:
+    """realsense2_camera's ROS 1 topics, ROS 1's private names, Twist (a Jackal's
+    jackal_velocity_controller takes geometry_msgs/Twist); the planner as on ROS 2."""
+    text = ROS1_PARAMS_FILE.read_text()
+    assert text == params_yaml(ROS1_CONFIG, node_name=None)
+    cfg = from_tree(load_params_file(ROS1_PARAMS_FILE))
+    assert cfg.ros.depth_topic == "camera/aligned_depth_to_color/image_raw"
+    assert cfg.ros.color_topic == "camera/color/image_raw"
+    assert (cfg.ros.cmd_topic, cfg.ros.cmd_type) == ("cmd_vel", "twist")
+    assert (cfg.ros.state_topic, cfg.ros.debug_image_topic) == ("~state", "~debug_image")
+    assert cfg.planner == from_tree(load_params_file(PARAMS_FILE)).planner
+
+
+def test_bounds_are_inclusive_ranges() -> None:
+    specs = {s.name: s for s in param_specs()}
+    assert specs["control.max_linear_m_s"].bounds == (0.0, 2.0)  # ge 0.0, le 2.0
+    assert specs["detector.far_ratio"].bounds == (0.0, 1.0)  # gt, lt: the edges (floats)
+    assert specs["camera.max_depth_mm"].bounds == (1, 65535)  # gt 0 on an int: 1
+    assert specs["ros.queue_size"].bounds is None  # ge 1 only
+    assert specs["ros.cmd_type"].bounds is None  # not a number
 
 
 def test_params_file_layouts(tmp_path: Path) -> None:
@@ -163,7 +192,10 @@ def test_params_file_layouts(tmp_path: Path) -> None:
 def test_params_yaml_comments_and_round_trip(tmp_path: Path) -> None:
     text = params_yaml(from_flat({"control.max_linear_m_s": 0.25}))
     assert "      max_linear_m_s: 0.25  # linear velocity at d = 0 (>= 0.0; <= 2.0)" in text
-    assert "      cmd_topic: /cmd_vel  # velocity command topic [start-up only]" in text
+    assert (
+        "      cmd_topic: cmd_vel  # velocity command topic (point it at a twist_mux / "
+        "collision_monitor input) [start-up only]"
+    ) in text
     path = tmp_path / "p.yaml"
     path.write_text(text)
     assert from_tree(load_params_file(path)).planner.control.max_linear_m_s == 0.25

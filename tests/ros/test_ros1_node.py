@@ -27,7 +27,7 @@ def node(ros1: Any, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
 def test_every_parameter_is_on_the_server(node: Any) -> None:
     import rospy
 
-    tree = rospy.get_param("/vinenav_d")
+    tree = rospy.get_param(node.fqn)  # /d/vinenav_d: started in the namespace /d
     assert tree["planner"]["model"] == "none"  # from the command line, over the file
     assert tree["ros"]["watchdog_timeout_s"] == 0.5  # from the file
     assert tree["obstacle"]["roi_x"] == [0.0, 1.0]
@@ -45,5 +45,29 @@ def test_a_missing_params_file_keeps_the_node_up_and_stopped(ros1: Any, tmp_path
             f"{missing}: configuration file not found",
         )
         assert driver.proc.poll() is None
+    finally:
+        driver.close()
+
+
+def test_ros1_defaults_are_what_the_node_uses(ros1: Any, tmp_path: Path) -> None:
+    """No parameter file, no topic or type given: the node listens to realsense2_camera's ROS 1
+    topics and publishes a plain Twist on cmd_vel (what a Jackal's controller takes; remap
+    ``cmd_vel:=/jackal_velocity_controller/cmd_vel``); state is private."""
+    driver = ros1.start_node(
+        tmp_path / "node_f.log",
+        "vinenav_f",
+        overrides={"planner.model": "none"},
+        twist_stamped=False,
+        params_file=None,
+    )
+    try:
+        pubs, subs = driver.node_topics()
+        assert subs == {"/camera/aligned_depth_to_color/image_raw", "/camera/color/image_raw"}
+        assert {"/cmd_vel", "/vinenav_f/state", "/vinenav_f/debug_image"} <= pubs
+        ms = driver.send_pair(*lane_pair(15.0))
+        assert driver.state_for(ms)["source"] == "depth"
+        # the driver listens for geometry_msgs/Twist: TCPROS connects only on the same type
+        assert driver.spin_until(lambda: bool(driver.cmds))
+        assert type(driver.cmds[-1]).__name__ == "Twist"
     finally:
         driver.close()

@@ -34,6 +34,9 @@ from vinenav.synthetic.scenes import RowScene, render
 
 DEPTH = "/camera/camera/aligned_depth_to_color/image_raw"
 COLOUR = "/camera/camera/color/image_raw"
+# The ROS 1 node's defaults (vinenav.ros.config.ROS1_DEFAULTS) in the root namespace.
+DEPTH_ROS1 = "/camera/aligned_depth_to_color/image_raw"
+COLOUR_ROS1 = "/camera/color/image_raw"
 
 
 def frames(width: int, height: int, n: int = 8) -> list[tuple[bytes, bytes]]:
@@ -192,8 +195,8 @@ class _Ros1:
         self.rospy, self.Image = rospy, Image
         rospy.init_node("vinenav_bench", disable_signals=True)
         self.pubs = {
-            "depth": rospy.Publisher(DEPTH, Image, queue_size=5),
-            "colour": rospy.Publisher(COLOUR, Image, queue_size=5),
+            "depth": rospy.Publisher(DEPTH_ROS1, Image, queue_size=5),
+            "colour": rospy.Publisher(COLOUR_ROS1, Image, queue_size=5),
         }
         self.on_state: Any = None
         self.sub = rospy.Subscriber("/vinenav/state", String, self._state)

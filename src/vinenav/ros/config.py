@@ -2,11 +2,17 @@
 
 Loaded with :func:`vinenav.config.from_mapping` like every vinenav configuration; the
 nodes expose them as parameters under ``ros.`` next to the planner's own sections.
+
+Topic defaults are relative, so ``-r __ns:=/j100_0001`` (ROS 2), ``__ns:=`` (ROS 1) or a
+launch file's namespace puts every topic of the node under it; ``~/state`` is private
+(under the node's name). The ROS 1 node starts from :data:`ROS1_DEFAULTS` instead: the ROS 1
+RealSense driver's topic names, ROS 1's private-name syntax and a plain Twist, as a Jackal's
+``jackal_velocity_controller`` takes.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from vinenav.config import spec
 
@@ -33,13 +39,15 @@ class RosConfig:
     """What the ROS 1 and ROS 2 nodes need besides :class:`vinenav.core.settings.VinenavConfig`."""
 
     depth_topic: str = spec(
-        "/camera/camera/aligned_depth_to_color/image_raw",
+        "camera/camera/aligned_depth_to_color/image_raw",
         "depth image topic (16UC1 millimetres; 32FC1 metres also accepted)",
     )
     color_topic: str = spec(
-        "/camera/camera/color/image_raw", "colour image topic (rgb8, bgr8, rgba8 or bgra8)"
+        "camera/camera/color/image_raw", "colour image topic (rgb8, bgr8, rgba8 or bgra8)"
     )
-    cmd_topic: str = spec("/cmd_vel", "velocity command topic")
+    cmd_topic: str = spec(
+        "cmd_vel", "velocity command topic (point it at a twist_mux / collision_monitor input)"
+    )
     cmd_type: str = spec(
         "twist_stamped",
         "message type on cmd_topic: geometry_msgs TwistStamped or Twist",
@@ -47,9 +55,9 @@ class RosConfig:
     )
     base_frame: str = spec("base_link", "frame_id of TwistStamped commands")
     state_topic: str = spec(
-        "/vinenav/state", "std_msgs/String with JSON: source, d, reason, probabilities"
+        "~/state", "std_msgs/String with JSON: source, d, reason, probabilities"
     )
-    debug_image_topic: str = spec("/vinenav/debug_image", "rgb8 image with the window drawn")
+    debug_image_topic: str = spec("~/debug_image", "rgb8 image with the window drawn")
     publish_debug_image: bool = spec(False, "publish the debug image (costs a copy per frame)")
     queue_size: int = spec(5, "subscription queue depth (sensor-data QoS keeps the last N)", ge=1)
     image_reliability: str = spec(
@@ -72,3 +80,16 @@ class RosConfig:
     param_poll_s: float = spec(
         1.0, "ROS 1 only: how often the parameter server is read for changes", gt=0.0
     )
+
+
+#: The ROS 1 node's defaults: realsense2_camera (ROS 1) names its aligned stream
+#: ``/camera/aligned_depth_to_color/image_raw``; ROS 1 writes private names ``~name``
+#: (``~/name`` would resolve to the global ``/name``); ROS 1 robots (Jackal, Husky) take Twist.
+ROS1_DEFAULTS: RosConfig = replace(
+    RosConfig(),
+    depth_topic="camera/aligned_depth_to_color/image_raw",
+    color_topic="camera/color/image_raw",
+    cmd_type="twist",
+    state_topic="~state",
+    debug_image_topic="~debug_image",
+)

@@ -8,6 +8,7 @@ a bad value is refused with the same message a bad YAML file gets.
 from __future__ import annotations
 
 import dataclasses
+import math
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -16,12 +17,15 @@ from typing import Any
 
 from vinenav.config import ConfigError, dump_yaml, flatten, parse, read_yaml
 from vinenav.core.settings import VinenavConfig
-from vinenav.ros.config import STARTUP_ONLY, RosConfig
+from vinenav.ros.config import ROS1_DEFAULTS, STARTUP_ONLY, RosConfig
 
 #: The prefix of the node's own settings among the parameters.
 ROS_PREFIX = "ros"
-#: The node name, and the key of ROS 2 parameter files (``vinenav: ros__parameters: ...``).
+#: The node name.
 NODE_NAME = "vinenav"
+#: The key of the shipped ROS 2 parameter file: every node it is given to, in any namespace
+#: (a key ``vinenav:`` means ``/vinenav`` only: under ``__ns:=/robot`` rcl would skip it).
+PARAMS_KEY = "/**"
 #: Installed with the package: every parameter with its default.
 PARAMS_FILE: Path = Path(__file__).resolve().parent / "params" / "vinenav.yaml"
 
@@ -36,6 +40,10 @@ class ParamSpec:
     description: str
     constraints: str
     read_only: bool
+    #: the spec's bounds (``ge``/``gt`` and ``le``/``lt``) for a numeric key with both, as an
+    #: inclusive range: what the ROS 2 node puts into its FloatingPointRange / IntegerRange
+    #: (an open float bound is the range's edge; an open int bound the next integer inside)
+    bounds: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -52,6 +60,19 @@ def _limits_text(meta: Mapping[str, Any]) -> str:
     if "choices" in meta:
         parts.append("one of " + ", ".join(str(c) for c in meta["choices"]))
     return "; ".join(parts)
+
+
+def _bounds(meta: Mapping[str, Any], kind: type) -> tuple[float, float] | None:
+    if kind not in (int, float):
+        return None
+    low, high = meta.get("ge", meta.get("gt")), meta.get("le", meta.get("lt"))
+    if low is None or high is None:
+        return None
+    if kind is int:
+        low = math.floor(low) + 1 if "ge" not in meta else math.ceil(low)
+        high = math.ceil(high) - 1 if "le" not in meta else math.floor(high)
+        return (low, high)
+    return (float(low), float(high))
 
 
 def _specs(obj: Any, prefix: str, startup_only: frozenset[str]) -> list[ParamSpec]:
@@ -74,9 +95,16 @@ def _specs(obj: Any, prefix: str, startup_only: frozenset[str]) -> list[ParamSpe
                 description=help_text,
                 constraints=_limits_text(f.metadata),
                 read_only=name in startup_only,
+                bounds=_bounds(f.metadata, kind),
             )
         )
     return out
+
+
+#: The ROS 1 node's starting point: its own topic names and Twist (ros.config.ROS1_DEFAULTS).
+ROS1_CONFIG = NodeConfig(VinenavConfig(), ROS1_DEFAULTS)
+#: Installed with the package for ROS 1: the plain layout, with ROS 1's defaults.
+ROS1_PARAMS_FILE: Path = PARAMS_FILE.with_name("vinenav_ros1.yaml")
 
 
 def param_specs(config: NodeConfig | None = None) -> list[ParamSpec]:
@@ -121,15 +149,19 @@ def from_flat(flat: Mapping[str, Any]) -> NodeConfig:
     return from_tree(nest(flat))
 
 
-def from_flat_lenient(flat: Mapping[str, Any]) -> tuple[NodeConfig, str | None]:
-    """Like :func:`from_flat`, but a bad section falls back to its defaults and the error is
-    returned, so a node started with a bad value stays up (stopped) and can be corrected."""
+def from_flat_lenient(
+    flat: Mapping[str, Any], ros_defaults: RosConfig | None = None
+) -> tuple[NodeConfig, str | None]:
+    """Like :func:`from_flat`, but a bad section falls back to its defaults (``ros_defaults``
+    for the ``ros`` one) and the error is returned, so a node started with a bad value stays
+    up (stopped) and can be corrected."""
     errors: list[str] = []
+    fallback = ros_defaults or RosConfig()
     try:
         tree = nest(flat)
     except ConfigError as exc:
-        return NodeConfig(VinenavConfig(), RosConfig()), str(exc)
-    planner, ros = VinenavConfig(), RosConfig()
+        return NodeConfig(VinenavConfig(), fallback), str(exc)
+    planner, ros = VinenavConfig(), fallback
     try:
         planner = parse(tree, ("planner",))["planner"]
     except ConfigError as exc:
@@ -171,8 +203,10 @@ def load_params_file(path: str | Path, node_name: str = NODE_NAME) -> dict[str, 
     return data
 
 
-def params_yaml(config: NodeConfig | None = None, node_name: str = NODE_NAME) -> str:
-    """The ROS 2 parameter file for ``config`` (defaults if None), help texts as comments."""
+def params_yaml(config: NodeConfig | None = None, node_name: str | None = PARAMS_KEY) -> str:
+    """The ROS 2 parameter file for ``config`` (defaults if None), help texts as comments,
+    under the key ``node_name``; with None the plain layout (ROS 1's private namespace,
+    ``rosparam load``)."""
     config = config or NodeConfig(VinenavConfig(), RosConfig())
     docs = {s.name: s for s in param_specs(config)}
 
@@ -183,10 +217,11 @@ def params_yaml(config: NodeConfig | None = None, node_name: str = NODE_NAME) ->
         text = spec_.description + (f" ({spec_.constraints})" if spec_.constraints else "")
         return text + (" [start-up only]" if spec_.read_only else "")
 
-    head = f"{node_name}:\n  ros__parameters:\n"
-    planner = dump_yaml(config.planner, comments=True, indent=4, note=note)
-    ros = dump_yaml(config.ros, comments=True, indent=6, prefix=ROS_PREFIX, note=note)
-    return head + planner + f"    {ROS_PREFIX}:\n" + ros
+    head = f"{node_name}:\n  ros__parameters:\n" if node_name else ""
+    pad = 4 if node_name else 0
+    planner = dump_yaml(config.planner, comments=True, indent=pad, note=note)
+    ros = dump_yaml(config.ros, comments=True, indent=pad + 2, prefix=ROS_PREFIX, note=note)
+    return head + planner + " " * pad + f"{ROS_PREFIX}:\n" + ros
 
 
 class ParamState:
@@ -196,9 +231,10 @@ class ParamState:
     then a change that does not touch the bad key is accepted, so it can be fixed in steps.
     """
 
-    def __init__(self, flat: Mapping[str, Any]) -> None:
+    def __init__(self, flat: Mapping[str, Any], ros_defaults: RosConfig | None = None) -> None:
         self.flat: dict[str, Any] = {k: _plain(v) for k, v in flat.items()}
-        self.config, self.error = from_flat_lenient(self.flat)
+        self._ros_defaults = ros_defaults
+        self.config, self.error = from_flat_lenient(self.flat, ros_defaults)
 
     def propose(self, changes: Mapping[str, Any]) -> str | None:
         """Apply ``changes`` if valid; the reason they were refused, or None if accepted."""
@@ -219,7 +255,7 @@ class ParamState:
                 return reason
             # Still broken by an older value: take the change, stay stopped.
             self.flat = candidate
-            self.config, self.error = from_flat_lenient(candidate)
+            self.config, self.error = from_flat_lenient(candidate, self._ros_defaults)
             return None
         self.flat, self.config, self.error = candidate, config, None
         return None
@@ -234,6 +270,7 @@ def flatten_tree(tree: Mapping[str, Any]) -> dict[str, Any]:
     return {name: _plain(value) for name, value in flatten(tree).items()}
 
 
-if __name__ == "__main__":  # regenerate the shipped file: python -m vinenav.ros.params
+if __name__ == "__main__":  # regenerate the shipped files: python -m vinenav.ros.params
     PARAMS_FILE.write_text(params_yaml(), encoding="utf-8")
-    print(f"wrote {PARAMS_FILE}")
+    ROS1_PARAMS_FILE.write_text(params_yaml(ROS1_CONFIG, node_name=None), encoding="utf-8")
+    print(f"wrote {PARAMS_FILE} and {ROS1_PARAMS_FILE}")

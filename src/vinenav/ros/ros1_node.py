@@ -1,10 +1,14 @@
 """The ROS 1 node (rospy, the paper's platform): the same topics and behaviour as the ROS 2 one.
 
-Run it with ``python -m vinenav.ros.ros1_node [--params-file vinenav.yaml] [remaps]``
-(the ROS 2 parameter file works too). Parameters live in the node's private namespace
-(``~control/max_linear_m_s``); the node reads them every ``ros.param_poll_s`` seconds,
-so ``rosparam set`` changes them at run time, and puts a refused value back with the
-reason in the log. SIGINT and SIGTERM publish a zero command before the node goes away.
+Run it with ``vinenav_node_ros1 [--params-file vinenav_ros1.yaml] [remaps]`` (or
+``python -m vinenav.ros.ros1_node``; the ROS 2 parameter file works too, its topic names
+included) or ``roslaunch`` with ``ros/launch/vinenav_ros1.launch``. Its defaults are ROS 1's
+(:data:`vinenav.ros.config.ROS1_DEFAULTS`): ``camera/aligned_depth_to_color/image_raw``,
+``camera/color/image_raw``, Twist on ``cmd_vel``, ``~state``. Parameters live in the
+node's private namespace (``~control/max_linear_m_s``); the node reads them every
+``ros.param_poll_s`` seconds, so ``rosparam set`` changes them at run time, and puts a
+refused value back with the reason in the log. SIGINT and SIGTERM publish a zero command
+before the node goes away.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from std_msgs.msg import String
 
 from vinenav.config import ConfigError
 from vinenav.io.images import ImageFields
+from vinenav.ros.config import ROS1_DEFAULTS
 from vinenav.ros.messages import (
     command_messages,
     diagnostic_array,
@@ -35,6 +40,7 @@ from vinenav.ros.messages import (
 )
 from vinenav.ros.params import (
     NODE_NAME,
+    ROS1_CONFIG,
     ParamState,
     flatten_tree,
     load_params_file,
@@ -54,7 +60,7 @@ class Ros1Node:
     def __init__(self, params_file: str | None = None) -> None:
         self._lock = threading.RLock()
         # Priority: the server (`_key:=value` arguments, rosparam) > the file > the defaults.
-        defaults = {s.name: s.default for s in param_specs()}
+        defaults = {s.name: s.default for s in param_specs(ROS1_CONFIG)}
         from_file: dict[str, Any] = {}
         file_error = None
         if params_file:
@@ -65,7 +71,9 @@ class Ros1Node:
                 file_error = str(exc)
         given = {**from_file, **flatten_tree(rospy.get_param("~", {}))}
         self._warn_unknown(given, defaults)
-        params = ParamState({**defaults, **{k: v for k, v in given.items() if k in defaults}})
+        params = ParamState(
+            {**defaults, **{k: v for k, v in given.items() if k in defaults}}, ROS1_DEFAULTS
+        )
         # Publish the full set, so `rosparam get ~` shows every setting and its value.
         rospy.set_param("~", nest(params.flat))
         self.session = PlannerSession(params, time.monotonic(), self._log, config_error=file_error)

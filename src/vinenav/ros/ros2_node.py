@@ -1,9 +1,12 @@
-"""The ROS 2 node (rclpy): camera topics in, /cmd_vel, state and diagnostics out.
+"""The ROS 2 node (rclpy): camera topics in, ``cmd_vel``, ``~/state`` and diagnostics out.
 
-Run it with ``python -m vinenav.ros.ros2_node [--ros-args --params-file vinenav.yaml]``
-or the launch file. It only converts messages; :class:`vinenav.ros.session.PlannerSession`
-decides and :mod:`vinenav.ros.messages` fills the outgoing fields. SIGINT and SIGTERM
-publish a zero command before the node goes away.
+Run it with ``ros2 run vinenav vinenav_node`` (a colcon workspace), ``vinenav_node`` (pip),
+``python -m vinenav.ros.ros2_node [--ros-args --params-file vinenav.yaml]`` or
+``ros2 launch vinenav vinenav.launch.py``. The topics are relative: ``-r __ns:=/robot``
+moves them all under ``/robot`` (only ``/diagnostics`` stays global, as the aggregator
+expects). It only converts messages; :class:`vinenav.ros.session.PlannerSession` decides
+and :mod:`vinenav.ros.messages` fills the outgoing fields. SIGINT and SIGTERM publish a zero
+command before the node goes away.
 """
 
 from __future__ import annotations
@@ -19,8 +22,14 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -37,12 +46,34 @@ from vinenav.ros.messages import (
     stamped_commands,
     twist_message,
 )
-from vinenav.ros.params import NODE_NAME, ParamState, param_specs
+from vinenav.ros.params import NODE_NAME, ParamSpec, ParamState, param_specs
 from vinenav.ros.session import Output, PlannerSession
 
 
 def _fields(msg: Image) -> ImageFields:
     return ImageFields.of(msg, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+
+
+def descriptor(spec: ParamSpec, ranged: bool = True) -> ParameterDescriptor:
+    """The parameter's descriptor; with ``ranged``, the spec's bounds as a FloatingPointRange
+    or IntegerRange (sliders in rqt_reconfigure / Foxglove; rclpy refuses values outside)."""
+    d = ParameterDescriptor(
+        description=spec.description,
+        additional_constraints=spec.constraints,
+        read_only=spec.read_only,
+        # Types are checked by vinenav's loader, which accepts 1 for 1.0 and names the key
+        # and limit in its message.
+        dynamic_typing=True,
+    )
+    if ranged and spec.bounds is not None:
+        low, high = spec.bounds
+        if spec.kind is float:
+            # step 0: continuous. An open bound (gt/lt) is the range's edge; vinenav's
+            # validator refuses the edge itself with its reason.
+            d.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+        else:
+            d.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+    return d
 
 
 class VinenavNode(Node):
@@ -51,18 +82,12 @@ class VinenavNode(Node):
     def __init__(self, name: str = NODE_NAME) -> None:
         super().__init__(name)
         for spec in param_specs():
-            self.declare_parameter(
-                spec.name,
-                spec.default,
-                ParameterDescriptor(
-                    description=spec.description,
-                    additional_constraints=spec.constraints,
-                    read_only=spec.read_only,
-                    # Types are checked by vinenav's loader, which accepts 1 for 1.0 and
-                    # names the key and limit in its message.
-                    dynamic_typing=True,
-                ),
-            )
+            try:
+                self.declare_parameter(spec.name, spec.default, descriptor(spec))
+            except InvalidParameterValueException:
+                # Started with a value outside the range: declare it without one, so the node
+                # comes up stopped with vinenav's reason and can be corrected live.
+                self.declare_parameter(spec.name, spec.default, descriptor(spec, ranged=False))
         params = ParamState({p.name: self.get_parameter(p.name).value for p in param_specs()})
         self.session = PlannerSession(params, time.monotonic(), self._log)
         cfg = params.config
@@ -113,7 +138,8 @@ class VinenavNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_diagnostics(self) -> None:
-        d = diagnostics(self.session.health(time.monotonic()), self.get_name())
+        # The full name: two robots' nodes both report on the global /diagnostics.
+        d = diagnostics(self.session.health(time.monotonic()), self.get_fully_qualified_name())
         arr = diagnostic_array(d, DiagnosticArray, DiagnosticStatus, KeyValue, bytes([d.level]))
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)

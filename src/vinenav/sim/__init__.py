@@ -1,6 +1,10 @@
 """The MuJoCo vineyard simulator: procedural vineyards, a simulated D435i, a Jackal-like
-robot, a Gymnasium-style environment and the closed-loop evaluation behind ``vinenav sim``.
-MuJoCo itself loads only when a name that needs it is used."""
+robot, a Gymnasium environment and the closed-loop evaluation behind ``vinenav sim``.
+MuJoCo itself loads only when a name that needs it is used.
+
+Importing this package registers the default simulator (:func:`vinenav.sim.wrappers.make_env`)
+with Gymnasium: ``gymnasium.make("vinenav/VineyardRow-v0", config=..., render_mode=...)``, or
+without importing it first, ``gymnasium.make("vinenav.sim:vinenav/VineyardRow-v0")``."""
 
 from __future__ import annotations
 
@@ -32,6 +36,22 @@ __all__ = [
     "run_episode",
     "summarize",
 ]
+
+#: The Gymnasium id of the default simulator.
+ENV_ID = "vinenav/VineyardRow-v0"
+
+
+def _register() -> None:
+    try:  # gymnasium comes with the sim extra; without it there is nothing to register
+        from gymnasium.envs.registration import register, registry
+    except ImportError:
+        return
+    if ENV_ID not in registry:
+        # No max_episode_steps: make_env has its own time limit (SimConfig.timeout_s).
+        register(id=ENV_ID, entry_point="vinenav.sim.wrappers:make_env")
+
+
+_register()
 
 __getattr__, __dir__ = attach(
     __name__,

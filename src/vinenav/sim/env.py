@@ -84,11 +84,27 @@ def as_command(action: Command | Sequence[float] | np.ndarray) -> Command:
 class VineyardEnv(gymnasium.Env[Observation, Any]):
     """See the module docstring."""
 
-    metadata: dict[str, Any] = {"render_modes": []}
+    #: ``rgb_array``: :meth:`render` is the colour image of the newest observation.
+    metadata: dict[str, Any] = {
+        "render_modes": ["rgb_array"],
+        "render_fps": SimConfig().control_rate_hz,
+    }
 
-    def __init__(self, config: SimConfig | None = None, sensors: Sequence[SensorLayer] = ()):
+    def __init__(
+        self,
+        config: SimConfig | None = None,
+        sensors: Sequence[SensorLayer] = (),
+        render_mode: str | None = None,
+    ):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode {render_mode!r} is not supported (supported: rgb_array or None)"
+            )
+        self.render_mode = render_mode
         self.config = config or SimConfig()
+        self.metadata = {**self.metadata, "render_fps": self.config.control_rate_hz}
         self.sensors = tuple(sensors)
+        self._last_rgb: np.ndarray | None = None
         self.dt = 1.0 / self.config.control_rate_hz
         cam_cfg = self.config.camera
         w = max(16, int(round(cam_cfg.color.width * self.config.image_scale)))
@@ -240,7 +256,17 @@ class VineyardEnv(gymnasium.Env[Observation, Any]):
             depth = layer.depth(depth, rng)
         for layer in self.sensors:
             rgb = layer.rgb(rgb, rng)
+        self._last_rgb = rgb
         return {"rgb": rgb, "depth": depth}, extra
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        """With ``render_mode="rgb_array"``: a copy of the newest observation's colour image
+        (HxWx3 uint8, what the robot's camera saw); None without a render mode."""
+        if self.render_mode is None:
+            return None
+        if self._last_rgb is None:
+            raise RuntimeError("nothing to render: call reset() first")
+        return self._last_rgb.copy()
 
     def _info(
         self,

@@ -351,11 +351,14 @@ def _geometry(vy: Vineyard) -> dict[str, Any]:
 
 
 # --- the default composition ------------------------------------------------------------
-def make_env(config: SimConfig | None = None) -> gymnasium.Env[Observation, Any]:
+def make_env(
+    config: SimConfig | None = None, render_mode: str | None = None
+) -> gymnasium.Env[Observation, Any]:
     """The simulator as every vinenav command drives it: the environment with the D435i's
-    sensor model and sunlight, a stall limit and the episode timeout."""
+    sensor model and sunlight, a stall limit and the episode timeout. Registered with
+    Gymnasium as ``vinenav/VineyardRow-v0`` (:mod:`vinenav.sim`)."""
     cfg = config or SimConfig()
     sensors = (SensorModel(cfg.sensor, cfg.camera.max_depth_mm), Sunlight(cfg.sensor))
-    env: gymnasium.Env[Observation, Any] = VineyardEnv(cfg, sensors)
+    env: gymnasium.Env[Observation, Any] = VineyardEnv(cfg, sensors, render_mode=render_mode)
     env = StallLimit(env, cfg.stall_s)
     return TimeLimit(env, cfg.timeout_s)

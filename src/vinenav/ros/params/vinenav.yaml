@@ -1,4 +1,4 @@
-vinenav:
+/**:
   ros__parameters:
     camera:  # The RGB-D camera: Intel RealSense D435i at 640x480, and its mount.
       depth:  # Pinhole intrinsics in OpenCV's convention (cx, cy from the top-left pixel corner).
@@ -73,13 +73,13 @@ vinenav:
       mode: dual  # dual (depth then CNN), depth only, or cnn only (one of dual, depth, cnn)
       model: default  # ONNX model for the CNN backup: 'default', a path, or 'none'
     ros:
-      depth_topic: /camera/camera/aligned_depth_to_color/image_raw  # depth image topic (16UC1 millimetres; 32FC1 metres also accepted) [start-up only]
-      color_topic: /camera/camera/color/image_raw  # colour image topic (rgb8, bgr8, rgba8 or bgra8) [start-up only]
-      cmd_topic: /cmd_vel  # velocity command topic [start-up only]
+      depth_topic: camera/camera/aligned_depth_to_color/image_raw  # depth image topic (16UC1 millimetres; 32FC1 metres also accepted) [start-up only]
+      color_topic: camera/camera/color/image_raw  # colour image topic (rgb8, bgr8, rgba8 or bgra8) [start-up only]
+      cmd_topic: cmd_vel  # velocity command topic (point it at a twist_mux / collision_monitor input) [start-up only]
       cmd_type: twist_stamped  # message type on cmd_topic: geometry_msgs TwistStamped or Twist (one of twist_stamped, twist) [start-up only]
       base_frame: base_link  # frame_id of TwistStamped commands
-      state_topic: /vinenav/state  # std_msgs/String with JSON: source, d, reason, probabilities [start-up only]
-      debug_image_topic: /vinenav/debug_image  # rgb8 image with the window drawn [start-up only]
+      state_topic: ~/state  # std_msgs/String with JSON: source, d, reason, probabilities [start-up only]
+      debug_image_topic: ~/debug_image  # rgb8 image with the window drawn [start-up only]
       publish_debug_image: false  # publish the debug image (costs a copy per frame)
       queue_size: 5  # subscription queue depth (sensor-data QoS keeps the last N) (>= 1) [start-up only]
       image_reliability: best_effort  # ROS 2 only: image subscriptions' reliability (sensor-data QoS is best_effort; see fastdds_large_images.xml for full-size frames) (one of best_effort, reliable) [start-up only]

@@ -1,0 +1,88 @@
+camera:  # The RGB-D camera: Intel RealSense D435i at 640x480, and its mount.
+  depth:  # Pinhole intrinsics in OpenCV's convention (cx, cy from the top-left pixel corner).
+    width: 640  # image width in pixels (> 0)
+    height: 480  # image height in pixels (> 0)
+    fx: 387.342498779297  # focal length x in pixels (> 0)
+    fy: 387.342498779297  # focal length y in pixels (> 0)
+    cx: 321.910675048828  # principal point x in pixels
+    cy: 236.759078979492  # principal point y in pixels
+  color:  # Pinhole intrinsics in OpenCV's convention (cx, cy from the top-left pixel corner).
+    width: 640  # image width in pixels (> 0)
+    height: 480  # image height in pixels (> 0)
+    fx: 617.4224243164  # focal length x in pixels (> 0)
+    fy: 617.789978027344  # focal length y in pixels (> 0)
+    cx: 316.722351074219  # principal point x in pixels
+    cy: 244.21875  # principal point y in pixels
+  max_depth_mm: 8000  # readings beyond this count as no reading (paper: 0..8 m) (> 0; <= 65535)
+  aligned: true  # depth is aligned to colour (the authors' node used aligned depth)
+  mount:  # Where the camera's optical centre sits on the robot and how it is tilted.
+    height_m: 0.45  # optical centre above the ground (> 0.05; <= 5.0)
+    pitch_deg: 0.0  # pitch, positive looks up (>= -45.0; <= 45.0)
+    roll_deg: 0.0  # roll about the optical axis, positive tilts the right side down (>= -45.0; <= 45.0)
+    forward_m: 0.2  # ahead of the base footprint centre (>= -1.0; <= 1.0)
+    lateral_m: 0.0  # left of the base footprint centre line (>= -0.5; <= 0.5)
+detector:  # Depth-window detector (paper, Algorithm 1).
+  far_ratio: 0.5  # far field = depth above this fraction of the frame's maximum valid depth (> 0.0; < 1.0)
+  min_area_fraction: 0.01  # windows smaller than this fraction of the frame are rejected (>= 0.0; <= 1.0)
+  min_valid_fraction: 0.3  # frames with fewer valid depth pixels than this fraction give no window (>= 0.0; <= 1.0)
+  max_percentile: 99.0  # the frame's maximum depth is this percentile of its valid depths (robust to speckle) (> 0.0; <= 100.0)
+  downsample: 4  # the mask is built on every n-th row and column (speed) (>= 1; <= 16)
+  sky_cut: true  # ignore far field well above the horizon, where the sky joins the row end (off = paper)
+  horizon_row_fraction: 0.5  # image row of the horizon as a fraction of the height (level camera: cy / height) (>= 0.0; <= 1.0)
+  sky_margin_fraction: 0.1  # far field more than this fraction of the height above the horizon is ignored (>= 0.0; <= 1.0)
+  min_border_ratio: 0.7  # a far region whose surroundings are nearer than this fraction of the threshold is a hole in the canopy, not the row end (0 = off = paper) (>= 0.0; <= 1.0)
+  column_profile: 0.5  # window columns: those where the far region is at least this fraction of its tallest column (drops far field seen low through the trunks; 0 = off = the whole bounding box) (>= 0.0; <= 1.0)
+  max_width_fraction: 0.9  # a far region wider than this fraction of the frame is open field, not a row end (> 0.0; <= 1.0)
+control:  # Parabolic control law (paper, equations 2 and 3) and optional shaping.
+  max_linear_m_s: 1.0  # linear velocity at d = 0 (>= 0.0; <= 2.0)
+  max_angular_rad_s: 1.0  # angular velocity at |d| = w/2 (>= 0.0; <= 4.0)
+  smoothing_alpha: 1.0  # exponential filter weight of the newest command (1 = no smoothing) (> 0.0; <= 1.0)
+  max_linear_accel_m_s2: 0.0  # linear acceleration limit, 0 = none (>= 0.0)
+  max_angular_accel_rad_s2: 0.0  # angular acceleration limit, 0 = none (>= 0.0)
+lane:  # Lane centring: a steering term from the canopy walls seen in the near-field depth.
+  gain_rad_s_per_m: 2.0  # angular velocity per metre of lane-centre offset ahead (0 = off = paper) (>= 0.0)
+  min_range_m: 1.5  # walls are looked for from this depth ... (> 0.0)
+  max_range_m: 5.0  # ... to this depth (> 0.0; <= 20.0)
+  min_height_m: 0.3  # wall points are at least this high above the ground (>= 0.0)
+  max_height_m: 1.6  # and at most this high (> 0.0; <= 5.0)
+  min_wall_offset_m: 0.45  # points nearer than this to the optical axis are not walls (an obstacle in the lane, the row end): the robot must not swerve round what the obstacle stop handles (>= 0.0)
+  inner_percentile: 80.0  # a wall's inner edge: this percentile of its points' distance towards the lane centre (> 0.0; < 100.0)
+  min_points: 8  # each wall needs this many points (on the downsampled grid) or the term is off (>= 1)
+  bin_m: 0.5  # the walls' direction: edges measured per depth bin this deep (> 0.0)
+  min_bin_points: 3  # a depth bin needs this many points of its wall (>= 1)
+  max_slope_disagreement: 0.08  # the two walls' edge lines must agree in slope (tan) within this, or the direction is not trusted and the term steers at the walls' centre where they are seen (>= 0.0)
+  lookahead_m: 1.5  # steer towards the lane centre this far ahead (the walls' centre moved along their direction); shorter corrects an offset sooner, longer damps more (>= 0.0)
+  max_offset_m: 0.6  # the measured offset is clamped to +- this (> 0.0)
+  downsample: 8  # wall points come from every n-th row and column (walls are metres wide) (>= 1; <= 16)
+obstacle:  # Obstacle stop: enough near pixels inside the robot's corridor, above the ground (metric).
+  enabled: true  # check for obstacles before anything else
+  near_mm: 800  # pixels nearer than this count as obstacle (> 0)
+  min_pixels: 400  # stop when more obstacle pixels than this (given at 640x480, scaled by frame area) (>= 0)
+  corridor_half_width_m: 0.315  # obstacle pixels lie within this of the camera's centre line (Jackal 0.215 + 0.10 m) (> 0.0; <= 5.0)
+  ground_clearance_m: 0.15  # only points higher than this above the ground count (ground, mount/pitch errors) (>= 0.0; <= 2.0)
+  roi_x: [0.0, 1.0]  # outer bound: columns as fractions of the width
+  roi_y: [0.0, 1.0]  # outer bound: rows as fractions of the height
+cnn:  # Discrete ML controller: a class to a (linear, angular) command.
+  min_confidence: 0.6  # below this top probability the robot stops (>= 0.0; <= 1.0)
+  left: [0.3, -0.5]  # camera points at the left side: turn right
+  center: [0.5, 0.0]  # camera points along the row: drive forward
+  right: [0.3, 0.5]  # camera points at the right side: turn left
+planner:  # How the layers are combined.
+  mode: dual  # dual (depth then CNN), depth only, or cnn only (one of dual, depth, cnn)
+  model: default  # ONNX model for the CNN backup: 'default', a path, or 'none'
+ros:
+  depth_topic: camera/aligned_depth_to_color/image_raw  # depth image topic (16UC1 millimetres; 32FC1 metres also accepted) [start-up only]
+  color_topic: camera/color/image_raw  # colour image topic (rgb8, bgr8, rgba8 or bgra8) [start-up only]
+  cmd_topic: cmd_vel  # velocity command topic (point it at a twist_mux / collision_monitor input) [start-up only]
+  cmd_type: twist  # message type on cmd_topic: geometry_msgs TwistStamped or Twist (one of twist_stamped, twist) [start-up only]
+  base_frame: base_link  # frame_id of TwistStamped commands
+  state_topic: ~state  # std_msgs/String with JSON: source, d, reason, probabilities [start-up only]
+  debug_image_topic: ~debug_image  # rgb8 image with the window drawn [start-up only]
+  publish_debug_image: false  # publish the debug image (costs a copy per frame)
+  queue_size: 5  # subscription queue depth (sensor-data QoS keeps the last N) (>= 1) [start-up only]
+  image_reliability: best_effort  # ROS 2 only: image subscriptions' reliability (sensor-data QoS is best_effort; see fastdds_large_images.xml for full-size frames) (one of best_effort, reliable) [start-up only]
+  pair_slop_s: 0.02  # depth and colour frames pair when their stamps differ by at most this (> 0.0; <= 1.0)
+  watchdog_timeout_s: 0.5  # zero velocity when the newest frames are older than this (> 0.0; <= 10.0)
+  watchdog_period_s: 0.1  # how often the watchdog checks (> 0.0; <= 1.0) [start-up only]
+  diagnostics_period_s: 1.0  # how often diagnostics are published (> 0.0) [start-up only]
+  param_poll_s: 1.0  # ROS 1 only: how often the parameter server is read for changes (> 0.0) [start-up only]
