@@ -40,6 +40,16 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   .venv/bin/pip install -q -e ".[train,sim,io,ros,realsense,dev]"
   echo "$want" > "$stamp"
 fi
+# colcon, for the test that builds the ROS 2 package (tests/ros/test_package.py): pure-Python
+# wheels in their own folder, used with .venv's interpreter on PYTHONPATH (colcon-core pins
+# setuptools<80 and brings pytest plugins, which .venv must not get).
+if [ ! -d .colcon/colcon_ros ]; then
+  echo "[install] colcon into .colcon/"
+  .venv/bin/pip install -q --no-deps --target .colcon colcon-core==0.21.3 colcon-ros==0.5.0 \
+    colcon-python-setup-py==0.2.9 colcon-cmake==0.2.30 colcon-pkg-config==0.1.0 \
+    colcon-recursive-crawl==0.2.3 colcon-library-path==0.2.1 catkin-pkg==1.1.1 \
+    distlib==0.4.5 docutils==0.23.1 || echo "[install] warning: colcon not installed (the colcon test will skip)"
+fi
 # Separate environment for ROS 1 (Debian's rospy only loads on the system CPython 3.11,
 # and its sensor_msgs would clash with ROS 2's in .venv).
 if [ -x /usr/bin/python3 ] && /usr/bin/python3 -c 'import rospy' 2>/dev/null; then

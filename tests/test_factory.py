@@ -127,3 +127,32 @@ def test_a_classifier_the_planner_refuses_falls_to_the_policy() -> None:
 def test_an_unknown_policy_is_refused() -> None:
     with pytest.raises(ValueError, match=r"on_missing_model 'drive' is not one of"):
         create_planner(VinenavConfig(), on_missing_model="drive")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("provider", ["cuda", "gpu"])
+def test_an_unavailable_execution_provider_stops_with_the_reason(provider: str) -> None:
+    """The CPU build of onnxruntime here has no CUDA; 'gpu' is no provider at all: either way
+    the planner stays stopped and says which providers this build has (no silent CPU)."""
+    import onnxruntime as ort
+
+    config = VinenavConfig()
+    config = replace(config, planner=replace(config.planner, providers=(provider,)))
+    planner = create_planner(config)
+    assert isinstance(planner, StoppedPlanner)
+    available = ", ".join(ort.get_available_providers())
+    assert planner.model_problem == (
+        f"model 'default' unavailable: execution provider {provider!r} is not available in "
+        f"this onnxruntime build (available: {available}); install onnxruntime-gpu / "
+        "onnxruntime-openvino for CUDA, TensorRT or OpenVINO"
+    )
+    with pytest.raises(ModelError, match=rf"execution provider '{provider}' is not available"):
+        create_planner(config, on_missing_model="raise")
+
+
+def test_the_configured_threads_reach_onnx_runtime() -> None:
+    config = VinenavConfig()
+    config = replace(config, planner=replace(config.planner, providers=("cpu",), threads=2))
+    planner = create_planner(config, on_missing_model="raise")
+    session = planner.classifier._session  # type: ignore[union-attr]
+    assert session.get_providers() == ["CPUExecutionProvider"]
+    assert session.get_session_options().intra_op_num_threads == 2

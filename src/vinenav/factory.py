@@ -49,10 +49,16 @@ class StoppedPlanner(Planner):
         return Command.stop(str(self.model_problem))
 
 
-def _load(spec: str) -> Classifier | None:
-    from vinenav.cnn.runtime import load_classifier
+def _loader_for(config: VinenavConfig) -> Loader:
+    """load_classifier with the configuration's execution providers, threads and cache."""
 
-    return load_classifier(spec)
+    def load(spec: str) -> Classifier | None:
+        from vinenav.cnn.runtime import load_classifier
+
+        p = config.planner
+        return load_classifier(spec, p.providers, p.threads, p.trt_cache_dir or None)
+
+    return load
 
 
 def create_planner(
@@ -79,7 +85,7 @@ def create_planner(
         classifier = model
     else:
         try:
-            classifier = (loader or _load)(spec)
+            classifier = (loader or _loader_for(config))(spec)
         except Exception as exc:  # noqa: BLE001 - any load failure falls to the policy
             problem = f"model '{spec}' unavailable: {exc}"
         if problem is None and classifier is None and mode == "cnn":

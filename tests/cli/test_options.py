@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from vinenav.cli.main import main
+from vinenav.config import ConfigError
 
 H, W = 48, 64
 
@@ -98,3 +99,21 @@ def test_replay_refuses_a_set_of_a_section_it_does_not_use(
     assert capsys.readouterr().err == (
         "ERROR: --set: sim.vineyard: the 'sim' section is not used here (used: planner)\n"
     )
+
+
+@pytest.mark.parametrize("command", ["run", "replay", "sim"])
+def test_provider_and_threads_flags_set_the_runtime_keys(command: str) -> None:
+    import importlib
+
+    from vinenav.cli.main import build_parser
+
+    module = importlib.import_module(f"vinenav.cli.{command}")
+    first = {"run": ["--source", "sim"], "replay": ["rec.bag"], "sim": []}[command]
+    flags = ["--provider", "tensorrt", "--provider", "cuda", "--threads", "3"]
+    args = build_parser(command).parse_args([command, *first, *flags])
+    loaded = module.load_settings(args)
+    cfg = loaded if command == "replay" else loaded["planner"]
+    assert (cfg.planner.providers, cfg.planner.threads) == (("tensorrt", "cuda"), 3)
+    args = build_parser(command).parse_args([command, *first, "--threads", "0"])
+    with pytest.raises(ConfigError, match=r"planner.threads: 0 is below the minimum 1"):
+        module.load_settings(args)

@@ -243,6 +243,23 @@ def test_resolve_providers_aliases_and_fallback() -> None:
         resolve_providers([], avail)
 
 
+def test_the_tensorrt_engine_cache() -> None:
+    avail = ["TensorrtExecutionProvider", "CPUExecutionProvider"]
+    assert resolve_providers(["trt"], avail, "/var/cache/vinenav") == [
+        (
+            "TensorrtExecutionProvider",
+            {
+                "trt_fp16_enable": True,
+                "trt_engine_cache_enable": True,
+                "trt_engine_cache_path": "/var/cache/vinenav",
+            },
+        ),
+        "CPUExecutionProvider",
+    ]
+    # the cache is TensorRT's: nothing changes for the others
+    assert resolve_providers(["cpu"], avail, "/var/cache/vinenav") == ["CPUExecutionProvider"]
+
+
 def test_threads_must_be_positive(model: Path) -> None:
     with pytest.raises(ModelError, match=r"m\.onnx: threads must be >= 1, got 0"):
         OnnxClassifier(model, threads=0)

@@ -174,3 +174,26 @@ def test_the_built_node_runs_in_a_namespace(
         assert "/j100_0001/cmd_vel" in pubs
     finally:
         driver.close()
+
+
+def test_the_roslaunch_file_starts_the_ros1_node_with_its_defaults() -> None:
+    """roslaunch is not installed here: the XML is checked against what it names (the console
+    script, the shipped ROS 1 parameter file, the remap a Jackal needs)."""
+    import tomllib
+
+    launch = ROOT / "src/vinenav/ros/launch/vinenav_ros1.launch"
+    root = ET.parse(launch).getroot()
+    args = {a.get("name"): a.get("default") for a in root.findall("arg")}
+    assert args["params_file"] == "$(dirname)/../params/vinenav_ros1.yaml"
+    assert (launch.parent / "../params/vinenav_ros1.yaml").resolve().is_file()
+    assert args["cmd_vel"] == "cmd_vel"
+    (group,) = root.findall("group")
+    assert group.get("ns") == "$(arg namespace)"
+    (node,) = group.findall("node")
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert (node.get("pkg"), node.get("type")) == ("vinenav", "vinenav_node_ros1")
+    assert scripts[node.get("type")] == "vinenav.ros.ros1_node:main"
+    assert node.get("args") == "--params-file $(arg params_file)"
+    assert [(r.get("from"), r.get("to")) for r in node.findall("remap")] == [
+        ("cmd_vel", "$(arg cmd_vel)")
+    ]

@@ -60,3 +60,26 @@ def load_sections(
         return apply_overrides(loaded, sets) if sets else loaded
     except ConfigError as exc:
         raise ConfigError(f"--set: {exc}") from exc
+
+
+def add_runtime_options(p: argparse.ArgumentParser) -> None:
+    """``--provider`` and ``--threads`` for a command that loads the CNN (``planner.providers``,
+    ``planner.threads``; the TensorRT cache is ``--set planner.trt_cache_dir=DIR``)."""
+    p.add_argument(
+        "--provider",
+        action="append",
+        metavar="NAME",
+        help="ONNX Runtime execution provider for the CNN: cpu, cuda, tensorrt, openvino "
+        "(repeat for a preference order; CPU is always last; default: the config's)",
+    )
+    p.add_argument("--threads", type=int, metavar="N", help="CNN inference threads")
+
+
+def runtime_flags(args: argparse.Namespace) -> list[tuple[str, Any]]:
+    """The ``--provider`` / ``--threads`` given, as dotted keys for :func:`load_sections`."""
+    flags: list[tuple[str, Any]] = []
+    if getattr(args, "provider", None):
+        flags.append(("planner.providers", tuple(args.provider)))
+    if getattr(args, "threads", None) is not None:
+        flags.append(("planner.threads", args.threads))
+    return flags

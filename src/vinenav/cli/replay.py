@@ -14,7 +14,12 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from vinenav.cli.options import add_config_options, load_sections
+from vinenav.cli.options import (
+    add_config_options,
+    add_runtime_options,
+    load_sections,
+    runtime_flags,
+)
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import Command
 from vinenav.errors import UsageError
@@ -46,6 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         default=None,
         help="CNN model: 'default', a .onnx path or 'none' (default: config)",
     )
+    add_runtime_options(p)
     p.add_argument(
         "--tolerance-ms", type=float, default=20.0, help="max depth/colour stamp difference"
     )
@@ -57,7 +63,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 def load_settings(args: argparse.Namespace) -> VinenavConfig:
     """The planner's configuration: ``--config``, then ``--model``, then ``--set``."""
     flags = [] if args.model is None else [("planner.model", args.model)]
-    cfg: VinenavConfig = load_sections(args, ["planner"], flags)["planner"]
+    cfg: VinenavConfig = load_sections(args, ["planner"], flags + runtime_flags(args))["planner"]
     return cfg
 
 

@@ -14,7 +14,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from vinenav.cli.options import add_config_options, load_sections
+from vinenav.cli.options import (
+    add_config_options,
+    add_runtime_options,
+    load_sections,
+    runtime_flags,
+)
 from vinenav.config import Loaded
 from vinenav.core.types import Command
 from vinenav.errors import UsageError
@@ -45,6 +50,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     add_config_options(p, "the planner sections, and 'sim:' with --source sim")
     p.add_argument("--model", default=None, help="CNN model: 'default', a .onnx path or 'none'")
+    add_runtime_options(p)
     p.add_argument("--width", type=int, default=640, help="RealSense stream width")
     p.add_argument("--height", type=int, default=480, help="RealSense stream height")
     p.add_argument("--fps", type=int, default=30, help="RealSense stream rate")
@@ -75,7 +81,7 @@ def load_settings(args: argparse.Namespace) -> Loaded:
             flags.append(("sim.vineyard", args.vineyard))
         if args.image_scale is not None:
             flags.append(("sim.image_scale", args.image_scale))
-    return load_sections(args, sections, flags)
+    return load_sections(args, sections, flags + runtime_flags(args))
 
 
 def run(args: argparse.Namespace) -> int:

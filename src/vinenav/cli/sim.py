@@ -8,7 +8,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from vinenav.cli.options import add_config_options, load_sections
+from vinenav.cli.options import (
+    add_config_options,
+    add_runtime_options,
+    load_sections,
+    runtime_flags,
+)
 from vinenav.config import Loaded
 from vinenav.errors import UsageError
 
@@ -45,6 +50,7 @@ def register(subparsers: Any) -> None:
         "--row-length", type=float, metavar="M", help="row length in metres (default 20)"
     )
     p.add_argument("--model", help="CNN model: 'default', a path to NAME.onnx, or 'none'")
+    add_runtime_options(p)
     p.add_argument("--json", type=Path, metavar="OUT", help="write the figures as JSON here")
     p.add_argument("--report", type=Path, metavar="DIR", help="write plots and an animation here")
     add_config_options(p, "the planner sections and 'sim:'")
@@ -66,7 +72,7 @@ def load_settings(args: argparse.Namespace) -> Loaded:
     ):
         if value is not None:
             flags.append((key, value))
-    return load_sections(args, ["planner", "sim"], flags)
+    return load_sections(args, ["planner", "sim"], flags + runtime_flags(args))
 
 
 def run(args: argparse.Namespace) -> int:

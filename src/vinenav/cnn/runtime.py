@@ -39,12 +39,14 @@ PROVIDER_ALIASES: dict[str, str] = {
 
 
 def resolve_providers(
-    providers: Sequence[str], available: Sequence[str]
+    providers: Sequence[str], available: Sequence[str], trt_cache_dir: str | Path | None = None
 ) -> list[str | tuple[str, dict[str, Any]]]:
     """Provider names (or aliases) to ONNX Runtime's provider list, CPU last as fallback.
 
-    TensorRT runs in FP16 (the paper's TensorRT path); a provider this build of
-    ONNX Runtime lacks is an error rather than a silent fall back to the CPU.
+    TensorRT runs in FP16 (the paper's TensorRT path), with its engines cached in
+    ``trt_cache_dir`` if given (a Jetson would otherwise rebuild them at every start); a
+    provider this build of ONNX Runtime lacks is an error rather than a silent fall back to
+    the CPU.
     """
     if isinstance(providers, str):
         providers = [providers]
@@ -66,7 +68,13 @@ def resolve_providers(
     out: list[str | tuple[str, dict[str, Any]]] = []
     for name in names:
         if name == "TensorrtExecutionProvider":
-            out.append((name, {"trt_fp16_enable": True}))
+            trt: dict[str, Any] = {"trt_fp16_enable": True}
+            if trt_cache_dir:
+                trt |= {
+                    "trt_engine_cache_enable": True,
+                    "trt_engine_cache_path": str(trt_cache_dir),
+                }
+            out.append((name, trt))
         else:
             out.append(name)
     return out
@@ -85,6 +93,7 @@ class OnnxClassifier:
         path: str | Path,
         providers: Sequence[str] = ("CPUExecutionProvider",),
         threads: int = 1,
+        trt_cache_dir: str | Path | None = None,
     ) -> None:
         import onnxruntime as ort  # heavy; only when a model is actually loaded
 
@@ -94,7 +103,7 @@ class OnnxClassifier:
         if threads < 1:
             raise ModelError(f"{self.path}: threads must be >= 1, got {threads}")
         self.sidecar: Sidecar = read_sidecar(self.path)
-        provider_list = resolve_providers(providers, ort.get_available_providers())
+        provider_list = resolve_providers(providers, ort.get_available_providers(), trt_cache_dir)
 
         opts = ort.SessionOptions()
         # One thread by default: the planner shares a small CPU with the camera driver.
@@ -242,8 +251,10 @@ def load_classifier(
     spec: str | Path,
     providers: Sequence[str] = ("CPUExecutionProvider",),
     threads: int = 1,
+    trt_cache_dir: str | Path | None = None,
 ) -> OnnxClassifier | None:
-    """``"default"`` -> the bundled model, ``"none"`` (or "") -> no CNN backup, else a path."""
+    """``"default"`` -> the bundled model, ``"none"`` (or "") -> no CNN backup, else a path;
+    run with ``providers`` on ``threads`` (:func:`resolve_providers`)."""
     text = str(spec).strip()
     if text.lower() in ("none", ""):
         return None
@@ -253,8 +264,8 @@ def load_classifier(
                 f"{DEFAULT_MODEL}: the bundled default model is missing "
                 "(reinstall vinenav, or pass a model path or 'none')"
             )
-        return OnnxClassifier(DEFAULT_MODEL, providers=providers, threads=threads)
+        return OnnxClassifier(DEFAULT_MODEL, providers, threads, trt_cache_dir)
     path = Path(text).expanduser()
     if path.suffix.lower() != ".onnx":
         raise ModelError(f"{path}: expected an .onnx model file, 'default' or 'none'")
-    return OnnxClassifier(path, providers=providers, threads=threads)
+    return OnnxClassifier(path, providers, threads, trt_cache_dir)

@@ -203,6 +203,16 @@ class PlannerConfig:
         "dual", "dual (depth then CNN), depth only, or cnn only", choices=("dual", "depth", "cnn")
     )
     model: str = spec("default", "ONNX model for the CNN backup: 'default', a path, or 'none'")
+    providers: tuple[str, ...] = spec(
+        ("cpu",),
+        "ONNX Runtime execution providers in order (cpu, cuda, tensorrt, openvino or a full "
+        "name); CPU is always last; one this onnxruntime build lacks stops with the reason",
+    )
+    threads: int = spec(1, "CNN inference threads (the planner shares a small CPU)", ge=1, le=64)
+    trt_cache_dir: str = spec(
+        "",
+        "TensorRT engine cache folder (built once, reused on the next start); '' for none",
+    )
 
 
 @dataclass(frozen=True)

@@ -70,6 +70,9 @@ cnn:  # Discrete ML controller: a class to a (linear, angular) command.
 planner:  # How the layers are combined.
   mode: dual  # dual (depth then CNN), depth only, or cnn only (one of dual, depth, cnn)
   model: default  # ONNX model for the CNN backup: 'default', a path, or 'none'
+  providers: [cpu]  # ONNX Runtime execution providers in order (cpu, cuda, tensorrt, openvino or a full name); CPU is always last; one this onnxruntime build lacks stops with the reason
+  threads: 1  # CNN inference threads (the planner shares a small CPU) (>= 1; <= 64)
+  trt_cache_dir: ''  # TensorRT engine cache folder (built once, reused on the next start); '' for none
 ros:
   depth_topic: camera/aligned_depth_to_color/image_raw  # depth image topic (16UC1 millimetres; 32FC1 metres also accepted) [start-up only]
   color_topic: camera/color/image_raw  # colour image topic (rgb8, bgr8, rgba8 or bgra8) [start-up only]
