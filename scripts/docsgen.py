@@ -599,7 +599,8 @@ def config_yaml() -> str:
 
 
 _YAML_LINE = re.compile(
-    r"^(?P<indent> *)(?P<key>[A-Za-z0-9_]+):(?P<value>[^#]*?)(?: +# ?(?P<doc>.*))?$"
+    # (``/**``: the ROS parameter file's key, every node in any namespace)
+    r"^(?P<indent> *)(?P<key>[A-Za-z0-9_]+|/\*\*):(?P<value>[^#]*?)(?: +# ?(?P<doc>.*))?$"
 )
 
 
@@ -608,7 +609,7 @@ def yaml_keys(text: str, skip: int = 0) -> list[tuple[str, str, str, bool]]:
 
     The files are the project's own (``vinenav config``, the ROS parameter file): two-space
     indentation, one key per line, a ``# comment`` after it. ``skip`` drops that many outer
-    levels (the ROS file's ``vinenav: ros__parameters:``).
+    levels (the ROS file's ``/**: ros__parameters:``).
     """
     stack: list[str] = []
     rows = []
