@@ -100,7 +100,9 @@ def test_rgb_has_sky_canopy_and_ground() -> None:
         ({"sky": "blue"}, "^sky: must be 'invalid' or 'far', got 'blue'$"),
         ({"beyond": "x"}, "^beyond: must be 'invalid' or 'far', got 'x'$"),
         ({"lateral_offset_m": 1.0}, r"^lateral_offset_m: 1.0 puts the camera inside the canopy"),
-        ({"camera_height_m": 2.5}, "^camera_height_m: must be above the ground"),
+        ({"camera_height_m": 0.0}, "^camera_height_m: must be above the ground, got 0.0$"),
+        ({"washout_at": "sky"}, "^washout_at: must be .anywhere. or .horizon., got .sky.$"),
+        ({"speckle_fraction": -0.1}, r"^speckle_fraction: must be in \[0, 1\], got -0.1$"),
         ({"washout": 1.5}, r"^washout: must be in \[0, 1\], got 1.5$"),
     ],
 )

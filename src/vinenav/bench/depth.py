@@ -35,6 +35,7 @@ def paper_detector(cfg: DetectorConfig) -> DetectorConfig:
         sky_cut=False,
         min_border_ratio=0.0,
         column_profile=0.0,
+        core_ratio=0.0,
         max_width_fraction=1.0,
     )
 

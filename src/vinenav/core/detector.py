@@ -50,6 +50,8 @@ FOUND = "window found"
 _BIN_SHIFT = 5
 # Share of a region's border nearer than min_border_ratio x threshold that makes it a hole.
 _HOLE_NEAR_SHARE = 0.25
+# A core (row end beyond range or deepest) shorter than this many mask rows is noise.
+_MIN_CORE_ROWS = 2
 
 
 def robust_max(values: np.ndarray, percentile: float) -> int:
@@ -64,8 +66,8 @@ def robust_max(values: np.ndarray, percentile: float) -> int:
     return min((idx + 1) << _BIN_SHIFT, int(values.max()))
 
 
-def far_threshold(sub: np.ndarray, valid: np.ndarray, cfg: DetectorConfig) -> int:
-    """Depth (mm) above which a valid pixel is far field.
+def robust_max_of(sub: np.ndarray, valid: np.ndarray, cfg: DetectorConfig) -> int:
+    """The frame's robust maximum valid depth (mm).
 
     The percentile comes from every other row of the mask grid: thousands of pixels are
     plenty for a percentile, it halves the cost, and (whole rows) it keeps the detector exactly
@@ -73,7 +75,12 @@ def far_threshold(sub: np.ndarray, valid: np.ndarray, cfg: DetectorConfig) -> in
     values = sub[::2][valid[::2]]
     if values.size == 0:
         values = sub[valid]
-    return int(cfg.far_ratio * robust_max(values, cfg.max_percentile))
+    return robust_max(values, cfg.max_percentile)
+
+
+def far_threshold(sub: np.ndarray, valid: np.ndarray, cfg: DetectorConfig) -> int:
+    """Depth (mm) above which a valid pixel is far field."""
+    return int(cfg.far_ratio * robust_max_of(sub, valid, cfg))
 
 
 def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) -> Detection:
@@ -94,7 +101,8 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
     if n_valid < cfg.min_valid_fraction * sub.size:
         return Detection(None, TOO_LITTLE_VALID)
 
-    thr = far_threshold(sub, valid, cfg)
+    top = robust_max_of(sub, valid, cfg)
+    thr = int(cfg.far_ratio * top)
     far = (sub > thr) & valid
     if cfg.sky_cut:
         cut_row = (cfg.horizon_row_fraction - cfg.sky_margin_fraction) * height
@@ -128,6 +136,8 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
         if cfg.min_border_ratio > 0 and _is_hole(sub, valid, labels, label, stats, thr, cfg):
             reason = HOLES_ONLY if reason == TOO_SMALL else reason
             continue
+        if cfg.core_ratio > 0:
+            bx, bw = _core_span(sub, valid, labels, label, (bx, by, bw, bh), cfg, top)
         x, w = bx * s, min(bw * s, width - bx * s)
         y, h = by * s, min(bh * s, height - by * s)
         d_px = x + w / 2.0 - width / 2.0
@@ -147,6 +157,47 @@ def _column_span(
     cols = np.count_nonzero(mask, axis=0)
     keep = np.flatnonzero(cols >= fraction * cols.max())
     return bx + int(keep[0]), int(keep[-1] - keep[0] + 1)
+
+
+def _core_span(
+    sub: np.ndarray,
+    valid: np.ndarray,
+    labels: np.ndarray,
+    label: int,
+    box: tuple[int, int, int, int],
+    cfg: DetectorConfig,
+    top: int,
+) -> tuple[int, int]:
+    """(x, w) of the deepest part of the region: the row end itself.
+
+    The far region is bounded by the threshold contour on the two walls; seen yawed or from
+    off centre, one wall's far band is much wider in the image than the other's, so the box's
+    centre leaves the row end. Within the region's outline (each row filled between its first
+    and last far pixel) the row end is what reads deepest or nothing at all (beyond range,
+    sky): its columns are those with at least ``column_profile`` of the tallest such column.
+    Without such a core the region's own span stands."""
+    bx, by, bw, bh = box
+    rows, cols = slice(by, by + bh), slice(bx, bx + bw)
+    mask = labels[rows, cols] == label
+    # Each row's first and last far pixel (rows without any give an empty span).
+    any_far = mask.any(axis=1)
+    first = np.where(any_far, mask.argmax(axis=1), bw)
+    last = bw - 1 - mask[:, ::-1].argmax(axis=1)
+    col = np.arange(bw)
+    inside = (col >= first[:, None]) & (col <= last[:, None])
+    deep = inside & (~valid[rows, cols] | (sub[rows, cols] >= cfg.core_ratio * top))
+    height = np.count_nonzero(deep, axis=0)
+    tallest = int(height.max())
+    if tallest < _MIN_CORE_ROWS:
+        return bx, bw
+    keep = (height >= max(1.0, cfg.column_profile * tallest)).view(np.int8)
+    # The run of kept columns that holds the most core pixels (a second, separate run is a
+    # gap or hole seen beside the row end).
+    edges = np.flatnonzero(np.diff(keep, prepend=0, append=0))
+    starts, ends = edges[::2], edges[1::2]
+    total = np.concatenate(([0], np.cumsum(height)))
+    best = int(np.argmax(total[ends] - total[starts]))
+    return bx + int(starts[best]), int(ends[best] - starts[best])
 
 
 def _is_hole(

@@ -72,6 +72,13 @@ class DetectorConfig:
         ge=0.0,
         le=1.0,
     )
+    core_ratio: float = spec(
+        0.9,
+        "the window's columns are the far region's core: depth above this fraction of the "
+        "frame's maximum, or no reading (beyond range), inside the region (0 = off)",
+        ge=0.0,
+        le=1.0,
+    )
     max_width_fraction: float = spec(
         0.9,
         "a far region wider than this fraction of the frame is open field, not a row end",

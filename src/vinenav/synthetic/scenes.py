@@ -49,6 +49,8 @@ class RowScene:
     lateral_offset_m: float = 0.0
     yaw_deg: float = 0.0
     pitch_deg: float = 0.0
+    #: Roll about the optical axis, positive tilts the right side down (as ``CameraMount``).
+    roll_deg: float = 0.0
     sky: str = "invalid"
     beyond: str = "invalid"
     range_m: float = 8.0
@@ -58,8 +60,16 @@ class RowScene:
     #: Extra holes at given places: (side -1 left / +1 right, z0, z1, y0, y1) in metres.
     hole_boxes: tuple[tuple[float, float, float, float, float], ...] = ()
     invalid_fraction: float = 0.0
+    #: Share of pixels replaced by a random reading (uniform over MIN_RANGE_M..range_m): the
+    #: stereo matcher's outliers, which unlike invalid pixels do count as depth.
+    speckle_fraction: float = 0.0
     noise_k: float = 0.0
     washout: float = 0.0
+    #: Share of the washed-out pixels that still read (their true depth): sunlight leaves
+    #: fragments and speckle, not a clean hole.
+    washout_keep: float = 0.0
+    #: Where the washed blobs lie: "anywhere", or "horizon" (the low sun ahead, over the row end).
+    washout_at: str = "anywhere"
     #: A box in the lane facing the camera: (centre X, distance Z, width, height) in metres.
     obstacle_m: tuple[float, float, float, float] | None = None
 
@@ -75,11 +85,15 @@ class RowScene:
                 f"(the lane is +-{half_lane:.2f} m)",
                 key="lateral_offset_m",
             )
-        if not 0.0 < self.camera_height_m < self.canopy_height_m:
+        if self.washout_at not in ("anywhere", "horizon"):
             raise ConfigError(
-                "must be above the ground and below the canopy top", key="camera_height_m"
+                f"must be 'anywhere' or 'horizon', got {self.washout_at!r}", key="washout_at"
             )
-        for name in ("invalid_fraction", "washout"):
+        # A camera above a low canopy sees the canopy tops (rendered) and the next lanes.
+        for name in ("camera_height_m", "canopy_height_m"):
+            if not getattr(self, name) > 0.0:
+                raise ConfigError(f"must be above the ground, got {getattr(self, name)}", key=name)
+        for name in ("invalid_fraction", "speckle_fraction", "washout", "washout_keep"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"must be in [0, 1], got {getattr(self, name)}", key=name)
 
@@ -96,6 +110,13 @@ def _axes(scene: RowScene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     )
     right = np.array([math.cos(psi), 0.0, -math.sin(psi)])
     down = np.cross(right, forward)  # x cross z = -y: image rows grow downwards
+    if scene.roll_deg:
+        # Right side down: the image's right axis leans towards the world's down.
+        r = math.radians(scene.roll_deg)
+        right, down = (
+            math.cos(r) * right + math.sin(r) * down,
+            math.cos(r) * down - math.sin(r) * right,
+        )
     return right, down, forward
 
 
@@ -173,6 +194,16 @@ def render(
                     hit &= ~((sign == side) & (z >= z0) & (z <= z1) & (y >= y0) & (y <= y1))
             t_wall = np.where(hit, t, t_wall)
             kind = np.where(hit, 2 + k, kind).astype(np.uint8)
+        if ey > scene.canopy_height_m:
+            # Looking down on a low canopy: the slabs' tops, nearer than anything behind them.
+            t = np.where(dy < 0, (scene.canopy_height_m - ey) / dy, inf)
+            x, z = np.abs(ex + t * dx), t * dz
+            for k in (0, 1):
+                face = (k + 0.5) * scene.row_spacing_m - scene.canopy_thickness_m / 2
+                hit = (x >= face) & (x <= face + scene.canopy_thickness_m) & (z <= scene.row_end_m)
+                hit &= t < t_wall
+                t_wall = np.where(hit, t, t_wall)
+                kind = np.where(hit, 2 + k, kind).astype(np.uint8)
     t_hit = np.minimum(t_ground, t_wall)
     kind = np.where(t_ground < t_wall, 1, kind).astype(np.uint8)
     if scene.obstacle_m is not None:
@@ -200,18 +231,36 @@ def render(
 
     if scene.invalid_fraction > 0:
         depth[rng.random(depth.shape) < scene.invalid_fraction] = 0
+    if scene.speckle_fraction > 0:
+        hit = rng.random(depth.shape) < scene.speckle_fraction
+        low, high = MIN_RANGE_M * 1000.0, scene.range_m * 1000.0
+        depth[hit] = rng.uniform(low, high, size=int(hit.sum())).astype(np.uint16)
     if scene.washout > 0:
-        depth[_washout_mask(depth.shape, scene.washout, rng)] = 0
+        centre_row = None
+        if scene.washout_at == "horizon":
+            centre_row = intr.cy - intr.fy * math.tan(math.radians(scene.pitch_deg))
+        washed = _washout_mask(depth.shape, scene.washout, rng, centre_row)
+        if scene.washout_keep > 0:
+            washed &= rng.random(depth.shape) >= scene.washout_keep
+        depth[washed] = 0
     return depth, _colour(kind, t_hit, rng)
 
 
-def _washout_mask(shape: tuple[int, int], fraction: float, rng: np.random.Generator) -> np.ndarray:
-    """Smooth blobs covering ``fraction`` of the frame, like sunlit patches."""
+def _washout_mask(
+    shape: tuple[int, int],
+    fraction: float,
+    rng: np.random.Generator,
+    centre_row: float | None = None,
+) -> np.ndarray:
+    """Smooth blobs covering ``fraction`` of the frame, like sunlit patches (centred within
+    +-10 % of the height of ``centre_row`` when it is given)."""
     h, w = shape
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
     field = np.zeros(shape, dtype=np.float32)
     for _ in range(6):
         cy, cx = rng.uniform(0, h), rng.uniform(0, w)
+        if centre_row is not None:
+            cy = centre_row + rng.uniform(-0.1, 0.1) * h
         r = rng.uniform(0.2, 0.5) * max(h, w)
         field += np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / (2 * r * r))
     return field >= np.quantile(field, 1.0 - fraction)
