@@ -124,9 +124,42 @@ def test_interior_region_preferred_over_one_cut_by_the_side_edge() -> None:
     assert det.window is not None and det.window.x == 0
 
 
+def test_window_columns_are_the_deep_core() -> None:
+    # A far region (rows 200..279, columns 200..439) seen yawed: a wide band on one wall at
+    # 3000 mm, the far end at 4800 mm (columns 340..439) with, inside it, nothing read (beyond
+    # range: rows 200..259, columns 360..419), framed by a 2300 mm ring (the lane at the
+    # threshold distance). The maximum is 4800 (1.4 % of the valid pixels), so the threshold is
+    # 2400 and the core what reads >= 0.9 x 4800 = 4320 or nothing inside the region: columns
+    # 340..439, centre 390, d = +70 px. The whole box, 200..439, would give d = 0.
+    depth = np.full(SHAPE, 1500, np.uint16)
+    depth[192:288, 192:448] = 2300
+    depth[200:280, 200:440] = 3000
+    depth[200:280, 340:440] = 4800
+    depth[200:260, 360:420] = 0
+    det = detect_window(depth, CFG, 8000)
+    assert det.window is not None
+    assert (det.window.x, det.window.w, det.window.d_px) == (340, 100, 70.0)
+    box = detect_window(depth, dataclasses.replace(CFG, core_ratio=0.0), 8000).window
+    assert box is not None and (box.x, box.w, box.d_px) == (200, 240, 0.0)
+
+
+@pytest.mark.parametrize(("columns", "reason"), [(160, "depth washed out"), (96, "window found")])
+def test_ground_zone_washout(columns: int, reason: str) -> None:
+    # The ground zone is the mask rows from int(0.65 x 120) = 78 on (image rows 313..477).
+    # Blinding its left 160 columns takes 40 of its 160 mask columns: 25 % > 20 %, washed out;
+    # 96 columns take 24 of 160 = 15 %, still a frame to read.
+    depth = corridor_frame(SHAPE, [(280, 220, 80, 60)])
+    depth[300:, :columns] = 0
+    assert detect_window(depth, CFG, 8000).reason == reason
+    off = dataclasses.replace(CFG, washout_invalid_fraction=1.0)
+    assert detect_window(depth, off, 8000).reason == "window found"
+
+
 def test_invalid_pixels_are_never_far() -> None:
     depth = corridor_frame(SHAPE, [(400, 200, 80, 80)])
-    depth[:, :200] = 0  # a third of the frame invalid: does not join or move the window
+    # A third of the frame invalid above the ground zone: does not join or move the window
+    # (in the ground zone, rows >= 312, it would mean sunlight washout).
+    depth[:312, :200] = 0
     det = detect_window(depth, CFG, 8000)
     assert det.window is not None and (det.window.x, det.window.w) == (400, 80)
 

@@ -20,7 +20,7 @@ from vinenav.bench.depth import lane_interval, paper_detector
 from vinenav.core.control import control_law
 from vinenav.core.detector import detect_window
 from vinenav.core.settings import VinenavConfig
-from vinenav.synthetic.scenes import RowScene, render
+from vinenav.synthetic.scenes import RowScene, lane_centre_column, render, vanishing_column
 
 CONFIG = VinenavConfig()
 INTR = CONFIG.camera.depth
@@ -144,3 +144,94 @@ def test_trunk_zone_seen_through(offset: float, yaw: float) -> None:
     # whole row. The column profile keeps the box on the tall part between the canopies.
     scene = NOISY.with_(hole_boxes=TRUNKS, lateral_offset_m=offset, yaw_deg=yaw, sky="far")
     assert_in_lane(scene)
+
+
+# The misses of issue 13 (item 4), one family each: the window centre must lie within 40 px of
+# the row end itself (the lane centre at ``row_end_m``), the figure the issue reports.
+ROW_END_PX = 40.0
+NO_CORE = dataclasses.replace(DET, core_ratio=0.0)
+
+
+def row_end_error(scene: RowScene, seed: int = 0, cfg: object = DET) -> float:
+    col = window_column(scene, seed, cfg)
+    assert col is not None, "no window"
+    return abs(col - lane_centre_column(scene, INTR, scene.row_end_m))
+
+
+@pytest.mark.parametrize("sky", ["far", "invalid"])
+@pytest.mark.parametrize(
+    ("offset", "yaw"), [(0.45, 22.0), (-0.45, 22.0), (0.45, -25.0), (-0.5, -20.0)]
+)
+def test_yawed_and_off_centre_aims_at_the_row_end(offset: float, yaw: float, sky: str) -> None:
+    # Turned 22 deg left the lane's vanishing point is at cx + fx tan 22 deg + 0.5 =
+    # 321.9 + 387.3 x 0.4040 + 0.5 = 478.9; 40 m ahead 0.45 m of offset moves the row end by
+    # fx x 0.45 / 40 / cos^2 = 5 px. The far band on the wall the camera faces is much wider in
+    # the image than the other one; the box centre follows it, the deep core does not.
+    scene = NOISY.with_(lateral_offset_m=offset, yaw_deg=yaw, sky=sky, row_end_m=40.0)
+    assert row_end_error(scene) <= ROW_END_PX
+
+
+def test_yawed_view_was_missed_without_the_core() -> None:
+    scene = NOISY.with_(lateral_offset_m=0.45, yaw_deg=22.0, row_end_m=40.0)
+    assert vanishing_column(scene, INTR) == pytest.approx(478.9, abs=0.1)
+    assert lane_centre_column(scene, INTR, 40.0) == pytest.approx(473.9, abs=0.1)
+    # The whole region's box centres 54 px left of the row end, its core 26 px.
+    assert row_end_error(scene, cfg=NO_CORE) > ROW_END_PX
+    assert row_end_error(scene) <= 30.0
+
+
+@pytest.mark.parametrize("beyond", ["far", "invalid"])
+@pytest.mark.parametrize("row_end", [100.0, 150.0])
+def test_very_long_rows(row_end: float, beyond: str) -> None:
+    # 150 m away the row end is the vanishing point to 1 px: turned 8 deg right,
+    # cx - fx tan 8 deg + 0.5 = 321.9 - 54.4 + 0.5 = 268.0.
+    scene = NOISY.with_(row_end_m=row_end, beyond=beyond, yaw_deg=-8.0, lateral_offset_m=0.3)
+    assert vanishing_column(scene, INTR) == pytest.approx(268.0, abs=0.1)
+    assert row_end_error(scene) <= ROW_END_PX
+
+
+@pytest.mark.parametrize("sky", ["far", "invalid"])
+def test_gap_beside_the_row_end(sky: str) -> None:
+    # A 3 m missing vine from 2 m on in the left canopy, camera 0.4 m right of centre: through
+    # the gap the next lane's end reads beyond range too, as deep as the row end. The row end's
+    # core is open above (the lane between the canopy tops), the gap's is capped by canopy.
+    scene = NOISY.with_(hole_boxes=((-1, 2.0, 5.0, 0.0, 1.5),), sky=sky, lateral_offset_m=0.4)
+    assert row_end_error(scene) <= ROW_END_PX
+    assert row_end_error(scene, cfg=NO_CORE) > 80.0  # the merged box centres on the gap
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_holes_around_the_row_end(seed: int) -> None:
+    # Many large holes between 2 and 5 m, around the threshold distance (4 m): they merge with
+    # the row end's far field, but its core stays the row end.
+    scene = NOISY.with_(holes=10, hole_size_m=(0.5, 1.5), hole_distance_m=(2.0, 5.0))
+    assert row_end_error(scene.with_(sky="far" if seed % 2 else "invalid"), seed) <= ROW_END_PX
+
+
+@pytest.mark.parametrize("height", [0.8, 1.2])
+def test_wide_spacing_lower_canopy_open_sky(height: float) -> None:
+    # Rows 3.5 m apart, canopy 0.8-1.2 m, the sky far: a wide V of sky above a wide lane.
+    scene = NOISY.with_(
+        row_spacing_m=3.5, canopy_height_m=height, camera_height_m=0.45, sky="far", yaw_deg=10.0
+    )
+    assert row_end_error(scene) <= ROW_END_PX
+
+
+@pytest.mark.parametrize(
+    ("height", "pitch", "roll"), [(0.3, 0.0, 0.0), (1.2, 5.0, -5.0), (0.8, -5.0, 5.0)]
+)
+def test_mount_height_pitch_and_roll(height: float, pitch: float, roll: float) -> None:
+    scene = NOISY.with_(
+        camera_height_m=height, pitch_deg=pitch, roll_deg=roll, canopy_height_m=2.5, yaw_deg=12.0
+    )
+    assert row_end_error(scene) <= ROW_END_PX
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_washout_fragments_at_the_row_end_give_no_window(seed: int) -> None:
+    # The low sun down the row blinds half the frame around the row end; a fifth of those pixels
+    # still read (fragments), so 30 % of the frame stays valid and the far field is fragments.
+    scene = NOISY.with_(washout=0.5, washout_keep=0.2, washout_at="row_end")
+    depth, _ = render(scene, INTR, seed)
+    det = detect_window(depth, DET, CONFIG.camera.max_depth_mm)
+    assert (det.window, det.reason) == (None, "depth washed out")

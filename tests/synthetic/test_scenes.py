@@ -101,7 +101,7 @@ def test_rgb_has_sky_canopy_and_ground() -> None:
         ({"beyond": "x"}, "^beyond: must be 'invalid' or 'far', got 'x'$"),
         ({"lateral_offset_m": 1.0}, r"^lateral_offset_m: 1.0 puts the camera inside the canopy"),
         ({"camera_height_m": 0.0}, "^camera_height_m: must be above the ground, got 0.0$"),
-        ({"washout_at": "sky"}, "^washout_at: must be .anywhere. or .horizon., got .sky.$"),
+        ({"washout_at": "sky"}, "^washout_at: must be .anywhere. or .row_end., got .sky.$"),
         ({"speckle_fraction": -0.1}, r"^speckle_fraction: must be in \[0, 1\], got -0.1$"),
         ({"washout": 1.5}, r"^washout: must be in \[0, 1\], got 1.5$"),
     ],
@@ -118,3 +118,36 @@ def test_corridor_frame_layout() -> None:
     assert depth[0, 0] == 1500  # background
     assert np.count_nonzero(depth == 7000) == 12
     assert np.count_nonzero(depth == 3400) == 8 * 7 - 12
+
+
+def test_camera_above_a_low_canopy_sees_its_top() -> None:
+    # Camera 1 m high over a 0.5 m canopy. Pixel (row 60, column 125) looks along (0.25, 0.1, 1):
+    # it drops 0.5 m to the canopy top at z = 0.5 / 0.1 = 5 m, where x = 1.25 m lies on the
+    # right row's top (0.95..1.55 m).
+    depth, _ = render(RowScene(camera_height_m=1.0, canopy_height_m=0.5), CAM, 0)
+    assert depth[60, 125] == 5000
+    # Straight up the lane the ground is 1.0 / 0.1 = 10 m away: beyond the 8 m range.
+    assert depth[60, 100] == 0
+
+
+def test_roll_mirrors_the_frame() -> None:
+    right, _ = render(RowScene(roll_deg=5.0), CAM, 0)
+    left, _ = render(RowScene(roll_deg=-5.0), CAM, 0)
+    diff = np.abs(right[:, 1:].astype(int) - left[:, 1:][:, ::-1].astype(int))
+    assert np.percentile(diff, 99) <= 2
+    # Right side down: the image's right half looks lower, so on one row the ground to the
+    # right is nearer than to the left (level: both 100 x 0.5 / 10 = 5 m).
+    assert right[60, 110] < 5000 < right[60, 90]
+    assert render(RowScene(), CAM, 0)[0][60, 110] == 5000
+
+
+def test_speckle_and_washout_fragments() -> None:
+    scene = RowScene(sky="far", beyond="far", speckle_fraction=0.1)
+    plain, _ = render(RowScene(sky="far", beyond="far"), CAM, 1)
+    speckled, _ = render(scene, CAM, 1)
+    changed = speckled != plain
+    assert np.mean(changed) == pytest.approx(0.1, abs=0.01)
+    assert speckled[changed].min() >= 200 and speckled[changed].max() <= 8000
+    # Half the frame washed, a quarter of it still read: 0.5 x 0.75 = 37.5 % lost.
+    washed, _ = render(scene.with_(speckle_fraction=0.0, washout=0.5, washout_keep=0.25), CAM, 1)
+    assert np.mean(washed == 0) == pytest.approx(0.375, abs=0.01)

@@ -36,6 +36,7 @@ def paper_detector(cfg: DetectorConfig) -> DetectorConfig:
         min_border_ratio=0.0,
         column_profile=0.0,
         core_ratio=0.0,
+        washout_invalid_fraction=1.0,
         max_width_fraction=1.0,
     )
 

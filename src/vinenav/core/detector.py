@@ -44,6 +44,7 @@ NO_FAR = "no far field"
 TOO_SMALL = "window too small"
 TOO_LARGE = "window too large"
 HOLES_ONLY = "far field only in canopy holes"
+WASHED_OUT = "depth washed out"
 FOUND = "window found"
 
 # Depth histogram bin for the robust maximum (mm). 32 mm is below the sensor's noise at 2 m.
@@ -52,6 +53,8 @@ _BIN_SHIFT = 5
 _HOLE_NEAR_SHARE = 0.25
 # A core (row end beyond range or deepest) shorter than this many mask rows is noise.
 _MIN_CORE_ROWS = 2
+# How much a core column that is open all the way up outweighs one capped by canopy.
+_OPEN_ABOVE_WEIGHT = 3.0
 
 
 def robust_max(values: np.ndarray, percentile: float) -> int:
@@ -100,6 +103,14 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
         return Detection(None, NO_VALID)
     if n_valid < cfg.min_valid_fraction * sub.size:
         return Detection(None, TOO_LITTLE_VALID)
+    if cfg.washout_invalid_fraction < 1.0:
+        # The ground just ahead always reads (it is near and textured); sunlight that blinds
+        # the stereo pair takes it out in patches, leaving only fragments of the far field.
+        ground = valid[int(cfg.washout_row_fraction * sub.shape[0]) :]
+        if ground.size and ground.size - np.count_nonzero(ground) > (
+            cfg.washout_invalid_fraction * ground.size
+        ):
+            return Detection(None, WASHED_OUT)
 
     top = robust_max_of(sub, valid, cfg)
     thr = int(cfg.far_ratio * top)
@@ -159,6 +170,15 @@ def _column_span(
     return bx + int(keep[0]), int(keep[-1] - keep[0] + 1)
 
 
+def _best_run(keep: np.ndarray, weight: np.ndarray) -> tuple[int, int]:
+    """[start, end) of the run of True in ``keep`` with the largest sum of ``weight``."""
+    edges = np.flatnonzero(np.diff(keep.view(np.int8), prepend=0, append=0))
+    starts, ends = edges[::2], edges[1::2]
+    total = np.concatenate(([0], np.cumsum(weight)))
+    best = int(np.argmax(total[ends] - total[starts]))
+    return int(starts[best]), int(ends[best])
+
+
 def _core_span(
     sub: np.ndarray,
     valid: np.ndarray,
@@ -185,19 +205,23 @@ def _core_span(
     last = bw - 1 - mask[:, ::-1].argmax(axis=1)
     col = np.arange(bw)
     inside = (col >= first[:, None]) & (col <= last[:, None])
-    deep = inside & (~valid[rows, cols] | (sub[rows, cols] >= cfg.core_ratio * top))
+    deep_thr = cfg.core_ratio * top
+    deep = inside & (~valid[rows, cols] | (sub[rows, cols] >= deep_thr))
     height = np.count_nonzero(deep, axis=0)
     tallest = int(height.max())
     if tallest < _MIN_CORE_ROWS:
         return bx, bw
-    keep = (height >= max(1.0, cfg.column_profile * tallest)).view(np.int8)
-    # The run of kept columns that holds the most core pixels (a second, separate run is a
-    # gap or hole seen beside the row end).
-    edges = np.flatnonzero(np.diff(keep, prepend=0, append=0))
-    starts, ends = edges[::2], edges[1::2]
-    total = np.concatenate(([0], np.cumsum(height)))
-    best = int(np.argmax(total[ends] - total[starts]))
-    return bx + int(starts[best]), int(ends[best] - starts[best])
+    keep = height >= max(1.0, cfg.column_profile * tallest)
+    weight = height
+    if by > 0:
+        # A gap in the near canopy shows the next lane's end beside the row end, deep too; the
+        # row end is open above (sky or far field up the lane between the canopy tops), the
+        # view through a gap is capped by the canopy over it.
+        above = ~valid[:by, cols] | (sub[:by, cols] >= deep_thr)
+        weight = height * (1.0 + _OPEN_ABOVE_WEIGHT * np.count_nonzero(above, axis=0) / by)
+    # The run of kept columns that holds the most core pixels, open above first.
+    start, end = _best_run(keep, weight)
+    return bx + start, end - start
 
 
 def _is_hole(

@@ -72,6 +72,19 @@ class DetectorConfig:
         ge=0.0,
         le=1.0,
     )
+    washout_row_fraction: float = spec(
+        0.65,
+        "the ground zone for the washout test: image rows below this fraction of the height",
+        ge=0.0,
+        lt=1.0,
+    )
+    washout_invalid_fraction: float = spec(
+        0.2,
+        "a frame whose ground zone has more than this fraction without a reading is washed out "
+        "by sunlight: no window (1 = off)",
+        ge=0.0,
+        le=1.0,
+    )
     core_ratio: float = spec(
         0.9,
         "the window's columns are the far region's core: depth above this fraction of the "

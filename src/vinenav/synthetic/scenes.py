@@ -68,7 +68,7 @@ class RowScene:
     #: Share of the washed-out pixels that still read (their true depth): sunlight leaves
     #: fragments and speckle, not a clean hole.
     washout_keep: float = 0.0
-    #: Where the washed blobs lie: "anywhere", or "horizon" (the low sun ahead, over the row end).
+    #: Where the washed blobs lie: "anywhere", or "row_end" (the low sun ahead, down the row).
     washout_at: str = "anywhere"
     #: A box in the lane facing the camera: (centre X, distance Z, width, height) in metres.
     obstacle_m: tuple[float, float, float, float] | None = None
@@ -85,9 +85,9 @@ class RowScene:
                 f"(the lane is +-{half_lane:.2f} m)",
                 key="lateral_offset_m",
             )
-        if self.washout_at not in ("anywhere", "horizon"):
+        if self.washout_at not in ("anywhere", "row_end"):
             raise ConfigError(
-                f"must be 'anywhere' or 'horizon', got {self.washout_at!r}", key="washout_at"
+                f"must be 'anywhere' or 'row_end', got {self.washout_at!r}", key="washout_at"
             )
         # A camera above a low canopy sees the canopy tops (rendered) and the next lanes.
         for name in ("camera_height_m", "canopy_height_m"):
@@ -236,10 +236,11 @@ def render(
         low, high = MIN_RANGE_M * 1000.0, scene.range_m * 1000.0
         depth[hit] = rng.uniform(low, high, size=int(hit.sum())).astype(np.uint16)
     if scene.washout > 0:
-        centre_row = None
-        if scene.washout_at == "horizon":
-            centre_row = intr.cy - intr.fy * math.tan(math.radians(scene.pitch_deg))
-        washed = _washout_mask(depth.shape, scene.washout, rng, centre_row)
+        centre = None
+        if scene.washout_at == "row_end":
+            row = intr.cy - intr.fy * math.tan(math.radians(scene.pitch_deg))
+            centre = (row, vanishing_column(scene, intr))
+        washed = _washout_mask(depth.shape, scene.washout, rng, centre)
         if scene.washout_keep > 0:
             washed &= rng.random(depth.shape) >= scene.washout_keep
         depth[washed] = 0
@@ -250,17 +251,18 @@ def _washout_mask(
     shape: tuple[int, int],
     fraction: float,
     rng: np.random.Generator,
-    centre_row: float | None = None,
+    centre: tuple[float, float] | None = None,
 ) -> np.ndarray:
     """Smooth blobs covering ``fraction`` of the frame, like sunlit patches (centred within
-    +-10 % of the height of ``centre_row`` when it is given)."""
+    +-10 % of the height and +-15 % of the width of ``centre`` (row, column) when given)."""
     h, w = shape
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
     field = np.zeros(shape, dtype=np.float32)
     for _ in range(6):
         cy, cx = rng.uniform(0, h), rng.uniform(0, w)
-        if centre_row is not None:
-            cy = centre_row + rng.uniform(-0.1, 0.1) * h
+        if centre is not None:
+            cy = centre[0] + rng.uniform(-0.1, 0.1) * h
+            cx = centre[1] + rng.uniform(-0.15, 0.15) * w
         r = rng.uniform(0.2, 0.5) * max(h, w)
         field += np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / (2 * r * r))
     return field >= np.quantile(field, 1.0 - fraction)
