@@ -124,23 +124,38 @@ def test_interior_region_preferred_over_one_cut_by_the_side_edge() -> None:
     assert det.window is not None and det.window.x == 0
 
 
-def test_window_columns_are_the_deep_core() -> None:
-    # A far region (rows 200..279, columns 200..439) seen yawed: a wide band on one wall at
-    # 3000 mm, the far end at 4800 mm (columns 340..439) with, inside it, nothing read (beyond
-    # range: rows 200..259, columns 360..419), framed by a 2300 mm ring (the lane at the
-    # threshold distance). The maximum is 4800 (1.4 % of the valid pixels), so the threshold is
-    # 2400 and the core what reads >= 0.9 x 4800 = 4320 or nothing inside the region: columns
-    # 340..439, centre 390, d = +70 px. The whole box, 200..439, would give d = 0.
+def yawed_region(deep_first: int) -> np.ndarray:
+    """A far region (rows 200..279, columns 280..519, centre 400: d = +80 px) seen yawed: a
+    wide band on one wall at 3000 mm, the far end (100 columns from ``deep_first``) at 4800 mm
+    with, inside it, 60 columns reading nothing (beyond range, rows 200..259), framed by a
+    2300 mm ring (the lane at the threshold distance) on 1500 mm canopy. The maximum is 4800
+    (1.4 % of the valid pixels): threshold 2400, and the core is what reads >= 0.9 x 4800 =
+    4320 or nothing inside the region."""
     depth = np.full(SHAPE, 1500, np.uint16)
-    depth[192:288, 192:448] = 2300
-    depth[200:280, 200:440] = 3000
-    depth[200:280, 340:440] = 4800
-    depth[200:260, 360:420] = 0
-    det = detect_window(depth, CFG, 8000)
+    depth[192:288, 272:528] = 2300
+    depth[200:280, 280:520] = 3000
+    depth[200:280, deep_first : deep_first + 100] = 4800
+    depth[200:260, deep_first + 20 : deep_first + 80] = 0
+    return depth
+
+
+def test_window_columns_are_the_deep_core() -> None:
+    # The far end on the outer side: core columns 420..519, centre 470, d = +150 px, the same
+    # way as the box's +80 and further: the window is the core (the box lags the heading).
+    det = detect_window(yawed_region(420), CFG, 8000)
     assert det.window is not None
-    assert (det.window.x, det.window.w, det.window.d_px) == (340, 100, 70.0)
-    box = detect_window(depth, dataclasses.replace(CFG, core_ratio=0.0), 8000).window
-    assert box is not None and (box.x, box.w, box.d_px) == (200, 240, 0.0)
+    assert (det.window.x, det.window.w, det.window.d_px) == (420, 100, 150.0)
+    box = detect_window(yawed_region(420), dataclasses.replace(CFG, core_ratio=0.0), 8000).window
+    assert box is not None and (box.x, box.w, box.d_px) == (280, 240, 80.0)
+
+
+def test_box_further_out_than_the_core_stays() -> None:
+    # The far end on the inner side: core centre 330, d = +10 px, a weaker turn than the box's
+    # +80 (off centre and heading for the near wall, the box is the lane centre a few metres
+    # ahead): the box stays.
+    det = detect_window(yawed_region(280), CFG, 8000)
+    assert det.window is not None
+    assert (det.window.x, det.window.w, det.window.d_px) == (280, 240, 80.0)
 
 
 @pytest.mark.parametrize(("columns", "reason"), [(160, "depth washed out"), (96, "window found")])

@@ -114,7 +114,9 @@ def test_planner_adds_the_term_within_the_angular_limit() -> None:
 
 def test_planner_says_when_the_walls_are_not_seen() -> None:
     depth, _ = render(RowScene(beyond="far"), INTR)
-    depth[:, :300] = 0
+    # The left wall blanked above the ground zone (rows >= 312; blank there too and the
+    # detector calls the frame washed out).
+    depth[:312, :300] = 0
     cmd = Planner(VinenavConfig()).plan(depth)
     assert cmd.reason.endswith("lane walls not seen")
 

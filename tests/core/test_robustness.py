@@ -160,7 +160,7 @@ def row_end_error(scene: RowScene, seed: int = 0, cfg: object = DET) -> float:
 
 @pytest.mark.parametrize("sky", ["far", "invalid"])
 @pytest.mark.parametrize(
-    ("offset", "yaw"), [(0.45, 22.0), (-0.45, 22.0), (0.45, -25.0), (-0.5, -20.0)]
+    ("offset", "yaw"), [(0.45, 22.0), (-0.45, -22.0), (0.45, -25.0), (-0.5, -20.0), (0.0, 25.0)]
 )
 def test_yawed_and_off_centre_aims_at_the_row_end(offset: float, yaw: float, sky: str) -> None:
     # Turned 22 deg left the lane's vanishing point is at cx + fx tan 22 deg + 0.5 =
@@ -169,6 +169,17 @@ def test_yawed_and_off_centre_aims_at_the_row_end(offset: float, yaw: float, sky
     # the image than the other one; the box centre follows it, the deep core does not.
     scene = NOISY.with_(lateral_offset_m=offset, yaw_deg=yaw, sky=sky, row_end_m=40.0)
     assert row_end_error(scene) <= ROW_END_PX
+
+
+@pytest.mark.parametrize("sky", ["far", "invalid"])
+def test_heading_for_the_near_wall_keeps_the_box(sky: str) -> None:
+    # 0.45 m left of centre and turned 22 deg left (towards the left wall): the box centre is
+    # the lane centre about 4 m ahead, further right than the core, the stronger correction
+    # back to the centre line. It stays (the same window as without the core step), inside the
+    # lane interval though 44 px from the row end 40 m away.
+    scene = NOISY.with_(lateral_offset_m=-0.45, yaw_deg=22.0, sky=sky, row_end_m=40.0)
+    assert window_column(scene) == window_column(scene, cfg=NO_CORE)
+    assert_in_lane(scene)
 
 
 def test_yawed_view_was_missed_without_the_core() -> None:

@@ -66,6 +66,8 @@ def robust_max(values: np.ndarray, percentile: float) -> int:
     cum = np.cumsum(hist)
     rank = percentile / 100.0 * (cum[-1] - 1)
     idx = int(np.searchsorted(cum, rank, side="right"))
+    if idx < hist.size - 1:  # below the top bin, whose upper edge may lie above the maximum
+        return (idx + 1) << _BIN_SHIFT
     return min((idx + 1) << _BIN_SHIFT, int(values.max()))
 
 
@@ -94,10 +96,10 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
     # One sample per s x s block, taken near the block's centre (not its corner) so that the
     # window's centre column carries no s/2 bias.
     o = (s - 1) // 2
-    sub = depth_mm[o::s, o::s]
-    valid = sub > 0
-    if max_depth_mm < 65535:
-        valid &= sub <= max_depth_mm
+    # One contiguous copy: every later pass over the mask grid reads it, not a strided view.
+    sub = np.ascontiguousarray(depth_mm[o::s, o::s])
+    # In (0, max_depth_mm] in one comparison: 0 wraps round to 65535.
+    valid = (sub - np.uint16(1)) < min(max_depth_mm, 65535)
     n_valid = int(np.count_nonzero(valid))
     if n_valid == 0:
         return Detection(None, NO_VALID)
@@ -135,6 +137,7 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
     x0, x1 = stats[big, cv2.CC_STAT_LEFT], stats[big, cv2.CC_STAT_LEFT] + stats[big, 2]
     side = (x0 == 0) | (x1 >= sub.shape[1])
     order = big[np.lexsort((-areas[big - 1], side))]
+    mid2 = width / s  # twice the image centre column on the mask grid
     reason = TOO_SMALL
     for label in order:
         area = int(areas[label - 1])
@@ -148,7 +151,16 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
             reason = HOLES_ONLY if reason == TOO_SMALL else reason
             continue
         if cfg.core_ratio > 0:
-            bx, bw = _core_span(sub, valid, labels, label, (bx, by, bw, bh), cfg, top)
+            cx, cw, runs = _core_span(sub, valid, labels, label, (bx, by, bw, bh), cfg, top)
+            # Doubled centres relative to the image centre, in mask columns.
+            box_d, core_d = 2 * bx + bw - mid2, 2 * cx + cw - mid2
+            # One core: it replaces the box only where it turns the robot the same way and
+            # harder. The box centre lags the heading of a yawed camera; where it lies further
+            # out (off centre, heading for the near wall) it is the lane centre a few metres
+            # ahead, the stronger correction, and stays. Several cores: the region merged with
+            # a gap's view into the next lane, and the box is no aim at all.
+            if runs > 1 or (box_d * core_d > 0 and abs(core_d) > abs(box_d)):
+                bx, bw = cx, cw
         x, w = bx * s, min(bw * s, width - bx * s)
         y, h = by * s, min(bh * s, height - by * s)
         d_px = x + w / 2.0 - width / 2.0
@@ -170,13 +182,18 @@ def _column_span(
     return bx + int(keep[0]), int(keep[-1] - keep[0] + 1)
 
 
-def _best_run(keep: np.ndarray, weight: np.ndarray) -> tuple[int, int]:
-    """[start, end) of the run of True in ``keep`` with the largest sum of ``weight``."""
-    edges = np.flatnonzero(np.diff(keep.view(np.int8), prepend=0, append=0))
-    starts, ends = edges[::2], edges[1::2]
-    total = np.concatenate(([0], np.cumsum(weight)))
+def _best_run(keep: np.ndarray, weight: np.ndarray) -> tuple[int, int, int]:
+    """[start, end) of the run of True in ``keep`` (at least one) with the largest sum of
+    ``weight``, and the number of runs."""
+    idx = np.flatnonzero(keep)
+    cut = np.flatnonzero(idx[1:] - idx[:-1] > 1)
+    if cut.size == 0:  # one run: the usual case
+        return int(idx[0]), int(idx[-1]) + 1, 1
+    starts = idx[np.concatenate(([0], cut + 1))]
+    ends = idx[np.concatenate((cut, [idx.size - 1]))] + 1
+    total = np.concatenate(([0.0], np.cumsum(weight)))
     best = int(np.argmax(total[ends] - total[starts]))
-    return int(starts[best]), int(ends[best])
+    return int(starts[best]), int(ends[best]), int(starts.size)
 
 
 def _core_span(
@@ -187,8 +204,9 @@ def _core_span(
     box: tuple[int, int, int, int],
     cfg: DetectorConfig,
     top: int,
-) -> tuple[int, int]:
-    """(x, w) of the deepest part of the region: the row end itself.
+) -> tuple[int, int, int]:
+    """(x, w, runs) of the deepest part of the region, the row end itself, and how many
+    separate runs of core columns the region holds.
 
     The far region is bounded by the threshold contour on the two walls; seen yawed or from
     off centre, one wall's far band is much wider in the image than the other's, so the box's
@@ -197,31 +215,37 @@ def _core_span(
     sky): its columns are those with at least ``column_profile`` of the tallest such column.
     Without such a core the region's own span stands."""
     bx, by, bw, bh = box
-    rows, cols = slice(by, by + bh), slice(bx, bx + bw)
-    mask = labels[rows, cols] == label
-    # Each row's first and last far pixel (rows without any give an empty span).
-    any_far = mask.any(axis=1)
-    first = np.where(any_far, mask.argmax(axis=1), bw)
+    cols = slice(bx, bx + bw)
+    mask = labels[by : by + bh, cols] == label
+    # Each row's first and last far pixel (a row without any, outside the profiled columns,
+    # gets an empty span).
+    first = np.where(mask.any(axis=1), mask.argmax(axis=1), bw)
     last = bw - 1 - mask[:, ::-1].argmax(axis=1)
     col = np.arange(bw)
     inside = (col >= first[:, None]) & (col <= last[:, None])
-    deep_thr = cfg.core_ratio * top
-    deep = inside & (~valid[rows, cols] | (sub[rows, cols] >= deep_thr))
-    height = np.count_nonzero(deep, axis=0)
+    deep_thr = int(cfg.core_ratio * top)
+    # Deep or no reading in one comparison: 0 wraps round to 65535, and readings beyond
+    # max_depth_mm (also no reading) lie above the threshold anyway.
+    deep = (sub[: by + bh, cols] - np.uint16(1)) >= deep_thr - 1
+    height = _count_down(deep[by:] & inside)
     tallest = int(height.max())
     if tallest < _MIN_CORE_ROWS:
-        return bx, bw
+        return bx, bw, 0
     keep = height >= max(1.0, cfg.column_profile * tallest)
     weight = height
     if by > 0:
-        # A gap in the near canopy shows the next lane's end beside the row end, deep too; the
+        # A gap in the near canopy shows the next lane's end beside the row end, as deep; the
         # row end is open above (sky or far field up the lane between the canopy tops), the
         # view through a gap is capped by the canopy over it.
-        above = ~valid[:by, cols] | (sub[:by, cols] >= deep_thr)
-        weight = height * (1.0 + _OPEN_ABOVE_WEIGHT * np.count_nonzero(above, axis=0) / by)
+        weight = height * (1.0 + _OPEN_ABOVE_WEIGHT / by * _count_down(deep[:by]))
     # The run of kept columns that holds the most core pixels, open above first.
-    start, end = _best_run(keep, weight)
-    return bx + start, end - start
+    start, end, runs = _best_run(keep, weight)
+    return bx + start, end - start, runs
+
+
+def _count_down(mask: np.ndarray) -> np.ndarray:
+    """Per column, the number of True pixels (faster than count_nonzero with an axis)."""
+    return mask.view(np.uint8).sum(axis=0, dtype=np.int32)
 
 
 def _is_hole(
