@@ -76,8 +76,8 @@ def test_empty_file_gives_the_defaults(tmp_path: Path) -> None:
     [
         (
             "detector:\n  far_ratoi: 0.5\n",
-            r"detector\.far_ratoi: unknown key \(known keys: column_profile, downsample, "
-            r"far_ratio,",
+            r"detector\.far_ratoi: unknown key \(known keys: column_profile, core_ratio, "
+            r"downsample, far_ratio,",
         ),
         (
             "colour: {}\n",
