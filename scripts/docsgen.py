@@ -218,7 +218,8 @@ def _worst_ok(r: dict[str, Any]) -> bool:
 
 ROWS: tuple[Row, ...] = (
     Row(
-        "depth path (detector + control law + lane centring), 640x480, one thread",
+        "Planner.step, depth mode (frame checks, obstacle stop, detector, control law, lane "
+        "centring, mount estimate, frozen-camera check), 640x480, one thread",
         "bench-depth",
         lambda r: (
             f"{_n(get(r, 'fps'))} frames/s ({get(r, 'median_ms'):.3f} ms median; "
@@ -483,7 +484,7 @@ def results_bench(results: dict[str, dict[str, Any]]) -> str:
         r = {**results["bench-depth"], "_name": "bench-depth"}
         res, plain = r["results"], get(r, "without_lane_centring")
         lines += [
-            f"| depth | depth path with lane centring: median / p99 | {_ms(res)} = "
+            f"| depth | Planner.step, depth mode, with lane centring: median / p99 | {_ms(res)} = "
             f"**{_n(res['fps'])} frames/s** |",
             f"| depth | the paper's path (no lane centring) | {_ms(plain)} = "
             f"{_n(plain['fps'])} frames/s |",
