@@ -68,7 +68,7 @@ def test_a_simulation_row_reads_its_file_and_judges_the_goal(docsgen: ModuleType
 def test_the_depth_speed_row(docsgen: ModuleType) -> None:
     r = record({"fps": 2677.4, "median_ms": 0.374, "without_lane_centring": {"fps": 5500.2}})
     table = docsgen.overview_table({"bench-depth": r}, "")
-    line = row_of(table, "depth path")
+    line = row_of(table, "Planner.step, depth mode")
     assert "| 2,677 frames/s (0.374 ms median; 5,500 without lane centring) |" in line
     assert "| >= 2,000 frames/s | yes |" in line
 
