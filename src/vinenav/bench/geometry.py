@@ -41,6 +41,7 @@ from tqdm import tqdm
 from vinenav.bench.corridor import Corridor, draw, render
 from vinenav.bench.depth import paper_detector
 from vinenav.core.camera import Intrinsics
+from vinenav.core.planner import window_record
 from vinenav.core.settings import VinenavConfig
 from vinenav.factory import create_planner
 
@@ -256,18 +257,6 @@ def score(
 # Running the planner
 
 
-def window_record(planner: Any, depth: np.ndarray, name: str) -> Record:
-    """What ``vinenav window --json`` prints for one frame."""
-    planner.reset()  # independent stills, as vinenav window plans them: no state between
-    cmd = planner.plan(depth, None, stamp_s=0.0)
-    return {
-        "file": name,
-        "window": None if cmd.window is None else cmd.window.as_dict(),
-        "d_px": cmd.d_px,
-        "command": cmd.as_dict(),
-    }
-
-
 Variant = Callable[[Corridor], VinenavConfig]
 
 
@@ -301,7 +290,7 @@ def run(
             if planner is None:
                 assert not isinstance(cfg, VinenavConfig)
                 planner = create_planner(cfg(scene))
-            records[name].append(window_record(planner, depth, frame_name(i)))
+            records[name].append(window_record(frame_name(i), planner.plan_still(depth)))
     stop_m = {}
     for name, cfg in configs.items():
         example = cfg if isinstance(cfg, VinenavConfig) else cfg(scene_list[0])

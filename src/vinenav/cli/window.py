@@ -29,7 +29,7 @@ from vinenav.cli.options import add_config_options, add_overwrite_option, load_s
 from vinenav.config import Loaded
 from vinenav.core.camera import Intrinsics, scaled
 from vinenav.core.frames import FrameError
-from vinenav.core.planner import Planner
+from vinenav.core.planner import Planner, window_record
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import Command
 from vinenav.errors import UsageError
@@ -145,9 +145,8 @@ def _depth_and_command(
     """The PNG, the intrinsics scaled to its size, and the planner's command on it alone."""
     depth = read_depth_png(path)
     frame = scaled(intr, int(depth.shape[1]), int(depth.shape[0]))
-    planner.reset()  # independent stills: no shaping, frozen-camera or mount state between
     try:
-        return depth, frame, planner.plan(depth, None, stamp_s=0.0, intrinsics=frame)
+        return depth, frame, planner.plan_still(depth, frame)
     except FrameError as exc:
         raise ImageError(f"{path}: {exc}") from exc
 
@@ -189,10 +188,7 @@ def run(args: argparse.Namespace) -> int:
             if assumed:
                 camera["assumed"] = True  # nobody said: see the warning
             record = {
-                "file": str(path),
-                "window": None if cmd.window is None else cmd.window.as_dict(),
-                "d_px": cmd.d_px,
-                "command": cmd.as_dict(),
+                **window_record(str(path), cmd),
                 "camera": camera,
                 "mount": None if cmd.mount is None else cmd.mount.as_dict(),
             }

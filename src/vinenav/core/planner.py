@@ -13,6 +13,7 @@ import logging
 import math
 import time
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -66,6 +67,13 @@ class Planner:
         self.shaper.reset()
         self.frozen.reset()
         self.ground.reset()
+
+    def plan_still(self, depth: np.ndarray, intrinsics: Intrinsics | None = None) -> Command:
+        """The command for one independent still (a depth PNG, a benchmark scene): no
+        shaping, frozen-camera or mount state from earlier frames, stamp 0, no colour; raises
+        :class:`FrameError` like :meth:`plan`."""
+        self.reset()
+        return self.plan(depth, None, stamp_s=0.0, intrinsics=intrinsics)
 
     def intrinsics_for(self, given: Intrinsics | None) -> Intrinsics:
         """The frame's intrinsics: ``given`` (a recording's camera_info, the command line),
@@ -242,3 +250,14 @@ def _with(cmd: Command, **changes: object) -> Command:
     if not (math.isfinite(out.linear_m_s) and math.isfinite(out.angular_rad_s)):
         raise ValueError("non-finite command")
     return out
+
+
+def window_record(file: str, cmd: Command) -> dict[str, Any]:
+    """What ``vinenav window --json`` prints of one still: the file, the window, d and the
+    command (the benchmarks score the same records)."""
+    return {
+        "file": file,
+        "window": None if cmd.window is None else cmd.window.as_dict(),
+        "d_px": cmd.d_px,
+        "command": cmd.as_dict(),
+    }
