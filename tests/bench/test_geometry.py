@@ -106,6 +106,14 @@ def test_the_command_writes_and_scores(tmp_path: Path, capsys: pytest.CaptureFix
     out = tmp_path / "scenes"
     assert cli.main(["bench", "geometry", "--write", str(out), "--scenes", "2"]) == 0
     assert "wrote 2 depth PNGs" in capsys.readouterr().out
+    # Written again: the scenes there are kept unless --overwrite is given.
+    before = (out / "geometry_0000.png").read_bytes()
+    assert cli.main(["bench", "geometry", "--write", str(out), "--scenes", "2"]) == 1
+    assert "geometry_0000.png exists; pass --overwrite" in capsys.readouterr().err
+    assert (out / "geometry_0000.png").read_bytes() == before
+    argv = ["bench", "geometry", "--write", str(out), "--scenes", "2", "--overwrite"]
+    assert cli.main(argv) == 0
+    capsys.readouterr()
     assert cli.main(["bench", "geometry", "--score", str(out / "truth.json"), "nope.jsonl"]) == 1
     assert "nope.jsonl: no such file" in capsys.readouterr().err
     assert cli.main(["bench", "geometry", "--scenes", "0"]) == 1

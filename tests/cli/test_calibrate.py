@@ -116,3 +116,24 @@ def test_refusals(
     argv = [str(tmp_path / a) if a.endswith((".png", ".bag")) else a for a in argv]
     assert main(["calibrate", *argv]) == 1
     assert message in capsys.readouterr().err
+
+
+def test_the_yaml_never_replaces_an_existing_file_unasked_nor_its_own_config(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    png = tmp_path / "f0.png"
+    assert cv2.imwrite(str(png), lanes(1)[0])
+    mine = tmp_path / "mine.yaml"
+    mine.write_text("control:\n  max_linear_m_s: 0.9\n")
+    base = ["calibrate", "--camera", "depth", str(png)]
+    # An existing file is kept (and refused before any work) unless --overwrite is given.
+    assert main([*base, "--out", str(mine)]) == 1
+    assert f"{mine} exists; pass --overwrite to replace it" in capsys.readouterr().err
+    assert mine.read_text() == "control:\n  max_linear_m_s: 0.9\n"
+    # The configuration this run reads is an input: never written, even with --overwrite.
+    assert main([*base, "--config", str(mine), "--out", str(mine), "--overwrite"]) == 1
+    assert "is the input of this command" in capsys.readouterr().err
+    assert mine.read_text() == "control:\n  max_linear_m_s: 0.9\n"
+    assert main([*base, "--out", str(mine), "--overwrite"]) == 0
+    assert mine.read_text().startswith("# vinenav calibrate: 1 frames of ")
+    assert load_config(mine).control == load_config().control  # the old keys are gone

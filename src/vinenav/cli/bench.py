@@ -58,6 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "(e.g. src/vinenav/ros/params/fastdds_large_images.xml)",
     )
     m.add_argument("--reliable", action="store_true", help="ROS 2: reliable image subscriptions")
+    add_overwrite_option(m)
     m.set_defaults(func=run_middleware)
     g = sub.add_parser(
         "geometry",
@@ -89,6 +90,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     g.add_argument(
         "--json", dest="geometry_json", type=Path, metavar="OUT", help="also write the figures"
     )
+    add_overwrite_option(g)
     g.set_defaults(func=run_geometry)
 
 
@@ -144,6 +146,11 @@ def run_middleware(args: argparse.Namespace) -> int:
         fastdds_profile=args.fastdds_profile,
         reliable=args.reliable,
     )
+    from vinenav.io.outputs import claim_outputs
+
+    # The JSON and its histogram are claimed before the node starts (kept unless --overwrite).
+    out = options.out_path
+    claim_outputs([out, out.with_suffix(".png")], overwrite=bool(getattr(args, "overwrite", False)))
     result = bench_middleware(options)
     print(json.dumps(result, indent=2))
     print(f"wrote {options.out_path}")
@@ -159,14 +166,20 @@ def run_geometry(args: argparse.Namespace) -> int:
         raise UsageError(f"--scenes {n}: must be at least 1")
     if args.write is not None and args.score is not None:
         raise UsageError("--write and --score are separate steps: give one")
+    from vinenav.io.outputs import claim_outputs, write_text
+
+    overwrite = bool(getattr(args, "overwrite", False))
     if args.write is not None:
+        written = [args.write / geometry.frame_name(i) for i in range(n)]
+        claim_outputs([*written, args.write / "truth.json"], overwrite=overwrite)
         paths, truth = geometry.write_scenes(args.write, n, seed)
         print(f"wrote {len(paths)} depth PNGs and {truth}")
         print(
-            f"next: vinenav window --set camera.aligned=false {args.write}/geometry_*.png "
+            f"next: vinenav window --camera depth {args.write}/geometry_*.png "
             f"--json > W.jsonl && vinenav bench geometry --score {truth} W.jsonl"
         )
         return 0
+    claim_outputs([args.geometry_json], overwrite=overwrite)  # before the minutes of work
     if args.score is not None:
         truth_path, lines_path = args.score
         for path in (truth_path, lines_path):
@@ -184,6 +197,6 @@ def run_geometry(args: argparse.Namespace) -> int:
     if args.geometry_json is not None:
         args.geometry_json.parent.mkdir(parents=True, exist_ok=True)
         text = json.dumps(record, indent=2, default=str) + "\n"
-        args.geometry_json.write_text(text, encoding="utf-8")
+        write_text(args.geometry_json, text, overwrite=overwrite)
         print(f"wrote {args.geometry_json}")
     return 0

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from vinenav.cli.options import add_config_options, load_sections
+from vinenav.cli.options import add_config_options, add_overwrite_option, load_sections
 from vinenav.config import Loaded
 from vinenav.core.calibration import Calibration
 from vinenav.core.camera import Intrinsics, frame_intrinsics, scaled
@@ -30,6 +30,7 @@ from vinenav.core.frames import depth_mm
 from vinenav.core.settings import VinenavConfig
 from vinenav.errors import UsageError
 from vinenav.io.images import ImageError, read_depth_png
+from vinenav.io.outputs import claim_outputs, write_text
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     add_config_options(p, "the planner sections")
     p.add_argument("--frames", type=int, default=None, help="use at most N frames")
     p.add_argument("--out", type=Path, default=None, help="write the YAML (camera.mount, detector)")
+    add_overwrite_option(p)
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=run)
 
@@ -109,6 +111,9 @@ def run(args: argparse.Namespace) -> int:
     for path in args.inputs:
         if not path.exists():
             raise UsageError(f"{path}: no such file")
+    # The YAML is claimed before any work: an existing file (a config, even this run's
+    # --config) is kept unless --overwrite, and an input is never written.
+    claim_outputs([args.out], overwrite=args.overwrite, inputs=[*args.inputs, args.config])
     pngs = all(p.suffix.lower() == ".png" for p in args.inputs)
     if not pngs and len(args.inputs) != 1:
         raise UsageError("give one recording, or any number of 16-bit depth PNGs")
@@ -131,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     summary = calib.summary()
     values = calib.yaml_values()
     if args.out is not None:
-        _write_yaml(args.out, values, args.inputs, calib.frames)
+        _write_yaml(args.out, values, args, calib.frames)
     if args.json:
         print(json.dumps({"inputs": [str(p) for p in args.inputs], **summary, "yaml": values}))
     else:
@@ -141,7 +146,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_yaml(path: Path, values: dict[str, Any], inputs: list[Path], frames: int) -> None:
+def _write_yaml(path: Path, values: dict[str, Any], args: argparse.Namespace, frames: int) -> None:
+    inputs: list[Path] = args.inputs
     names = ", ".join(str(p) for p in inputs[:3]) + (" ..." if len(inputs) > 3 else "")
     head = f"# vinenav calibrate: {frames} frames of {names}\n"
     if "camera" not in values:
@@ -150,7 +156,8 @@ def _write_yaml(path: Path, values: dict[str, Any], inputs: list[Path], frames: 
         head += "# the detector found no window: detector thresholds not set\n"
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(head + yaml.safe_dump(values, sort_keys=False), encoding="utf-8")
+        text = head + yaml.safe_dump(values, sort_keys=False)
+        write_text(path, text, overwrite=args.overwrite, inputs=[*inputs, args.config])
     except OSError as exc:
         raise UsageError(f"{path}: cannot write ({exc.strerror or exc})") from exc
 
