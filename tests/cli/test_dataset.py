@@ -84,7 +84,14 @@ def test_split_random_and_by_domain(tmp_path: Path, capsys: pytest.CaptureFixtur
         "val": 45,
         "test": 45,
     }
-    assert main(["dataset", "split", str(tmp_path), "--by-domain", "c", "--share", "0.18"]) == 0
+    # the split is this command's output: a second one replaces it only with --overwrite
+    by_domain = ["dataset", "split", str(tmp_path), "--by-domain", "c", "--share", "0.18"]
+    assert main(by_domain) == 1
+    assert capsys.readouterr().err == (
+        f"ERROR: {tmp_path}/manifest.csv already has a split (300 of 300 samples); "
+        "pass --overwrite to replace it\n"
+    )
+    assert main([*by_domain, "--overwrite"]) == 0
     rows = read_manifest(tmp_path)
     assert sum(1 for s in rows if s.split in ("train", "val")) == 54  # 0.18 * 300
     assert {s.domain for s in rows if s.split == "test"} == {"a", "b", "d", "e"}

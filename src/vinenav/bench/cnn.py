@@ -20,6 +20,7 @@ import numpy as np
 
 from vinenav.bench.timing import time_ms
 from vinenav.cnn.preprocess import IMAGENET_MEAN, IMAGENET_STD, preprocess
+from vinenav.io.outputs import write_text
 
 BENCH_ARCHS: tuple[str, ...] = ("mobilenetv1_100", "efficientnet_lite0")
 VARIANTS: tuple[str, ...] = (
@@ -209,7 +210,7 @@ def measure_variants(
     summary["evaluated_on"] = {"data": str(data), "split": split}
     out = Path(out_dir) if out_dir is not None else Path(ref["file"]).parent
     summary["tradeoff_png"] = str(plot_tradeoff(rows, out / "tradeoff.png"))
-    (out / "export.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    write_text(out / "export.json", json.dumps(summary, indent=2) + "\n", overwrite=True)
     return summary
 
 

@@ -13,7 +13,7 @@ import argparse
 import json
 from pathlib import Path
 
-from vinenav.cli.options import add_config_options, load_sections
+from vinenav.cli.options import add_config_options, add_overwrite_option, load_sections
 from vinenav.config import Loaded
 from vinenav.errors import UsageError
 
@@ -37,6 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     add_config_options(p, "the planner sections, 'autolabel:' and 'perturb:'")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_overwrite_option(p)
     p.set_defaults(func=run)
 
 
@@ -50,7 +51,13 @@ def run(args: argparse.Namespace) -> int:
 
     if args.frames <= 0:
         raise UsageError(f"--frames {args.frames} must be positive")
+    from vinenav.io.outputs import claim_outputs, write_text
+
     settings = load_settings(args)
+    # The report is claimed before the simulator starts (kept unless --overwrite); the data
+    # set is added to, and its frames never overwrite a file (AutoLabelWriter).
+    report_path = Path(args.out) / "autolabel.json"
+    claim_outputs([report_path], overwrite=args.overwrite, inputs=[args.config])
     report = collect(
         args.out,
         args.vineyard,
@@ -64,9 +71,7 @@ def run(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
     )
     summary = report.as_dict()
-    (Path(args.out) / "autolabel.json").write_text(
-        json.dumps(summary, indent=2) + "\n", encoding="utf-8"
-    )
+    write_text(report_path, json.dumps(summary, indent=2) + "\n", overwrite=args.overwrite)
     share = summary["wrong_share"]
     print(
         f"{report.labelled} frames labelled in {report.steps} steps ({report.episodes} episodes): "

@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
-from vinenav.cli.options import add_config_options, overrides_of
+from vinenav.cli.options import (
+    add_config_options,
+    add_overwrite_option,
+    data_files,
+    model_files,
+    overrides_of,
+)
 from vinenav.errors import UsageError
 
 if TYPE_CHECKING:
@@ -43,6 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         metavar="ARCH=WEIGHTS",
         help="per-network --pretrained (a file, 'imagenet' for timm's hub, or 'none')",
     )
+    add_overwrite_option(p)
     p.set_defaults(func=run)
 
 
@@ -65,6 +72,24 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"--weights takes ARCH=WEIGHTS, got {item!r}")
         weights[arch] = value
     base = load_settings(args)
+    # Every file the comparison writes is claimed first (kept unless --overwrite): the tables
+    # and, when it trains, each network's run and its evaluation.
+    from pathlib import Path
+
+    from vinenav.cli.evaluate import REPORT_FILES
+    from vinenav.cli.train import RUN_FILES
+    from vinenav.io.outputs import claim_outputs
+
+    out = Path(args.out)
+    files = [out / "compare.md", out / "compare.json"]
+    if not args.no_train:
+        for arch in args.archs:
+            files += [out / arch / n for n in RUN_FILES]
+            files += [out / arch / "eval" / n for n in REPORT_FILES]
+    weight_files = [f for w in weights.values() for f in model_files(w)]
+    claim_outputs(
+        files, overwrite=args.overwrite, inputs=[args.config, *data_files(base.data), *weight_files]
+    )
     rows = compare(args.archs, base, args.out, not args.no_train, weights)
     print(table_markdown(rows))
     print(f"[compare] wrote {args.out}/compare.md and compare.json")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 
+from vinenav.cli.options import add_overwrite_option
 from vinenav.errors import UsageError
 
 
@@ -19,6 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     v.add_argument("--out", required=True, help="data-set folder (created or appended to)")
     v.add_argument("--every", type=int, default=6, help="group size (paper: 6)")
     v.add_argument("--domain", default="", help="vineyard type of this video")
+    add_overwrite_option(v)
     v.set_defaults(func=run_video)
 
     y = s.add_parser("synth", help="labelled frames from the MuJoCo vineyard simulator")
@@ -40,13 +42,18 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--share", type=float, help="with --by-domain: train+val use this share of all samples"
     )
     t.add_argument("--val-fraction", type=float, default=0.15, help="with --by-domain")
+    t.add_argument(
+        "--overwrite", action="store_true", help="replace the split a manifest already has"
+    )
     t.set_defaults(func=run_split)
 
 
 def run_video(args: argparse.Namespace) -> int:
     from vinenav.datasets.video import frames_from_video
 
-    samples = frames_from_video(args.video, args.label, args.out, args.every, args.domain)
+    samples = frames_from_video(
+        args.video, args.label, args.out, args.every, args.domain, overwrite=args.overwrite
+    )
     print(f"[dataset] {args.video}: kept {len(samples)} frames as '{args.label}' in {args.out}")
     return 0
 
@@ -74,10 +81,20 @@ def run_synth(args: argparse.Namespace) -> int:
 def run_split(args: argparse.Namespace) -> int:
     from vinenav.datasets.layout import random_split, read_manifest, write_manifest
     from vinenav.datasets.splits import share_domain_split
+    from vinenav.errors import OutputError
+    from vinenav.io.outputs import OVERWRITE_HINT
 
     samples = read_manifest(args.dir)
     if not samples:
         raise UsageError(f"{args.dir}: the manifest has no samples")
+    # The split column is this command's output: an existing split is kept unless
+    # --overwrite (the manifest is rewritten under a temporary name, then renamed).
+    split = sum(1 for s in samples if s.split)
+    if split and not args.overwrite:
+        raise OutputError(
+            f"{args.dir}/manifest.csv already has a split ({split} of {len(samples)} samples); "
+            f"{OVERWRITE_HINT}"
+        )
     if args.share is not None and not args.by_domain:
         raise UsageError("--share needs --by-domain")
     if args.by_domain:

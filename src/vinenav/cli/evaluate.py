@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from vinenav.cli.options import add_overwrite_option
+from vinenav.cli.options import add_overwrite_option, data_files, model_files
 from vinenav.errors import UsageError
 
 
@@ -37,18 +37,25 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(func=run)
 
 
+#: What ``--out DIR`` gets.
+REPORT_FILES = ("report.json", "report.md", "confusion.png")
+
+
 def run(args: argparse.Namespace) -> int:
     from vinenav.io.outputs import claim_outputs, write_text
     from vinenav.training.evaluate import evaluate, markdown
 
     folder = None if args.out is None else Path(args.out)
-    names = ("report.json", "report.md", "confusion.png")
-    in_folder = [] if folder is None else [folder / n for n in names]
+    in_folder = [] if folder is None else [folder / n for n in REPORT_FILES]
     # --json may name the folder's own report.json (the same text): then it is written once.
     json_path = None if args.json is None else Path(args.json)
     if json_path is not None and any(json_path.resolve() == p.resolve() for p in in_folder):
         json_path = None
-    claim_outputs([json_path, *in_folder], overwrite=args.overwrite, inputs=[args.model, args.data])
+    claim_outputs(
+        [json_path, *in_folder],
+        overwrite=args.overwrite,
+        inputs=[*model_files(args.model), *data_files(args.data)],
+    )
     try:
         result = evaluate(
             args.model, args.data, args.split, args.out, args.threads, args.mirror_average

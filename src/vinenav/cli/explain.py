@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from vinenav.cli.options import add_overwrite_option, data_files, model_files
 from vinenav.errors import UsageError
 
 
@@ -17,12 +18,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--split", default="test", help="with --data: split to draw from")
     p.add_argument("--out", default="runs/explain")
     p.add_argument("--channels", type=int, default=8, help="feature maps shown per depth")
+    add_overwrite_option(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from vinenav.io.outputs import claim_outputs
     from vinenav.training.data import load_split
-    from vinenav.training.explain import explain_image
+    from vinenav.training.explain import explain_image, output_paths
     from vinenav.training.models import load_checkpoint
 
     images = [Path(p) for p in args.images]
@@ -35,6 +38,14 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("no images: name image files or --data DIR")
     if args.channels < 1:
         raise UsageError(f"--channels must be at least 1, got {args.channels}")
+    # Each image's two PNGs, claimed before the model loads: kept unless --overwrite, never
+    # an input, and two images of the same folder and stem may not share them.
+    outputs = [p for image in images for p in output_paths(image, args.out)]
+    claim_outputs(
+        outputs,
+        overwrite=args.overwrite,
+        inputs=[*model_files(args.model), *data_files(args.data), *images],
+    )
     ck = load_checkpoint(args.model)
     for image in images:
         for path in explain_image(ck, image, args.out, args.channels):

@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from vinenav.cli.options import add_overwrite_option, data_files, model_files
 from vinenav.errors import UsageError
 
 
@@ -69,7 +70,31 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="models average each frame with its mirror image, left/right swapped (2x compute)",
     )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_overwrite_option(p)
     p.set_defaults(func=run)
+
+
+def claim_exports(args: argparse.Namespace) -> None:
+    """Every file the export will write, claimed before the checkpoint loads: kept unless
+    --overwrite, never the checkpoint or the data set (the output rule, vinenav.io.outputs)."""
+    from vinenav.cnn.sidecar import sidecar_path
+    from vinenav.io.outputs import claim_outputs
+
+    out = Path(args.out)
+    stems = [args.name] + ([f"{args.name}_fp16"] if args.fp16 else [])
+    stems += [f"{args.name}_int8"] if args.int8 else []
+    for ratio in args.prune:
+        tag = f"{args.name}_pruned{round(ratio * 100):02d}"
+        stems += [tag] + ([f"{tag}_int8"] if args.int8 else [])
+    models = [out / f"{s}.onnx" for s in stems]
+    files = [p for m in models for p in (m, sidecar_path(m))] + [out / "export.json"]
+    if args.evaluate:
+        files.append(out / "tradeoff.png")
+    claim_outputs(
+        files,
+        overwrite=args.overwrite,
+        inputs=[*model_files(args.checkpoint), *data_files(args.data)],
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -84,6 +109,8 @@ def run(args: argparse.Namespace) -> int:
     if args.finetune_steps < 0:
         raise UsageError(f"--finetune-steps must be >= 0, got {args.finetune_steps}")
     from vinenav.training.export import export_checkpoint, format_summary
+
+    claim_exports(args)
 
     summary = export_checkpoint(
         args.checkpoint,

@@ -93,3 +93,26 @@ def runtime_flags(args: argparse.Namespace) -> list[tuple[str, Any]]:
     if getattr(args, "threads", None) is not None:
         flags.append(("planner.threads", args.threads))
     return flags
+
+
+def model_files(model: str | Path | None) -> list[Path]:
+    """The files a command reads for ``model`` (inputs for the output rule): a training run
+    folder means its ``model.safetensors`` (so ``--out RUN/eval`` is allowed), an ``.onnx``
+    file also its JSON sidecar; 'default'/'none' and unset mean nothing on disk."""
+    if model is None or str(model) in ("", "default", "none", "imagenet"):
+        return []
+    path = Path(model)
+    if path.is_dir():
+        return [path / "model.safetensors"]
+    if path.suffix == ".onnx":
+        return [path, path.with_suffix(".json")]
+    return [path]
+
+
+def data_files(data: str | Path | None) -> list[Path]:
+    """The data-set file a command reads as a whole (an input for the output rule): its
+    ``manifest.csv``. The folder is a place, not an input: outputs may go inside it (an
+    existing image there is still refused as an existing path, unless --overwrite)."""
+    if data is None or str(data) == "":
+        return []
+    return [Path(data) / "manifest.csv"]

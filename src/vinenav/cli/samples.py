@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from vinenav.cli.main import COMMANDS
+from vinenav.cli.options import add_overwrite_option
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -22,12 +23,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument(
         "--plot-control", type=Path, metavar="PNG", help="also plot the control law (matplotlib)"
     )
+    add_overwrite_option(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from vinenav.synthetic.samples import plot_control_law, write_samples
+    from vinenav.io.outputs import claim_outputs
+    from vinenav.synthetic.samples import output_paths, plot_control_law, write_samples
 
+    # Claimed first: an earlier run's PNGs are kept unless --overwrite.
+    claim_outputs([*output_paths(args.out_dir), args.plot_control], overwrite=args.overwrite)
     for path in write_samples(args.out_dir, seed=args.seed):
         print(path)
     if args.plot_control is not None:

@@ -3,9 +3,16 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import TYPE_CHECKING
 
-from vinenav.cli.options import add_config_options, overrides_of
+from vinenav.cli.options import (
+    add_config_options,
+    add_overwrite_option,
+    data_files,
+    model_files,
+    overrides_of,
+)
 from vinenav.training.models import ARCHS
 
 if TYPE_CHECKING:
@@ -65,6 +72,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--finetune", metavar="CHECKPOINT", help="continue from this model")
     p.add_argument("--replay", metavar="OLD_DIR", help="mix in this data set's training split")
     p.add_argument("--replay-share", type=float)
+    add_overwrite_option(p)
     p.set_defaults(func=run)
 
 
@@ -106,8 +114,29 @@ def load_settings(args: argparse.Namespace) -> TrainConfig:
     return load_train_config(args.config, {k: getattr(args, k) for k in FLAGS}, overrides_of(args))
 
 
+#: What a run writes into its output folder (the output rule, vinenav.io.outputs).
+RUN_FILES = ("model.safetensors", "config.yaml", "metrics.json", "history.png")
+
+
+def claim_run(cfg: TrainConfig, overwrite: bool, config: Path | None = None) -> None:
+    """Refuse (before any work) a run folder that holds an earlier run's files, unless
+    ``overwrite``, and one that is, holds or lies inside an input of the run."""
+    import os
+
+    from vinenav.io.outputs import claim_outputs
+
+    if os.environ.get("RANK", "0") != "0":
+        return  # under torchrun the main process checks (it alone writes)
+    weights = model_files(cfg.pretrained) + model_files(cfg.finetune)
+    inputs = [config, *data_files(cfg.data), *data_files(cfg.replay), *weights]
+    out = Path(cfg.out)
+    claim_outputs([out / n for n in RUN_FILES], overwrite=overwrite, inputs=inputs)
+
+
 def run(args: argparse.Namespace) -> int:
     from vinenav.training.train import train
 
-    train(load_settings(args))
+    cfg = load_settings(args)
+    claim_run(cfg, args.overwrite, args.config)
+    train(cfg)
     return 0

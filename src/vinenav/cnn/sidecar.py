@@ -21,6 +21,7 @@ from typing import Any
 from vinenav.config import from_mapping, spec, to_mapping
 from vinenav.core.types import LABELS
 from vinenav.errors import ConfigError, ModelError
+from vinenav.io.outputs import write_text
 
 PRECISIONS: tuple[str, ...] = ("fp32", "fp16", "int8")
 OUTPUTS: tuple[str, ...] = ("logits", "probabilities")
@@ -199,7 +200,8 @@ def write_sidecar(model_path: str | Path, data: Sidecar | Mapping[str, Any]) -> 
     clean = validate_sidecar(data, path).to_json()
     if Path(model_path).is_file():
         clean["sha256"] = file_sha256(model_path)
-    path.write_text(json.dumps(clean, indent=2, sort_keys=True) + "\n", "utf-8")
+    # Temporary name, then rename (vinenav.io.outputs): a crash never leaves half a sidecar.
+    write_text(path, json.dumps(clean, indent=2, sort_keys=True) + "\n", overwrite=True)
     return path
 
 

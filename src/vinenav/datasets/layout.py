@@ -27,6 +27,7 @@ import numpy as np
 
 from vinenav.core.types import LABELS
 from vinenav.errors import DatasetError
+from vinenav.io.outputs import atomic_output
 
 MANIFEST = "manifest.csv"
 SPLITS = ("train", "val", "test")
@@ -65,10 +66,13 @@ def _cell(value: object) -> str:
 
 
 def write_manifest(root: str | Path, samples: Iterable[Sample]) -> Path:
-    """Write (replace) ``root/manifest.csv``."""
+    """Write (replace) ``root/manifest.csv``, under a temporary name renamed into place
+    (vinenav.io.outputs): a crash leaves the old manifest or the new one, never half."""
     path = Path(root) / MANIFEST
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with (
+        atomic_output(path, overwrite=True) as temporary,
+        temporary.open("w", newline="", encoding="utf-8") as fh,
+    ):
         writer = csv.writer(fh)
         writer.writerow(MANIFEST_COLUMNS)
         for s in samples:

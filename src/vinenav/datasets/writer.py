@@ -16,6 +16,7 @@ from vinenav.datasets.layout import (
     read_manifest,
     write_manifest,
 )
+from vinenav.io.outputs import write_bytes
 
 
 class AutoLabelWriter:
@@ -43,10 +44,18 @@ class AutoLabelWriter:
         yaw_deg: float | None = None,
         correct: bool | None = None,
     ) -> Sample:
-        stem = f"auto_{self.domain or 'field'}_{self._n:06d}.png"
-        rel = f"{label}/{stem}"
-        if not cv2.imwrite(str(self.root / rel), np.ascontiguousarray(rgb[:, :, ::-1])):
+        # A file already at the next name (a frame the manifest lost) is kept: the next free
+        # number is taken instead (nothing is overwritten, vinenav.io.outputs).
+        while True:
+            stem = f"auto_{self.domain or 'field'}_{self._n:06d}.png"
+            rel = f"{label}/{stem}"
+            if not (self.root / rel).exists():
+                break
+            self._n += 1
+        ok, data = cv2.imencode(".png", np.ascontiguousarray(rgb[:, :, ::-1]))
+        if not ok:
             raise OSError(f"{self.root / rel}: cannot write image")
+        write_bytes(self.root / rel, data.tobytes())
         sample = Sample(
             path=rel,
             label=label,

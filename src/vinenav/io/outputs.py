@@ -31,6 +31,7 @@ __all__ = [
     "claim_outputs",
     "replace_path",
     "temporary_beside",
+    "write_bytes",
     "write_text",
 ]
 
@@ -173,4 +174,17 @@ def write_text(
     """Write a text file (UTF-8) by the output rule; returns its path."""
     with atomic_output(path, overwrite=overwrite, inputs=inputs) as temporary:
         temporary.write_text(text, encoding="utf-8")
+    return Path(path)
+
+
+def write_bytes(
+    path: PathLike,
+    data: bytes,
+    *,
+    overwrite: bool = False,
+    inputs: Iterable[PathLike | None] = (),
+) -> Path:
+    """Write a binary file (e.g. an encoded PNG) by the output rule; returns its path."""
+    with atomic_output(path, overwrite=overwrite, inputs=inputs) as temporary:
+        temporary.write_bytes(data)
     return Path(path)

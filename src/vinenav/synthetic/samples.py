@@ -13,6 +13,7 @@ import cv2
 
 from vinenav.core.camera import Intrinsics, frame_intrinsics
 from vinenav.core.settings import VinenavConfig
+from vinenav.io.outputs import write_bytes
 from vinenav.synthetic.scenes import RowScene, render
 from vinenav.viz.overlay import write_rgb
 
@@ -31,6 +32,12 @@ SAMPLES: dict[str, RowScene] = {
 }
 
 
+def output_paths(out_dir: str | Path) -> list[Path]:
+    """Every PNG :func:`write_samples` writes into ``out_dir``."""
+    out = Path(out_dir)
+    return [out / f"{name}_{kind}.png" for name in SAMPLES for kind in ("depth", "rgb")]
+
+
 def write_samples(out_dir: str | Path, intr: Intrinsics | None = None, seed: int = 0) -> list[Path]:
     """Write every sample; returns the depth PNG paths."""
     out = Path(out_dir)
@@ -42,8 +49,11 @@ def write_samples(out_dir: str | Path, intr: Intrinsics | None = None, seed: int
     for i, (name, scene) in enumerate(SAMPLES.items()):
         depth, rgb = render(scene, intr, seed + i)
         path = out / f"{name}_depth.png"
-        if not cv2.imwrite(str(path), depth):
+        ok, data = cv2.imencode(".png", depth)
+        if not ok:
             raise OSError(f"{path}: could not write the image")
+        # Temporary name, then rename (vinenav.io.outputs); `vinenav samples` claimed it.
+        write_bytes(path, data.tobytes(), overwrite=True)
         write_rgb(out / f"{name}_rgb.png", rgb)
         paths.append(path)
     return paths

@@ -18,6 +18,7 @@ from typing import Any
 import torch
 
 from vinenav.errors import ConfigError
+from vinenav.io.outputs import write_text
 from vinenav.training.models import ARCHS, build_model, count_parameters
 from vinenav.training.train import TrainConfig
 
@@ -80,8 +81,9 @@ def compare(
             )
         rows.append(row)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "compare.json").write_text(json.dumps(rows, indent=2), encoding="utf-8")
-    (out / "compare.md").write_text(table_markdown(rows), encoding="utf-8")
+        # Temporary names, then renames (vinenav.io.outputs); `vinenav compare` claimed them.
+        write_text(out / "compare.json", json.dumps(rows, indent=2), overwrite=True)
+    write_text(out / "compare.md", table_markdown(rows), overwrite=True)
     return rows
 
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from vinenav.core.types import LABELS
 from vinenav.errors import DatasetError, ModelError
+from vinenav.io.outputs import write_text
 from vinenav.training.data import load_split, read_rgb
 from vinenav.training.metrics import confusion_matrix, report, report_markdown
 
@@ -148,8 +149,9 @@ def markdown(result: dict[str, Any]) -> str:
 
 def write_outputs(result: dict[str, Any], out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    (out / "report.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
-    (out / "report.md").write_text(markdown(result), encoding="utf-8")
+    # Temporary names, then renames (vinenav.io.outputs); `vinenav evaluate` claimed them.
+    write_text(out / "report.json", json.dumps(result, indent=2), overwrite=True)
+    write_text(out / "report.md", markdown(result), overwrite=True)
     plot_confusion(np.asarray(result["confusion"]), LABELS, out / "confusion.png", result["split"])
 
 

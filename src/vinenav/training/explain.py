@@ -56,6 +56,12 @@ def feature_maps(ck: Checkpoint, rgb: np.ndarray) -> dict[str, np.ndarray]:
     return maps
 
 
+def output_paths(image: str | Path, out: str | Path) -> tuple[Path, Path]:
+    """The Grad-CAM and feature-map PNGs :func:`explain_image` writes for ``image``."""
+    stem = f"{Path(image).parent.name}_{Path(image).stem}"
+    return Path(out) / f"{stem}_gradcam.png", Path(out) / f"{stem}_features.png"
+
+
 def explain_image(
     ck: Checkpoint, image: str | Path, out: str | Path, channels: int = 8
 ) -> list[Path]:
@@ -69,7 +75,7 @@ def explain_image(
     with torch.no_grad():
         probs = torch.softmax(ck.model.eval()(_input(ck, rgb)), 1)[0].numpy()
     stem = f"{Path(image).parent.name}_{Path(image).stem}"
-    cam_path = out / f"{stem}_gradcam.png"
+    cam_path, fm_path = output_paths(image, out)
     panels = 1 + len(ck.labels)
     with figure(cam_path, 1, panels, figsize=(3.2 * panels, 3), dpi=100) as (_, axes):
         axes[0].imshow(shown)
@@ -83,7 +89,6 @@ def explain_image(
             ax.axis("off")
 
     maps = feature_maps(ck, rgb)
-    fm_path = out / f"{stem}_features.png"
     size_in = (1.6 * channels, 1.6 * len(maps))
     with figure(fm_path, len(maps), channels, figsize=size_in, dpi=100) as (_, axes):
         for r, (name, fm) in enumerate(maps.items()):

@@ -23,6 +23,7 @@ from vinenav.cnn.runtime import onnx_logits
 from vinenav.cnn.sidecar import Sidecar, read_sidecar, write_sidecar
 from vinenav.core.types import LABELS
 from vinenav.errors import ExportError
+from vinenav.io.outputs import atomic_output, write_text
 
 log = logging.getLogger(__name__)
 
@@ -81,39 +82,41 @@ def export_onnx(
     out_path.parent.mkdir(parents=True, exist_ok=True)
     model = model.cpu().eval()
     dummy = torch.zeros(1, 3, h, w)
-    with warnings.catch_warnings(), redirect_stdout(io.StringIO()):
-        warnings.simplefilter("ignore")
-        # The TorchScript exporter writes one self-contained file (no external data)
-        # whose ops every ONNX Runtime quantiser and provider knows.
-        torch.onnx.export(
-            model,
-            (dummy,),
-            str(out_path),
-            input_names=[INPUT_NAME],
-            output_names=[OUTPUT_NAME],
-            dynamic_axes={INPUT_NAME: {0: "N"}, OUTPUT_NAME: {0: "N"}},
-            opset_version=opset,
-            do_constant_folding=True,
-            dynamo=False,
-        )
-    x = random_inputs((h, w)) if parity_inputs is None else parity_inputs.astype(np.float32)
-    if x.ndim != 4 or x.shape[1:] != (3, h, w):
-        raise ExportError(f"parity inputs must be N x 3 x {h} x {w}, got {x.shape}")
-    ref = torch_logits(model, x)
-    parity = compare_logits(ref, onnx_logits(out_path, x))
-    # fp32 rounding grows with the logits' size (a confident trained net reaches
-    # hundreds), so the bound is relative to it, and absolute for logits up to 1.
-    scale = max(1.0, float(np.max(np.abs(ref))))
-    bound = tolerance * scale
-    parity["logit_scale"] = scale
-    parity["max_rel_diff"] = parity["max_abs_diff"] / scale
-    if not parity["max_abs_diff"] <= bound:
-        out_path.unlink(missing_ok=True)
-        raise ExportError(
-            f"{out_path}: ONNX Runtime logits differ from torch by "
-            f"{parity['max_abs_diff']:.3g} (> {tolerance:g} x logit scale {scale:.3g}); "
-            "export removed"
-        )
+    # Exported and checked under a temporary name, renamed into place only once it passed
+    # (the output rule, vinenav.io.outputs; `vinenav export` claimed the path).
+    with atomic_output(out_path, overwrite=True) as temporary:
+        with warnings.catch_warnings(), redirect_stdout(io.StringIO()):
+            warnings.simplefilter("ignore")
+            # The TorchScript exporter writes one self-contained file (no external data)
+            # whose ops every ONNX Runtime quantiser and provider knows.
+            torch.onnx.export(
+                model,
+                (dummy,),
+                str(temporary),
+                input_names=[INPUT_NAME],
+                output_names=[OUTPUT_NAME],
+                dynamic_axes={INPUT_NAME: {0: "N"}, OUTPUT_NAME: {0: "N"}},
+                opset_version=opset,
+                do_constant_folding=True,
+                dynamo=False,
+            )
+        x = random_inputs((h, w)) if parity_inputs is None else parity_inputs.astype(np.float32)
+        if x.ndim != 4 or x.shape[1:] != (3, h, w):
+            raise ExportError(f"parity inputs must be N x 3 x {h} x {w}, got {x.shape}")
+        ref = torch_logits(model, x)
+        parity = compare_logits(ref, onnx_logits(temporary, x))
+        # fp32 rounding grows with the logits' size (a confident trained net reaches
+        # hundreds), so the bound is relative to it, and absolute for logits up to 1.
+        scale = max(1.0, float(np.max(np.abs(ref))))
+        bound = tolerance * scale
+        parity["logit_scale"] = scale
+        parity["max_rel_diff"] = parity["max_abs_diff"] / scale
+        if not parity["max_abs_diff"] <= bound:
+            raise ExportError(
+                f"{out_path}: ONNX Runtime logits differ from torch by "
+                f"{parity['max_abs_diff']:.3g} (> {tolerance:g} x logit scale {scale:.3g}); "
+                "export removed"
+            )
     data: dict[str, Any] = {
         "mean": list(IMAGENET_MEAN),
         "std": list(IMAGENET_STD),
@@ -281,7 +284,8 @@ def export_checkpoint(
         "calibration_images": 0 if calib_x is None else int(calib_x.shape[0]),
         "variants": rows,
     }
-    (out / "export.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    # Temporary name, then rename (vinenav.io.outputs); `vinenav export` claimed it.
+    write_text(out / "export.json", json.dumps(summary, indent=2) + "\n", overwrite=True)
     return summary
 
 

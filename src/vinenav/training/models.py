@@ -266,7 +266,12 @@ def save_checkpoint(
         "mirror_average": json.dumps(bool(model.mirror_average)),
     }
     state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    save_file(state, str(path), metadata=meta)
+    from vinenav.io.outputs import atomic_output
+
+    # Temporary name, then rename (the output rule): the best-epoch checkpoint a run keeps
+    # replacing is never half written; the command has claimed the path already.
+    with atomic_output(path, overwrite=True) as temporary:
+        save_file(state, str(temporary), metadata=meta)
     return path
 
 

@@ -29,6 +29,7 @@ from torch.utils.data.distributed import DistributedSampler
 from vinenav.config import load, spec, to_mapping
 from vinenav.datasets.layout import data_hash
 from vinenav.errors import ConfigError, DatasetError
+from vinenav.io.outputs import write_text
 from vinenav.training import distributed
 from vinenav.training.data import (
     Augment,
@@ -394,8 +395,9 @@ def _finish(
     best = _load(out)
     save_checkpoint(out, best.model, cfg.input_size, cfg.dropout, to_mapping(cfg), digest)
     text = yaml.safe_dump({"train": to_mapping(cfg)}, sort_keys=False, default_flow_style=None)
-    (out / "config.yaml").write_text(text, encoding="utf-8")
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2), encoding="utf-8")
+    # Temporary names, then renames (vinenav.io.outputs); `vinenav train` claimed them.
+    write_text(out / "config.yaml", text, overwrite=True)
+    write_text(out / "metrics.json", json.dumps(metrics, indent=2), overwrite=True)
     plot_history(metrics["history"], out / "history.png")
     log.info("wrote %s/model.safetensors (epoch %d), metrics.json", out, metrics["best_epoch"])
 

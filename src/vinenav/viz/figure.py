@@ -14,6 +14,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from vinenav.io.outputs import atomic_output
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -47,8 +49,9 @@ def figure(
         yield fig, axes
         if tight:
             fig.tight_layout()
-        out = Path(path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=dpi)
+        # Saved under a temporary name and renamed (the output rule, vinenav.io.outputs):
+        # the command that asked for the figure has claimed its path already.
+        with atomic_output(path, overwrite=True) as temporary:
+            fig.savefig(temporary, dpi=dpi)
     finally:
         plt.close(fig)

@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from vinenav.core.types import Command, Source
+from vinenav.io.outputs import write_bytes
 
 RED = (230, 30, 30)
 WHITE = (255, 255, 255)
@@ -121,6 +122,12 @@ def write_rgb(path: str | Path, image: np.ndarray) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     params = [cv2.IMWRITE_JPEG_QUALITY, 80] if path.suffix.lower() in (".jpg", ".jpeg") else []
-    if not cv2.imwrite(str(path), np.ascontiguousarray(image[:, :, ::-1]), params):
+    try:
+        ok, data = cv2.imencode(path.suffix, np.ascontiguousarray(image[:, :, ::-1]), params)
+    except cv2.error:
+        ok = False
+    if not ok:
         raise OSError(f"{path}: could not write the image")
+    # Temporary name, then rename (vinenav.io.outputs); the caller has claimed the path.
+    write_bytes(path, data.tobytes(), overwrite=True)
     return path
