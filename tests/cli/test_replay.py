@@ -228,7 +228,8 @@ def test_without_depth_the_onnx_backup_steers(tmp_path: Path) -> None:
     red, blue = np.zeros((H, W, 3), np.uint8), np.zeros((H, W, 3), np.uint8)
     red[..., 0], blue[..., 2] = 255, 255
     bag = tmp_path / "dark.bag"
-    write_frames_bag(bag, BagFamily.ROS1, [(1.0, no_depth, red), (2.0, no_depth, blue)])
+    # 0.1 s apart, as a camera sends them (1 s would be a watchdog stop between the two)
+    write_frames_bag(bag, BagFamily.ROS1, [(1.0, no_depth, red), (1.1, no_depth, blue)])
     out = tmp_path / "out"
     assert main(["replay", str(bag), "--out", str(out), "--model", str(model), "--no-video"]) == 0
     rows = read_commands_csv(out / "commands.csv")

@@ -41,6 +41,12 @@ GLOBAL_TOPICS = frozenset({"/diagnostics", "/rosout", "/parameter_events", "/clo
 _ms = itertools.count(1_000_000, 100)  # frame stamps in ms, 100 ms apart, never reused
 
 
+def next_stamp_ms() -> int:
+    """The next frame stamp (ms) of the shared sequence, for a test that sends one stream
+    alone or frames as they are (send_pair takes its stamps from the same sequence)."""
+    return next(_ms)
+
+
 @dataclass(frozen=True)
 class Raw:
     """The fields of a sensor_msgs/Image, as a driver would fill them."""

@@ -5,6 +5,10 @@ ROS 1, a rosbag2 directory ``commands/`` otherwise), ``commands.csv``, ``overlay
 ``summary.json``. None of them may exist unless ``--overwrite`` is given, and none may be
 the input (or inside it). A message that cannot be read is a stop, counted in the summary;
 the summary is always written.
+
+Frames pair and the watchdog stops as on the node, by the ``ros:`` section of ``--config``
+(``ros.pair_slop_s``, which ``--tolerance-ms`` overrides; ``ros.watchdog_timeout_s`` and
+``ros.watchdog_period_s`` on the recording's receive clock).
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import math
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from tqdm import tqdm
 
@@ -31,6 +36,9 @@ from vinenav.core.types import Command
 from vinenav.errors import UsageError
 from vinenav.io.outputs import atomic_output, claim_outputs, write_text
 from vinenav.io.sources import Frame
+
+if TYPE_CHECKING:
+    from vinenav.ros.config import RosConfig
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -52,7 +60,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument(
         "--color-topic", default=None, help="colour topic (default: found by type and encoding)"
     )
-    add_config_options(p, "the planner sections")
+    add_config_options(p, "the planner sections and 'ros:' (pairing, watchdog)")
     p.add_argument(
         "--model",
         default=None,
@@ -60,7 +68,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     add_runtime_options(p)
     p.add_argument(
-        "--tolerance-ms", type=float, default=20.0, help="max depth/colour stamp difference"
+        "--tolerance-ms",
+        type=float,
+        help="max depth/colour stamp difference (default: the config's ros.pair_slop_s, 20 ms)",
     )
     p.add_argument("--no-video", action="store_true", help="skip the overlay video")
     p.add_argument("--fps", type=float, default=15.0, help="overlay video frame rate")
@@ -68,16 +78,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.set_defaults(func=run)
 
 
-def load_settings(args: argparse.Namespace) -> VinenavConfig:
-    """The planner's configuration: ``--config``, then ``--model``, then ``--set``."""
-    flags = [] if args.model is None else [("planner.model", args.model)]
-    cfg: VinenavConfig = load_sections(args, ["planner"], flags + runtime_flags(args))["planner"]
-    return cfg
+def load_settings(args: argparse.Namespace) -> tuple[VinenavConfig, RosConfig]:
+    """The planner's and the node's (pairing, watchdog) configuration: ``--config``, then
+    ``--model`` and ``--tolerance-ms`` (``ros.pair_slop_s``), then ``--set``."""
+    flags: list[tuple[str, Any]] = [] if args.model is None else [("planner.model", args.model)]
+    if args.tolerance_ms is not None:
+        check_numbers(args)  # named as the option before the key's own bounds
+        flags.append(("ros.pair_slop_s", args.tolerance_ms / 1000.0))
+    loaded = load_sections(args, ["planner", "ros"], flags + runtime_flags(args))
+    return loaded["planner"], loaded["ros"]
 
 
 def check_numbers(args: argparse.Namespace) -> None:
     """The numeric options, refused before any work (NaN fails every comparison)."""
-    if not (0 <= args.tolerance_ms < math.inf):
+    if args.tolerance_ms is not None and not (0 <= args.tolerance_ms < math.inf):
         raise UsageError(f"--tolerance-ms {args.tolerance_ms} must be >= 0 and finite")
     if not args.no_video and not (0 < args.fps < math.inf):
         raise UsageError(f"--fps {args.fps} must be > 0 and finite (or pass --no-video)")
@@ -96,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     from vinenav.io.video import OverlayVideo
 
     bag = Path(args.bag)
-    cfg = load_settings(args)  # a bad config is named before the bag is opened
+    cfg, ros = load_settings(args)  # a bad config is named before the bag is opened
     check_numbers(args)
     try:
         family = bag_family(bag)
@@ -118,7 +132,14 @@ def run(args: argparse.Namespace) -> int:
         [bag_out, csv_out, video_out, summary_out], overwrite=args.overwrite, inputs=inputs
     )
     try:
-        frames = BagFrames(bag, args.depth_topic, args.color_topic, args.tolerance_ms / 1000.0)
+        # The node's pairing and watchdog (ros: section), so the replay stops where it did.
+        frames = BagFrames(
+            bag,
+            args.depth_topic,
+            args.color_topic,
+            ros.pair_slop_s,
+            watchdog=(ros.watchdog_timeout_s, ros.watchdog_period_s),
+        )
     except BagError as exc:
         raise UsageError(str(exc)) from exc
     from vinenav.factory import create_planner
@@ -188,5 +209,5 @@ def run(args: argparse.Namespace) -> int:
     write_text(summary_out, json.dumps(summary, indent=2) + "\n", overwrite=ow, inputs=inputs)
     print(f"{stats.frames} commands ({stats.stops} stops) -> {bag_out}, {csv_out}")
     if stats.frames == 0:
-        raise UsageError(f"{bag}: no depth/colour pairs within {args.tolerance_ms:g} ms")
+        raise UsageError(f"{bag}: no depth/colour pairs within {1000 * ros.pair_slop_s:g} ms")
     return 0

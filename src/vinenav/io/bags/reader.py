@@ -11,6 +11,12 @@ Damage never ends a replay early without a word: a message that cannot be deseri
 out as a frame with ``error`` set (so the planner stops with that reason) and is counted in
 :attr:`BagFrames.skipped`; storage that fails part-way (a truncated or damaged file) ends
 the frames there, with the reason in :attr:`BagFrames.note`.
+
+With ``watchdog=(timeout_s, period_s)`` a replay also stops where the node's watchdog would
+have: the node's timer is replayed on the recording's receive clock (each message's log
+time, the node's arrival time), and when a camera stream or the pairs stop for longer than
+the timeout, one stop frame with the watchdog's reason comes out at the first check after
+it expired (stamped with that receive time), before the frames that follow the gap.
 """
 
 from __future__ import annotations
@@ -49,6 +55,7 @@ from vinenav.io.images import (
 )
 from vinenav.io.pairing import Pairer, Stream
 from vinenav.io.sources import Frame
+from vinenav.ros.watchdog import Watchdog  # pure Python: the node's own watchdog, no ROS
 
 logger = logging.getLogger(__name__)
 
@@ -154,8 +161,13 @@ class BagFrames:
         depth_topic: str | None = None,
         color_topic: str | None = None,
         tolerance_s: float = 0.02,
+        watchdog: tuple[float, float] | None = None,
     ) -> None:
         self.path = Path(path)
+        self.watchdog = watchdog
+        self._watch: Watchdog | None = None
+        self._tick_k = 0
+        self._arrived = 0.0  # receive time of the message being handled
         self.family = bag_family(self.path)
         self._salvage_note = ""
         self.tolerance_s = tolerance_s
@@ -340,6 +352,7 @@ class BagFrames:
                 logger.warning("%s", self.note)
             conns = [c for c in reader.connections if c.topic in kinds or c.topic in meta_topics]
             messages = reader.messages(connections=conns)
+            self._watch = None
             while True:
                 try:
                     conn, t_ns, raw = next(messages)
@@ -352,6 +365,7 @@ class BagFrames:
                     )
                     logger.warning("%s", self.note)
                     break
+                yield from self._watchdog_until(t_ns * 1e-9)
                 what = "metadata" if conn.topic in meta_topics else kinds[conn.topic]
                 try:
                     msg = reader.deserialize(raw, conn.msgtype)
@@ -378,6 +392,7 @@ class BagFrames:
                     # the codec's reason alone (it names the stream), as the nodes give it
                     yield Frame(stamp, None, None, error=str(exc))
                     continue
+                self._arrived = t_ns * 1e-9
                 if info.realsense:
                     if kind in pending:  # no metadata came for the previous one
                         yield from self._push(kind, *pending.pop(kind))
@@ -393,9 +408,41 @@ class BagFrames:
             yield Frame(0.0, None, None, error=f"{kind} frame without a timestamp")
             return
         frame = self.pairer.push(kind, stamp, arr)
+        if self._watch is not None and (frame is None or not frame.error):
+            self._watch.feed(kind, self._arrived)  # as the node: a frame in order arrived
+            if frame is not None:
+                self._watch.paired(self._arrived)
+                self._watch.expired = False
         if frame is not None:
             intr = self.info.intrinsics
             yield frame if intr is None or frame.error else replace(frame, intrinsics=intr)
+
+    def _watchdog_until(self, now_s: float) -> Iterator[Frame]:
+        """The node's watchdog checks up to ``now_s`` (receive clock): a stop frame at the
+        first check that finds the frames too old, once per outage."""
+        if self.watchdog is None:
+            return
+        timeout_s, period_s = self.watchdog
+        wd = self._watch
+        if wd is None:  # the first message starts the node's clock
+            self._watch = Watchdog(timeout_s, started_s=now_s)
+            self._tick_k = 1
+            return
+        start = wd.started_s
+        if not wd.expired:
+            seen = [s if s is not None else start for s in (wd.depth_s, wd.color_s, wd.pair_s)]
+            due = min(seen) + timeout_s  # the checks find nothing before this
+            # the checks (at start + k * period) from just before it up to now; rounding may
+            # put the first one a hair early, so each is asked (two or three at most)
+            k = max(self._tick_k, int((due - start) // period_s))
+            while (tick := start + k * period_s) <= now_s:
+                k += 1
+                reason = wd.check(tick)
+                if reason is not None:
+                    yield Frame(tick, None, None, error=reason)
+                    break
+        # the checks up to now are done
+        self._tick_k = max(self._tick_k, int((now_s - start) // period_s) + 1)
 
     def feedback(self, command: Command) -> None:
         """A recording does not react to commands."""
