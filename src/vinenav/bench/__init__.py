@@ -72,3 +72,10 @@ def _geometry(quick: bool) -> dict[str, Any]:
     from vinenav.bench.geometry import bench_geometry
 
     return bench_geometry(quick=quick)
+
+
+@section("soak", "simulated driving with faults injected: RSS, latency, time to a stop")
+def _soak(quick: bool) -> dict[str, Any]:
+    from vinenav.bench.soak import bench_soak
+
+    return bench_soak(quick=quick)

@@ -32,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--quick", action="store_true", help="fewer repeats (a smoke test)")
     add_overwrite_option(p)
     p.set_defaults(func=run)
-    sub = p.add_subparsers(dest="bench_command", metavar="middleware|geometry")
+    sub = p.add_subparsers(dest="bench_command", metavar="middleware|geometry|soak")
     m = sub.add_parser(
         "middleware",
         help="a node's latency through the middleware (frames in, commands out)",
@@ -92,6 +92,33 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     add_overwrite_option(g)
     g.set_defaults(func=run_geometry)
+    s = sub.add_parser(
+        "soak",
+        help="simulated hours of driving with faults injected: RSS, latency, time to a stop",
+        description="The nodes' session (decode, pairing, watchdog, frozen-camera check, "
+        "planner, model loading; no middleware) on a simulated clock at the frame rate, with "
+        "synthetic 640x480 frames and the bundled INT8 model; faults (camera stops, dropped "
+        "colour bursts, out-of-order stamps, wrong encodings, a frozen camera, the model file "
+        "removed or corrupted) on a schedule. Reports RSS over time, command latency "
+        "percentiles and every fault's time to a stop (vinenav.bench.soak). The simulated "
+        "time runs as fast as the machine plans (the wall time is reported).",
+    )
+    s.add_argument("--duration-s", type=float, default=60.0, help="simulated seconds (default 60)")
+    s.add_argument("--rate-hz", type=float, default=10.0, help="frame pairs per second (10)")
+    s.add_argument(
+        "--fault-every-s",
+        type=float,
+        default=None,
+        help="simulated seconds between faults (default: each kind at least twice, 4..30 s)",
+    )
+    s.add_argument("--size", default="640x480", help="WIDTHxHEIGHT (default 640x480)")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--json", dest="soak_json", type=Path, metavar="OUT", help="write the record")
+    s.add_argument(
+        "--plot", type=Path, metavar="DIR", help="write soak_rss.png and soak_latency.png here"
+    )
+    add_overwrite_option(s)
+    s.set_defaults(func=run_soak)
 
 
 def table_rows(record: dict[str, Any]) -> list[tuple[str, Any]]:
@@ -199,4 +226,50 @@ def run_geometry(args: argparse.Namespace) -> int:
         text = json.dumps(record, indent=2, default=str) + "\n"
         write_text(args.geometry_json, text, overwrite=overwrite)
         print(f"wrote {args.geometry_json}")
+    return 0
+
+
+def run_soak(args: argparse.Namespace) -> int:
+    from vinenav.bench.middleware import parse_size
+    from vinenav.bench.soak import SoakConfig, plot_soak, soak
+    from vinenav.io.outputs import claim_outputs, write_text
+
+    for name, value in (("--duration-s", args.duration_s), ("--rate-hz", args.rate_hz)):
+        if not (0 < value < math.inf):
+            raise UsageError(f"{name} {value} must be > 0 and finite")
+    if args.fault_every_s is not None and not (1.0 <= args.fault_every_s < math.inf):
+        raise UsageError(f"--fault-every-s {args.fault_every_s} must be at least 1 and finite")
+    width, height = parse_size(args.size)
+    overwrite = bool(args.overwrite)
+    plots = (
+        [] if args.plot is None else [args.plot / "soak_rss.png", args.plot / "soak_latency.png"]
+    )
+    claim_outputs([args.soak_json, *plots], overwrite=overwrite)  # before the minutes of work
+    cfg = SoakConfig(
+        duration_s=args.duration_s,
+        rate_hz=args.rate_hz,
+        width=width,
+        height=height,
+        fault_every_s=args.fault_every_s,
+        seed=args.seed,
+    )
+    record = soak(cfg)
+    record["command"] = "vinenav bench soak " + " ".join(
+        f"{k} {v}"
+        for k, v in (
+            ("--duration-s", f"{args.duration_s:g}"),
+            ("--rate-hz", f"{args.rate_hz:g}"),
+            ("--size", args.size),
+        )
+    )
+    print_section("soak", {k: v for k, v in record.items() if k != "fault_log"})
+    if args.soak_json is not None:
+        text = json.dumps(record, indent=2, default=str) + "\n"
+        write_text(args.soak_json, text, overwrite=overwrite)
+        print(f"wrote {args.soak_json}")
+    if plots:
+        for path in plot_soak(record, args.plot):
+            print(f"wrote {path}")
+    if not record["all_faults_stopped"] or not record["commands_within_limits"]["ok"]:
+        raise UsageError("a fault was not stopped, or a command left the limits (see above)")
     return 0
