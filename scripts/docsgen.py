@@ -212,6 +212,40 @@ def _geometry_ok(g: dict[str, Any]) -> bool:
     )
 
 
+#: soak: the longest a fault may take to a stop (s): the watchdog's timeout + its period
+#: (0.5 + 0.1 s, stream faults), planner.max_frozen_s + one frame (0.5 + 0.1 s, frozen), and
+#: the faulty frame itself (0 s) for everything else
+SOAK_WITHIN_S = {"camera_stop": 0.6, "colour_burst": 0.6, "frozen": 0.6}
+
+
+def _soak_text(r: dict[str, Any]) -> str:
+    faults, rss, lat = get(r, "faults"), get(r, "rss_mb"), get(r, "latency_ms")
+    n = sum(f["injected"] for f in faults.values())
+    stopped = sum(f["stopped"] for f in faults.values())
+    worst = max((f["max_seconds_to_stop"] or 0.0) for f in faults.values())
+    return (
+        f"{stopped} of {n} faults stopped (slowest {worst:.2f} s); RSS "
+        f"{rss['after_warm_up']:.0f} -> {rss['last']:.0f} MB; latency p50 {lat['p50']:.1f} / "
+        f"p99 {lat['p99']:.1f} / max {lat['max']:.0f} ms"
+    )
+
+
+def _soak_ok(r: dict[str, Any]) -> bool:
+    faults = get(r, "faults")
+    in_time = all(
+        f["max_seconds_to_stop"] is not None
+        and f["max_seconds_to_stop"] <= SOAK_WITHIN_S.get(kind, 0.0) + 1e-9
+        for kind, f in faults.items()
+        if f["injected"]
+    )
+    return bool(
+        get(r, "all_faults_stopped")
+        and in_time
+        and get(r, "commands_within_limits.ok")
+        and get(r, "rss_mb.growth_after_warm_up") < 10.0
+    )
+
+
 def _worst_ok(r: dict[str, Any]) -> bool:
     return bool(get(r, "worst_case.fps") >= 200 and get(r, "memory.vmrss_mb") < 300)
 
@@ -306,6 +340,15 @@ ROWS: tuple[Row, ...] = (
         ">= 97 % within 40 px, <= 0.5 % off > 80 px and false stops, >= 99 % washout "
         "rejected, all obstacles stopped",
         lambda r: _geometry_ok(get(r, "defaults")),
+    ),
+    Row(
+        "soak: one simulated hour at 10 Hz (the nodes' session, 640x480, INT8 CNN), a fault "
+        "every 30 s",
+        "soak",
+        _soak_text,
+        "every fault stopped within the watchdog period (frozen: max_frozen_s + 1 frame; "
+        "message faults: on their frame), < 10 MB RSS growth, commands within limits",
+        _soak_ok,
     ),
 )
 
@@ -542,6 +585,46 @@ def results_bench(results: dict[str, dict[str, Any]]) -> str:
     return "\n\n".join(o for o in out if o)
 
 
+def results_soak(results: dict[str, dict[str, Any]]) -> str:
+    r = results.get("soak")
+    if r is None:
+        return _missing(["soak"])
+    r = {**r, "_name": "soak"}
+    lines = [
+        "| fault | injected | stopped | frames to a stop (max) | seconds to a stop (max) | "
+        "drove before the stop (max) | drove again |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for kind, f in get(r, "faults").items():
+        secs = "-" if f["max_seconds_to_stop"] is None else f"{f['max_seconds_to_stop']:.3f}"
+        lines.append(
+            f"| {kind} | {f['injected']} | {f['stopped']} | {f['max_frames_to_stop']} | "
+            f"{secs} | {f['drove_before_stop_max']} | {f['drove_again']} |"
+        )
+    lat, rss, lim = get(r, "latency_ms"), get(r, "rss_mb"), get(r, "commands_within_limits")
+    lines += [
+        "",
+        "| figure | value |",
+        "|---|---|",
+        f"| simulated / wall time | {get(r, 'simulated_s'):.0f} s / {get(r, 'wall_s'):.0f} s "
+        f"({get(r, 'realtime_factor'):.1f}x real time) |",
+        f"| frames, commands, stops | {get(r, 'frames')}, {get(r, 'commands')}, "
+        f"{get(r, 'stops')} |",
+        f"| command latency (both callbacks, wall): p50 / p95 / p99 / max | {lat['p50']:.2f} / "
+        f"{lat['p95']:.2f} / {lat['p99']:.2f} / {lat['max']:.1f} ms ({lat['n']} commands) |",
+        f"| RSS: first / after warm-up (10 %) / last / max | {rss['first']:.1f} / "
+        f"{rss['after_warm_up']:.1f} / {rss['last']:.1f} / {rss['max']:.1f} MB "
+        f"({len(rss['samples'])} samples) |",
+        f"| commands: linear min..max, max abs angular, non-finite | "
+        f"{lim['min_linear_m_s']:.3f}..{lim['max_linear_m_s']:.3f} m/s (limit "
+        f"{lim['limit_linear_m_s']:g}), {lim['max_abs_angular_rad_s']:.3f} rad/s (limit "
+        f"{lim['limit_angular_rad_s']:g}), {lim['nonfinite']} |",
+        f"| machine load (1 min) at start / end | {get(r, 'load_average_1min.start')} / "
+        f"{get(r, 'load_average_1min.end')} |",
+    ]
+    return "\n".join(lines) + "\n\n" + provenance("soak", r)
+
+
 def results_cnn(results: dict[str, dict[str, Any]]) -> str:
     r = results.get("cnn-bundled")
     if r is None:
@@ -756,6 +839,7 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "results-geometry": lambda: results_geometry(load_results()),
     "results-bench": lambda: results_bench(load_results()),
     "results-cnn": lambda: results_cnn(load_results()),
+    "results-soak": lambda: results_soak(load_results()),
     "measurements": measurements_list,
     "cli": cli_reference,
     "config": config_reference,

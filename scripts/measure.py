@@ -90,7 +90,7 @@ MEASUREMENTS: tuple[Measurement, ...] = (
     Measurement("bench-cnn", ("bench", "--only", "cnn"), pick=_bench("cnn")),
     Measurement("bench-pipeline", ("bench", "--only", "pipeline"), pick=_bench("pipeline")),
     Measurement("geometry", ("bench", "--only", "geometry"), pick=_bench("geometry")),
-    # One simulated hour at 10 Hz with faults every 30 s (about 14 minutes of wall time here).
+    # One simulated hour at 10 Hz with faults every 30 s (7 minutes of wall time on 2 cores).
     Measurement("soak", ("bench", "soak", "--duration-s", "3600")),
     Measurement(
         "cnn-bundled",

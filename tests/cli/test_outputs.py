@@ -174,3 +174,15 @@ def test_autolabel_keeps_an_earlier_report(
         f"ERROR: {tmp_path / 'autolabel.json'} exists; pass --overwrite to replace it\n"
     )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["autolabel.json"]  # nothing ran
+
+
+@pytest.mark.sim
+def test_dataset_synth_refuses_an_existing_data_set_first(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "manifest.csv").write_text("mine")
+    assert main(["dataset", "synth", "--out", str(tmp_path), "--n", "3"]) == 1
+    assert capsys.readouterr().err == (
+        f"ERROR: {tmp_path / 'manifest.csv'} exists: give 'dataset synth' a new or empty folder\n"
+    )
+    assert (tmp_path / "manifest.csv").read_text() == "mine"

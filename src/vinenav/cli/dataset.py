@@ -68,6 +68,13 @@ def run_synth(args: argparse.Namespace) -> int:
         ) from exc
     if args.n < 1:
         raise UsageError(f"--n must be at least 1, got {args.n}")
+    from pathlib import Path
+
+    from vinenav.errors import OutputError
+
+    manifest = Path(args.out) / "manifest.csv"
+    if manifest.exists():  # checked before the simulator starts; nothing is added or replaced
+        raise OutputError(f"{manifest} exists: give 'dataset synth' a new or empty folder")
     presets = list(args.vineyard or PRESETS)
     unknown = [p for p in presets if p not in PRESETS]
     if unknown:
