@@ -18,8 +18,9 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
-from ros_helpers import lane_pair, next_stamp_ms, solid, tiny_model
+from ros_helpers import lane, lane_pair, next_stamp_ms, rgb_raw, solid, tiny_model
 
 #: the shipped parameter file's ros.watchdog_timeout_s, ros.watchdog_period_s, and
 #: planner.max_frozen_s
@@ -82,13 +83,16 @@ def test_a_burst_of_dropped_colour_frames_stops_within_the_watchdog_period(node:
 def test_a_frozen_camera_stops_within_one_frame_of_planner_max_frozen_s(node: Any) -> None:
     depth, colour = lane_pair(-15.0)
     assert node.state_for(node.send_pair(depth, colour))["source"] == "depth"
-    # the driver hangs and re-sends its last picture (byte for byte) with fresh stamps, 100 ms
-    # apart; send_pair would vary the pixels as a live camera does, so each stream is sent as is
+    # the driver hangs and re-sends one picture (byte for byte) with fresh stamps, 100 ms
+    # apart; send_pair would vary the pixels as a live camera does, so each stream is sent as
+    # is. Bit 4 flipped: the picture differs from every frame send_pair makes (it varies the
+    # lowest three bits), so the same picture starts with the first frozen frame
+    frozen = rgb_raw(lane(-15.0)[1] ^ np.uint8(16))
     stamps = [next_stamp_ms() for _ in range(8)]
     states = []
     for ms in stamps:
         node.send("depth", depth, ms)
-        node.send("color", colour, ms)
+        node.send("color", frozen, ms)
         states.append(node.state_for(ms))
     # the same picture for 0.0 ... 0.4 s drives; for 0.6 s it stops (0.5 s is the bound itself:
     # stamps in float seconds may put it a hair either side)
