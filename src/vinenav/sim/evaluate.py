@@ -28,6 +28,7 @@ from vinenav.core.planner import Planner
 from vinenav.core.types import Source
 from vinenav.errors import ConfigError
 from vinenav.io.drive import drive
+from vinenav.io.outputs import write_text
 from vinenav.sim.config import SimConfig
 from vinenav.sim.env import COLLISION, OBSTACLE_STOP, ROW_END
 from vinenav.sim.source import SimSource
@@ -221,8 +222,8 @@ def simulate(
         "camera_warning": camera_warning,
     }
     if json_path is not None:
-        json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
+        # Temporary name, then rename (vinenav.io.outputs); `vinenav sim` claimed the path.
+        write_text(json_path, json.dumps(figures, indent=2) + "\n", overwrite=True)
     if report_dir is not None:
         from vinenav.sim.report import write_report
 

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from vinenav.io.outputs import atomic_output, write_text
 from vinenav.sim.wrappers import EpisodeLog
 from vinenav.viz.figure import figure
 
@@ -85,9 +86,16 @@ def write_animation(frames: list[np.ndarray], path: Path, fps: float) -> Path | 
     from PIL import Image
 
     images = [Image.fromarray(f) for f in frames]
-    images[0].save(
-        path, save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0
-    )
+    # Temporary name, then rename (vinenav.io.outputs); `vinenav sim` claimed the path.
+    with atomic_output(path, overwrite=True) as temporary:
+        images[0].save(
+            temporary,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=int(round(1000 / fps)),
+            loop=0,
+        )
     return path
 
 
@@ -104,5 +112,5 @@ def write_report(
     plot_trajectories(logs, out / "trajectories.png")
     plot_lateral(logs, out / "lateral.png")
     write_animation(logs[0].frames if logs else [], out / "overlay.gif", fps)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n", overwrite=True)
     return out
