@@ -108,8 +108,9 @@ def _commands(frames: list[np.ndarray], mode: str, every_n: int) -> list[list[An
     for i, depth in enumerate(sequence):
         cmd = planner.step(depth, stamp_s=0.05 * i)
         mount = None if cmd.mount is None else cmd.mount.as_dict()
-        out.append([cmd.linear_m_s, cmd.angular_rad_s, cmd.source.value, cmd.reason, cmd.d_px,
-                    mount])
+        out.append(
+            [cmd.linear_m_s, cmd.angular_rad_s, cmd.source.value, cmd.reason, cmd.d_px, mount]
+        )
     return out
 
 

@@ -166,6 +166,7 @@ class MountTracker:
         self.rejected = 0
         self.last_problem = ""
         self._rng = np.random.default_rng(0)
+        self._state: MountState | None = None
 
     def update(self, depth_mm: np.ndarray, intr: Intrinsics) -> CameraMount:
         """Fit on this frame if it is a fitting frame; the mount to use for it."""
@@ -175,6 +176,7 @@ class MountTracker:
         self._frames += 1
         if not due:
             return self.mount
+        self._state = None  # the counts (and maybe the mount) change
         fit = fit_ground(depth_mm, intr, self.prior, self.cfg, self._rng)
         if isinstance(fit, str):
             self.rejected += 1
@@ -207,6 +209,13 @@ class MountTracker:
 
     @property
     def state(self) -> MountState:
+        """The mount in use and the fits so far (one object until the next fit: the planner
+        hands it out with every command)."""
+        if self._state is None:
+            self._state = self._make_state()
+        return self._state
+
+    def _make_state(self) -> MountState:
         m = self.mount
         return MountState(
             height_m=m.height_m,

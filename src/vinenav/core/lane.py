@@ -68,11 +68,11 @@ def _sampling(
     shape: tuple[int, int], intr: Intrinsics, cfg: LaneConfig, mount: CameraMount
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[slice, slice]]:
     """Per sampled pixel the lateral ray component x / z and the depths (mm) whose points
-    lie in the range and height bands; and the sampling. Computed once per frame size,
-    config and mount.
+    lie in the range and height bands, as the band's lowest depth and its number of depths;
+    and the sampling. Computed once per frame size, config and mount.
 
     A pixel's ray has height h + z (sin p - ky cos p) above the ground, linear in z, so each
-    band is an interval of z and a pixel's test is two integer comparisons.
+    band is an interval of z and a pixel's test is one integer subtraction and comparison.
     """
     rows_px, cols_px = shape
     frame = scaled(intr, cols_px, rows_px)
@@ -93,11 +93,16 @@ def _sampling(
         lo = np.where(beyond, np.maximum(lo, z_at), lo)
         hi = np.where(~beyond & (rise != 0), np.minimum(hi, z_at), hi)
         hi = np.where((rise == 0) & (not flat_ok), -1.0, hi)
-    lo_mm = np.clip(np.ceil(lo * 1000.0), 1, 65535).astype(np.uint16)
-    hi_mm = np.clip(np.floor(hi * 1000.0), 0, 65535).astype(np.uint16)
-    for a in (kx, lo_mm, hi_mm):
+    lo_mm = np.clip(np.ceil(lo * 1000.0), 1, 65535).astype(np.int64)
+    hi_mm = np.clip(np.floor(hi * 1000.0), 0, 65535).astype(np.int64)
+    # lo <= z <= hi as (z - lo) mod 2^16 < hi - lo + 1 (0 where hi < lo: none); lo >= 1, so
+    # the count fits a uint16.
+    count = np.maximum(hi_mm - lo_mm + 1, 0).astype(np.uint16)
+    lo16 = lo_mm.astype(np.uint16)
+    kx = np.ascontiguousarray(kx)
+    for a in (kx, lo16, count):
         a.setflags(write=False)
-    return kx, lo_mm, hi_mm, (rows, cols)
+    return kx, lo16, count, (rows, cols)
 
 
 def estimate_lane(
@@ -105,25 +110,26 @@ def estimate_lane(
 ) -> LaneEstimate | None:
     """The walls' edge lines, or None when they are not seen well enough to fit them."""
     shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
-    kx, lo_mm, hi_mm, (rows, cols) = _sampling(shape, intrinsics, cfg, mount)
-    sample = depth_mm[rows, cols]
-    r, c = np.nonzero((sample >= lo_mm) & (sample <= hi_mm))
-    zk = sample[r, c] * 1e-3
-    x = zk * kx[r, c]
+    kx, lo_mm, count_mm, (rows, cols) = _sampling(shape, intrinsics, cfg, mount)
+    sample = np.ascontiguousarray(depth_mm[rows, cols])
+    # lo <= z <= hi in one comparison: below lo wraps round to a large number.
+    keep = (sample - lo_mm) < count_mm
+    zk = sample[keep] * 1e-3  # row-major, as np.nonzero would order them
+    x = zk * kx[keep]
     left, right = x <= -cfg.min_wall_offset_m, x >= cfg.min_wall_offset_m
-    if np.count_nonzero(left) < cfg.min_points or np.count_nonzero(right) < cfg.min_points:
+    n_left, n_right = int(np.count_nonzero(left)), int(np.count_nonzero(right))
+    if n_left < cfg.min_points or n_right < cfg.min_points:
         return None
     p = cfg.inner_percentile
     z_ref = _percentile(zk, 50.0)
-    slope = _common_slope(
-        _edge_slope(zk[left], x[left], p, cfg),
-        _edge_slope(zk[right], x[right], 100.0 - p, cfg),
-        cfg.max_slope_disagreement,
-    )
-    # Points moved along the walls' direction to z_ref, so the percentile is the edge there.
-    xs = x if slope is None else x - slope * (zk - z_ref)
+    zl, xl, zr, xr = zk[left], x[left], zk[right], x[right]
+    slope = _common_slope(*_edge_slopes(zl, xl, zr, xr, p, cfg), cfg.max_slope_disagreement)
+    if slope is not None:
+        # Points moved along the walls' direction to z_ref, so the percentile is the edge there.
+        xl = xl - slope * (zl - z_ref)
+        xr = xr - slope * (zr - z_ref)
     # Inner edge = nearest the middle: the high end of the left points, the low end of the right.
-    return LaneEstimate(_percentile(xs[left], p), _percentile(xs[right], 100.0 - p), z_ref, slope)
+    return LaneEstimate(_percentile(xl, p), _percentile(xr, 100.0 - p), z_ref, slope)
 
 
 def _percentile(a: np.ndarray, q: float) -> float:
@@ -133,37 +139,72 @@ def _percentile(a: np.ndarray, q: float) -> float:
     lo = int(math.floor(pos))
     hi = min(lo + 1, a.size - 1)
     part = np.partition(a, (lo, hi))
-    return float(part[lo] + (part[hi] - part[lo]) * (pos - lo))
+    return _between(float(part[lo]), float(part[hi]), pos - lo)
+
+
+def _between(lo: float, hi: float, frac: float) -> float:
+    """Linear interpolation between neighbouring order statistics (numpy's default)."""
+    return lo + (hi - lo) * frac
 
 
 #: Sort key spacing per depth bin: far more than any lateral offset (metres).
 _BIN_KEY_M = 1000.0
 
 
-def _edge_slope(z: np.ndarray, x: np.ndarray, q: float, cfg: LaneConfig) -> float | None:
-    """Slope dx/dz of one wall's inner edge: a line through its per-depth-bin percentiles.
+def _edge_slopes(
+    zl: np.ndarray, xl: np.ndarray, zr: np.ndarray, xr: np.ndarray, p: float, cfg: LaneConfig
+) -> tuple[float | None, float | None]:
+    """Slopes dx/dz of the left wall's inner edge (the ``p``-th percentile of its points' x
+    per depth bin) and of the right wall's (the ``100 - p``-th): least-squares lines through
+    the bins' edges against the bins' mean depths.
 
-    One sort for all bins (by bin, then x), vectorised order statistics and a closed-form
-    least-squares slope: per-bin numpy calls would cost more than the rest of the planner.
+    One sort for both walls and all bins: keyed by bin, then x, a bin's left points (x <= -w)
+    come before its right ones (x >= w). The few bins' order statistics and the lines are
+    worked out in Python: a numpy call per bin or wall would cost more than the rest of
+    the planner.
     """
+    n_left = zl.size
+    z = np.concatenate((zl, zr))
     bins = ((z - cfg.min_range_m) / cfg.bin_m).astype(np.int64)  # z >= min_range_m: floor
-    counts = np.bincount(bins)
-    full = np.flatnonzero(counts >= cfg.min_bin_points)
-    if full.size < 3:
+    groups = 2 * bins  # (bin, wall): 2 bin + 0 left, 2 bin + 1 right
+    groups[n_left:] += 1
+    counts = np.bincount(groups).tolist()
+    sums = np.bincount(groups, weights=z).tolist()
+    order = np.sort(bins * _BIN_KEY_M + np.concatenate((xl, xr)))
+    picks: list[int] = []
+    fracs: list[float] = []
+    found: list[tuple[int, int, float]] = []  # (wall, bin, mean depth) of each full group
+    first = 0
+    for group, n in enumerate(counts):
+        if n >= cfg.min_bin_points:
+            wall, b = group & 1, group >> 1
+            pos = (n - 1) * ((p if wall == 0 else 100.0 - p) / 100.0)
+            lo = int(pos)
+            picks += [first + lo, first + min(lo + 1, n - 1)]
+            fracs.append(pos - lo)
+            found.append((wall, b, sums[group] / n))
+        first += n
+    if len(found) < 3:
+        return None, None
+    values = order[picks].tolist()
+    lines: tuple[list[float], list[float]] = ([], [])
+    edges: tuple[list[float], list[float]] = ([], [])
+    for i, (wall, b, zc) in enumerate(found):
+        key = b * _BIN_KEY_M
+        lines[wall].append(zc)
+        edges[wall].append(_between(values[2 * i] - key, values[2 * i + 1] - key, fracs[i]))
+    return _line_slope(lines[0], edges[0], cfg), _line_slope(lines[1], edges[1], cfg)
+
+
+def _line_slope(z: list[float], x: list[float], cfg: LaneConfig) -> float | None:
+    """Least-squares slope dx/dz through one wall's bins (in ascending depth); None with
+    fewer than three bins or bins spanning less than two bin depths."""
+    if len(z) < 3 or z[-1] - z[0] < 2 * cfg.bin_m:  # bins ascend, and so do their mean depths
         return None
-    xs = np.sort(bins * _BIN_KEY_M + x) - np.repeat(np.arange(counts.size), counts) * _BIN_KEY_M
-    n = counts[full]
-    first = (np.cumsum(counts) - counts)[full]
-    # Linear interpolation between order statistics, as numpy's default percentile.
-    pos = (n - 1) * (q / 100.0)
-    lo = pos.astype(np.int64)
-    hi = np.minimum(lo + 1, n - 1)
-    edge = xs[first + lo] + (xs[first + hi] - xs[first + lo]) * (pos - lo)
-    zc = np.bincount(bins, weights=z)[full] / n
-    if zc[-1] - zc[0] < 2 * cfg.bin_m:  # bins ascend, and so do their mean depths
-        return None
-    zd = zc - zc.mean()
-    return float(np.dot(zd, edge - edge.mean()) / np.dot(zd, zd))
+    zm, xm = sum(z) / len(z), sum(x) / len(x)
+    num = sum((a - zm) * (b - xm) for a, b in zip(z, x, strict=True))
+    den = sum((a - zm) ** 2 for a in z)
+    return num / den
 
 
 def _common_slope(left: float | None, right: float | None, tolerance: float) -> float | None:

@@ -19,8 +19,9 @@ The robot stops when there are more such pixels than ``min_pixels``, which is gi
 ``roi_x`` / ``roi_y`` remain an outer bound in image fractions (default: the whole frame).
 
 Each condition bounds the depth of a fixed pixel from above, so per frame size (and
-intrinsics and config) one uint16 image of depth limits is computed and cached; a frame then
-costs two integer comparisons per pixel.
+intrinsics, config and mount) one uint16 image of depth limits is computed and cached; a
+frame then costs one pass of OpenCV's ``inRange`` (1 <= z <= limit - 1 per pixel) and a
+count.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
+import cv2
 import numpy as np
 
 from vinenav.core.camera import (
@@ -97,6 +99,40 @@ def depth_limits_mm(
     return limit, bounds
 
 
+@lru_cache(maxsize=CACHE_SIZES)
+def _range_bounds(
+    shape: tuple[int, int], intr: Intrinsics, cfg: ObstacleConfig, mount: CameraMount
+) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]]:
+    """``inRange``'s per-pixel bounds of the obstacle depths: 1 (0 is invalid: unknown, not
+    near) to limit - 1 (z < limit; a limit of 0 or 1 gives the empty range [1, 0])."""
+    limit, bounds = depth_limits_mm(shape, intr, cfg, mount)
+    upper = np.maximum(limit, 1) - np.uint16(1)
+    lower = np.ones_like(limit)
+    for a in (lower, upper):
+        a.setflags(write=False)
+    return lower, upper, bounds
+
+
+def _in_range(
+    depth_mm: np.ndarray,
+    cfg: ObstacleConfig,
+    intrinsics: Intrinsics | None,
+    mount: CameraMount | None,
+) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+    """255 where a pixel of the outer bound is an obstacle pixel, else 0; and the bound."""
+    if intrinsics is None or mount is None:
+        default = CameraConfig()
+        intrinsics = frame_intrinsics(default) if intrinsics is None else intrinsics
+        mount = default.mount if mount is None else mount
+    shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
+    lower, upper, bounds = _range_bounds(shape, intrinsics, cfg, mount)
+    r0, r1, c0, c1 = bounds
+    roi = depth_mm[r0:r1, c0:c1]
+    if roi.strides[1] != roi.itemsize:  # OpenCV reads rows of adjacent pixels
+        roi = np.ascontiguousarray(roi)
+    return cv2.inRange(roi, lower, upper), bounds
+
+
 def obstacle_mask(
     depth_mm: np.ndarray,
     cfg: ObstacleConfig,
@@ -104,16 +140,8 @@ def obstacle_mask(
     mount: CameraMount | None = None,
 ) -> tuple[np.ndarray, tuple[int, int, int, int]]:
     """Boolean mask of obstacle pixels inside the outer bound, and the bound."""
-    if intrinsics is None or mount is None:
-        default = CameraConfig()
-        intrinsics = frame_intrinsics(default) if intrinsics is None else intrinsics
-        mount = default.mount if mount is None else mount
-    shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
-    limit, bounds = depth_limits_mm(shape, intrinsics, cfg, mount)
-    r0, r1, c0, c1 = bounds
-    roi = depth_mm[r0:r1, c0:c1]
-    # 0 is invalid: unknown, not near.
-    return (roi > 0) & (roi < limit), bounds
+    mask, bounds = _in_range(depth_mm, cfg, intrinsics, mount)
+    return mask != 0, bounds
 
 
 def check_obstacle(
@@ -130,6 +158,6 @@ def check_obstacle(
     """
     if not cfg.enabled:
         return False, 0
-    mask, _ = obstacle_mask(depth_mm, cfg, intrinsics, mount)
-    count = int(np.count_nonzero(mask))
+    mask, _ = _in_range(depth_mm, cfg, intrinsics, mount)
+    count = cv2.countNonZero(mask)
     return count > min_pixels_for(depth_mm.shape[:2], cfg), count
