@@ -75,9 +75,29 @@ def test_fit_finds_the_mount_the_frame_was_rendered_at(
     assert fit.inliers >= EST.min_points
 
 
+@pytest.mark.parametrize("height_m", [0.8, 1.0])
+def test_a_camera_mounted_much_higher_is_found(height_m: float) -> None:
+    # 0.35 / 0.55 m above the configured 0.45 m: no ground in the band round 0.45 m, found in
+    # the band round 0.95 m (within max_height_error_m, 0.8 m). Less exact than near the
+    # configured height: the level camera sees the ground only from h / tan(32 deg) = 1.3 /
+    # 1.6 m to the 4 m range limit, beside far more canopy: within 8 cm and 2.5 deg, much
+    # nearer than the configured 0.45 m.
+    fit = fit_ground(
+        frame(camera_height_m=height_m), INTR, CameraMount(), EST, np.random.default_rng(0)
+    )
+    assert not isinstance(fit, str), fit
+    assert abs(fit.height_m - height_m) < 0.08 and abs(fit.pitch_deg) < 2.5
+
+
 def test_fits_outside_the_plausible_range_are_refused() -> None:
-    # The camera 0.80 m up is 0.35 m from the configured 0.45 m (more than 0.25 m).
-    fit = fit_ground(frame(camera_height_m=0.8), INTR, CameraMount(), EST, np.random.default_rng(0))
+    # The camera 1.40 m up is 0.95 m from the configured 0.45 m (more than 0.8 m); with a
+    # 0.25 m gate, 0.80 m up (0.35 m off) is refused.
+    fit = fit_ground(frame(camera_height_m=1.4), INTR, CameraMount(), EST, np.random.default_rng(0))
+    assert isinstance(fit, str)
+    tight = replace(EST, max_height_error_m=0.25)
+    fit = fit_ground(
+        frame(camera_height_m=0.8), INTR, CameraMount(), tight, np.random.default_rng(0)
+    )
     # Planes within the limits only graze the ground's corner: few of the points lie on them.
     assert isinstance(fit, str) and fit.startswith("only ")
     assert fit.endswith("candidate points on the best plausible plane")
@@ -132,6 +152,12 @@ def test_tracker_fits_every_nth_frame_and_filters() -> None:
         ),
         ({"pitch_deg": 5.0, "obstacle_m": (0.0, 0.7, 0.4, 0.25)}, True, True),
         ({"camera_height_m": 0.35, "obstacle_m": (0.0, 0.7, 0.4, 0.4)}, True, True),
+        # 0.9 m up, a 0.6 m box 0.7 m ahead: seen from its top (0.3 m under the camera) to the
+        # frame's bottom row (0.7 x (479 - 236.8) / 387.3 = 0.44 m under it). The configured
+        # 0.45 m puts those points 0.15 m to 0.01 m above the ground: hidden; the true 0.9 m,
+        # 0.6-0.46 m above it: a stop.
+        ({"camera_height_m": 0.9, "obstacle_m": (0.0, 0.7, 0.4, 0.6)}, False, True),
+        ({"camera_height_m": 0.9}, False, False),
     ],
 )
 def test_a_mount_off_by_10_cm_or_5_deg_neither_stops_nor_hides(

@@ -133,7 +133,11 @@ class MountEstimateConfig:
         0.3, "and this fraction of the candidate points must lie on it", ge=0.0, le=1.0
     )
     max_height_error_m: float = spec(
-        0.25, "fits more than this from the configured height are refused", gt=0.0, le=2.0
+        0.8,
+        "fits more than this from the configured height are refused (a camera mounted 0.3-1.2 m "
+        "up is found from the 0.45 m default)",
+        gt=0.0,
+        le=2.0,
     )
     max_angle_error_deg: float = spec(
         10.0, "fits tilted more than this from the configured mount are refused", gt=0.0, le=45.0

@@ -8,15 +8,19 @@ The ground itself says where the camera is:
 1. On a sparse grid (every ``grid_px``-th row and column) of the lower image, the valid
    readings between ``min_range_m`` and ``max_range_m`` are back-projected (camera frame:
    x right, y down, z forward; p = z ((u - cx) / fx, (v - cy) / fy, 1)).
-2. Points that no plausible mount could put on the ground (further from the configured
-   mount's ground plane than ``max_height_error_m`` + |p| sin(``max_angle_error_deg``)) are
+2. Points that no mount near the configured one could put on the ground (further from its
+   ground plane than :data:`BAND_M` (0.25 m) + |p| sin(``max_angle_error_deg``)) are
    dropped: canopy, posts, the row end.
 3. RANSAC: ``hypotheses`` planes through three points each; those whose tilt or height are
-   implausible (beyond ``max_angle_error_deg`` / ``max_height_error_m`` from the configured
-   mount) are discarded, the one with most points within ``inlier_m`` wins (it must hold
-   ``min_inlier_fraction`` of the candidates: a plane that only grazes the ground is not it),
-   and it is refined by least squares (the normal is the smallest principal axis of its
-   inliers).
+   implausible (beyond ``max_angle_error_deg`` / the band from the configured mount, or not
+   below the camera) are discarded, the one with most points within ``inlier_m`` wins (it
+   must hold ``min_inlier_fraction`` of the candidates: a plane that only grazes the ground
+   is not it), and it is refined by least squares (the normal is the smallest principal axis
+   of its inliers).
+   Without a ground in that band, steps 2-3 run again in bands centred 0.5 m, 1.0 m ...
+   above and below it, out to ``max_height_error_m`` (0.8 m) from the configured height: a
+   camera mounted at 0.3-1.2 m is found from the 0.45 m default. The lowest plane found is
+   the ground (nothing solid is seen below it; canopy and box tops are level planes above it).
 4. The plane n . p + h = 0 with unit n pointing up gives the mount: height h; with the
    obstacle check's convention (height above ground = h + z sin(pitch) - y_level cos(pitch),
    y_level = x sin(roll) + y cos(roll)) the up vector in the camera frame is
@@ -42,6 +46,18 @@ import numpy as np
 
 from vinenav.core.camera import CameraMount, Intrinsics, MountEstimateConfig, scaled
 from vinenav.core.types import MountState
+
+#: Half-width of the height band one RANSAC pass searches (the candidate points and the
+#: planes within it of the height tried): the configured height first, then bands this far
+#: apart out to ``max_height_error_m``. Wider, the canopy and posts crowd the ground out of
+#: the random samples.
+BAND_M = 0.25
+#: RANSAC samples per band searched away from the configured height, in ``hypotheses``.
+SEARCH_SAMPLES = 4
+SEARCH_SEED = 0
+#: The lowest plane height a fit may give: ``camera.mount.height_m``'s own lower bound (a plane
+#: at or above the camera is no ground).
+MIN_HEIGHT_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -95,7 +111,38 @@ def fit_ground(
     cfg: MountEstimateConfig,
     rng: np.random.Generator,
 ) -> GroundFit | str:
-    """The ground plane of one uint16 mm frame as a mount, or why there is none."""
+    """The ground plane of one uint16 mm frame as a mount, or why there is none.
+
+    First near the configured height (within :data:`BAND_M`); if no ground is found there,
+    in bands ``BAND_M`` apart out to ``max_height_error_m`` from it, the lowest plane found
+    being the ground (nothing solid is seen below the ground; canopy tops and box tops are
+    level planes above it)."""
+    pts = _points(depth_mm, intr, cfg)
+    first = _fit_band(pts, prior, prior.height_m, cfg, rng, cfg.hypotheses)
+    if not isinstance(first, str):
+        return first
+    steps = math.ceil(cfg.max_height_error_m / BAND_M - 1e-9) - 1
+    # Its own samples: ``rng`` draws for the configured band only, so that frames whose ground
+    # lies there give the fits they always gave.
+    search_rng = np.random.default_rng(SEARCH_SEED)
+    found: list[GroundFit] = []
+    for k in range(1, steps + 1):
+        for centre in (prior.height_m + 2 * k * BAND_M, prior.height_m - 2 * k * BAND_M):
+            if centre + BAND_M > MIN_HEIGHT_M:
+                # Away from the configured height the band holds more canopy than ground:
+                # more samples, so that some draw three ground points.
+                fit = _fit_band(
+                    pts, prior, centre, cfg, search_rng, SEARCH_SAMPLES * cfg.hypotheses
+                )
+                if not isinstance(fit, str):
+                    found.append(fit)
+    if found:
+        return max(found, key=lambda f: f.height_m)
+    return first
+
+
+def _points(depth_mm: np.ndarray, intr: Intrinsics, cfg: MountEstimateConfig) -> np.ndarray:
+    """The grid's valid readings in range, back-projected (N x 3, camera frame)."""
     shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
     (rows, cols), kx, ky = _grid(shape, intr, cfg)
     z = depth_mm[rows, cols].astype(np.float64) * 1e-3
@@ -103,15 +150,28 @@ def fit_ground(
     z = z[ok]
     pts = np.empty((z.size, 3))
     pts[:, 0], pts[:, 1], pts[:, 2] = kx[ok] * z, ky[ok] * z, z
+    return pts
+
+
+def _fit_band(
+    pts: np.ndarray,
+    prior: CameraMount,
+    centre_m: float,
+    cfg: MountEstimateConfig,
+    rng: np.random.Generator,
+    hypotheses: int,
+) -> GroundFit | str:
+    """The ground plane among ``pts`` within :data:`BAND_M` of the prior's tilt at height
+    ``centre_m`` (and within the plausibility gates of the configured mount)."""
     up0, h0 = up_vector(prior), prior.height_m
     sin_max = math.sin(math.radians(cfg.max_angle_error_deg))
-    # No plausible mount puts these on the ground: canopy, posts, the row end.
-    room = cfg.max_height_error_m + cfg.inlier_m + np.sqrt(np.square(pts).sum(axis=1)) * sin_max
-    pts = pts[np.abs(pts @ up0 + h0) <= room]
+    # No mount near this height puts these on the ground: canopy, posts, the row end.
+    room = BAND_M + cfg.inlier_m + np.sqrt(np.square(pts).sum(axis=1)) * sin_max
+    pts = pts[np.abs(pts @ up0 + centre_m) <= room]
     n = pts.shape[0]
     if n < cfg.min_points:
         return f"{n} ground points, fewer than {cfg.min_points}"
-    idx = rng.integers(0, n, size=(cfg.hypotheses, 3))
+    idx = rng.integers(0, n, size=(hypotheses, 3))
     a = pts[idx[:, 0]]
     e1, e2 = pts[idx[:, 1]] - a, pts[idx[:, 2]] - a
     normals = np.empty_like(a)  # e1 x e2, written out: np.cross costs more than the rest
@@ -124,7 +184,13 @@ def fit_ground(
     normals = normals[good] / length[good, None]  # unit, pointing up
     heights = -(normals * a[good]).sum(axis=1)
     cos_max = math.cos(math.radians(cfg.max_angle_error_deg))
-    plausible = (normals @ up0 >= cos_max) & (np.abs(heights - h0) <= cfg.max_height_error_m)
+    # Below the camera (a mount's own lower bound), near this band, within the gates.
+    plausible = (
+        (normals @ up0 >= cos_max)
+        & (np.abs(heights - centre_m) <= BAND_M)
+        & (np.abs(heights - h0) <= cfg.max_height_error_m)
+        & (heights > MIN_HEIGHT_M)
+    )
     if not np.any(plausible):
         return "no plausible ground plane"
     normals, heights = normals[plausible], heights[plausible]
@@ -134,7 +200,7 @@ def fit_ground(
     if inliers.shape[0] < cfg.min_points:
         return f"{inliers.shape[0]} points on the ground plane, fewer than {cfg.min_points}"
     if inliers.shape[0] < cfg.min_inlier_fraction * n:
-        # A plane through a corner of the ground, the true one being implausibly far away.
+        # A plane through a corner of the ground, the true one lying in another band.
         return f"only {inliers.shape[0]} of {n} candidate points on the best plausible plane"
     # Least squares: the normal is the inliers' direction of least spread.
     centre = inliers.mean(axis=0)
@@ -144,7 +210,12 @@ def fit_ground(
     if normal @ up0 < 0:
         normal = -normal
     height = -float(normal @ centre)
-    if normal @ up0 < cos_max or abs(height - h0) > cfg.max_height_error_m:
+    if (
+        normal @ up0 < cos_max
+        or abs(height - centre_m) > BAND_M
+        or abs(height - h0) > cfg.max_height_error_m
+        or height <= MIN_HEIGHT_M
+    ):
         return "refined ground plane implausible"
     h, pitch, roll = mount_from_plane(normal, height)
     return GroundFit(h, pitch, roll, int(inliers.shape[0]))

@@ -34,7 +34,7 @@
         hypotheses: 48  # RANSAC planes tried per fit (>= 1; <= 1000)
         min_points: 40  # a fit needs at least this many ground points (inliers) (>= 3)
         min_inlier_fraction: 0.3  # and this fraction of the candidate points must lie on it (>= 0.0; <= 1.0)
-        max_height_error_m: 0.25  # fits more than this from the configured height are refused (> 0.0; <= 2.0)
+        max_height_error_m: 0.8  # fits more than this from the configured height are refused (a camera mounted 0.3-1.2 m up is found from the 0.45 m default) (> 0.0; <= 2.0)
         max_angle_error_deg: 10.0  # fits tilted more than this from the configured mount are refused (> 0.0; <= 45.0)
         alpha: 0.3  # exponential filter weight of the newest fit (> 0.0; <= 1.0)
         update_height_m: 0.02  # the planner changes its mount when the estimate moves more than this ... (>= 0.0)
