@@ -122,14 +122,21 @@ def time_depth_path(
 ) -> dict[str, float]:
     """Median / p99 milliseconds and frames/s of the :class:`Planner` itself in depth mode
     (frame check, obstacle check, detector, control law, lane centring unless ``lane`` is
-    False, command shaping) per frame."""
+    False, command shaping) per frame, and the median thread CPU time."""
     if not lane:
         cfg = dataclasses.replace(cfg, lane=dataclasses.replace(cfg.lane, gain_rad_s_per_m=0.0))
     cfg = dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, mode="depth"))
     planner = create_planner(cfg)
     frame = itertools.cycle(frames).__next__
     timing = measure(lambda: planner.step(frame()), repeats)
-    return {"median_ms": timing.median_ms, "p99_ms": timing.p99_ms, "fps": timing.fps}
+    # The thread's CPU time beside the wall time: on a busy machine the wall time also holds
+    # the time other processes had the core.
+    return {
+        "median_ms": timing.median_ms,
+        "p99_ms": timing.p99_ms,
+        "fps": timing.fps,
+        "cpu_median_ms": timing.cpu_median_ms,
+    }
 
 
 def time_plain_opencv(frames: list[np.ndarray], repeats: int) -> dict[str, float]:
