@@ -163,11 +163,13 @@ def test_ground_zone_washout(columns: int, reason: str) -> None:
     # The ground zone is the mask rows from int(0.65 x 120) = 78 on (image rows 313..477).
     # Blinding its left 160 columns takes 40 of its 160 mask columns: 25 % > 20 %, washed out;
     # 96 columns take 24 of 160 = 15 %, still a frame to read.
+    # The test is off by default (a sunlit patch on the ground leaves the row end readable):
+    # set at 0.2, as it was.
     depth = corridor_frame(SHAPE, [(280, 220, 80, 60)])
     depth[300:, :columns] = 0
-    assert detect_window(depth, CFG, 8000).reason == reason
-    off = dataclasses.replace(CFG, washout_invalid_fraction=1.0)
-    assert detect_window(depth, off, 8000).reason == "window found"
+    on = dataclasses.replace(CFG, washout_invalid_fraction=0.2)
+    assert detect_window(depth, on, 8000).reason == reason
+    assert detect_window(depth, CFG, 8000).reason == "window found"
 
 
 def test_invalid_pixels_are_never_far() -> None:

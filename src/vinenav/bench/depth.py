@@ -37,6 +37,7 @@ def paper_detector(cfg: DetectorConfig) -> DetectorConfig:
         column_profile=0.0,
         core_ratio=0.0,
         washout_invalid_fraction=1.0,
+        washout_fragments=False,
         max_width_fraction=1.0,
     )
 

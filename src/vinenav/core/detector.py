@@ -30,9 +30,12 @@ Steps (paper in brackets, our changes after the dash):
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 
+from vinenav.core.camera import CameraMount, Intrinsics, scaled
 from vinenav.core.frames import check_depth
 from vinenav.core.settings import DetectorConfig
 from vinenav.core.types import Detection, Window
@@ -55,6 +58,31 @@ _HOLE_NEAR_SHARE = 0.25
 _MIN_CORE_ROWS = 2
 # How much a core column that is open all the way up outweighs one capped by canopy.
 _OPEN_ABOVE_WEIGHT = 3.0
+# Washout leaves fragments: pieces of far field under this share of the area threshold (a few
+# mask cells). A far field more than half of which is such pieces is washed out (a real row end
+# is one region; speckle and flying pixels add a few scattered cells at most).
+_FRAGMENT_AREA_SHARE = 1.0 / 16.0
+_FRAGMENT_SHARE = 0.5
+
+
+def horizon_rows(
+    width: int, height: int, intr: Intrinsics | None, mount: CameraMount | None, cfg: DetectorConfig
+) -> np.ndarray:
+    """Per image column (float64, pixel centres), the row of the horizon.
+
+    With the intrinsics and the mount: a level ray makes the unrolled down component
+    tan(pitch) (pitch > 0 looks up, so the horizon moves down the image); rolled by r (right
+    side down), kx sin r + ky cos r = tan(pitch) gives ky = (tan(pitch) - kx sin r) / cos r,
+    so the horizon rises to the right. Without them: ``horizon_row_fraction`` of the height."""
+    if intr is None or mount is None:
+        return np.full(width, cfg.horizon_row_fraction * height)
+    if (intr.width, intr.height) != (width, height):
+        intr = scaled(intr, width, height)
+    roll = math.radians(mount.roll_deg)
+    kx = (np.arange(width, dtype=np.float64) - intr.cx) / intr.fx
+    ky = (math.tan(math.radians(mount.pitch_deg)) - kx * math.sin(roll)) / math.cos(roll)
+    rows: np.ndarray = intr.cy + intr.fy * ky
+    return rows
 
 
 def robust_max(values: np.ndarray, percentile: float) -> int:
@@ -88,8 +116,17 @@ def far_threshold(sub: np.ndarray, valid: np.ndarray, cfg: DetectorConfig) -> in
     return int(cfg.far_ratio * robust_max_of(sub, valid, cfg))
 
 
-def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) -> Detection:
-    """Find the row-end window in an H x W uint16 depth frame (mm, 0 = invalid)."""
+def detect_window(
+    depth_mm: np.ndarray,
+    cfg: DetectorConfig,
+    max_depth_mm: int,
+    intr: Intrinsics | None = None,
+    mount: CameraMount | None = None,
+) -> Detection:
+    """Find the row-end window in an H x W uint16 depth frame (mm, 0 = invalid).
+
+    ``intr`` and ``mount`` (both or neither) place the horizon for the sky cut; without them
+    it is the row ``horizon_row_fraction`` of the height."""
     depth_mm = check_depth(depth_mm, dtypes=(np.uint16,))
     height, width = depth_mm.shape
     s = max(1, min(cfg.downsample, height // 8, width // 8))
@@ -118,8 +155,13 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
     thr = int(cfg.far_ratio * top)
     far = (sub > thr) & valid
     if cfg.sky_cut:
-        cut_row = (cfg.horizon_row_fraction - cfg.sky_margin_fraction) * height
-        far[: max(0, int(np.ceil((cut_row - o) / s)))] = False
+        # Mask row i holds image row o + i s: it is cut when above the horizon less the margin.
+        cut = horizon_rows(width, height, intr, mount, cfg)[o::s] - cfg.sky_margin_fraction * height
+        first = np.clip(np.ceil((cut - o) / s), 0, far.shape[0]).astype(np.intp)
+        if first.min() == first.max():  # a level horizon: one slice
+            far[: int(first[0])] = False
+        else:
+            far &= np.arange(far.shape[0])[:, None] >= first[None, : far.shape[1]]
     # Grana's block-based labelling is ~3x faster than the default on these masks.
     n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
         far.view(np.uint8), 8, cv2.CV_32S, cv2.CCL_GRANA
@@ -130,6 +172,13 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
     min_area = cfg.min_area_fraction * height * width
     areas = stats[1:, cv2.CC_STAT_AREA] * (s * s)
     big = np.flatnonzero(areas >= min_area) + 1
+    if cfg.washout_fragments:
+        # Sunlight leaves fragments of the far field: when most far pixels lie in pieces of a
+        # few mask cells, the frame is washed out, not a row end too small.
+        total = int(areas.sum())
+        bits = int(areas[areas < _FRAGMENT_AREA_SHARE * min_area].sum())
+        if total >= min_area and bits > _FRAGMENT_SHARE * total:
+            return Detection(None, WASHED_OUT)
     if big.size == 0:
         return Detection(None, TOO_SMALL)
     # The row end lies between two canopy walls; a far region cut by the image's side edge is

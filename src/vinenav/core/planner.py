@@ -178,7 +178,7 @@ class Planner:
             return Command.stop(OBSTACLE, source=Source.OBSTACLE)
         why = "depth layer off"
         if self.mode in ("dual", "depth"):
-            det = detect_window(depth_mm, cfg.detector, cfg.camera.max_depth_mm)
+            det = detect_window(depth_mm, cfg.detector, cfg.camera.max_depth_mm, intr, mount)
             self.last_detection = det
             if det.window is not None:
                 lin, ang = control_law(det.window.d_px, depth_mm.shape[1], cfg.control)

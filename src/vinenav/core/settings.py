@@ -93,11 +93,17 @@ class DetectorConfig:
         lt=1.0,
     )
     washout_invalid_fraction: float = spec(
-        0.2,
+        1.0,
         "a frame whose ground zone has more than this fraction without a reading is washed out "
-        "by sunlight: no window (1 = off)",
+        "by sunlight: no window (1 = off: a sunlit patch on the ground leaves the row end "
+        "readable; washout_fragments judges what survives instead)",
         ge=0.0,
         le=1.0,
+    )
+    washout_fragments: bool = spec(
+        True,
+        "a frame whose far field lies mostly in pieces smaller than the area threshold is "
+        "washed out by sunlight (the fragments it leaves): no window (off = paper)",
     )
     core_ratio: float = spec(
         0.9,
