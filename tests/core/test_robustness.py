@@ -120,7 +120,10 @@ def test_sky_cut_fixes_the_plain_detector(offset: float) -> None:
 def test_hole_test_fixes_the_plain_detector() -> None:
     scene = NOISY.with_(hole_boxes=((-1, 1.2, 2.2, 0.1, 0.9),), sky="far", invalid_fraction=0.0)
     lo, hi = lane_interval(scene, INTR, NEAR_M, MARGIN_PX)
-    no_hole_test = dataclasses.replace(DET, min_border_ratio=0.0)
+    # With only readings as far field (the row end beyond range reads nothing, so the row end's
+    # region is the lane's last metres in range) and no hole test, the gap in the left canopy
+    # is the largest region and wins.
+    no_hole_test = dataclasses.replace(DET, min_border_ratio=0.0, open_above_horizon=False)
     col = window_column(scene, cfg=no_hole_test)
     assert col is not None and col < lo  # the gap in the left canopy wins
     assert_in_lane(scene)

@@ -38,6 +38,7 @@ def paper_detector(cfg: DetectorConfig) -> DetectorConfig:
         core_ratio=0.0,
         washout_invalid_fraction=1.0,
         washout_fragments=False,
+        open_above_horizon=False,
         max_width_fraction=1.0,
     )
 

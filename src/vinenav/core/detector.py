@@ -58,11 +58,14 @@ _HOLE_NEAR_SHARE = 0.25
 _MIN_CORE_ROWS = 2
 # How much a core column that is open all the way up outweighs one capped by canopy.
 _OPEN_ABOVE_WEIGHT = 3.0
-# Washout leaves fragments: pieces of far field under this share of the area threshold (a few
-# mask cells). A far field more than half of which is such pieces is washed out (a real row end
-# is one region; speckle and flying pixels add a few scattered cells at most).
-_FRAGMENT_AREA_SHARE = 1.0 / 16.0
+# Washout leaves fragments: a far cell with at most this many far cells in its 3 x 3 block
+# (itself included) is a fragment; a far field more than half fragments is washed out (a real
+# row end is one solid region; speckle and flying pixels add a few scattered cells at most).
+_FRAGMENT_BLOCK = 3
 _FRAGMENT_SHARE = 0.5
+# A column with more than this share of no reading below the horizon is a dead band of the
+# sensor (the D435i's left edge, an invalid stripe), not range: its gaps above are not far.
+_DEAD_COLUMN_SHARE = 0.5
 
 
 def horizon_rows(
@@ -154,14 +157,19 @@ def detect_window(
     top = robust_max_of(sub, valid, cfg)
     thr = int(cfg.far_ratio * top)
     far = (sub > thr) & valid
+    rows_h = horizon_rows(width, height, intr, mount, cfg)[o::s]
+    if cfg.washout_fragments and _fragmented(far, cfg.min_area_fraction * far.size):
+        return Detection(None, WASHED_OUT)
     if cfg.sky_cut:
         # Mask row i holds image row o + i s: it is cut when above the horizon less the margin.
-        cut = horizon_rows(width, height, intr, mount, cfg)[o::s] - cfg.sky_margin_fraction * height
+        cut = rows_h - cfg.sky_margin_fraction * height
         first = np.clip(np.ceil((cut - o) / s), 0, far.shape[0]).astype(np.intp)
         if first.min() == first.max():  # a level horizon: one slice
             far[: int(first[0])] = False
         else:
             far &= np.arange(far.shape[0])[:, None] >= first[None, : far.shape[1]]
+        if cfg.open_above_horizon:
+            far |= _open_band(valid, first, np.ceil((rows_h - o) / s).astype(np.intp))
     # Grana's block-based labelling is ~3x faster than the default on these masks.
     n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
         far.view(np.uint8), 8, cv2.CV_32S, cv2.CCL_GRANA
@@ -172,13 +180,6 @@ def detect_window(
     min_area = cfg.min_area_fraction * height * width
     areas = stats[1:, cv2.CC_STAT_AREA] * (s * s)
     big = np.flatnonzero(areas >= min_area) + 1
-    if cfg.washout_fragments:
-        # Sunlight leaves fragments of the far field: when most far pixels lie in pieces of a
-        # few mask cells, the frame is washed out, not a row end too small.
-        total = int(areas.sum())
-        bits = int(areas[areas < _FRAGMENT_AREA_SHARE * min_area].sum())
-        if total >= min_area and bits > _FRAGMENT_SHARE * total:
-            return Detection(None, WASHED_OUT)
     if big.size == 0:
         return Detection(None, TOO_SMALL)
     # The row end lies between two canopy walls; a far region cut by the image's side edge is
@@ -215,6 +216,33 @@ def detect_window(
         d_px = x + w / 2.0 - width / 2.0
         return Detection(Window(x, y, w, h, area, d_px), FOUND)
     return Detection(None, reason)
+
+
+def _fragmented(far: np.ndarray, min_cells: float) -> bool:
+    """True when at least ``min_cells`` far cells exist and most of them are fragments."""
+    total = int(np.count_nonzero(far))
+    if total < min_cells:
+        return False
+    block = cv2.boxFilter(far.view(np.uint8), -1, (3, 3), normalize=False)
+    bits = int(np.count_nonzero(far & (block <= _FRAGMENT_BLOCK)))
+    return bits > _FRAGMENT_SHARE * total
+
+
+def _open_band(valid: np.ndarray, first: np.ndarray, last: np.ndarray) -> np.ndarray:
+    """Mask cells between the sky cut (``first``) and the horizon (``last``, both per column)
+    with no reading: beyond range or sky, seen over the lane, so far field.
+
+    A lone gap (speckle) is no evidence: a cell counts only with no reading below it too. A
+    column mostly without a reading under the horizon is a dead band of the sensor."""
+    rows = np.arange(valid.shape[0])[:, None]
+    cols = min(first.size, valid.shape[1])
+    band = (rows >= first[None, :cols]) & (rows < last[None, :cols])
+    gap = ~valid
+    gap[:-1] &= ~valid[1:]
+    low = int(np.clip(last.max(), 0, valid.shape[0] - 1))
+    dead = np.count_nonzero(~valid[low:], axis=0) > _DEAD_COLUMN_SHARE * (valid.shape[0] - low)
+    out: np.ndarray = band & gap & ~dead[None, :]
+    return out
 
 
 def _column_span(

@@ -100,6 +100,11 @@ class DetectorConfig:
         ge=0.0,
         le=1.0,
     )
+    open_above_horizon: bool = spec(
+        True,
+        "no reading between the horizon and the sky cut counts as far field: beyond range or "
+        "sky, seen over the lane (off = paper: only readings count)",
+    )
     washout_fragments: bool = spec(
         True,
         "a frame whose far field lies mostly in pieces smaller than the area threshold is "
