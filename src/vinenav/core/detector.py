@@ -31,6 +31,8 @@ Steps (paper in brackets, our changes after the dash):
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -58,18 +60,21 @@ _HOLE_NEAR_SHARE = 0.25
 _MIN_CORE_ROWS = 2
 # How much a core column that is open all the way up outweighs one capped by canopy.
 _OPEN_ABOVE_WEIGHT = 3.0
-# Washout leaves fragments: a far cell with at most this many far cells in its 3 x 3 block
-# (itself included) is a fragment; a far field more than half fragments is washed out (a real
-# row end is one solid region; speckle and flying pixels add a few scattered cells at most).
-_FRAGMENT_BLOCK = 3
-_FRAGMENT_SHARE = 0.5
+# Washout leaves fragments: a far field whose runs along the mask rows are on average shorter
+# than this many cells is washed out (a real row end is one solid region, runs of tens of
+# cells; speckle and flying pixels add a few one-cell runs at most).
+_FRAGMENT_RUN = 2
 # A column with more than this share of no reading below the horizon is a dead band of the
 # sensor (the D435i's left edge, an invalid stripe), not range: its gaps above are not far.
 _DEAD_COLUMN_SHARE = 0.5
 
 
 def horizon_rows(
-    width: int, height: int, intr: Intrinsics | None, mount: CameraMount | None, cfg: DetectorConfig
+    width: int,
+    height: int,
+    intr: Intrinsics | None,
+    mount: CameraMount | None,
+    cfg: DetectorConfig | None = None,
 ) -> np.ndarray:
     """Per image column (float64, pixel centres), the row of the horizon.
 
@@ -78,7 +83,8 @@ def horizon_rows(
     side down), kx sin r + ky cos r = tan(pitch) gives ky = (tan(pitch) - kx sin r) / cos r,
     so the horizon rises to the right. Without them: ``horizon_row_fraction`` of the height."""
     if intr is None or mount is None:
-        return np.full(width, cfg.horizon_row_fraction * height)
+        fraction = (cfg or DetectorConfig()).horizon_row_fraction
+        return np.full(width, fraction * height)
     if (intr.width, intr.height) != (width, height):
         intr = scaled(intr, width, height)
     roll = math.radians(mount.roll_deg)
@@ -157,19 +163,25 @@ def detect_window(
     top = robust_max_of(sub, valid, cfg)
     thr = int(cfg.far_ratio * top)
     far = (sub > thr) & valid
-    rows_h = horizon_rows(width, height, intr, mount, cfg)[o::s]
     if cfg.washout_fragments and _fragmented(far, cfg.min_area_fraction * far.size):
         return Detection(None, WASHED_OUT)
     if cfg.sky_cut:
-        # Mask row i holds image row o + i s: it is cut when above the horizon less the margin.
-        cut = rows_h - cfg.sky_margin_fraction * height
-        first = np.clip(np.ceil((cut - o) / s), 0, far.shape[0]).astype(np.intp)
-        if first.min() == first.max():  # a level horizon: one slice
-            far[: int(first[0])] = False
+        sky = _sky_geometry(
+            far.shape,
+            s,
+            o,
+            height,
+            _frame_intrinsics(intr, width, height),
+            mount,
+            cfg.horizon_row_fraction,
+            cfg.sky_margin_fraction,
+        )
+        if sky.keep is None:  # a level horizon: one slice
+            far[: sky.top] = False
         else:
-            far &= np.arange(far.shape[0])[:, None] >= first[None, : far.shape[1]]
-        if cfg.open_above_horizon:
-            far |= _open_band(valid, first, np.ceil((rows_h - o) / s).astype(np.intp))
+            far &= sky.keep
+        if cfg.open_above_horizon and sky.band_hi > sky.band_lo:
+            far[sky.band_lo : sky.band_hi] |= _open_band(valid, sky)
     # Grana's block-based labelling is ~3x faster than the default on these masks.
     n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
         far.view(np.uint8), 8, cv2.CV_32S, cv2.CCL_GRANA
@@ -219,30 +231,74 @@ def detect_window(
 
 
 def _fragmented(far: np.ndarray, min_cells: float) -> bool:
-    """True when at least ``min_cells`` far cells exist and most of them are fragments."""
+    """True when at least ``min_cells`` far cells exist and most of them are fragments: the
+    far field's runs along the rows are on average shorter than ``_FRAGMENT_RUN`` cells."""
     total = int(np.count_nonzero(far))
     if total < min_cells:
         return False
-    block = cv2.boxFilter(far.view(np.uint8), -1, (3, 3), normalize=False)
-    bits = int(np.count_nonzero(far & (block <= _FRAGMENT_BLOCK)))
-    return bits > _FRAGMENT_SHARE * total
+    runs = int(np.count_nonzero(far[:, 1:] > far[:, :-1])) + int(np.count_nonzero(far[:, 0]))
+    return runs * _FRAGMENT_RUN > total
 
 
-def _open_band(valid: np.ndarray, first: np.ndarray, last: np.ndarray) -> np.ndarray:
-    """Mask cells between the sky cut (``first``) and the horizon (``last``, both per column)
-    with no reading: beyond range or sky, seen over the lane, so far field.
+@dataclass(frozen=True)
+class _Sky:
+    """Where the sky cut and the open band lie on the mask grid (per camera pose: cached)."""
+
+    top: int  # mask rows above this are cut in every column
+    keep: np.ndarray | None  # the cells kept by the cut, None when it is the slice at ``top``
+    band_lo: int  # the open band (between the cut and the horizon) lies in these mask rows
+    band_hi: int
+    band: np.ndarray  # (band_hi - band_lo, columns): the band's cells
+    ground_lo: int  # mask rows from here down lie below the horizon in every column
+
+
+def _frame_intrinsics(intr: Intrinsics | None, width: int, height: int) -> Intrinsics | None:
+    if intr is None or (intr.width, intr.height) == (width, height):
+        return intr
+    return scaled(intr, width, height)
+
+
+@lru_cache(maxsize=16)
+def _sky_geometry(
+    shape: tuple[int, int],
+    s: int,
+    o: int,
+    height: int,
+    intr: Intrinsics | None,
+    mount: CameraMount | None,
+    horizon_row_fraction: float,
+    margin_fraction: float,
+) -> _Sky:
+    """The sky cut and open band for one camera pose. Mask row i holds image row o + i s; a
+    cell is cut when above the horizon less the margin, in the band when below that and
+    above the horizon."""
+    rows, cols = shape
+    if intr is None or mount is None:
+        horizon = np.full(cols, horizon_row_fraction * height)
+    else:
+        horizon = horizon_rows(intr.width, intr.height, intr, mount)[o::s][:cols]
+    first = np.clip(np.ceil((horizon - margin_fraction * height - o) / s), 0, rows).astype(np.intp)
+    # The band needs the row below each of its cells (a gap counts with one under it).
+    last = np.clip(np.ceil((horizon - o) / s), 0, rows - 1).astype(np.intp)
+    r = np.arange(rows)[:, None]
+    keep = None if first.min() == first.max() else r >= first[None, :]
+    lo, hi = int(first.min()), max(int(first.min()), int(last.max()))
+    band = (r[lo:hi] >= first[None, :]) & (r[lo:hi] < last[None, :])
+    return _Sky(int(first.min()), keep, lo, hi, band, min(rows - 1, int(last.max())))
+
+
+def _open_band(valid: np.ndarray, sky: _Sky) -> np.ndarray:
+    """The band's cells with no reading: beyond range or sky, seen over the lane, so far field.
 
     A lone gap (speckle) is no evidence: a cell counts only with no reading below it too. A
     column mostly without a reading under the horizon is a dead band of the sensor."""
-    rows = np.arange(valid.shape[0])[:, None]
-    cols = min(first.size, valid.shape[1])
-    band = (rows >= first[None, :cols]) & (rows < last[None, :cols])
-    gap = ~valid
-    gap[:-1] &= ~valid[1:]
-    low = int(np.clip(last.max(), 0, valid.shape[0] - 1))
-    dead = np.count_nonzero(~valid[low:], axis=0) > _DEAD_COLUMN_SHARE * (valid.shape[0] - low)
-    out: np.ndarray = band & gap & ~dead[None, :]
-    return out
+    lo, hi = sky.band_lo, sky.band_hi
+    gap = ~(valid[lo:hi] | valid[lo + 1 : hi + 1]) & sky.band
+    below = valid.shape[0] - sky.ground_lo
+    dead = _count_down(valid[sky.ground_lo :]) < (1.0 - _DEAD_COLUMN_SHARE) * below
+    if dead.any():
+        gap &= ~dead[None, :]
+    return gap
 
 
 def _column_span(
@@ -253,8 +309,7 @@ def _column_span(
     Far field seen low through the trunks, or through a gap merged with the region, adds short
     columns at the sides; the row end is the tall part between the canopies."""
     bx, by, bw, bh = box
-    mask = labels[by : by + bh, bx : bx + bw] == label
-    cols = np.count_nonzero(mask, axis=0)
+    cols = _count_down(labels[by : by + bh, bx : bx + bw] == label)
     keep = np.flatnonzero(cols >= fraction * cols.max())
     return bx + int(keep[0]), int(keep[-1] - keep[0] + 1)
 
