@@ -9,8 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from vinenav.core.camera import CameraMount, Intrinsics
 from vinenav.core.control import control_law
-from vinenav.core.detector import detect_window, robust_max
+from vinenav.core.detector import detect_window, horizon_rows, robust_max
 from vinenav.core.frames import FrameError
 from vinenav.core.settings import ControlConfig, DetectorConfig
 from vinenav.synthetic.scenes import corridor_frame
@@ -149,13 +150,13 @@ def test_window_columns_are_the_deep_core() -> None:
     assert box is not None and (box.x, box.w, box.d_px) == (280, 240, 80.0)
 
 
-def test_box_further_out_than_the_core_stays() -> None:
-    # The far end on the inner side: core centre 330, d = +10 px, a weaker turn than the box's
-    # +80 (off centre and heading for the near wall, the box is the lane centre a few metres
-    # ahead): the box stays.
+def test_core_on_the_inner_side_is_the_window_too() -> None:
+    # The far end on the inner side: core columns 280..379, centre 330, d = +10 px, a weaker
+    # turn than the box's +80. The core is the row end whichever way it lies from the box
+    # (the box centre follows the wide band on one wall): the window is the core.
     det = detect_window(yawed_region(280), CFG, 8000)
     assert det.window is not None
-    assert (det.window.x, det.window.w, det.window.d_px) == (280, 240, 80.0)
+    assert (det.window.x, det.window.w, det.window.d_px) == (280, 100, 10.0)
 
 
 @pytest.mark.parametrize(("columns", "reason"), [(160, "depth washed out"), (96, "window found")])
@@ -236,3 +237,75 @@ def test_mirrored_frame_negates_d_and_angular(depth: np.ndarray) -> None:
     linear, angular = control_law(det.window.d_px, 640, ControlConfig())
     linear_m, angular_m = control_law(mirrored.window.d_px, 640, ControlConfig())
     assert (linear_m, angular_m) == (linear, -angular)
+
+
+# ---------------------------------------------------------------------------------------------
+# The horizon, the open band and washout fragments
+
+
+def test_horizon_rows_from_the_mount() -> None:
+    intr = Intrinsics()  # fx = fy = 387.342, cx = 321.911, cy = 236.759
+    level = horizon_rows(640, 480, intr, CameraMount())
+    assert level == pytest.approx(np.full(640, intr.cy))
+    # Looking up 10 deg moves the horizon down by fy tan(10 deg) = 387.342 x 0.176327 = 68.30.
+    up = horizon_rows(640, 480, intr, CameraMount(pitch_deg=10.0))
+    assert up == pytest.approx(np.full(640, intr.cy + 68.299), abs=1e-3)
+    # Right side down 5 deg: one focal length right of cx (kx = 1) the horizon is fy tan(5 deg)
+    # = 33.888 px higher; at cx it stays at cy.
+    rolled = horizon_rows(640, 480, intr, CameraMount(roll_deg=5.0))
+    u = np.arange(640)
+    assert rolled == pytest.approx(intr.cy - (u - intr.cx) / intr.fx * 33.888, abs=1e-3)
+    # Without intrinsics or mount: horizon_row_fraction of the height.
+    assert horizon_rows(640, 480, None, None) == pytest.approx(np.full(640, 240.0))
+
+
+def beyond_range_frame() -> np.ndarray:
+    # Two walls' far ends (columns 200..299 and 340..439, rows 200..239, 7 m) and between them
+    # no reading: the row end beyond range, seen above the horizon (row 240 without a mount).
+    depth = corridor_frame(SHAPE, [(200, 200, 100, 40), (340, 200, 100, 40)])
+    depth[200:240, 300:340] = 0
+    return depth
+
+
+def test_no_reading_above_the_horizon_joins_the_walls_far_ends() -> None:
+    depth = beyond_range_frame()
+    det = detect_window(depth, CFG, 8000)
+    # The gap joins the two ends: one region, columns 200..439, centre 320, d = 0. Its area:
+    # 2 x 4000 px of readings and the gap's 40 x 40 px less its last mask row (image row 237,
+    # whose cell below, row 241, reads): 8000 + 1600 - 10 x 16 = 9440.
+    assert det.window is not None
+    assert (det.window.x, det.window.w, det.window.area, det.window.d_px) == (200, 240, 9440, 0.0)
+    # Only readings as far field (the paper): two regions of 4000 px, one wall's end wins.
+    off = dataclasses.replace(CFG, open_above_horizon=False)
+    det = detect_window(depth, off, 8000)
+    assert det.window is not None and det.window.w == 100
+
+
+def test_a_dead_sensor_column_is_not_range() -> None:
+    # The same gap, but its columns read nothing all the way down (a dead band, like the
+    # D435i's left edge): under the horizon (mask rows 60..119) they are all gaps, more than
+    # half, so their gaps above count for nothing and the two ends stay apart.
+    depth = beyond_range_frame()
+    depth[200:, 300:340] = 0
+    det = detect_window(depth, CFG, 8000)
+    assert det.window is not None and det.window.w == 100
+
+
+def test_a_lone_gap_is_no_range() -> None:
+    # Single invalid pixels above the horizon (every 8th pixel of the mask grid, each with a
+    # reading below it) are speckle, not the sky: the window stays the far rectangle.
+    depth = corridor_frame(SHAPE, [(400, 200, 80, 80)])
+    depth[193:240:8, 1::8] = 0
+    det = detect_window(depth, CFG, 8000)
+    assert det.window is not None and (det.window.x, det.window.w) == (400, 80)
+
+
+def test_fragmented_far_field_is_washed_out() -> None:
+    # Far readings on every other mask cell of every other mask row (runs of one cell) over
+    # rows 200..399: 50 x 80 = 4000 far cells in 4000 runs (one cell each), more than half of
+    # the cells in runs shorter than 2: sunlight fragments, not a row end.
+    depth = np.full(SHAPE, 1500, dtype=np.uint16)
+    depth[201:400:8, 1::8] = 7000
+    assert detect_window(depth, CFG, 8000).reason == "depth washed out"
+    off = dataclasses.replace(CFG, washout_fragments=False)
+    assert detect_window(depth, off, 8000).reason == "window too small"

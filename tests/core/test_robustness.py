@@ -175,13 +175,13 @@ def test_yawed_and_off_centre_aims_at_the_row_end(offset: float, yaw: float, sky
 
 
 @pytest.mark.parametrize("sky", ["far", "invalid"])
-def test_heading_for_the_near_wall_keeps_the_box(sky: str) -> None:
+def test_heading_for_the_near_wall_aims_at_the_row_end(sky: str) -> None:
     # 0.45 m left of centre and turned 22 deg left (towards the left wall): the box centre is
-    # the lane centre about 4 m ahead, further right than the core, the stronger correction
-    # back to the centre line. It stays (the same window as without the core step), inside the
-    # lane interval though 44 px from the row end 40 m away.
+    # the lane centre about 4 m ahead, 44 px from the row end 40 m away; the core is the row
+    # end. Both lie in the lane interval; the window is the core, within 40 px of the row end
+    # (the lane term, not the window, steers the robot back to the centre line).
     scene = NOISY.with_(lateral_offset_m=-0.45, yaw_deg=22.0, sky=sky, row_end_m=40.0)
-    assert window_column(scene) == window_column(scene, cfg=NO_CORE)
+    assert row_end_error(scene) <= ROW_END_PX < row_end_error(scene, cfg=NO_CORE)
     assert_in_lane(scene)
 
 
@@ -249,3 +249,32 @@ def test_washout_fragments_at_the_row_end_give_no_window(seed: int) -> None:
     depth, _ = render(scene, INTR, seed)
     det = detect_window(depth, DET, CONFIG.camera.max_depth_mm)
     assert (det.window, det.reason) == (None, "depth washed out")
+
+
+@pytest.mark.parametrize(
+    ("height", "offset", "yaw"),
+    [(0.3, 0.0, 0.0), (0.3, 0.4, 0.0), (0.3, 0.0, 20.0), (0.3, -0.4, -15.0), (0.4, 0.0, 0.0),
+     (0.4, 0.4, 0.0), (0.4, 0.0, 20.0), (0.4, -0.4, -15.0)],
+)  # fmt: skip
+def test_low_camera_under_the_canopy(height: float, offset: float, yaw: float) -> None:
+    # The canopy starts 0.5 m up, above a camera 0.3-0.4 m high: between the trunks it sees
+    # the next lanes' far ground in a band along the horizon across the whole image, and the
+    # row end 20 m away is beyond range (8 m), no reading. That gap, between the walls' far
+    # ends above the horizon, is far field (open_above_horizon): without it the window is one
+    # wall's far end or a stretch of the band under the canopy.
+    scene = NOISY.with_(
+        camera_height_m=height,
+        canopy_bottom_m=0.5,
+        canopy_height_m=1.8,
+        lateral_offset_m=offset,
+        yaw_deg=yaw,
+        holes=4,
+    )
+    assert_in_lane(scene, seed=3)
+
+
+def test_low_camera_under_the_canopy_fooled_only_reading_far() -> None:
+    scene = NOISY.with_(camera_height_m=0.3, canopy_bottom_m=0.5, canopy_height_m=1.8, holes=4)
+    lo, hi = lane_interval(scene, INTR, NEAR_M, MARGIN_PX)
+    col = window_column(scene, 3, dataclasses.replace(DET, open_above_horizon=False))
+    assert col is not None and col > hi  # a stretch of the band under the right canopy

@@ -12,7 +12,16 @@ Steps (paper in brackets, our changes after the dash):
    dropped. When the sky reads far it joins the row end through the V between the canopy tops,
    and the bounding box then centres on that V's widest part (at the image top), not on the row
    end. Close to the horizon the V is narrow and centred on the vanishing point, so nothing is
-   lost there.
+   lost there. The horizon is the camera's: from the intrinsics and the mount (pitch and roll,
+   the planner's estimate) when given, a tilted line; else ``horizon_row_fraction``.
+   - open band: between the cut and the horizon, no reading (with none below it either, and
+   not in a column that reads nothing under the horizon, a dead band of the sensor) is far
+   field (``open_above_horizon``): the row end beyond range or the sky over the lane. Without
+   it a row end beyond range leaves only the walls' far ends, apart, and a low camera's view
+   under the canopy, and the window is one wall's end.
+   - washout: a far field of fragments (mean run along the mask rows under 2 cells) is sunlight
+   washout (``washout_fragments``); the ground-zone test (``washout_invalid_fraction``) is off
+   by default, since a sunlit patch on the ground leaves the row end readable.
 4. [contours, largest region, area threshold] - connected regions with their pixel counts
    (the area is the region's, not its rectangle's, so a thin diagonal streak stays small).
    Regions whose border is largely much nearer than the threshold (``min_border_ratio``) are
@@ -26,6 +35,10 @@ Steps (paper in brackets, our changes after the dash):
    part between the canopies.
 6. - a region wider than ``max_width_fraction`` of the frame (after 5) is open field (no row),
    not a row end.
+7. - core: within the region, the columns that read deepest (``core_ratio`` of the maximum) or
+   nothing are the row end itself; where there is such a core, it is the window (the box
+   follows the far band of the wall the camera faces, wider in the image when yawed or off
+   centre).
 """
 
 from __future__ import annotations
@@ -199,7 +212,6 @@ def detect_window(
     x0, x1 = stats[big, cv2.CC_STAT_LEFT], stats[big, cv2.CC_STAT_LEFT] + stats[big, 2]
     side = (x0 == 0) | (x1 >= sub.shape[1])
     order = big[np.lexsort((-areas[big - 1], side))]
-    mid2 = width / s  # twice the image centre column on the mask grid
     reason = TOO_SMALL
     for label in order:
         area = int(areas[label - 1])
@@ -214,14 +226,10 @@ def detect_window(
             continue
         if cfg.core_ratio > 0:
             cx, cw, runs = _core_span(sub, valid, labels, label, (bx, by, bw, bh), cfg, top)
-            # Doubled centres relative to the image centre, in mask columns.
-            box_d, core_d = 2 * bx + bw - mid2, 2 * cx + cw - mid2
-            # One core: it replaces the box only where it turns the robot the same way and
-            # harder. The box centre lags the heading of a yawed camera; where it lies further
-            # out (off centre, heading for the near wall) it is the lane centre a few metres
-            # ahead, the stronger correction, and stays. Several cores: the region merged with
-            # a gap's view into the next lane, and the box is no aim at all.
-            if runs > 1 or (box_d * core_d > 0 and abs(core_d) > abs(box_d)):
+            # The core, where there is one, is the row end itself. The box centre follows the
+            # far band of the wall the camera faces (wider in the image when yawed or off
+            # centre) and lags or overshoots the row end; the lane term steers the offset.
+            if runs >= 1:
                 bx, bw = cx, cw
         x, w = bx * s, min(bw * s, width - bx * s)
         y, h = by * s, min(bh * s, height - by * s)

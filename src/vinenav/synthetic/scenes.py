@@ -12,9 +12,10 @@ cx + fx * tan(yaw). Its pitch is positive when tilted down; its roll (``roll_deg
 :mod:`vinenav.core.camera`: positive tilts the image's right side down.
 
 Canopy rows are slabs centred at X = +-(k + 1/2) * ``row_spacing_m`` (k = 0, 1), from the
-ground to ``canopy_height_m``, from behind the camera to ``row_end_m``; beyond the row end
-lies open, flat headland. Holes go through the inner slabs only, so through a hole the camera
-sees the next row (several metres away: far field, which is what fools the paper's detector).
+ground (or ``canopy_bottom_m``, with trunks below) to ``canopy_height_m``, from behind the
+camera to ``row_end_m``; beyond the row end lies open, flat headland. Holes go through the
+inner slabs only, so through a hole the camera sees the next row (several metres away: far
+field, which is what fools the paper's detector).
 Readings beyond ``range_m`` become 0 (``beyond="invalid"``) or ``range_m``
 (``beyond="far"``); the sky likewise (``sky``). Noise is Gaussian with sigma = ``noise_k`` *
 z^2 (0.01 -> 2 % at 2 m, the D435i's order of magnitude).
@@ -45,6 +46,11 @@ class RowScene:
     row_spacing_m: float = 2.5
     canopy_height_m: float = 2.0
     canopy_thickness_m: float = 0.6
+    #: The canopy's underside: below it only trunks (``trunk_width_m`` wide every
+    #: ``trunk_spacing_m``), through which a low camera sees the next lanes.
+    canopy_bottom_m: float = 0.0
+    trunk_spacing_m: float = 1.2
+    trunk_width_m: float = 0.1
     camera_height_m: float = 0.5
     row_end_m: float = 20.0
     lateral_offset_m: float = 0.0
@@ -94,6 +100,15 @@ class RowScene:
         for name in ("camera_height_m", "canopy_height_m"):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(f"must be above the ground, got {getattr(self, name)}", key=name)
+        if not 0.0 <= self.canopy_bottom_m < self.canopy_height_m:
+            raise ConfigError(
+                f"must be in [0, canopy_height_m), got {self.canopy_bottom_m}",
+                key="canopy_bottom_m",
+            )
+        if not 0.0 < self.trunk_width_m <= self.trunk_spacing_m:
+            raise ConfigError(
+                f"must be in (0, trunk_spacing_m], got {self.trunk_width_m}", key="trunk_width_m"
+            )
         for name in ("invalid_fraction", "speckle_fraction", "washout", "washout_keep"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"must be in [0, 1], got {getattr(self, name)}", key=name)
@@ -186,6 +201,9 @@ def render(
             t = (sign * face - ex) / dx
             y, z = ey + t * dy, t * dz
             hit = (t > 0) & (y >= 0) & (y <= scene.canopy_height_m) & (z <= scene.row_end_m)
+            if scene.canopy_bottom_m > 0:
+                trunk = np.mod(z, scene.trunk_spacing_m) < scene.trunk_width_m
+                hit &= (y >= scene.canopy_bottom_m) | trunk
             if k == 0:
                 for side, z0, z1, y0, y1 in holes:
                     hit &= ~((sign == side) & (z >= z0) & (z <= z1) & (y >= y0) & (y <= y1))
