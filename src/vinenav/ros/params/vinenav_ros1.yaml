@@ -49,7 +49,9 @@ detector:  # Depth-window detector (paper, Algorithm 1).
   min_border_ratio: 0.7  # a far region whose surroundings are nearer than this fraction of the threshold is a hole in the canopy, not the row end (0 = off = paper) (>= 0.0; <= 1.0)
   column_profile: 0.5  # window columns: those where the far region is at least this fraction of its tallest column (drops far field seen low through the trunks; 0 = off = the whole bounding box) (>= 0.0; <= 1.0)
   washout_row_fraction: 0.65  # the ground zone for the washout test: image rows below this fraction of the height (>= 0.0; < 1.0)
-  washout_invalid_fraction: 0.2  # a frame whose ground zone has more than this fraction without a reading is washed out by sunlight: no window (1 = off) (>= 0.0; <= 1.0)
+  washout_invalid_fraction: 1.0  # a frame whose ground zone has more than this fraction without a reading is washed out by sunlight: no window (1 = off: a sunlit patch on the ground leaves the row end readable; washout_fragments judges what survives instead) (>= 0.0; <= 1.0)
+  open_above_horizon: true  # no reading between the horizon and the sky cut counts as far field: beyond range or sky, seen over the lane (off = paper: only readings count)
+  washout_fragments: true  # a frame whose far field lies mostly in pieces smaller than the area threshold is washed out by sunlight (the fragments it leaves): no window (off = paper)
   core_ratio: 0.9  # the window's columns are the far region's core: depth above this fraction of the frame's maximum, or no reading (beyond range), inside the region (0 = off) (>= 0.0; <= 1.0)
   max_width_fraction: 0.9  # a far region wider than this fraction of the frame is open field, not a row end (> 0.0; <= 1.0)
 control:  # Parabolic control law (paper, equations 2 and 3) and optional shaping.
