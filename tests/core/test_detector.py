@@ -150,13 +150,13 @@ def test_window_columns_are_the_deep_core() -> None:
     assert box is not None and (box.x, box.w, box.d_px) == (280, 240, 80.0)
 
 
-def test_core_on_the_inner_side_is_the_window_too() -> None:
-    # The far end on the inner side: core columns 280..379, centre 330, d = +10 px, a weaker
-    # turn than the box's +80. The core is the row end whichever way it lies from the box
-    # (the box centre follows the wide band on one wall): the window is the core.
+def test_box_further_out_than_the_core_stays() -> None:
+    # The far end on the inner side: core centre 330, d = +10 px, a weaker turn than the box's
+    # +80 (off centre and heading for the near wall, the box is the lane centre a few metres
+    # ahead): the box stays.
     det = detect_window(yawed_region(280), CFG, 8000)
     assert det.window is not None
-    assert (det.window.x, det.window.w, det.window.d_px) == (280, 100, 10.0)
+    assert (det.window.x, det.window.w, det.window.d_px) == (280, 240, 80.0)
 
 
 @pytest.mark.parametrize(("columns", "reason"), [(160, "depth washed out"), (96, "window found")])

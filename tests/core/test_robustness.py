@@ -175,13 +175,13 @@ def test_yawed_and_off_centre_aims_at_the_row_end(offset: float, yaw: float, sky
 
 
 @pytest.mark.parametrize("sky", ["far", "invalid"])
-def test_heading_for_the_near_wall_aims_at_the_row_end(sky: str) -> None:
+def test_heading_for_the_near_wall_keeps_the_box(sky: str) -> None:
     # 0.45 m left of centre and turned 22 deg left (towards the left wall): the box centre is
-    # the lane centre about 4 m ahead, 44 px from the row end 40 m away; the core is the row
-    # end. Both lie in the lane interval; the window is the core, within 40 px of the row end
-    # (the lane term, not the window, steers the robot back to the centre line).
+    # the lane centre about 4 m ahead, further right than the core, the stronger correction
+    # back to the centre line. It stays (the same window as without the core step), inside the
+    # lane interval though 44 px from the row end 40 m away.
     scene = NOISY.with_(lateral_offset_m=-0.45, yaw_deg=22.0, sky=sky, row_end_m=40.0)
-    assert row_end_error(scene) <= ROW_END_PX < row_end_error(scene, cfg=NO_CORE)
+    assert window_column(scene) == window_column(scene, cfg=NO_CORE)
     assert_in_lane(scene)
 
 

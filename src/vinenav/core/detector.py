@@ -36,9 +36,8 @@ Steps (paper in brackets, our changes after the dash):
 6. - a region wider than ``max_width_fraction`` of the frame (after 5) is open field (no row),
    not a row end.
 7. - core: within the region, the columns that read deepest (``core_ratio`` of the maximum) or
-   nothing are the row end itself; where there is such a core, it is the window (the box
-   follows the far band of the wall the camera faces, wider in the image when yawed or off
-   centre).
+   nothing are the row end itself; the core replaces the box where it turns the robot the same
+   way and harder (or the region holds several cores).
 """
 
 from __future__ import annotations
@@ -212,6 +211,7 @@ def detect_window(
     x0, x1 = stats[big, cv2.CC_STAT_LEFT], stats[big, cv2.CC_STAT_LEFT] + stats[big, 2]
     side = (x0 == 0) | (x1 >= sub.shape[1])
     order = big[np.lexsort((-areas[big - 1], side))]
+    mid2 = width / s  # twice the image centre column on the mask grid
     reason = TOO_SMALL
     for label in order:
         area = int(areas[label - 1])
@@ -226,10 +226,15 @@ def detect_window(
             continue
         if cfg.core_ratio > 0:
             cx, cw, runs = _core_span(sub, valid, labels, label, (bx, by, bw, bh), cfg, top)
-            # The core, where there is one, is the row end itself. The box centre follows the
-            # far band of the wall the camera faces (wider in the image when yawed or off
-            # centre) and lags or overshoots the row end; the lane term steers the offset.
-            if runs >= 1:
+            # Doubled centres relative to the image centre, in mask columns.
+            box_d, core_d = 2 * bx + bw - mid2, 2 * cx + cw - mid2
+            # One core: it replaces the box only where it turns the robot the same way and
+            # harder. The box centre lags the heading of a yawed camera; where it lies further
+            # out (off centre, heading for the near wall) it is the lane centre a few metres
+            # ahead, the stronger correction, and stays (taking the core always sends more
+            # starts of the kinematic closed loop into the wall). Several cores: the region
+            # merged with a gap's view into the next lane, and the box is no aim at all.
+            if runs > 1 or (box_d * core_d > 0 and abs(core_d) > abs(box_d)):
                 bx, bw = cx, cw
         x, w = bx * s, min(bw * s, width - bx * s)
         y, h = by * s, min(bh * s, height - by * s)
