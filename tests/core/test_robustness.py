@@ -120,7 +120,10 @@ def test_sky_cut_fixes_the_plain_detector(offset: float) -> None:
 def test_hole_test_fixes_the_plain_detector() -> None:
     scene = NOISY.with_(hole_boxes=((-1, 1.2, 2.2, 0.1, 0.9),), sky="far", invalid_fraction=0.0)
     lo, hi = lane_interval(scene, INTR, NEAR_M, MARGIN_PX)
-    no_hole_test = dataclasses.replace(DET, min_border_ratio=0.0)
+    # With only readings as far field (the row end beyond range reads nothing, so the row end's
+    # region is the lane's last metres in range) and no hole test, the gap in the left canopy
+    # is the largest region and wins.
+    no_hole_test = dataclasses.replace(DET, min_border_ratio=0.0, open_above_horizon=False)
     col = window_column(scene, cfg=no_hole_test)
     assert col is not None and col < lo  # the gap in the left canopy wins
     assert_in_lane(scene)
@@ -246,3 +249,32 @@ def test_washout_fragments_at_the_row_end_give_no_window(seed: int) -> None:
     depth, _ = render(scene, INTR, seed)
     det = detect_window(depth, DET, CONFIG.camera.max_depth_mm)
     assert (det.window, det.reason) == (None, "depth washed out")
+
+
+@pytest.mark.parametrize(
+    ("height", "offset", "yaw"),
+    [(0.3, 0.0, 0.0), (0.3, 0.4, 0.0), (0.3, 0.0, 20.0), (0.3, -0.4, -15.0), (0.4, 0.0, 0.0),
+     (0.4, 0.4, 0.0), (0.4, 0.0, 20.0), (0.4, -0.4, -15.0)],
+)  # fmt: skip
+def test_low_camera_under_the_canopy(height: float, offset: float, yaw: float) -> None:
+    # The canopy starts 0.5 m up, above a camera 0.3-0.4 m high: between the trunks it sees
+    # the next lanes' far ground in a band along the horizon across the whole image, and the
+    # row end 20 m away is beyond range (8 m), no reading. That gap, between the walls' far
+    # ends above the horizon, is far field (open_above_horizon): without it the window is one
+    # wall's far end or a stretch of the band under the canopy.
+    scene = NOISY.with_(
+        camera_height_m=height,
+        canopy_bottom_m=0.5,
+        canopy_height_m=1.8,
+        lateral_offset_m=offset,
+        yaw_deg=yaw,
+        holes=4,
+    )
+    assert_in_lane(scene, seed=3)
+
+
+def test_low_camera_under_the_canopy_fooled_only_reading_far() -> None:
+    scene = NOISY.with_(camera_height_m=0.3, canopy_bottom_m=0.5, canopy_height_m=1.8, holes=4)
+    lo, hi = lane_interval(scene, INTR, NEAR_M, MARGIN_PX)
+    col = window_column(scene, 3, dataclasses.replace(DET, open_above_horizon=False))
+    assert col is not None and col > hi  # a stretch of the band under the right canopy

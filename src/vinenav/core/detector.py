@@ -12,7 +12,16 @@ Steps (paper in brackets, our changes after the dash):
    dropped. When the sky reads far it joins the row end through the V between the canopy tops,
    and the bounding box then centres on that V's widest part (at the image top), not on the row
    end. Close to the horizon the V is narrow and centred on the vanishing point, so nothing is
-   lost there.
+   lost there. The horizon is the camera's: from the intrinsics and the mount (pitch and roll,
+   the planner's estimate) when given, a tilted line; else ``horizon_row_fraction``.
+   - open band: between the cut and the horizon, no reading (with none below it either, and
+   not in a column that reads nothing under the horizon, a dead band of the sensor) is far
+   field (``open_above_horizon``): the row end beyond range or the sky over the lane. Without
+   it a row end beyond range leaves only the walls' far ends, apart, and a low camera's view
+   under the canopy, and the window is one wall's end.
+   - washout: a far field of fragments (mean run along the mask rows under 2 cells) is sunlight
+   washout (``washout_fragments``); the ground-zone test (``washout_invalid_fraction``) is off
+   by default, since a sunlit patch on the ground leaves the row end readable.
 4. [contours, largest region, area threshold] - connected regions with their pixel counts
    (the area is the region's, not its rectangle's, so a thin diagonal streak stays small).
    Regions whose border is largely much nearer than the threshold (``min_border_ratio``) are
@@ -26,13 +35,21 @@ Steps (paper in brackets, our changes after the dash):
    part between the canopies.
 6. - a region wider than ``max_width_fraction`` of the frame (after 5) is open field (no row),
    not a row end.
+7. - core: within the region, the columns that read deepest (``core_ratio`` of the maximum) or
+   nothing are the row end itself; the core replaces the box where it turns the robot the same
+   way and harder (or the region holds several cores).
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
 import cv2
 import numpy as np
 
+from vinenav.core.camera import CameraMount, Intrinsics, scaled
 from vinenav.core.frames import check_depth
 from vinenav.core.settings import DetectorConfig
 from vinenav.core.types import Detection, Window
@@ -55,6 +72,38 @@ _HOLE_NEAR_SHARE = 0.25
 _MIN_CORE_ROWS = 2
 # How much a core column that is open all the way up outweighs one capped by canopy.
 _OPEN_ABOVE_WEIGHT = 3.0
+# Washout leaves fragments: a far field whose runs along the mask rows are on average shorter
+# than this many cells is washed out (a real row end is one solid region, runs of tens of
+# cells; speckle and flying pixels add a few one-cell runs at most).
+_FRAGMENT_RUN = 2
+# A column with more than this share of no reading below the horizon is a dead band of the
+# sensor (the D435i's left edge, an invalid stripe), not range: its gaps above are not far.
+_DEAD_COLUMN_SHARE = 0.5
+
+
+def horizon_rows(
+    width: int,
+    height: int,
+    intr: Intrinsics | None,
+    mount: CameraMount | None,
+    cfg: DetectorConfig | None = None,
+) -> np.ndarray:
+    """Per image column (float64, pixel centres), the row of the horizon.
+
+    With the intrinsics and the mount: a level ray makes the unrolled down component
+    tan(pitch) (pitch > 0 looks up, so the horizon moves down the image); rolled by r (right
+    side down), kx sin r + ky cos r = tan(pitch) gives ky = (tan(pitch) - kx sin r) / cos r,
+    so the horizon rises to the right. Without them: ``horizon_row_fraction`` of the height."""
+    if intr is None or mount is None:
+        fraction = (cfg or DetectorConfig()).horizon_row_fraction
+        return np.full(width, fraction * height)
+    if (intr.width, intr.height) != (width, height):
+        intr = scaled(intr, width, height)
+    roll = math.radians(mount.roll_deg)
+    kx = (np.arange(width, dtype=np.float64) - intr.cx) / intr.fx
+    ky = (math.tan(math.radians(mount.pitch_deg)) - kx * math.sin(roll)) / math.cos(roll)
+    rows: np.ndarray = intr.cy + intr.fy * ky
+    return rows
 
 
 def robust_max(values: np.ndarray, percentile: float) -> int:
@@ -88,8 +137,17 @@ def far_threshold(sub: np.ndarray, valid: np.ndarray, cfg: DetectorConfig) -> in
     return int(cfg.far_ratio * robust_max_of(sub, valid, cfg))
 
 
-def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) -> Detection:
-    """Find the row-end window in an H x W uint16 depth frame (mm, 0 = invalid)."""
+def detect_window(
+    depth_mm: np.ndarray,
+    cfg: DetectorConfig,
+    max_depth_mm: int,
+    intr: Intrinsics | None = None,
+    mount: CameraMount | None = None,
+) -> Detection:
+    """Find the row-end window in an H x W uint16 depth frame (mm, 0 = invalid).
+
+    ``intr`` and ``mount`` (both or neither) place the horizon for the sky cut; without them
+    it is the row ``horizon_row_fraction`` of the height."""
     depth_mm = check_depth(depth_mm, dtypes=(np.uint16,))
     height, width = depth_mm.shape
     s = max(1, min(cfg.downsample, height // 8, width // 8))
@@ -117,9 +175,25 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
     top = robust_max_of(sub, valid, cfg)
     thr = int(cfg.far_ratio * top)
     far = (sub > thr) & valid
+    if cfg.washout_fragments and _fragmented(far, cfg.min_area_fraction * far.size):
+        return Detection(None, WASHED_OUT)
     if cfg.sky_cut:
-        cut_row = (cfg.horizon_row_fraction - cfg.sky_margin_fraction) * height
-        far[: max(0, int(np.ceil((cut_row - o) / s)))] = False
+        sky = _sky_geometry(
+            far.shape,
+            s,
+            o,
+            height,
+            _frame_intrinsics(intr, width, height),
+            mount,
+            cfg.horizon_row_fraction,
+            cfg.sky_margin_fraction,
+        )
+        if sky.keep is None:  # a level horizon: one slice
+            far[: sky.top] = False
+        else:
+            far &= sky.keep
+        if cfg.open_above_horizon and sky.band_hi > sky.band_lo:
+            far[sky.band_lo : sky.band_hi] |= _open_band(valid, sky)
     # Grana's block-based labelling is ~3x faster than the default on these masks.
     n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
         far.view(np.uint8), 8, cv2.CV_32S, cv2.CCL_GRANA
@@ -157,8 +231,9 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
             # One core: it replaces the box only where it turns the robot the same way and
             # harder. The box centre lags the heading of a yawed camera; where it lies further
             # out (off centre, heading for the near wall) it is the lane centre a few metres
-            # ahead, the stronger correction, and stays. Several cores: the region merged with
-            # a gap's view into the next lane, and the box is no aim at all.
+            # ahead, the stronger correction, and stays (taking the core always sends more
+            # starts of the kinematic closed loop into the wall). Several cores: the region
+            # merged with a gap's view into the next lane, and the box is no aim at all.
             if runs > 1 or (box_d * core_d > 0 and abs(core_d) > abs(box_d)):
                 bx, bw = cx, cw
         x, w = bx * s, min(bw * s, width - bx * s)
@@ -166,6 +241,77 @@ def detect_window(depth_mm: np.ndarray, cfg: DetectorConfig, max_depth_mm: int) 
         d_px = x + w / 2.0 - width / 2.0
         return Detection(Window(x, y, w, h, area, d_px), FOUND)
     return Detection(None, reason)
+
+
+def _fragmented(far: np.ndarray, min_cells: float) -> bool:
+    """True when at least ``min_cells`` far cells exist and most of them are fragments: the
+    far field's runs along the rows are on average shorter than ``_FRAGMENT_RUN`` cells."""
+    total = int(np.count_nonzero(far))
+    if total < min_cells:
+        return False
+    runs = int(np.count_nonzero(far[:, 1:] > far[:, :-1])) + int(np.count_nonzero(far[:, 0]))
+    return runs * _FRAGMENT_RUN > total
+
+
+@dataclass(frozen=True)
+class _Sky:
+    """Where the sky cut and the open band lie on the mask grid (per camera pose: cached)."""
+
+    top: int  # mask rows above this are cut in every column
+    keep: np.ndarray | None  # the cells kept by the cut, None when it is the slice at ``top``
+    band_lo: int  # the open band (between the cut and the horizon) lies in these mask rows
+    band_hi: int
+    band: np.ndarray  # (band_hi - band_lo, columns): the band's cells
+    ground_lo: int  # mask rows from here down lie below the horizon in every column
+
+
+def _frame_intrinsics(intr: Intrinsics | None, width: int, height: int) -> Intrinsics | None:
+    if intr is None or (intr.width, intr.height) == (width, height):
+        return intr
+    return scaled(intr, width, height)
+
+
+@lru_cache(maxsize=16)
+def _sky_geometry(
+    shape: tuple[int, int],
+    s: int,
+    o: int,
+    height: int,
+    intr: Intrinsics | None,
+    mount: CameraMount | None,
+    horizon_row_fraction: float,
+    margin_fraction: float,
+) -> _Sky:
+    """The sky cut and open band for one camera pose. Mask row i holds image row o + i s; a
+    cell is cut when above the horizon less the margin, in the band when below that and
+    above the horizon."""
+    rows, cols = shape
+    if intr is None or mount is None:
+        horizon = np.full(cols, horizon_row_fraction * height)
+    else:
+        horizon = horizon_rows(intr.width, intr.height, intr, mount)[o::s][:cols]
+    first = np.clip(np.ceil((horizon - margin_fraction * height - o) / s), 0, rows).astype(np.intp)
+    # The band needs the row below each of its cells (a gap counts with one under it).
+    last = np.clip(np.ceil((horizon - o) / s), 0, rows - 1).astype(np.intp)
+    r = np.arange(rows)[:, None]
+    keep = None if first.min() == first.max() else r >= first[None, :]
+    lo, hi = int(first.min()), max(int(first.min()), int(last.max()))
+    band = (r[lo:hi] >= first[None, :]) & (r[lo:hi] < last[None, :])
+    return _Sky(int(first.min()), keep, lo, hi, band, min(rows - 1, int(last.max())))
+
+
+def _open_band(valid: np.ndarray, sky: _Sky) -> np.ndarray:
+    """The band's cells with no reading: beyond range or sky, seen over the lane, so far field.
+
+    A lone gap (speckle) is no evidence: a cell counts only with no reading below it too. A
+    column mostly without a reading under the horizon is a dead band of the sensor."""
+    lo, hi = sky.band_lo, sky.band_hi
+    gap = ~(valid[lo:hi] | valid[lo + 1 : hi + 1]) & sky.band
+    below = valid.shape[0] - sky.ground_lo
+    dead = _count_down(valid[sky.ground_lo :]) < (1.0 - _DEAD_COLUMN_SHARE) * below
+    if dead.any():
+        gap &= ~dead[None, :]
+    return gap
 
 
 def _column_span(
@@ -176,8 +322,7 @@ def _column_span(
     Far field seen low through the trunks, or through a gap merged with the region, adds short
     columns at the sides; the row end is the tall part between the canopies."""
     bx, by, bw, bh = box
-    mask = labels[by : by + bh, bx : bx + bw] == label
-    cols = np.count_nonzero(mask, axis=0)
+    cols = _count_down(labels[by : by + bh, bx : bx + bw] == label)
     keep = np.flatnonzero(cols >= fraction * cols.max())
     return bx + int(keep[0]), int(keep[-1] - keep[0] + 1)
 

@@ -93,11 +93,22 @@ class DetectorConfig:
         lt=1.0,
     )
     washout_invalid_fraction: float = spec(
-        0.2,
+        1.0,
         "a frame whose ground zone has more than this fraction without a reading is washed out "
-        "by sunlight: no window (1 = off)",
+        "by sunlight: no window (1 = off: a sunlit patch on the ground leaves the row end "
+        "readable; washout_fragments judges what survives instead)",
         ge=0.0,
         le=1.0,
+    )
+    open_above_horizon: bool = spec(
+        True,
+        "no reading between the horizon and the sky cut counts as far field: beyond range or "
+        "sky, seen over the lane (off = paper: only readings count)",
+    )
+    washout_fragments: bool = spec(
+        True,
+        "a frame whose far field lies mostly in pieces smaller than the area threshold is "
+        "washed out by sunlight (the fragments it leaves): no window (off = paper)",
     )
     core_ratio: float = spec(
         0.9,
