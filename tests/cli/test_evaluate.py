@@ -89,3 +89,49 @@ def test_evaluate_reads_nothing_outside_the_data_set(
         f"ERROR: {manifest}:2: path '{secret}' leaves the data set (an absolute path); "
         "rows must be relative paths inside its folder\n"
     )
+
+
+def held_apart_format(root: Path) -> Path:
+    """A folder exactly as the held-apart real photos come: class folders and a manifest with
+    only the columns path,label,source,domain,split,yaw_deg."""
+    rng = np.random.default_rng(3)
+    lines = ["path,label,source,domain,split,yaw_deg"]
+    for label, yaw in (("left", 22.0), ("center", 0.0), ("right", -22.0)):
+        (root / label).mkdir(parents=True)
+        for i in range(2):
+            img = rng.integers(0, 255, (60, 80, 3), dtype=np.uint8)
+            cv2.imwrite(str(root / label / f"v{i}.jpg"), img)
+            lines.append(f"{label}/v{i}.jpg,{label},real,vy{i},test,{yaw}")
+    (root / "manifest.csv").write_text("\n".join(lines) + "\n")
+    return root
+
+
+def test_evaluate_default_names_the_bundled_model(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from vinenav.cnn.runtime import load_classifier
+    from vinenav.training.data import read_rgb
+
+    data = held_apart_format(tmp_path / "real")
+    out = tmp_path / "r.json"
+    assert main(["evaluate", "default", "--data", str(data), "--split", "test", "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert report["labels"] == ["left", "center", "right"]
+    # The confusion counts what the bundled model (as sim/run load it) says on each frame.
+    clf = load_classifier("default")
+    assert clf is not None
+    expected = np.zeros((3, 3), int)
+    for t, label in enumerate(report["labels"]):
+        for i in range(2):
+            expected[t, int(clf.predict(read_rgb(data / label / f"v{i}.jpg")).argmax())] += 1
+    assert report["confusion"] == expected.tolist()
+    assert report["n"] == 6
+    assert sorted(report["per_domain"]) == ["vy0", "vy1"]
+
+
+def test_evaluate_refuses_no_model(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data = held_apart_format(tmp_path / "real")
+    assert main(["evaluate", "none", "--data", str(data)]) == 1
+    assert capsys.readouterr().err == (
+        "ERROR: model 'none': nothing to evaluate (name 'default' or a path)\n"
+    )

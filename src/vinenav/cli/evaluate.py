@@ -15,7 +15,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "evaluate",
         help="evaluate a model: Table 2, confusion matrix, cross-domain",
         description=(
-            "MODEL is a training run folder / .safetensors (torch) or an .onnx file with its "
+            "MODEL is 'default' (the bundled model, as for sim and run), a training run folder / "
+            ".safetensors (torch) or an .onnx file with its "
             "JSON sidecar. For the cross-domain test, split the data set with "
             "'vinenav dataset split DIR --by-domain D --share 0.18', train, then evaluate "
             "on --split test (the other domains)."

@@ -26,6 +26,7 @@ __all__ = [
     "OnnxClassifier",
     "load_classifier",
     "onnx_logits",
+    "resolve_model",
     "resolve_providers",
 ]
 
@@ -312,14 +313,17 @@ def onnx_logits(path: str | Path, x: np.ndarray, threads: int = 1) -> np.ndarray
     return np.concatenate(rows).reshape(x.shape[0], -1)
 
 
-def load_classifier(
-    spec: str | Path,
-    providers: Sequence[str] = ("CPUExecutionProvider",),
-    threads: int = 1,
-    trt_cache_dir: str | Path | None = None,
-) -> OnnxClassifier | None:
-    """``"default"`` -> the bundled model, ``"none"`` (or "") -> no CNN backup, else a path;
-    run with ``providers`` on ``threads`` (:func:`resolve_providers`)."""
+#: The model names every command accepts besides a path (``vinenav.cnn.runtime.resolve_model``).
+MODEL_NAMES = ("default", "none")
+
+
+def resolve_model(spec: str | Path) -> Path | None:
+    """The one reading of a model name: ``"default"`` -> the bundled ``default.onnx``,
+    ``"none"`` (or "") -> None (no CNN), anything else -> that path, ``~`` expanded.
+
+    Every command that takes a model (run, sim, replay, evaluate, explain, compare, bench)
+    goes through here, so they all accept the same names.
+    """
     text = str(spec).strip()
     if text.lower() in ("none", ""):
         return None
@@ -329,8 +333,21 @@ def load_classifier(
                 f"{DEFAULT_MODEL}: the bundled default model is missing "
                 "(reinstall vinenav, or pass a model path or 'none')"
             )
-        return OnnxClassifier(DEFAULT_MODEL, providers, threads, trt_cache_dir)
-    path = Path(text).expanduser()
+        return DEFAULT_MODEL
+    return Path(text).expanduser()
+
+
+def load_classifier(
+    spec: str | Path,
+    providers: Sequence[str] = ("CPUExecutionProvider",),
+    threads: int = 1,
+    trt_cache_dir: str | Path | None = None,
+) -> OnnxClassifier | None:
+    """``"default"`` -> the bundled model, ``"none"`` (or "") -> no CNN backup, else a path
+    (:func:`resolve_model`); run with ``providers`` on ``threads`` (:func:`resolve_providers`)."""
+    path = resolve_model(spec)
+    if path is None:
+        return None
     if path.suffix.lower() != ".onnx":
         raise ModelError(f"{path}: expected an .onnx model file, 'default' or 'none'")
     return OnnxClassifier(path, providers, threads, trt_cache_dir)

@@ -70,11 +70,15 @@ class OnnxPredictor:
 def load_predictor(
     model: str | Path, threads: int = 0, mirror_average: bool | None = None
 ) -> Predictor:
-    """ONNX for .onnx files, else a torch checkpoint (``mirror_average``: override its flag;
+    """ONNX for .onnx files and ``default`` (the bundled model), else a torch checkpoint (``mirror_average``: override its flag;
     an ONNX model's averaging is in its graph and cannot be changed)."""
-    path = Path(model)
+    from vinenav.cnn.runtime import resolve_model
+
+    path = resolve_model(model)
+    if path is None:
+        raise ModelError(f"model {str(model)!r}: nothing to evaluate (name 'default' or a path)")
     if not path.exists():
-        raise FileNotFoundError(f"{path}: no such model")
+        raise FileNotFoundError(f"{path}: no such model (a path, or 'default' for the bundled one)")
     if path.suffix == ".onnx":
         if mirror_average is not None:
             raise ModelError(f"{path}: mirror averaging of an ONNX model is fixed at export")
