@@ -28,7 +28,7 @@ def deterministic(record: dict[str, Any]) -> dict[str, Any]:
 
 
 def test_the_registry_lists_the_sections_in_order() -> None:
-    assert list(bench.SECTIONS) == ["depth", "render", "cnn", "pipeline", "geometry"]
+    assert list(bench.SECTIONS) == ["depth", "render", "cnn", "pipeline", "geometry", "cue"]
     assert all(s.name == name for name, s in bench.SECTIONS.items())
 
 
@@ -39,12 +39,12 @@ def test_a_name_registers_once(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_select_keeps_the_order_given_and_names_the_unknown() -> None:
-    assert select(None) == ["depth", "render", "cnn", "pipeline", "geometry"]
+    assert select(None) == ["depth", "render", "cnn", "pipeline", "geometry", "cue"]
     assert select(" pipeline,depth ") == ["pipeline", "depth"]
     with pytest.raises(UsageError) as exc:
         select("depth,gpu,tpu")
     assert str(exc.value) == (
-        "unknown bench section 'gpu', 'tpu' (known: depth, render, cnn, pipeline, geometry)"
+        "unknown bench section 'gpu', 'tpu' (known: depth, render, cnn, pipeline, geometry, cue)"
     )
     with pytest.raises(UsageError, match=r"^unknown bench section ',' \(known: "):
         select(",")

@@ -60,7 +60,7 @@ def test_failing_section_is_reported(
 def test_unknown_section(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["bench", "--only", "depth,gpu"]) == 1
     assert capsys.readouterr().err == (
-        "ERROR: unknown bench section 'gpu' (known: depth, render, cnn, pipeline, geometry)\n"
+        "ERROR: unknown bench section 'gpu' (known: depth, render, cnn, pipeline, geometry, cue)\n"
     )
 
 

@@ -114,7 +114,10 @@ def test_evaluate_default_names_the_bundled_model(
 
     data = held_apart_format(tmp_path / "real")
     out = tmp_path / "r.json"
-    assert main(["evaluate", "default", "--data", str(data), "--split", "test", "--json", str(out)]) == 0
+    assert (
+        main(["evaluate", "default", "--data", str(data), "--split", "test", "--json", str(out)])
+        == 0
+    )
     report = json.loads(out.read_text())
     assert report["labels"] == ["left", "center", "right"]
     # The confusion counts what the bundled model (as sim/run load it) says on each frame.

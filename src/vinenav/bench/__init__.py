@@ -72,3 +72,10 @@ def _geometry(quick: bool) -> dict[str, Any]:
     from vinenav.bench.geometry import bench_geometry
 
     return bench_geometry(quick=quick)
+
+
+@section("cue", "geometric cue, network and both fused on the held-out proxy family; cue speed")
+def _cue(quick: bool) -> dict[str, Any]:
+    from vinenav.bench.cue import bench_cue
+
+    return bench_cue(quick=quick)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 
+from vinenav.cli.options import add_overwrite_option
 from vinenav.errors import UsageError
 
 
@@ -28,6 +29,24 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     y.add_argument("--size", type=int, nargs=2, metavar=("H", "W"), default=(240, 320))
     y.add_argument("--seed", type=int, default=0)
     y.set_defaults(func=run_synth)
+
+    x = s.add_parser(
+        "proxy",
+        help="the held-out sim-to-real proxy: rows drawn by an independent renderer (test only)",
+    )
+    x.add_argument(
+        "--out", required=True, help="data-set folder (its manifest.csv is kept unless --overwrite)"
+    )
+    x.add_argument("--n", type=int, required=True, help="scenes; each is written twice (mirrored)")
+    x.add_argument("--seed", type=int, default=0)
+    x.add_argument("--boundary-deg", type=float, default=10.0, help="|yaw| below it is center")
+    x.add_argument(
+        "--margin-deg", type=float, default=3.0, help="no yaw within this of the boundary"
+    )
+    x.add_argument("--size", type=int, nargs=2, metavar=("H", "W"), default=(240, 320))
+    x.add_argument("--style", nargs="+", help="looks to draw (default: all)")
+    add_overwrite_option(x)
+    x.set_defaults(func=run_proxy)
 
     t = s.add_parser("split", help="write the split column of a data set's manifest")
     t.add_argument("dir")
@@ -68,6 +87,36 @@ def run_synth(args: argparse.Namespace) -> int:
     samples = generate_dataset(args.out, args.n, presets, args.seed, size=tuple(args.size))
     counts = Counter(s.label for s in samples)
     print(f"[dataset] wrote {len(samples)} frames to {args.out}: {dict(counts)}")
+    return 0
+
+
+def run_proxy(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from vinenav.datasets.proxy import STYLES, ProxyConfig, write_proxy
+    from vinenav.io.outputs import claim_outputs
+
+    if args.n < 1:
+        raise UsageError(f"--n must be at least 1, got {args.n}")
+    out = Path(args.out)
+    claim_outputs(
+        [out / "manifest.csv", out / "truth.csv", out / "proxy.json"], overwrite=args.overwrite
+    )
+    try:
+        config = ProxyConfig(
+            boundary_deg=args.boundary_deg,
+            margin_deg=args.margin_deg,
+            size=(args.size[0], args.size[1]),
+            styles=tuple(args.style or STYLES),
+        )
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    samples = write_proxy(out, args.n, args.seed, config)
+    counts = Counter(s.label for s in samples)
+    print(
+        f"[dataset] wrote {len(samples)} proxy frames ({args.n} mirrored pairs) to {out}: "
+        f"{dict(counts)}"
+    )
     return 0
 
 

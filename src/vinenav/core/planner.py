@@ -34,6 +34,7 @@ from vinenav.core.obstacle import check_obstacle
 from vinenav.core.settings import ControlConfig, VinenavConfig
 from vinenav.core.shaping import CommandShaper
 from vinenav.core.types import LABELS, Classifier, Command, Detection, Source
+from vinenav.core.vanishing import row_probabilities
 from vinenav.errors import FrameError
 
 log = logging.getLogger(__name__)
@@ -187,7 +188,7 @@ class Planner:
             why = det.reason
             if self.mode == "depth":
                 return Command.stop(why)
-        return self._backup(rgb, why)
+        return self._backup(rgb, why, intr)
 
     def _centre(
         self, depth_mm: np.ndarray, angular: float, reason: str, intr: Intrinsics
@@ -206,25 +207,31 @@ class Planner:
         total = min(max(total, -limit), limit)
         return total, f"{reason}; lane centre {lane.centre_m:+.2f} m at {lane.range_m:.1f} m"
 
-    def _backup(self, rgb: np.ndarray | None, why: str) -> Command:
-        if self.classifier is None:
+    def _backup(self, rgb: np.ndarray | None, why: str, intr: Intrinsics) -> Command:
+        alone = self.config.cnn.cue == "alone"
+        if self.classifier is None and not alone:
             return Command.stop(why if self.mode == "dual" else NO_CLASSIFIER)
         if rgb is None:
             return Command.stop(f"{why}; no RGB frame for the classifier")
-        probs = np.asarray(self.classifier.predict(rgb), dtype=np.float64).reshape(-1)
+        net = None if alone or self.classifier is None else self.classifier.predict(rgb)
+        probs = np.asarray(row_probabilities(net, rgb, intr, self.config.cnn), np.float64)
+        probs = probs.reshape(-1)
         if probs.shape != (len(LABELS),) or not np.all(np.isfinite(probs)):
             return Command.stop(f"{why}; classifier output invalid: {probs.tolist()}")
         best = int(np.argmax(probs))
         conf = float(probs[best])
         ptuple = tuple(float(p) for p in probs)
         label = LABELS[best]
+        who = "cue" if alone else "cnn"
         if conf < self.config.cnn.min_confidence:
             cmd = Command.stop(
-                f"{why}; cnn {label} {conf:.2f} below {self.config.cnn.min_confidence:.2f}"
+                f"{why}; {who} {label} {conf:.2f} below {self.config.cnn.min_confidence:.2f}"
             )
             return _with(cmd, probabilities=ptuple)
         lin, ang = class_command(label, self.config.cnn)
-        return Command(lin, ang, Source.CNN, f"{why}; cnn {label} {conf:.2f}", probabilities=ptuple)
+        return Command(
+            lin, ang, Source.CNN, f"{why}; {who} {label} {conf:.2f}", probabilities=ptuple
+        )
 
 
 def bounded(cmd: Command, control: ControlConfig) -> Command:

@@ -257,6 +257,18 @@ class CnnControlConfig:
     right: tuple[float, float] = spec(
         (0.3, 0.5), "camera points at the right side: turn left [linear, angular]"
     )
+    cue: str = spec(
+        "fuse",
+        "the geometric cue (the row's vanishing point in the RGB frame, vinenav.core.vanishing): "
+        "off, fuse (with the network, weighted by confidence), or alone (no network needed)",
+        choices=("off", "fuse", "alone"),
+    )
+    cue_weight: float = spec(
+        1.0, "weight of the cue's confidence against the network's in fuse", ge=0.0, le=10.0
+    )
+    cue_boundary_deg: float = spec(
+        10.0, "the cue's class boundary: |bearing| below it is center", gt=0.0, lt=60.0
+    )
 
     def __post_init__(self) -> None:
         # The absolute bounds of ControlConfig; VinenavConfig checks against the configured ones.

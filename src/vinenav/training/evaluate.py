@@ -70,8 +70,9 @@ class OnnxPredictor:
 def load_predictor(
     model: str | Path, threads: int = 0, mirror_average: bool | None = None
 ) -> Predictor:
-    """ONNX for .onnx files and ``default`` (the bundled model), else a torch checkpoint (``mirror_average``: override its flag;
-    an ONNX model's averaging is in its graph and cannot be changed)."""
+    """ONNX for .onnx files and ``default`` (the bundled model), else a torch checkpoint
+    (``mirror_average``: override its flag; an ONNX model's averaging is in its graph and
+    cannot be changed)."""
     from vinenav.cnn.runtime import resolve_model
 
     path = resolve_model(model)

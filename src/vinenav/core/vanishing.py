@@ -1,0 +1,251 @@
+"""The geometric cue: the row's vanishing direction in the RGB frame, without training.
+
+Canopy edges, post tops, wires and lane edges run along the row, so in the image they
+converge at the row's vanishing point. Edges (Canny) -> line segments (probabilistic Hough)
+-> a voting vanishing point: candidates are intersections of pairs of long segments, each
+scored by the length of the segments that point at it (angle to the line from their middle
+to the candidate within ``angle_tol_deg``). Nearly horizontal segments (the horizon, the
+ground's texture) and nearly vertical ones (posts, trunks) say nothing about the direction
+and are left out.
+
+Camera-agnostic given the intrinsics: the bearing is exact for any yaw and pitch with
+square pixels, ``bearing_rad = atan2(cx - vx, hypot(fx, cy - vy))`` (REP 103: > 0 when the
+row runs left of the optical axis; a camera turned towards the row's left side sees it run to
+the right, the ``left`` class). The confidence is the share of the segments' length that
+votes for the winner, times how many segments vote (a single line is weak), times the balance
+of votes from the two sides of the vanishing point (a row seen down its middle has lines on
+both sides; a wall filling the view does not).
+
+:func:`fuse` combines it with the network's probabilities (and its heading, if it has one),
+weighted by the two confidences; with no network it is the whole answer. numpy/OpenCV only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from vinenav.core.camera import Intrinsics
+from vinenav.core.settings import CnnControlConfig
+from vinenav.core.types import LABELS
+
+#: The cue works on frames this wide (larger ones are shrunk first: the same cost at any size).
+WORK_WIDTH_PX = 160
+
+
+@dataclass(frozen=True)
+class VanishingConfig:
+    """How segments are found and counted."""
+
+    min_length_share: float = 0.06  # segments shorter than this share of the width are noise
+    angle_tol_deg: float = 2.5
+    min_slope_deg: float = 8.0  # from horizontal
+    max_slope_deg: float = 84.0
+    max_pitch_deg: float = 20.0  # the row's point lies within this of the camera's horizon
+    max_segments: int = 60
+    max_candidates: int = 300
+    full_support_segments: int = 8
+    boundary_deg: float = 10.0  # class boundary of the bearing (|bearing| below it: center)
+    softness_deg: float = 3.0  # width of the soft class boundary
+
+
+@dataclass(frozen=True)
+class RowDirection:
+    """The estimated vanishing point (pixels of the frame given) and what it means."""
+
+    vx_px: float
+    vy_px: float
+    bearing_rad: float
+    confidence: float
+    segments: int
+
+
+def segments(gray: np.ndarray, config: VanishingConfig) -> np.ndarray:
+    """Line segments (N, 4) x1 y1 x2 y2 of an 8-bit grey frame, with slopes in range."""
+    h, w = gray.shape
+    # A light blur first: leaf and soil texture would otherwise flood Canny (and Hough's time).
+    smooth = cv2.GaussianBlur(gray, (3, 3), 0)
+    med = float(np.median(smooth))  # thresholds follow the exposure
+    edges = cv2.Canny(smooth, max(10.0, 0.66 * med), max(30.0, 1.33 * med))
+    min_len = max(8, int(config.min_length_share * w))
+    found = cv2.HoughLinesP(
+        edges,
+        1,
+        math.pi / 90,
+        threshold=max(12, min_len // 2),
+        minLineLength=min_len,
+        maxLineGap=max(2, min_len // 4),
+    )
+    if found is None:
+        return np.zeros((0, 4), np.float64)
+    seg = found.reshape(-1, 4).astype(np.float64)
+    dx, dy = seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1]
+    slope = np.degrees(np.arctan2(np.abs(dy), np.abs(dx)))
+    keep = (slope >= config.min_slope_deg) & (slope <= config.max_slope_deg)
+    seg = seg[keep]
+    length = np.hypot(seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1])
+    return seg[np.argsort(-length)[: config.max_segments]]
+
+
+def vanishing_point(
+    seg: np.ndarray, fx: float, cx: float, cy: float, config: VanishingConfig
+) -> tuple[float, float, float, int, float] | None:
+    """(vx, vy, share of length voting, voters, side balance) of the best candidate, or None."""
+    n = len(seg)
+    if n < 2:
+        return None
+    p1, p2 = seg[:, :2], seg[:, 2:]
+    d = p2 - p1
+    length = np.hypot(d[:, 0], d[:, 1])
+    u = d / length[:, None]
+    mid = (p1 + p2) / 2
+    # Homogeneous lines; candidates = pairwise intersections of the longest segments.
+    lines = np.cross(np.c_[p1, np.ones(n)], np.c_[p2, np.ones(n)])
+    k = min(n, int(math.sqrt(2 * config.max_candidates)) + 1)
+    i, j = np.triu_indices(k, 1)
+    pts = np.cross(lines[i], lines[j])
+    ok = np.abs(pts[:, 2]) > 1e-9
+    cand = pts[ok, :2] / pts[ok, 2:3]
+    # A row's vanishing point lies near the camera's horizon (the ground is level within
+    # max_pitch_deg) and at most ~72 deg off the axis.
+    inside = (np.abs(cand[:, 0] - cx) < 3.0 * fx) & (
+        np.abs(cand[:, 1] - cy) < fx * math.tan(math.radians(config.max_pitch_deg))
+    )
+    cand = cand[inside][: config.max_candidates]
+    if len(cand) == 0:
+        return None
+    to = cand[:, None, :] - mid[None, :, :]  # (C, N, 2)
+    dist = np.hypot(to[..., 0], to[..., 1]) + 1e-9
+    cos = np.abs(to[..., 0] * u[None, :, 0] + to[..., 1] * u[None, :, 1]) / dist
+    votes = cos > math.cos(math.radians(config.angle_tol_deg))
+    score = votes @ length
+    best = int(np.argmax(score))
+    vx, vy = (float(c) for c in cand[best])
+    voters = votes[best]
+    # Refine: the point nearest (least squares, length-weighted) to all the voting lines.
+    normal = np.c_[-u[voters, 1], u[voters, 0]]
+    offset = np.einsum("ij,ij->i", normal, mid[voters])
+    wts = length[voters]
+    a = (normal * wts[:, None]).T @ normal
+    if np.linalg.cond(a) < 1e8:
+        vx, vy = (float(v) for v in np.linalg.solve(a, (normal * wts[:, None]).T @ offset))
+    share = float(score[best] / length.sum())
+    left = float(length[voters & (mid[:, 0] < vx)].sum())
+    right = float(length[voters & (mid[:, 0] >= vx)].sum())
+    balance = min(left, right) / max(left + right, 1e-9) * 2.0  # 1: even, 0: one side only
+    return vx, vy, share, int(voters.sum()), balance
+
+
+def estimate(
+    rgb: np.ndarray,
+    fx: float,
+    cx: float,
+    cy: float,
+    config: VanishingConfig | None = None,
+) -> RowDirection | None:
+    """The row direction in an RGB (or grey) frame with focal length ``fx`` and principal
+    point (``cx``, ``cy``) in its pixels; None when no two segments are found."""
+    config = config or VanishingConfig()
+    gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY) if rgb.ndim == 3 else rgb
+    gray = np.ascontiguousarray(gray, dtype=np.uint8)
+    h, w = gray.shape
+    # The same cost at any frame size; an area resize keeps thin wires that subsampling loses.
+    scale = min(1.0, WORK_WIDTH_PX / w)
+    if scale < 1.0:
+        gray = cv2.resize(gray, (round(w * scale), round(h * scale)), interpolation=cv2.INTER_AREA)
+    found = vanishing_point(segments(gray, config), fx * scale, cx * scale, cy * scale, config)
+    if found is None:
+        return None
+    vx, vy, share, voters, balance = found
+    vx, vy = vx / scale, vy / scale
+    bearing = math.atan2(cx - vx, math.hypot(fx, cy - vy))
+    support = min(1.0, voters / config.full_support_segments)
+    # A wall filling the view (a large bearing) has lines on one side only: balance matters
+    # less there, so it is blended in by how central the point is.
+    central = math.exp(-((bearing / math.radians(25.0)) ** 2))
+    confidence = share * support * ((1 - central) + central * (0.4 + 0.6 * balance))
+    return RowDirection(vx, vy, bearing, float(min(1.0, confidence)), voters)
+
+
+def bearing_probabilities(bearing_rad: float, config: VanishingConfig | None = None) -> np.ndarray:
+    """Class probabilities (LABELS order) of a bearing: ``left`` for a row running right of
+    the axis (bearing < -boundary), soft over ``softness_deg``."""
+    config = config or VanishingConfig()
+    b = math.degrees(bearing_rad)
+    s = config.softness_deg
+
+    def sig(x: float) -> float:
+        return 1.0 / (1.0 + math.exp(-max(-60.0, min(60.0, x))))
+
+    p_left = sig((-b - config.boundary_deg) / s)
+    p_right = sig((b - config.boundary_deg) / s)
+    p = np.array([p_left, max(0.0, 1.0 - p_left - p_right), p_right], np.float64)
+    return p / p.sum()
+
+
+@dataclass(frozen=True)
+class Fused:
+    """The backup's answer from the network and/or the cue."""
+
+    probabilities: np.ndarray
+    bearing_rad: float | None
+    confidence: float
+
+
+def fuse(
+    net_probs: np.ndarray | None,
+    cue: RowDirection | None,
+    net_bearing_rad: float | None = None,
+    cue_weight: float = 1.0,
+    config: VanishingConfig | None = None,
+) -> Fused | None:
+    """Confidence-weighted mixture of the network's probabilities and the cue's (and of their
+    bearings when both have one). The network's weight is its top probability, the cue's its
+    confidence times ``cue_weight``; None when neither has anything to say."""
+    parts: list[tuple[np.ndarray, float, float | None]] = []
+    if net_probs is not None:
+        p = np.asarray(net_probs, np.float64).reshape(len(LABELS))
+        parts.append((p, float(p.max()), net_bearing_rad))
+    if cue is not None and cue.confidence > 0.0 and cue_weight > 0.0:
+        # An unsure cue leans to "no idea" (uniform), so its top probability is its confidence.
+        c = cue.confidence
+        p_cue = c * bearing_probabilities(cue.bearing_rad, config) + (1.0 - c) / len(LABELS)
+        parts.append((p_cue, c * cue_weight, cue.bearing_rad))
+    if not parts:
+        return None
+    weights = np.array([w for _, w, _ in parts])
+    if weights.sum() <= 0.0:
+        weights = np.ones(len(parts))
+    probs = sum(w * p for (p, _, _), w in zip(parts, weights, strict=True)) / weights.sum()
+    with_b = [(b, w) for (_, _, b), w in zip(parts, weights, strict=True) if b is not None]
+    bearing = (
+        sum(b * w for b, w in with_b) / sum(w for _, w in with_b)
+        if with_b and sum(w for _, w in with_b) > 0
+        else None
+    )
+    conf = float(np.max(probs))
+    return Fused(np.asarray(probs, np.float64), bearing, conf)
+
+
+def row_probabilities(
+    net_probs: np.ndarray | None, rgb: np.ndarray, intr: Intrinsics, cnn: CnnControlConfig
+) -> np.ndarray:
+    """The planner's backup probabilities under ``cnn.cue``: the network's as they are (off,
+    or an output that is not three finite numbers: the planner refuses it), fused with the
+    cue (fuse), or the cue's alone (alone; uniform, so a stop, when it finds no row)."""
+    if cnn.cue == "off" and net_probs is not None:
+        return np.asarray(net_probs)
+    net = None
+    if net_probs is not None and cnn.cue != "alone":
+        net = np.asarray(net_probs, np.float64).reshape(-1)
+        if net.shape != (len(LABELS),) or not np.all(np.isfinite(net)):
+            return net
+    config = VanishingConfig(boundary_deg=cnn.cue_boundary_deg)
+    cue = estimate(rgb, intr.fx, intr.cx, intr.cy, config)
+    fused = fuse(net, cue, cue_weight=cnn.cue_weight, config=config)
+    if fused is None:
+        return np.full(len(LABELS), 1.0 / len(LABELS))
+    return fused.probabilities
