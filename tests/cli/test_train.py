@@ -93,3 +93,19 @@ def test_train_config_errors_name_the_file(
     cfg.write_bytes(b"train:\n  epochs: \xff\n")
     assert main(["train", "--config", str(cfg), "--data", str(tmp_path)]) == 1
     assert capsys.readouterr().err.startswith(f"ERROR: {cfg}: not UTF-8 text (byte 0xff")
+
+
+def test_finetune_default_needs_float_weights(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from vinenav.cnn.runtime import DEFAULT_MODEL
+
+    if DEFAULT_MODEL.with_suffix(".safetensors").is_file():
+        pytest.skip("the bundled model ships its float weights")
+    data = tiny(tmp_path / "d")
+    assert main(["train", "--finetune", "default", "--data", str(data)]) == 1
+    assert capsys.readouterr().err == (
+        "ERROR: --finetune default: default.onnx is an ONNX model and no float weights "
+        "(default.safetensors) ship beside it; fine-tune from a training run folder or "
+        ".safetensors checkpoint\n"
+    )

@@ -6,6 +6,7 @@ import argparse
 from typing import TYPE_CHECKING
 
 from vinenav.cli.options import add_config_options, overrides_of
+from vinenav.errors import UsageError
 from vinenav.training.models import ARCHS
 
 if TYPE_CHECKING:
@@ -62,7 +63,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         default=None,
         help="channels-last memory layout (default on)",
     )
-    p.add_argument("--finetune", metavar="CHECKPOINT", help="continue from this model")
+    p.add_argument(
+        "--finetune",
+        metavar="CHECKPOINT",
+        help="continue from this model: a training run folder, .safetensors, or 'default' "
+        "(the bundled model's float weights, where they ship beside it)",
+    )
     p.add_argument("--replay", metavar="OLD_DIR", help="mix in this data set's training split")
     p.add_argument("--replay-share", type=float)
     p.set_defaults(func=run)
@@ -106,8 +112,31 @@ def load_settings(args: argparse.Namespace) -> TrainConfig:
     return load_train_config(args.config, {k: getattr(args, k) for k in FLAGS}, overrides_of(args))
 
 
+def finetune_weights(spec: str) -> str:
+    """The checkpoint ``--finetune`` names, through the one model resolver: ``default`` (or
+    any ``NAME.onnx``) means the float weights ``NAME.safetensors`` beside it, since an ONNX
+    graph (INT8 at that) cannot be trained on."""
+    from vinenav.cnn.runtime import resolve_model
+
+    path = resolve_model(spec)
+    if path is None:
+        raise UsageError(f"--finetune {spec!r}: nothing to continue from")
+    if path.suffix.lower() != ".onnx":
+        return str(path)
+    weights = path.with_suffix(".safetensors")
+    if not weights.is_file():
+        raise UsageError(
+            f"--finetune {spec}: {path.name} is an ONNX model and no float weights "
+            f"({weights.name}) ship beside it; fine-tune from a training run folder or "
+            ".safetensors checkpoint"
+        )
+    return str(weights)
+
+
 def run(args: argparse.Namespace) -> int:
     from vinenav.training.train import train
 
+    if args.finetune:
+        args.finetune = finetune_weights(args.finetune)
     train(load_settings(args))
     return 0
