@@ -542,11 +542,11 @@ def results_bench(results: dict[str, dict[str, Any]]) -> str:
     return "\n\n".join(o for o in out if o)
 
 
-def results_cnn(results: dict[str, dict[str, Any]]) -> str:
-    r = results.get("cnn-bundled")
+def results_cnn(results: dict[str, dict[str, Any]], name: str = "cnn-bundled") -> str:
+    r = results.get(name)
     if r is None:
-        return _missing(["cnn-bundled"])
-    r = {**r, "_name": "cnn-bundled"}
+        return _missing([name])
+    r = {**r, "_name": name}
     rep = get(r, "report")
     lines = [
         f"`{get(r, 'predictor')}` on {get(r, 'n')} frames:",
@@ -572,7 +572,39 @@ def results_cnn(results: dict[str, dict[str, Any]]) -> str:
     lines += [
         f"| {labels[i]} | " + " | ".join(str(v) for v in row) + " |" for i, row in enumerate(cm)
     ]
-    return "\n".join(lines) + "\n\n" + provenance("cnn-bundled", r)
+    return "\n".join(lines) + "\n\n" + provenance(name, r)
+
+
+def results_cue(results: dict[str, dict[str, Any]]) -> str:
+    """The geometric cue, the network and both fused on the proxy family (cue-proxy)."""
+    r = results.get("cue-proxy")
+    if r is None:
+        return _missing(["cue-proxy"])
+    r = {**r, "_name": "cue-proxy"}
+    lines = [
+        f"{get(r, 'n')} frames ({get(r, 'pairs')} mirrored pairs, seed {get(r, 'seed')}), "
+        f"class boundary {get(r, 'boundary_deg')} deg:",
+        "",
+        "| | accuracy | recall left | recall center | recall right | bearing error median |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for key, title in (("network", "network alone"), ("cue", "cue alone"), ("fused", "fused")):
+        v = get(r, key)
+        rec = v["recall"]
+        bearing = v.get("bearing_error_median_deg")
+        b = f"{bearing:.2f} deg" if bearing is not None else "-"
+        lines.append(
+            f"| {title} | **{v['accuracy']:.3f}** | {rec['left']:.3f} | {rec['center']:.3f} | "
+            f"{rec['right']:.3f} | {b} |"
+        )
+    lines += [
+        "",
+        f"The cue found no row in {get(r, 'cue')['no_answer']} frames (counted as centre). "
+        f"Its time per frame on one thread: {get(r, 'cue_ms_640x480'):.2f} ms at 640x480, "
+        f"{get(r, 'cue_ms_320x240'):.2f} ms at 320x240 (wall-clock medians; thread CPU "
+        f"{get(r, 'cue_cpu_ms_640x480'):.2f} and {get(r, 'cue_cpu_ms_320x240'):.2f} ms).",
+    ]
+    return "\n".join(lines) + "\n\n" + provenance("cue-proxy", r)
 
 
 def results_files(results: dict[str, dict[str, Any]]) -> str:
@@ -756,6 +788,8 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "results-geometry": lambda: results_geometry(load_results()),
     "results-bench": lambda: results_bench(load_results()),
     "results-cnn": lambda: results_cnn(load_results()),
+    "results-cnn-proxy": lambda: results_cnn(load_results(), "cnn-proxy"),
+    "results-cue": lambda: results_cue(load_results()),
     "measurements": measurements_list,
     "cli": cli_reference,
     "config": config_reference,

@@ -36,6 +36,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS_DIR = ROOT / "docs" / "results"
 CNN_DATA = "data/measure/cnn-seed1"  # under /data/, which git ignores
+PROXY_DATA = "data/measure/proxy-seed1"  # the held-out proxy family: nobody trains on it
 
 
 def _bench(section: str) -> Callable[[dict[str, Any]], dict[str, Any]]:
@@ -102,6 +103,13 @@ MEASUREMENTS: tuple[Measurement, ...] = (
         ),
         clean=(CNN_DATA,),
     ),
+    Measurement(
+        "cnn-proxy",
+        ("evaluate", "default", "--data", PROXY_DATA),
+        setup=(("dataset", "proxy", "--out", PROXY_DATA, "--n", "300", "--seed", "1"),),
+        clean=(PROXY_DATA,),
+    ),
+    Measurement("cue-proxy", ("bench", "--only", "cue"), pick=_bench("cue")),
 )
 
 

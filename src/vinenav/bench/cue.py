@@ -55,6 +55,7 @@ def measure(root: Path, classifier: Any | None, boundary_deg: float) -> dict[str
     preds: dict[str, list[int]] = {"network": [], "cue": [], "fused": []}
     errors: dict[str, list[float]] = {"cue": [], "fused": []}
     cue_none = 0
+    net_probs: list[np.ndarray] = []
     for row in rows:
         rgb = read_rgb(root / row["path"])
         h, w = rgb.shape[:2]
@@ -65,6 +66,7 @@ def measure(root: Path, classifier: Any | None, boundary_deg: float) -> dict[str
         net = None if classifier is None else np.asarray(classifier.predict(rgb), np.float64)
         if net is not None:
             preds["network"].append(int(np.argmax(net)))
+            net_probs.append(net)
         alone = fuse(None, cue, config=config)
         if alone is None:
             cue_none += 1
@@ -88,7 +90,21 @@ def measure(root: Path, classifier: Any | None, boundary_deg: float) -> dict[str
             entry["bearing_n"] = len(errors[name])
         out[name] = entry
     out["cue"]["no_answer"] = cue_none
+    for name in ("network", "cue", "fused"):
+        if name in out:
+            out[name]["mirror_agreement"] = mirror_agreement(preds[name])
+    if net_probs:
+        p = np.asarray(net_probs)
+        # Frames come in (as drawn, mirrored) pairs: a symmetric model gives p_b = p_a reversed.
+        out["network"]["mirror_max_abs_diff"] = float(np.abs(p[1::2] - p[0::2, ::-1]).max())
     return out
+
+
+def mirror_agreement(pred: list[int]) -> float:
+    """Share of (frame, mirror) pairs whose predictions mirror each other (left <-> right)."""
+    swap = {0: 2, 1: 1, 2: 0}
+    pairs = list(zip(pred[0::2], pred[1::2], strict=True))
+    return sum(1 for a, b in pairs if swap[a] == b) / max(1, len(pairs))
 
 
 def time_cue(repeats: int) -> dict[str, float]:

@@ -89,6 +89,11 @@ def bench_pipeline(
         depth, rgb, reason = worst_case_frames(planner)
         cnn_only = time_ms(lambda: clf.predict(rgb), repeats)
         timing = measure(lambda: planner.step(depth, rgb), repeats)
+        # The same frames with the geometric cue off: what the cue (cnn.cue) costs.
+        base = resending(VinenavConfig())
+        off_cfg = dataclasses.replace(base, cnn=dataclasses.replace(base.cnn, cue="off"))
+        planner_off = create_planner(off_cfg, clf, on_missing_model="raise")
+        timing_off = measure(lambda: planner_off.step(depth, rgb), repeats)
         memory = runtime_memory(path, memory_frames)
         bundled = path.name == "default.onnx"
     return {
@@ -106,6 +111,12 @@ def bench_pipeline(
             **timing.as_dict(),
             "fps": timing.fps,
             "fps_cpu": 1e3 / timing.cpu_median_ms,
+        },
+        "cue": VinenavConfig().cnn.cue,
+        "worst_case_cue_off": {
+            **timing_off.as_dict(),
+            "fps": timing_off.fps,
+            "fps_cpu": 1e3 / timing_off.cpu_median_ms,
         },
         "cnn_predict_640x480": cnn_only,
         "memory": memory,

@@ -149,13 +149,20 @@ def estimate(
     """The row direction in an RGB (or grey) frame with focal length ``fx`` and principal
     point (``cx``, ``cy``) in its pixels; None when no two segments are found."""
     config = config or VanishingConfig()
-    gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY) if rgb.ndim == 3 else rgb
+    h, w = rgb.shape[:2]
+    small = rgb
+    # Halve (bilinear at exactly 2x is a 2x2 mean) while at least twice the working width,
+    # then grey, then an area resize to the working width: about the edges of an area resize
+    # of the grey frame at half the cost (the colour conversion runs on the small frame).
+    while small.shape[1] >= 2 * WORK_WIDTH_PX:
+        half = (small.shape[1] // 2, small.shape[0] // 2)
+        small = cv2.resize(small, half, interpolation=cv2.INTER_LINEAR)
+    gray = cv2.cvtColor(small, cv2.COLOR_RGB2GRAY) if small.ndim == 3 else small
     gray = np.ascontiguousarray(gray, dtype=np.uint8)
-    h, w = gray.shape
-    # The same cost at any frame size; an area resize keeps thin wires that subsampling loses.
-    scale = min(1.0, WORK_WIDTH_PX / w)
-    if scale < 1.0:
-        gray = cv2.resize(gray, (round(w * scale), round(h * scale)), interpolation=cv2.INTER_AREA)
+    if gray.shape[1] > WORK_WIDTH_PX:
+        target = (WORK_WIDTH_PX, round(h * WORK_WIDTH_PX / w))
+        gray = cv2.resize(gray, target, interpolation=cv2.INTER_AREA)
+    scale = gray.shape[1] / w
     found = vanishing_point(segments(gray, config), fx * scale, cx * scale, cy * scale, config)
     if found is None:
         return None

@@ -86,6 +86,9 @@ cnn:  # Discrete ML controller: a class to a (linear, angular) command.
   left: [0.3, -0.5]  # camera points at the left side: turn right [linear, angular] (within control's limits)
   center: [0.5, 0.0]  # camera points along the row: drive forward [linear, angular]
   right: [0.3, 0.5]  # camera points at the right side: turn left [linear, angular]
+  cue: fuse  # the geometric cue (the row's vanishing point in the RGB frame, vinenav.core.vanishing): off, fuse (with the network, weighted by confidence), or alone (no network needed) (one of off, fuse, alone)
+  cue_weight: 1.0  # weight of the cue's confidence against the network's in fuse (>= 0.0; <= 10.0)
+  cue_boundary_deg: 10.0  # the cue's class boundary: |bearing| below it is center (> 0.0; < 60.0)
 planner:  # How the layers are combined.
   mode: dual  # dual (depth then CNN), depth only, or cnn only (one of dual, depth, cnn)
   model: default  # ONNX model for the CNN backup: 'default', a path, or 'none'
