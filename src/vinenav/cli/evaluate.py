@@ -49,7 +49,11 @@ def run(args: argparse.Namespace) -> int:
     json_path = None if args.json is None else Path(args.json)
     if json_path is not None and any(json_path.resolve() == p.resolve() for p in in_folder):
         json_path = None
-    claim_outputs([json_path, *in_folder], overwrite=args.overwrite, inputs=[args.model, args.data])
+    from vinenav.cnn.runtime import resolve_model
+
+    # 'default' is the bundled file, not a name in the working folder.
+    inputs = [resolve_model(args.model), args.data]
+    claim_outputs([json_path, *in_folder], overwrite=args.overwrite, inputs=inputs)
     try:
         result = evaluate(
             args.model, args.data, args.split, args.out, args.threads, args.mirror_average
