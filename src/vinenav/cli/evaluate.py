@@ -15,7 +15,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "evaluate",
         help="evaluate a model: Table 2, confusion matrix, cross-domain",
         description=(
-            "MODEL is a training run folder / .safetensors (torch) or an .onnx file with its "
+            "MODEL is 'default' (the bundled model, as for sim and run), a training run folder / "
+            ".safetensors (torch) or an .onnx file with its "
             "JSON sidecar. For the cross-domain test, split the data set with "
             "'vinenav dataset split DIR --by-domain D --share 0.18', train, then evaluate "
             "on --split test (the other domains)."
@@ -51,10 +52,13 @@ def run(args: argparse.Namespace) -> int:
     json_path = None if args.json is None else Path(args.json)
     if json_path is not None and any(json_path.resolve() == p.resolve() for p in in_folder):
         json_path = None
+    from vinenav.cnn.runtime import resolve_model
+
+    # 'default' is the bundled file, not a name in the working folder.
     claim_outputs(
         [json_path, *in_folder],
         overwrite=args.overwrite,
-        inputs=[*model_files(args.model), *data_files(args.data)],
+        inputs=[*model_files(resolve_model(args.model)), *data_files(args.data)],
     )
     try:
         result = evaluate(
