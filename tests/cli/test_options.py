@@ -97,7 +97,7 @@ def test_replay_refuses_a_set_of_a_section_it_does_not_use(
     write_frames_bag(bag, BagFamily.ROS1, [(1.0, corridor(48), rgb)])
     assert main(["replay", str(bag), "--no-video", "--set", "sim.vineyard=dormant"]) == 1
     assert capsys.readouterr().err == (
-        "ERROR: --set: sim.vineyard: the 'sim' section is not used here (used: planner)\n"
+        "ERROR: --set: sim.vineyard: the 'sim' section is not used here (used: planner, ros)\n"
     )
 
 
@@ -112,7 +112,7 @@ def test_provider_and_threads_flags_set_the_runtime_keys(command: str) -> None:
     flags = ["--provider", "tensorrt", "--provider", "cuda", "--threads", "3"]
     args = build_parser(command).parse_args([command, *first, *flags])
     loaded = module.load_settings(args)
-    cfg = loaded if command == "replay" else loaded["planner"]
+    cfg = loaded[0] if command == "replay" else loaded["planner"]
     assert (cfg.planner.providers, cfg.planner.threads) == (("tensorrt", "cuda"), 3)
     args = build_parser(command).parse_args([command, *first, "--threads", "0"])
     with pytest.raises(ConfigError, match=r"planner.threads: 0 is below the minimum 1"):
