@@ -59,6 +59,11 @@ def test_json_lines(
                 "source": "depth",
                 "reason": "window found",
             },
+            # The wall 1.5 m ahead of the camera, 0.2 m ahead of the base: the walls end at
+            # 1.7 m (the ring at 3.4 m lies beyond a 1.9 m gap); one frame declares nothing.
+            "row_end": {"distance_m": 1.7, "ending": False, "event": False, "rows": 0},
+            "lateral_m": None,  # the paper's law: no lane estimate
+            "heading_rad": -0.3004,  # -atan(120 / 387.3425): the row end lies right
         },
         {
             "file": str(blank),
@@ -70,6 +75,9 @@ def test_json_lines(
                 "source": "stop",
                 "reason": "no valid depth",
             },
+            "row_end": {"distance_m": None, "ending": False, "event": False, "rows": 0},
+            "lateral_m": None,
+            "heading_rad": None,
         },
     ]
 

@@ -120,6 +120,14 @@ def configs(draw: st.DrawFn, only: tuple[str, ...] | None = None) -> VinenavConf
     lane["min_height_m"], lane["max_height_m"] = draw(_sorted_pair(0.0, 5.0))
     if only is None or "lane" in only:
         tree["lane"] = lane
+    if only is None or "row_end" in only:
+        row_end = dict(tree["row_end"])
+        row_end["min_range_m"], row_end["max_range_m"] = draw(_sorted_pair(0.05, 20.0))
+        row_end["min_height_m"], row_end["max_height_m"] = draw(_sorted_pair(0.0, 5.0))
+        row_end["trigger_m"], row_end["release_m"] = draw(
+            _sorted_pair(1e-3, row_end["max_range_m"], min(1e-3, row_end["max_range_m"] / 4))
+        )
+        tree["row_end"] = row_end
     if only is None or "camera" in only:
         estimate = dict(tree["camera"]["mount_estimate"])
         estimate["min_range_m"], estimate["max_range_m"] = draw(_sorted_pair(0.05, 10.0))

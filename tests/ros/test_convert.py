@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import pytest
 
-from vinenav.core.types import Command, MountState, Source, Window
+from vinenav.core.types import Command, MountState, RowEnd, Source, Window
 from vinenav.ros.convert import split_stamp, state_dict, state_json
 
 
@@ -33,6 +33,9 @@ def test_state_json_fields() -> None:
         "window": {"x": 10, "y": 5, "w": 20, "h": 8, "area": 160},
         "elapsed_ms": 1.5,
         "mount": None,
+        "row_end": None,
+        "lateral_m": None,
+        "heading_rad": None,
     }
     mount = MountState(0.4, -5.0, 1.0, True, fits=3, rejected=1, seen=(0.40004, -4.99996, 1.0))
     state = json.loads(state_json(replace(cmd, mount=mount), 4.25))
@@ -45,6 +48,12 @@ def test_state_json_fields() -> None:
         "rejected": 1,
         "seen": [0.4, -5.0, 1.0],
     }
+    typed = replace(
+        cmd, row_end=RowEnd(3.21749, True, True, 2), lateral_m=-0.123456, heading_rad=0.031
+    )
+    state = json.loads(state_json(typed, 4.25))
+    assert state["row_end"] == {"distance_m": 3.217, "ending": True, "event": True, "rows": 2}
+    assert (state["lateral_m"], state["heading_rad"]) == (-0.1235, 0.031)
 
 
 def test_state_probabilities_by_label_and_nan_is_null() -> None:

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from vinenav.core.camera import Intrinsics, frame_intrinsics
+from vinenav.core.camera import Intrinsics, frame_intrinsics, scaled
 from vinenav.core.control import class_command, control_law
 from vinenav.core.detector import detect_window
 from vinenav.core.frames import (
@@ -31,6 +31,7 @@ from vinenav.core.frozen import FrozenCamera
 from vinenav.core.ground import MountTracker
 from vinenav.core.lane import LaneEstimate, centring_rad_s, estimate_lane
 from vinenav.core.obstacle import check_obstacle
+from vinenav.core.rowend import RowEndTracker
 from vinenav.core.settings import ControlConfig, VinenavConfig
 from vinenav.core.shaping import CommandShaper
 from vinenav.core.types import LABELS, Classifier, Command, Detection, Source
@@ -55,6 +56,8 @@ class Planner:
         self.last_lane: LaneEstimate | None = None
         #: The camera mount in use: the configured one, checked against the ground.
         self.ground = MountTracker(config.camera.mount, config.camera.mount_estimate)
+        #: Where the lane walls end ahead, one event per row (vinenav.core.rowend).
+        self.row_end = RowEndTracker(config.row_end)
         self._said_intrinsics = False
         #: Why the configured classifier is absent, if it is (set by vinenav.factory).
         self.model_problem: str | None = None
@@ -67,6 +70,7 @@ class Planner:
         self.shaper.reset()
         self.frozen.reset()
         self.ground.reset()
+        self.row_end.reset()
 
     def plan_still(self, depth: np.ndarray, intrinsics: Intrinsics | None = None) -> Command:
         """The command for one independent still (a depth PNG, a benchmark scene): no
@@ -120,18 +124,37 @@ class Planner:
         start = time.perf_counter()
         stamp, depth = self._inputs(depth, rgb, stamp_s)
         frozen = self.frozen.check(depth, rgb, stamp, time.monotonic())
-        cmd = (
-            Command.stop(frozen)
-            if frozen
-            else self._decide(depth, rgb, self.intrinsics_for(intrinsics))
-        )
+        intr = self.intrinsics_for(intrinsics)
+        cmd = Command.stop(frozen) if frozen else self._decide(depth, rgb, intr)
         if cmd.is_stop:
             self.shaper.stopped(stamp)
         else:
             lin, ang = self.shaper(cmd.linear_m_s, cmd.angular_rad_s, stamp)
             cmd = _with(cmd, linear_m_s=lin, angular_rad_s=ang)
         cmd = bounded(cmd, self.config.control)
+        cmd = self._telemetry(cmd, depth, intr, measure=not frozen)
         return _with(cmd, elapsed_s=time.perf_counter() - start, mount=self.ground.state)
+
+    def _telemetry(
+        self, cmd: Command, depth_mm: np.ndarray, intr: Intrinsics, measure: bool
+    ) -> Command:
+        """The row-end state (a frozen frame is not measured again), the lane offset and the
+        heading error towards the row end (REP 103 signs)."""
+        row_end = None
+        if self.config.row_end.enabled:
+            mount = self.ground.mount
+            row_end = self.row_end.update(depth_mm, intr, mount) if measure else self.row_end.state
+        lateral = None
+        lane = self.last_lane
+        if lane is not None and cmd.source == Source.DEPTH:
+            m = self.ground.mount
+            # The centre at the base footprint centre, right of it = the robot left of it.
+            lateral = lane.centre_at(-m.forward_m) - m.lateral_m
+        heading = None
+        if cmd.d_px is not None:
+            fx = scaled(intr, depth_mm.shape[1], depth_mm.shape[0]).fx
+            heading = -math.atan(cmd.d_px / fx)  # d > 0: the row end lies right
+        return replace(cmd, row_end=row_end, lateral_m=lateral, heading_rad=heading)
 
     def step(
         self,
@@ -260,4 +283,19 @@ def window_record(file: str, cmd: Command) -> dict[str, Any]:
         "window": None if cmd.window is None else cmd.window.as_dict(),
         "d_px": cmd.d_px,
         "command": cmd.as_dict(),
+        **telemetry_record(cmd),
     }
+
+
+def telemetry_record(cmd: Command) -> dict[str, Any]:
+    """The row-end state, lane offset and heading error of a command, JSON-ready (the
+    window records and the ROS state carry the same fields)."""
+    return {
+        "row_end": None if cmd.row_end is None else cmd.row_end.as_dict(),
+        "lateral_m": _rounded(cmd.lateral_m),
+        "heading_rad": _rounded(cmd.heading_rad),
+    }
+
+
+def _rounded(x: float | None) -> float | None:
+    return None if x is None or not math.isfinite(x) else round(x, 4)

@@ -208,6 +208,86 @@ class LaneConfig:
 
 
 @dataclass(frozen=True)
+class RowEndConfig:
+    """Row-end detection (:mod:`vinenav.core.rowend`): where the lane's canopy walls end ahead.
+
+    Distances are ahead of the base footprint centre (the camera's ``mount.forward_m``
+    included). The row end is declared, once, when the walls are seen ending within
+    ``trigger_m`` on ``min_frames`` frames in a row; it re-arms when they are seen continuing
+    beyond ``release_m`` on as many frames (the next row).
+    """
+
+    enabled: bool = spec(True, "estimate the row end and fire the row-end event")
+    trigger_m: float = spec(
+        4.0, "declare the row end when the walls end this close ahead", gt=0.0, le=20.0
+    )
+    release_m: float = spec(
+        6.0,
+        "re-arm when the walls are seen continuing beyond this (the next row); above trigger_m",
+        gt=0.0,
+        le=20.0,
+    )
+    min_frames: int = spec(
+        3, "frames in a row that must agree before declaring or re-arming", ge=1, le=100
+    )
+    min_range_m: float = spec(
+        1.0, "wall points are looked for from this far ahead ...", gt=0.0, le=20.0
+    )
+    max_range_m: float = spec(
+        7.0,
+        "... to this far (stereo noise grows with the square of depth); walls that reach it "
+        "continue",
+        gt=0.0,
+        le=20.0,
+    )
+    min_height_m: float = spec(
+        0.5,
+        "wall points are at least this high above the ground (canopy, trunks, posts)",
+        ge=0.0,
+        le=5.0,
+    )
+    max_height_m: float = spec(2.0, "and at most this high", gt=0.0, le=5.0)
+    max_lateral_m: float = spec(
+        4.0, "wall points lie within this of the camera's centre line", gt=0.0, le=20.0
+    )
+    bin_m: float = spec(0.25, "the walls are followed in steps this long", gt=0.0, le=5.0)
+    min_bin_points: int = spec(
+        2, "a step holds canopy with this many points (on the downsampled grid)", ge=1, le=100_000
+    )
+    max_gap_m: float = spec(
+        1.0,
+        "a gap in the walls shorter than this is a hole in the canopy, not the row end",
+        ge=0.0,
+        le=10.0,
+    )
+    end_percentile: float = spec(
+        95.0,
+        "the walls' end: this percentile of the forward distances of the last metre of canopy "
+        "(robust to depth noise)",
+        gt=0.0,
+        le=100.0,
+    )
+    downsample: int = spec(6, "wall points come from every n-th row and column", ge=1, le=16)
+
+    def __post_init__(self) -> None:
+        for low, high in (
+            ("min_range_m", "max_range_m"),
+            ("min_height_m", "max_height_m"),
+            ("trigger_m", "release_m"),
+        ):
+            if getattr(self, low) >= getattr(self, high):
+                raise ConfigError(
+                    f"{getattr(self, low)} must be below {high} ({getattr(self, high)})", key=low
+                )
+        if self.release_m > self.max_range_m:
+            raise ConfigError(
+                f"{self.release_m} must not exceed max_range_m ({self.max_range_m}): walls "
+                "beyond the range are never seen",
+                key="release_m",
+            )
+
+
+@dataclass(frozen=True)
 class ObstacleConfig:
     """Obstacle stop: enough near pixels inside the robot's corridor, above the ground (metric)."""
 
@@ -308,6 +388,7 @@ class VinenavConfig:
     control: ControlConfig = field(default_factory=ControlConfig)
     lane: LaneConfig = field(default_factory=LaneConfig)
     obstacle: ObstacleConfig = field(default_factory=ObstacleConfig)
+    row_end: RowEndConfig = field(default_factory=RowEndConfig)
     cnn: CnnControlConfig = field(default_factory=CnnControlConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 

@@ -89,6 +89,32 @@ class MountState:
 
 
 @dataclass(frozen=True)
+class RowEnd:
+    """Where the lane's canopy walls end ahead (:mod:`vinenav.core.rowend`), for one frame.
+
+    ``distance_m``: the estimated distance ahead of the base footprint centre, along the
+    lane, to where the walls end; None when the walls continue beyond the range the depth
+    sees, or are not seen. ``ending``: the hysteresis state (the row end has been declared
+    within ``row_end.trigger_m`` and the walls have not been seen continuing since).
+    ``event``: True on exactly one frame per row, the one on which the row end is declared.
+    ``rows``: row ends declared since the last reset.
+    """
+
+    distance_m: float | None
+    ending: bool
+    event: bool
+    rows: int
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "distance_m": None if self.distance_m is None else round(self.distance_m, 3),
+            "ending": self.ending,
+            "event": self.event,
+            "rows": self.rows,
+        }
+
+
+@dataclass(frozen=True)
 class Command:
     """An immutable velocity command with its provenance."""
 
@@ -102,6 +128,14 @@ class Command:
     elapsed_s: float = 0.0
     #: The camera mount the obstacle check and lane term used (None: not planned).
     mount: MountState | None = None
+    #: The row-end state (None: no depth was read for this command).
+    row_end: RowEnd | None = None
+    #: Lane centre offset (m, REP 103: > 0 the robot is left of the lane centre), from the
+    #: lane estimate where it was computed.
+    lateral_m: float | None = None
+    #: Heading error towards the row end, atan(d_px / fx) with REP 103's sign: > 0 the row
+    #: end lies to the left (turning left reduces it); None without a window.
+    heading_rad: float | None = None
 
     @staticmethod
     def stop(reason: str, source: Source = Source.STOP, elapsed_s: float = 0.0) -> Command:

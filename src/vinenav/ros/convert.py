@@ -9,6 +9,7 @@ import json
 import math
 from typing import Any
 
+from vinenav.core.planner import telemetry_record
 from vinenav.core.types import LABELS, Command
 
 
@@ -46,6 +47,8 @@ def state_dict(cmd: Command, stamp_s: float | None) -> dict[str, Any]:
         "elapsed_ms": round(cmd.elapsed_s * 1000.0, 3),
         # The camera mount the obstacle check and lane term used (vinenav.core.ground).
         "mount": cmd.mount.as_dict() if cmd.mount is not None else None,
+        # Row end (vinenav.core.rowend), lane offset m and heading error rad (REP 103).
+        **telemetry_record(cmd),
     }
 
 

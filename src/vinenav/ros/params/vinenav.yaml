@@ -83,6 +83,21 @@
       ground_clearance_m: 0.15  # only points higher than this above the ground count (ground, mount/pitch errors) (>= 0.0; <= 2.0)
       roi_x: [0.0, 1.0]  # outer bound: columns as fractions of the width
       roi_y: [0.0, 1.0]  # outer bound: rows as fractions of the height
+    row_end:  # Row-end detection (:mod:`vinenav.core.rowend`): where the lane's canopy walls end ahead.
+      enabled: true  # estimate the row end and fire the row-end event
+      trigger_m: 4.0  # declare the row end when the walls end this close ahead (> 0.0; <= 20.0)
+      release_m: 6.0  # re-arm when the walls are seen continuing beyond this (the next row); above trigger_m (> 0.0; <= 20.0)
+      min_frames: 3  # frames in a row that must agree before declaring or re-arming (>= 1; <= 100)
+      min_range_m: 1.0  # wall points are looked for from this far ahead ... (> 0.0; <= 20.0)
+      max_range_m: 7.0  # ... to this far (stereo noise grows with the square of depth); walls that reach it continue (> 0.0; <= 20.0)
+      min_height_m: 0.5  # wall points are at least this high above the ground (canopy, trunks, posts) (>= 0.0; <= 5.0)
+      max_height_m: 2.0  # and at most this high (> 0.0; <= 5.0)
+      max_lateral_m: 4.0  # wall points lie within this of the camera's centre line (> 0.0; <= 20.0)
+      bin_m: 0.25  # the walls are followed in steps this long (> 0.0; <= 5.0)
+      min_bin_points: 2  # a step holds canopy with this many points (on the downsampled grid) (>= 1; <= 100000)
+      max_gap_m: 1.0  # a gap in the walls shorter than this is a hole in the canopy, not the row end (>= 0.0; <= 10.0)
+      end_percentile: 95.0  # the walls' end: this percentile of the forward distances of the last metre of canopy (robust to depth noise) (> 0.0; <= 100.0)
+      downsample: 6  # wall points come from every n-th row and column (>= 1; <= 16)
     cnn:  # Discrete ML controller: a class to a (linear, angular) command.
       min_confidence: 0.6  # below this top probability the robot stops (>= 0.0; <= 1.0)
       left: [0.3, -0.5]  # camera points at the left side: turn right [linear, angular] (within control's limits)
