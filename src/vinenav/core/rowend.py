@@ -6,9 +6,11 @@ per metre of depth z a pixel's ray rises ``sin(pitch) - ky cos(pitch)``, runs
 ``cos(pitch) + ky sin(pitch)`` forward and ``kx`` to the right. Points between
 ``min_height_m`` and ``max_height_m`` above the ground, within ``max_lateral_m`` of the
 camera's centre line and between ``min_range_m`` and ``max_range_m`` ahead of the base
-footprint centre are canopy, trunks or posts. Each band is an interval of z per pixel, so
-a pixel's test is two integer comparisons (the intervals are computed once per frame size,
-config and mount).
+footprint centre are canopy, trunks or posts, if the pixel below reads within
+``agree_fraction`` of the same depth: a surface does, a lone noisy reading (stereo noise on
+something far beyond the range, which grows with the square of its distance) does not.
+Each band is an interval of z per pixel, so a pixel's test is two integer comparisons (the
+intervals are computed once per frame size, config and mount).
 
 Each side (left and right of the optical axis) is followed from its nearest canopy outwards
 in steps of ``bin_m``: a step with at least ``min_bin_points`` points holds canopy, and an
@@ -69,7 +71,8 @@ def _sampling(
     rows_px, cols_px = shape
     frame = scaled(intr, cols_px, rows_px)
     step = cfg.downsample
-    rows, cols = slice(step // 2, rows_px, step), slice(step // 2, cols_px, step)
+    # The rows stop one short of the bottom: each sample is checked against the pixel below.
+    rows, cols = slice(step // 2, rows_px - 1, step), slice(step // 2, cols_px, step)
     kx, ky = level_rays(frame, np.arange(rows_px)[rows], np.arange(cols_px)[cols], mount.roll_deg)
     pitch = math.radians(mount.pitch_deg)
     rise = math.sin(pitch) - ky * math.cos(pitch)
@@ -108,9 +111,14 @@ def measure_walls(
     forward, left, lo_mm, hi_mm, (rows, cols) = _sampling(shape, intrinsics, cfg, mount)
     sample = depth_mm[rows, cols]
     r, c = np.nonzero((sample >= lo_mm) & (sample <= hi_mm))
+    z_mm = sample[r, c].astype(np.int32)
+    below = depth_mm[rows.start + 1 :: rows.step, cols][r, c].astype(np.int32)
+    # A surface reads about the same in the next pixel; a lone noisy reading does not.
+    same = np.abs(z_mm - below) * 1000 <= z_mm * round(cfg.agree_fraction * 1000)
+    r, c, z_mm = r[same], c[same], z_mm[same]
     if r.size == 0:
         return NOT_SEEN
-    ahead_m = sample[r, c] * (forward[r, c] * 1e-3) + mount.forward_m
+    ahead_m = z_mm * (forward[r, c] * 1e-3) + mount.forward_m
     is_left = left[r, c]
     nbins = max(1, math.ceil((cfg.max_range_m - cfg.min_range_m) / cfg.bin_m))
     bins = np.minimum(((ahead_m - cfg.min_range_m) / cfg.bin_m).astype(np.int64), nbins - 1)

@@ -222,7 +222,7 @@ class RowEndConfig:
         4.0, "declare the row end when the walls end this close ahead", gt=0.0, le=20.0
     )
     release_m: float = spec(
-        6.0,
+        5.0,
         "re-arm when the walls are seen continuing beyond this (the next row); above trigger_m",
         gt=0.0,
         le=20.0,
@@ -249,6 +249,13 @@ class RowEndConfig:
     max_height_m: float = spec(2.0, "and at most this high", gt=0.0, le=5.0)
     max_lateral_m: float = spec(
         4.0, "wall points lie within this of the camera's centre line", gt=0.0, le=20.0
+    )
+    agree_fraction: float = spec(
+        0.15,
+        "a wall point counts only if the pixel below reads within this fraction of its depth "
+        "(lone noisy readings do not)",
+        gt=0.0,
+        le=1.0,
     )
     bin_m: float = spec(0.25, "the walls are followed in steps this long", gt=0.0, le=5.0)
     min_bin_points: int = spec(

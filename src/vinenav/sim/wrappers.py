@@ -228,6 +228,8 @@ class EpisodeLog:
         "angular",
         "elapsed",
         "sunlight",
+        "row_end_m",  # the planner's row-end estimate (NaN: none)
+        "row_end_event",  # 1 on the frame the planner declared the row end
     )
 
     def column(self, name: str) -> np.ndarray:
@@ -297,9 +299,7 @@ class EpisodeRecorder(gymnasium.Wrapper[Observation, Any, Observation, Any]):
         if every and self._steps % every == 0 and len(log.frames) < self.max_frames:
             max_mm = self.env.unwrapped.config.camera.max_depth_mm  # type: ignore[attr-defined]
             log.frames.append(overlay_frame(obs["rgb"], obs["depth"], cmd, max_mm))
-        log.rows.append(
-            _row(info, cmd.linear_m_s, cmd.angular_rad_s, cmd.elapsed_s, info.get("sunlight"))
-        )
+        log.rows.append(_row(info, cmd, info.get("sunlight")))
         log.sources.append(cmd.source.value)
         log.reasons.append(cmd.reason)
         result = self.env.step(action)
@@ -307,7 +307,7 @@ class EpisodeRecorder(gymnasium.Wrapper[Observation, Any, Observation, Any]):
         self._steps += 1
         self._last = (obs, info)
         if terminated or truncated:
-            log.rows.append(_row(info, 0, 0, 0, False))  # the final pose closes the trajectory
+            log.rows.append(_row(info, None, False))  # the final pose closes the trajectory
             log.outcome = info["outcome"]
             log.collision = info["collision"]
             log.min_obstacle_gap_m = self.env.unwrapped.min_obstacle_gap_m  # type: ignore[attr-defined]
@@ -321,10 +321,9 @@ class EpisodeRecorder(gymnasium.Wrapper[Observation, Any, Observation, Any]):
         return vy
 
 
-def _row(
-    info: dict[str, Any], linear: float, angular: float, elapsed: float, sunlight: Any
-) -> tuple[float, ...]:
+def _row(info: dict[str, Any], cmd: Command | None, sunlight: Any) -> tuple[float, ...]:
     x, y, yaw = info["pose"]
+    row_end = None if cmd is None else cmd.row_end
     return (
         info["time_s"],
         x,
@@ -332,10 +331,12 @@ def _row(
         yaw,
         info["lateral_offset_m"],
         info["heading_error_rad"],
-        linear,
-        angular,
-        elapsed,
+        0.0 if cmd is None else cmd.linear_m_s,
+        0.0 if cmd is None else cmd.angular_rad_s,
+        0.0 if cmd is None else cmd.elapsed_s,
         1.0 if sunlight else 0.0,
+        np.nan if row_end is None or row_end.distance_m is None else row_end.distance_m,
+        1.0 if row_end is not None and row_end.event else 0.0,
     )
 
 

@@ -84,13 +84,14 @@ obstacle:  # Obstacle stop: enough near pixels inside the robot's corridor, abov
 row_end:  # Row-end detection (:mod:`vinenav.core.rowend`): where the lane's canopy walls end ahead.
   enabled: true  # estimate the row end and fire the row-end event
   trigger_m: 4.0  # declare the row end when the walls end this close ahead (> 0.0; <= 20.0)
-  release_m: 6.0  # re-arm when the walls are seen continuing beyond this (the next row); above trigger_m (> 0.0; <= 20.0)
+  release_m: 5.0  # re-arm when the walls are seen continuing beyond this (the next row); above trigger_m (> 0.0; <= 20.0)
   min_frames: 3  # frames in a row that must agree before declaring or re-arming (>= 1; <= 100)
   min_range_m: 1.0  # wall points are looked for from this far ahead ... (> 0.0; <= 20.0)
   max_range_m: 7.0  # ... to this far (stereo noise grows with the square of depth); walls that reach it continue (> 0.0; <= 20.0)
   min_height_m: 0.5  # wall points are at least this high above the ground (canopy, trunks, posts) (>= 0.0; <= 5.0)
   max_height_m: 2.0  # and at most this high (> 0.0; <= 5.0)
   max_lateral_m: 4.0  # wall points lie within this of the camera's centre line (> 0.0; <= 20.0)
+  agree_fraction: 0.15  # a wall point counts only if the pixel below reads within this fraction of its depth (lone noisy readings do not) (> 0.0; <= 1.0)
   bin_m: 0.25  # the walls are followed in steps this long (> 0.0; <= 5.0)
   min_bin_points: 2  # a step holds canopy with this many points (on the downsampled grid) (>= 1; <= 100000)
   max_gap_m: 1.0  # a gap in the walls shorter than this is a hole in the canopy, not the row end (>= 0.0; <= 10.0)

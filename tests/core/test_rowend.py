@@ -1,0 +1,269 @@
+"""Row-end detection: where rendered canopy walls end, the hysteresis, one event per row."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vinenav.config import ConfigError, from_mapping
+from vinenav.core.camera import CameraConfig, CameraMount, Intrinsics
+from vinenav.core.planner import Planner, window_record
+from vinenav.core.rowend import CONTINUES, NOT_SEEN, RowEndTracker, WallSight, measure_walls
+from vinenav.core.settings import RowEndConfig, VinenavConfig
+from vinenav.core.types import RowEnd
+from vinenav.synthetic.scenes import RowScene, render
+
+INTR = CameraConfig().color
+CFG = RowEndConfig()
+# RowScene: the camera 0.5 m high, level; the walls' inner faces 0.95 m either side, 2 m
+# high, ending row_end_m ahead of the camera. The camera sits 0.2 m ahead of the base
+# footprint centre (CameraMount.forward_m), so the walls end row_end_m + 0.2 m ahead.
+MOUNT = CameraMount(height_m=0.5)
+FORWARD_M = 0.2
+#: A mirror-symmetric camera: cx = (width - 1) / 2, and the default every-6th-column
+#: sampling (columns 3, 9, ..., 597) maps onto itself under u -> 600 - u.
+SYMMETRIC = Intrinsics(width=601, height=480, fx=400.0, fy=400.0, cx=300.0, cy=240.0)
+
+
+def sight(scene: RowScene, intr: Intrinsics = INTR, seed: int = 0) -> WallSight:
+    depth, _ = render(scene, intr, seed)
+    return measure_walls(depth, CFG, intr, MOUNT)
+
+
+@pytest.mark.parametrize("row_end_m", [2.5, 3.0, 4.0, 5.0, 5.5])
+def test_walls_ending_at_a_known_distance(row_end_m: float) -> None:
+    # The last canopy is row_end_m + 0.2 m ahead of the base; the estimate is the 95th
+    # percentile of the last metre of wall points on a 6-pixel grid: at most a grid step
+    # short of it. A wall 0.95 m out at depth z lies at kx = 0.95 / z, so 6 columns apart
+    # are dz = z^2 * 6 / (fx * 0.95) apart (0.16 m at 4 m, 0.31 m at 5.5 m).
+    got = sight(RowScene(row_end_m=row_end_m))
+    assert not got.continues
+    assert got.end_m is not None
+    step_m = row_end_m**2 * 6 / (INTR.fx * 0.95)
+    assert got.end_m >= row_end_m + FORWARD_M - step_m
+    assert got.end_m <= row_end_m + FORWARD_M + 1e-9  # nothing is seen beyond the end
+
+
+def test_noise_speckle_and_holes_move_the_end_little() -> None:
+    # D435i-like noise (2 % at 2 m), 2 % random readings anywhere in range, canopy holes
+    # short of the end: still within a quarter metre.
+    scene = RowScene(row_end_m=4.0, noise_k=0.01, speckle_fraction=0.02, holes=4)
+    for seed in range(5):
+        got = sight(scene, seed=seed)
+        assert got.end_m is not None
+        assert got.end_m == pytest.approx(4.2, abs=0.25)
+
+
+def test_walls_beyond_the_range_continue_and_none_seen_is_none() -> None:
+    assert sight(RowScene(row_end_m=20.0)) == CONTINUES
+    # Walls ending 6.5 m ahead of the base end within a gap (1 m) of the 7 m range: they
+    # may go on just beyond it, so they continue too.
+    assert sight(RowScene(row_end_m=6.4)) == CONTINUES
+    # Walls ending 0.5 m ahead: out of view (the 69 deg lens sees the 0.95 m walls from
+    # 1.8 m on); only ground, which is below the 0.5 m band.
+    assert sight(RowScene(row_end_m=0.5)) == NOT_SEEN
+    assert not NOT_SEEN.seen and CONTINUES.seen
+
+
+def test_a_hole_shorter_than_the_gap_is_not_the_end() -> None:
+    # Both inner walls open from 2.5 to 3.2 m (0.7 m < max_gap_m 1 m), whole height, and
+    # the outer rows are far enough out of view there: the walls go on to 5 m.
+    holes = tuple((side, 2.5, 3.2, 0.0, 2.0) for side in (-1.0, 1.0))
+    got = sight(RowScene(row_end_m=5.0, hole_boxes=holes, row_spacing_m=2.5))
+    assert got.end_m == pytest.approx(5.2, abs=0.1)
+    # A 1.5 m opening in both walls ends them where it starts (the outer rows, 3.45 m out,
+    # are seen from 6.6 m on only).
+    holes = tuple((side, 2.5, 4.0, 0.0, 2.0) for side in (-1.0, 1.0))
+    got = sight(RowScene(row_end_m=5.0, hole_boxes=holes))
+    assert got.end_m == pytest.approx(2.7, abs=0.1)
+
+
+def test_one_wall_ending_is_not_the_row_end_while_the_other_continues() -> None:
+    # Turned 20 deg left, the right wall runs out of the view at ~2.6 m; the left one
+    # continues beyond the range.
+    assert sight(RowScene(row_end_m=20.0, yaw_deg=20.0)) == CONTINUES
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    row_end_m=st.floats(1.0, 12.0),
+    offset_m=st.floats(-0.4, 0.4),
+    yaw_deg=st.floats(-12.0, 12.0),
+    pitch_deg=st.floats(-8.0, 8.0),
+    holes=st.integers(0, 4),
+    noise_k=st.floats(0.0, 0.01),
+    speckle=st.floats(0.0, 0.02),
+    seed=st.integers(0, 2**16),
+)
+def test_a_mirrored_frame_gives_the_same_row_end(
+    row_end_m: float,
+    offset_m: float,
+    yaw_deg: float,
+    pitch_deg: float,
+    holes: int,
+    noise_k: float,
+    speckle: float,
+    seed: int,
+) -> None:
+    scene = RowScene(
+        row_end_m=row_end_m,
+        lateral_offset_m=offset_m,
+        yaw_deg=yaw_deg,
+        pitch_deg=pitch_deg,
+        holes=holes,
+        noise_k=noise_k,
+        speckle_fraction=speckle,
+    )
+    depth, _ = render(scene, SYMMETRIC, seed)
+    # RowScene's pitch is positive down, CameraMount's positive up.
+    mount = CameraMount(height_m=0.5, pitch_deg=-pitch_deg)
+    got = measure_walls(depth, CFG, SYMMETRIC, mount)
+    assert measure_walls(np.fliplr(depth), CFG, SYMMETRIC, mount) == got
+    # The mirrored scene itself (offset and yaw negated, no noise): the same end.
+    clean = scene.with_(holes=0, noise_k=0.0, speckle_fraction=0.0)
+    plain = measure_walls(render(clean, SYMMETRIC)[0], CFG, SYMMETRIC, mount)
+    mirror = clean.with_(lateral_offset_m=-offset_m, yaw_deg=-yaw_deg)
+    mirrored = measure_walls(render(mirror, SYMMETRIC)[0], CFG, SYMMETRIC, mount)
+    assert mirrored.continues == plain.continues
+    assert (mirrored.end_m is None) == (plain.end_m is None)
+    if plain.end_m is not None and mirrored.end_m is not None:
+        assert mirrored.end_m == pytest.approx(plain.end_m, abs=0.02)
+
+
+def _states(tracker: RowEndTracker, sights: list[WallSight]) -> list[RowEnd]:
+    return [tracker.observe(s) for s in sights]
+
+
+def test_one_event_per_row_and_re_armed_by_the_next_row() -> None:
+    tracker = RowEndTracker(CFG)  # trigger 4 m, release 5 m, 3 frames
+    approach = [CONTINUES] * 4 + [WallSight(d, False) for d in (5.8, 5.0, 4.4, 3.9, 3.6, 3.3)]
+    past = [WallSight(d, False) for d in (3.0, 2.6, 2.2)] + [NOT_SEEN] * 6  # the headland
+    # The next row: walls continuing twice, lost once (turning in), then three times.
+    entry = [CONTINUES, CONTINUES, NOT_SEEN, CONTINUES, CONTINUES, CONTINUES]
+    states = _states(tracker, approach + past + entry + approach)
+    events = [i for i, s in enumerate(states) if s.event]
+    # 3.9, 3.6, 3.3 are the first three frames within 4 m: the third (the approach's last)
+    # declares the row end; the walls continuing on the entry's last three frames re-arm.
+    rearmed = len(approach) + len(past) + len(entry) - 1
+    assert events == [9, rearmed + len(approach)]
+    assert [s.ending for s in states[:9]] == [False] * 9
+    assert all(s.ending for s in states[9:rearmed])
+    assert not states[rearmed].ending
+    assert states[9].distance_m == 3.3 and states[9].rows == 1
+    assert states[-1].rows == 2 and states[-1].ending
+    assert tracker.state == RowEnd(3.3, True, False, 2)  # the state without its event
+
+
+def test_a_short_dip_below_the_trigger_declares_nothing() -> None:
+    tracker = RowEndTracker(CFG)
+    # Two frames within 4 m between continuing walls (a gap in the canopy, noise).
+    sights = [CONTINUES, WallSight(3.5, False), WallSight(3.8, False), CONTINUES] * 3
+    assert not any(s.event or s.ending for s in _states(tracker, sights))
+    # Ending frames far beyond the trigger do not either.
+    assert not any(s.ending for s in _states(tracker, [WallSight(4.5, False)] * 10))
+
+
+def test_the_row_end_stays_declared_until_the_walls_are_seen_continuing() -> None:
+    tracker = RowEndTracker(RowEndConfig(min_frames=1))
+    assert tracker.observe(WallSight(3.0, False)).event
+    # Ends within release_m, nothing seen: still the same row end, no second event.
+    for s in [WallSight(4.9, False), NOT_SEEN, WallSight(2.0, False), WallSight(3.0, False)]:
+        state = tracker.observe(s)
+        assert state.ending and not state.event and state.rows == 1
+    assert not tracker.observe(WallSight(5.5, False)).ending  # beyond release_m: re-armed
+    assert tracker.observe(WallSight(3.0, False)).rows == 2
+    tracker.reset()
+    assert tracker.state == RowEnd(None, False, False, 0)
+
+
+def _planner(**row_end: object) -> Planner:
+    cfg = from_mapping(
+        VinenavConfig,
+        {
+            "camera": {"mount": {"height_m": 0.5}, "mount_estimate": {"enabled": False}},
+            "planner": {"mode": "depth", "max_frozen_s": 0.0},
+            "row_end": row_end,
+        },
+    )
+    return Planner(cfg)
+
+
+def test_the_planner_fires_once_per_rendered_row_and_reset_clears_it() -> None:
+    planner = _planner()
+    # Driving down a row at 0.25 m per frame, to 1 m from its end, then the next row.
+    ends = [*np.arange(10.0, 0.9, -0.25), 20.0, 20.0, 20.0, 20.0, *np.arange(10.0, 0.9, -0.25)]
+    states = []
+    for i, end in enumerate(ends):
+        depth, _ = render(RowScene(row_end_m=float(end), noise_k=0.005), INTR, i)
+        cmd = planner.plan(depth, stamp_s=0.1 * i)
+        assert cmd.row_end is not None
+        states.append(cmd.row_end)
+    events = [float(ends[i]) for i, s in enumerate(states) if s.event]
+    # Declared on the third frame whose end (end + 0.2 m, a little less measured) is
+    # within 4 m: ends 3.75, 3.5, 3.25 m ahead of the camera.
+    assert events == [3.25, 3.25]
+    assert states[-1].rows == 2
+    planner.reset()
+    depth, _ = render(RowScene(row_end_m=3.0), INTR)
+    assert planner.plan(depth, stamp_s=100.0).row_end == RowEnd(
+        pytest.approx(3.2, abs=0.1),  # type: ignore[arg-type]
+        False,
+        False,
+        0,
+    )
+
+
+def test_off_means_no_row_end() -> None:
+    depth, _ = render(RowScene(row_end_m=3.0), INTR)
+    assert _planner(enabled=False).plan(depth, stamp_s=0.0).row_end is None
+
+
+def test_lateral_offset_and_heading_error_follow_rep_103() -> None:
+    planner = _planner()
+    # The camera 0.2 m right of the lane centre: the robot is 0.2 m right (REP 103: -0.2).
+    depth, _ = render(RowScene(lateral_offset_m=0.2, beyond="far", sky="far"), INTR)
+    cmd = planner.plan_still(depth, INTR)
+    assert cmd.lateral_m == pytest.approx(-0.2, abs=0.03)
+    # Turned 5 deg left: the row end lies right of the image centre (d > 0), so the heading
+    # error towards it is negative (turning right reduces it).
+    depth, _ = render(RowScene(yaw_deg=5.0, beyond="far", sky="far"), INTR)
+    cmd = planner.plan_still(depth, INTR)
+    assert cmd.d_px is not None and cmd.d_px > 0
+    assert cmd.heading_rad == -math.atan(cmd.d_px / INTR.fx)
+    assert cmd.heading_rad == pytest.approx(-math.radians(5.0), abs=math.radians(1.5))
+    record = window_record("f.png", cmd)
+    assert record["heading_rad"] == round(cmd.heading_rad, 4)
+    assert record["row_end"] == {"distance_m": None, "ending": False, "event": False, "rows": 0}
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        (
+            {"trigger_m": 5.0, "release_m": 4.0},
+            r"^row_end\.trigger_m: 5\.0 must be below release_m \(4\.0\)$",
+        ),
+        (
+            {"release_m": 8.0},
+            r"^row_end\.release_m: 8\.0 must not exceed max_range_m \(7\.0\): walls beyond",
+        ),
+        (
+            {"min_range_m": 6.0, "max_range_m": 5.5},
+            r"^row_end\.min_range_m: 6\.0 must be below max_range_m \(5\.5\)$",
+        ),
+        (
+            {"min_height_m": 2.5, "max_height_m": 2.0},
+            r"^row_end\.min_height_m: 2\.5 must be below max_height_m \(2\.0\)$",
+        ),
+        ({"min_frames": 0}, r"^row_end\.min_frames: 0 is below the minimum"),
+        ({"max_range_m": 25.0}, r"^row_end\.max_range_m: 25\.0 is above the maximum"),
+        ({"agree_fraction": 0.0}, r"^row_end\.agree_fraction: 0\.0 "),
+    ],
+)
+def test_bad_row_end_config_names_the_key(data: dict[str, float], message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        from_mapping(VinenavConfig, {"row_end": data})
