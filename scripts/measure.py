@@ -84,6 +84,13 @@ MEASUREMENTS: tuple[Measurement, ...] = (
     Measurement("sim-sunlight30", (*SIM, "--episodes", "20", "--seed", "100", "--sunlight", "0.3")),
     Measurement("sim-person", (*SIM, "--episodes", "20", "--seed", "200", "--obstacle", "person")),
     Measurement("sim-box", (*SIM, "--episodes", "10", "--seed", "300", "--obstacle", "box")),
+    # Row-end detection over every preset in turn (10 each), 12 m rows, the episode ended
+    # 1 m before the canopy end (not 3 m) so that a late row-end event is seen too.
+    Measurement(
+        "sim-row-end",
+        (*SIM, "--episodes", "50", "--seed", "400", "--vineyard", "all", "--row-length", "12")
+        + ("--set", "sim.row_end_margin_m=1.0"),
+    ),
     Measurement("robustness", ("bench", "--only", "depth"), cheap=True, pick=_robustness),
     Measurement("bench-depth", ("bench", "--only", "depth"), pick=_bench("depth")),
     Measurement("bench-render", ("bench", "--only", "render"), pick=_bench("render")),

@@ -55,8 +55,32 @@ def test_one_episode_writes_json_and_report(
     assert r["camera_warning"].startswith("sim.camera differs from the planner's camera")
     assert r["camera_warning"] in caplog.messages
     assert f"WARNING: {r['camera_warning']}" in captured.out
-    for name in ("trajectories.png", "lateral.png", "overlay.gif", "summary.json"):
+    for name in ("trajectories.png", "lateral.png", "row_end.png", "overlay.gif", "summary.json"):
         assert (tmp_path / "rep" / name).stat().st_size > 0
+
+
+def test_all_presets_in_turn_with_row_end_figures(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "sim.json"
+    rc = main(
+        [
+            "sim", "--episodes", "2", "--row-length", "7", "--model", "none",
+            "--vineyard", "all", "--config", str(_config(tmp_path)), "--json", str(out),
+            "--quiet",
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    r = json.loads(out.read_text())
+    assert r["vineyard"] == ["full_canopy", "young_leaves", "dormant", "tall_trellis_red_soil"] + [
+        "sparse_gravel"
+    ]
+    assert [e["vineyard"] for e in r["per_episode"]] == ["full_canopy", "young_leaves"]
+    assert sorted(r["total"]["by_vineyard"]) == ["full_canopy", "young_leaves"]
+    row_end = r["total"]["row_end"]
+    assert row_end["episodes"] == 2 and row_end["trigger_m"] == 4.0
+    assert set(r["per_episode"][0]["row_end"]) >= {"events", "event_truth_m", "event_error_m"}
+    assert "row end: one event in " in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(

@@ -8,19 +8,35 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vinenav.sim.evaluate import EpisodeLog, episode_metrics, summarize
+from vinenav.sim.evaluate import (
+    EpisodeLog,
+    episode_metrics,
+    format_summary,
+    row_end_line,
+    summarize,
+)
 from vinenav.sim.report import write_report
 
 
-def _log(index: int, lateral: list[float], sources: list[str], outcome: str) -> EpisodeLog:
-    log = EpisodeLog(index, seed=10 + index, vineyard="full_canopy", length_m=10.0, obstacle="")
-    # Columns: t, x, y, yaw, lateral, heading, linear, angular, elapsed, sunlight.
+def _log(
+    index: int,
+    lateral: list[float],
+    sources: list[str],
+    outcome: str,
+    vineyard: str = "full_canopy",
+    x: list[float] | None = None,
+    row_end: list[tuple[float, int]] | None = None,
+) -> EpisodeLog:
+    log = EpisodeLog(index, seed=10 + index, vineyard=vineyard, length_m=10.0, obstacle="")
+    # Columns: t, x, y, yaw, lateral, heading, linear, angular, elapsed, sunlight,
+    # row_end_m, row_end_event.
     for i, lat in enumerate(lateral):
         last = i == len(lateral) - 1
+        est, event = (math.nan, 0) if row_end is None or last else row_end[i]
         log.rows.append(
             (
                 0.1 * i,
-                1.0 + 3.0 * i,
+                1.0 + 3.0 * i if x is None else x[i],
                 lat,
                 0.0,
                 lat,
@@ -29,6 +45,8 @@ def _log(index: int, lateral: list[float], sources: list[str], outcome: str) -> 
                 0,
                 0 if last else 0.004,
                 0,
+                est,
+                event,
             )
         )
     log.sources = sources
@@ -70,4 +88,72 @@ def test_summary_pools_frames_of_all_episodes(tmp_path: Path) -> None:
     out = write_report(logs, {"total": s}, tmp_path / "rep", fps=5.0)
     assert (out / "trajectories.png").stat().st_size > 10_000
     assert (out / "lateral.png").stat().st_size > 10_000
+    assert (out / "row_end.png").stat().st_size > 10_000  # no estimates: the axes and the line
     assert not (out / "overlay.gif").exists()  # no frames were kept
+
+
+# A row 10 m long driven from x = 1 to 7: the canopy end 9, 6, 5, 4, 3.5 m ahead on the
+# planned frames (the closing pose at 7 m is planned from by no one). The planner saw an
+# end 2 m ahead while it was 9 m away (a false estimate), nothing at 6 m, then 5.2, 4.1
+# and 3.7 m, declaring the row end on the last.
+ROW_END_X = [1.0, 4.0, 5.0, 6.0, 6.5, 7.0]
+ROW_END = [(2.0, 0), (math.nan, 0), (5.2, 0), (4.1, 0), (3.7, 1)]
+
+
+def test_row_end_figures_by_hand() -> None:
+    log = _log(0, [0.0] * 6, ["depth"] * 5, "row_end", x=ROW_END_X, row_end=ROW_END)
+    m = episode_metrics(log)["row_end"]
+    assert m == {
+        "events": 1,
+        "event_truth_m": 3.5,
+        "event_estimate_m": 3.7,
+        "event_error_m": 0.2,
+        # Within the 7 m range: errors +0.2, +0.1, +0.2 -> RMS sqrt(0.09 / 3), median 0.2.
+        "frames_with_estimate": 3,
+        "frame_error_rms_m": pytest.approx(math.sqrt(0.03), abs=1e-4),
+        "frame_error_median_m": pytest.approx(0.2),
+        "false_frames": 1,
+    }
+
+
+def test_row_end_summary_per_preset() -> None:
+    # Episode 1 (dormant) never declared the row end; episode 2 (dormant) twice, the first
+    # time 3.5 m before it with a +0.2 m error as episode 0.
+    twice = [*ROW_END[:3], (4.1, 1), (3.7, 1)]
+    logs = [
+        _log(0, [0.0] * 6, ["depth"] * 5, "row_end", x=ROW_END_X, row_end=ROW_END),
+        _log(1, [0.0] * 6, ["depth"] * 5, "row_end", "dormant", ROW_END_X),
+        _log(2, [0.0] * 6, ["depth"] * 5, "timeout", "dormant", ROW_END_X, twice),
+    ]
+    s = summarize(logs)
+    r = s["row_end"]
+    assert (r["episodes"], r["one_event"], r["no_event"], r["several_events"]) == (3, 1, 1, 1)
+    # Event errors: +0.2 (episode 0) and 4.1 - 4.0 = +0.1 (episode 2's first event).
+    assert r["event_error_m"] == {
+        "median": 0.15,
+        "mean": 0.15,
+        "min": 0.1,
+        "max": 0.2,
+        "p90_abs": 0.19,
+    }
+    assert r["event_truth_m"]["min"] == 3.5 and r["event_truth_m"]["max"] == 4.0
+    assert r["false_frames"] == 2
+    assert r["frame_error_rms_m"] == pytest.approx(math.sqrt(0.03), abs=1e-4)
+    by = s["by_vineyard"]
+    assert sorted(by) == ["dormant", "full_canopy"]
+    assert by["dormant"]["episodes"] == 2 and by["dormant"]["rows_completed"] == 1
+    assert by["dormant"]["row_end"]["no_event"] == 1
+    assert summarize(logs[:1])["by_vineyard"] is None  # one preset: nothing to break down
+    assert row_end_line(r) == (
+        "row end: one event in 1/3 episodes (none 1, several 1); estimate at the event "
+        "+0.15 m off (median, |error| p90 0.19 m), fired 3.75 m before the end (3.50-4.00 m)"
+    )
+    figures = {
+        "total": s,
+        "mode": "dual",
+        "mode_effective": "dual",
+        "vineyard": ["full_canopy", "dormant"],
+        "sunlight_share": 0.0,
+        "wall_s": 1.0,
+    }
+    assert row_end_line(r) in format_summary(figures).splitlines()

@@ -20,6 +20,9 @@ from vinenav.errors import UsageError
 
 logger = logging.getLogger(__name__)
 
+#: ``--vineyard all``: the episodes cycle through every preset.
+ALL_PRESETS = "all"
+
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
@@ -33,7 +36,12 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--mode", choices=("dual", "depth", "cnn"), help="planner mode (default: config, dual)"
     )
-    p.add_argument("--vineyard", metavar="PRESET", help="vineyard preset (default full_canopy)")
+    p.add_argument(
+        "--vineyard",
+        metavar="PRESET",
+        help="vineyard preset (default full_canopy); 'all': episode i drives the i-th preset, "
+        "in turn, and the figures are also given per preset",
+    )
     p.add_argument(
         "--sunlight",
         type=float,
@@ -67,7 +75,7 @@ def load_settings(args: argparse.Namespace) -> Loaded:
     for key, value in (
         ("planner.mode", args.mode),
         ("planner.model", args.model),
-        ("sim.vineyard", args.vineyard),
+        ("sim.vineyard", None if args.vineyard == ALL_PRESETS else args.vineyard),
         ("sim.obstacle", args.obstacle),
         ("sim.row_length_m", args.row_length),
         ("sim.sensor.sunlight_share", args.sunlight),
@@ -82,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
     from vinenav.io.outputs import claim_outputs
     from vinenav.sim.config import simulated_camera
     from vinenav.sim.report import REPORT_FILES
+    from vinenav.sim.vineyard import PRESETS
 
     if args.episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
@@ -129,10 +138,11 @@ def run(args: argparse.Namespace) -> int:
         json_path=args.json,
         report_dir=args.report,
         progress=not args.quiet,
+        vineyards=tuple(PRESETS) if args.vineyard == ALL_PRESETS else (),
     )
     print(format_summary(result.figures))
     if args.json:
         print(f"figures: {args.json}")
     if args.report:
-        print(f"report: {args.report}/ (trajectories.png, lateral.png, overlay.gif, summary.json)")
+        print(f"report: {args.report}/ (" + ", ".join(REPORT_FILES) + ")")
     return 0

@@ -14,7 +14,7 @@ import json
 import math
 import platform
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,6 +25,7 @@ import numpy as np
 from vinenav.config import to_mapping
 from vinenav.core.camera import CameraConfig
 from vinenav.core.planner import Planner
+from vinenav.core.settings import RowEndConfig
 from vinenav.core.types import Source
 from vinenav.errors import ConfigError
 from vinenav.io.drive import drive
@@ -51,6 +52,74 @@ def run_episode(
 
 def _rms(v: np.ndarray) -> float:
     return float(np.sqrt(np.mean(v * v))) if v.size else 0.0
+
+
+def row_end_truth(log: EpisodeLog) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per planned frame: the true distance from the robot to the canopy end (the row's
+    length minus x, as the simulator ends the episode), the planner's estimate (NaN: none)
+    and whether the row end was declared on it."""
+    truth = log.length_m - log.column("x")[:-1]
+    return truth, log.column("row_end_m")[:-1], log.column("row_end_event")[:-1] > 0
+
+
+def row_end_metrics(
+    log: EpisodeLog, max_range_m: float = RowEndConfig().max_range_m
+) -> dict[str, Any]:
+    """How the planner's row-end estimate compares with the truth in one episode: the event
+    (the first one: where it fired, the estimate and its error there), the per-frame error
+    while the end was within ``max_range_m``, and estimates while it was farther (false)."""
+    truth, est, event = row_end_truth(log)
+    fired = np.flatnonzero(event)
+    seen = ~np.isnan(est)
+    near = seen & (truth <= max_range_m)
+    err = est[near] - truth[near]
+    first = int(fired[0]) if fired.size else None
+    return {
+        "events": int(fired.size),
+        "event_truth_m": None if first is None else round(float(truth[first]), 3),
+        "event_estimate_m": None if first is None else round(float(est[first]), 3),
+        "event_error_m": None if first is None else round(float(est[first] - truth[first]), 3),
+        "frames_with_estimate": int(np.count_nonzero(near)),
+        "frame_error_rms_m": round(_rms(err), 4) if err.size else None,
+        "frame_error_median_m": round(float(np.median(err)), 4) if err.size else None,
+        "false_frames": int(np.count_nonzero(seen & (truth > max_range_m))),
+    }
+
+
+def _spread(values: list[float]) -> dict[str, float] | None:
+    if not values:
+        return None
+    a = np.asarray(values, dtype=np.float64)
+    return {
+        "median": round(float(np.median(a)), 3),
+        "mean": round(float(a.mean()), 3),
+        "min": round(float(a.min()), 3),
+        "max": round(float(a.max()), 3),
+        "p90_abs": round(float(np.percentile(np.abs(a), 90)), 3),
+    }
+
+
+def row_end_summary(per: list[dict[str, Any]]) -> dict[str, Any]:
+    """The row-end figures over episodes (``per``: their :func:`episode_metrics`)."""
+    ends = [m["row_end"] for m in per]
+    errors = [e["event_error_m"] for e in ends if e["event_error_m"] is not None]
+    frames = [e for e in ends if e["frame_error_rms_m"] is not None]
+    n = sum(e["frames_with_estimate"] for e in frames)
+    rms = (
+        math.sqrt(sum(e["frame_error_rms_m"] ** 2 * e["frames_with_estimate"] for e in frames) / n)
+        if n
+        else None
+    )
+    return {
+        "episodes": len(ends),
+        "one_event": sum(e["events"] == 1 for e in ends),
+        "no_event": sum(e["events"] == 0 for e in ends),
+        "several_events": sum(e["events"] > 1 for e in ends),
+        "event_error_m": _spread(errors),
+        "event_truth_m": _spread([e["event_truth_m"] for e in ends if e["events"]]),
+        "frame_error_rms_m": None if rms is None else round(rms, 4),
+        "false_frames": sum(e["false_frames"] for e in ends),
+    }
 
 
 def episode_metrics(log: EpisodeLog, settle_m: float = 5.0) -> dict[str, Any]:
@@ -87,6 +156,7 @@ def episode_metrics(log: EpisodeLog, settle_m: float = 5.0) -> dict[str, Any]:
         "source_share": {s: round(log.sources.count(s) / n, 4) for s in SOURCES},
         "sunlight_frame_share": round(float(log.column("sunlight")[:-1].mean()) if n else 0.0, 4),
         "planner_rate_hz": round(1.0 / float(planned.mean()), 1) if planned.size else None,
+        "row_end": row_end_metrics(log),
     }
 
 
@@ -127,8 +197,27 @@ def summarize(logs: list[EpisodeLog], settle_m: float = 5.0) -> dict[str, Any]:
         "min_obstacle_distance_m": round(max(0.0, min(gaps)), 4) if gaps else None,
         "planner_rate_hz": round(1.0 / float(elapsed.mean()), 1) if elapsed.size else None,
         "frames": len(sources),
+        "row_end": row_end_summary(per),
+        "by_vineyard": _by_vineyard(per),
         "per_episode": per,
     }
+
+
+def _by_vineyard(per: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """Rows completed and the row-end figures per preset, when a run drove several."""
+    names = sorted({m["vineyard"] for m in per})
+    if len(names) < 2:
+        return None
+    out = {}
+    for name in names:
+        mine = [m for m in per if m["vineyard"] == name]
+        out[name] = {
+            "episodes": len(mine),
+            "rows_completed": sum(m["row_completed"] for m in mine),
+            "collisions": sum(m["collisions"] for m in mine),
+            "row_end": row_end_summary(mine),
+        }
+    return out
 
 
 def evaluate(
@@ -139,15 +228,20 @@ def evaluate(
     options: dict[str, Any] | None = None,
     frames_of_first: int = 0,
     on_episode: Callable[[EpisodeLog], None] | None = None,
+    vineyards: Sequence[str] = (),
 ) -> list[EpisodeLog]:
     """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; ``frames_of_first`` > 0
-    keeps an overlay picture of every that many steps of the first episode."""
+    keeps an overlay picture of every that many steps of the first episode; episode ``i``
+    drives ``vineyards[i % len(vineyards)]`` when given (else the configured preset)."""
     if episodes < 1:
         raise ConfigError(f"episodes must be at least 1, got {episodes}")
     recorder = EpisodeRecorder(env)
     for i in range(episodes):
         recorder.frame_every = frames_of_first if i == 0 else 0
-        log = run_episode(recorder, planner, seed + i, options)
+        opts = options
+        if vineyards:
+            opts = {**(options or {}), "vineyard": vineyards[i % len(vineyards)]}
+        log = run_episode(recorder, planner, seed + i, opts)
         if on_episode is not None:
             on_episode(log)
     return recorder.episodes
@@ -178,9 +272,11 @@ def simulate(
     json_path: Path | None = None,
     report_dir: Path | None = None,
     progress: bool = True,
+    vineyards: Sequence[str] = (),
 ) -> Simulation:
-    """Evaluate ``planner`` on ``episodes`` episodes of :func:`make_env` ``(sim)``, assemble
-    the figures, and write them to ``json_path`` and the report folder when given."""
+    """Evaluate ``planner`` on ``episodes`` episodes of :func:`make_env` ``(sim)`` (cycling
+    through ``vineyards`` when given), assemble the figures, and write them to
+    ``json_path`` and the report folder when given."""
     from tqdm import tqdm
 
     start = time.perf_counter()
@@ -195,11 +291,12 @@ def simulate(
     frame_every = 3 if report_dir is not None else 0
     with make_env(sim) as env:
         try:
-            logs = evaluate(env, planner, episodes, seed, options, frame_every, done)
+            logs = evaluate(env, planner, episodes, seed, options, frame_every, done, vineyards)
         finally:
             bar.close()
     wall = time.perf_counter() - start
     total = summarize(logs)
+    total["row_end"]["trigger_m"] = planner.config.row_end.trigger_m
     per = total.pop("per_episode")
     figures = {
         "command": command,
@@ -207,7 +304,7 @@ def simulate(
         "mode_effective": mode_effective,
         "classifier": dict(classifier),
         "seed": seed,
-        "vineyard": sim.vineyard,
+        "vineyard": list(vineyards) if vineyards else sim.vineyard,
         "sunlight_share": sim.sensor.sunlight_share,
         "obstacle": sim.obstacle or None,
         "total": total,
@@ -254,9 +351,27 @@ def format_summary(figures: Mapping[str, Any]) -> str:
         lines.append(f"DEPTH-ONLY: {r['classifier']['warning']}")
     if r.get("camera_warning"):
         lines.append(f"WARNING: {r['camera_warning']}")
+    lines.append(row_end_line(t["row_end"]))
     if t["obstacle_episodes"]:
         lines.append(
             f"obstacle stops {t['obstacle_stops']}/{t['obstacle_episodes']}, "
             f"closest approach {t['min_obstacle_distance_m']} m"
         )
     return "\n".join(lines)
+
+
+def row_end_line(r: Mapping[str, Any]) -> str:
+    """The row-end figures in one line: events per episode, the error at the event and
+    where it fired."""
+    text = (
+        f"row end: one event in {r['one_event']}/{r['episodes']} episodes "
+        f"(none {r['no_event']}, several {r['several_events']})"
+    )
+    err, at = r["event_error_m"], r["event_truth_m"]
+    if err is not None and at is not None:
+        text += (
+            f"; estimate at the event {err['median']:+.2f} m off (median, |error| p90 "
+            f"{err['p90_abs']:.2f} m), fired {at['median']:.2f} m before the end "
+            f"({at['min']:.2f}-{at['max']:.2f} m)"
+        )
+    return text

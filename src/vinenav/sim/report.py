@@ -1,5 +1,6 @@
 """The ``vinenav sim --report`` folder: trajectories over the rows, lateral error against
-distance, and an animated colour | depth overlay of the first episode."""
+distance, the row-end estimate against the truth, and an animated colour | depth overlay of
+the first episode."""
 
 from __future__ import annotations
 
@@ -78,6 +79,30 @@ def plot_lateral(logs: list[EpisodeLog], path: Path) -> Path:
     return path
 
 
+def plot_row_end(logs: list[EpisodeLog], path: Path) -> Path:
+    """The planner's row-end estimate against the true distance to the canopy end, every
+    episode, with the frame on which the row end was declared marked."""
+    from vinenav.sim.evaluate import row_end_truth
+
+    with figure(path, 1, 1, figsize=(7, 6)) as (_, ax):
+        top = 0.0
+        for log in logs:
+            truth, est, event = row_end_truth(log)
+            (line,) = ax.plot(truth, est, ".", ms=3, alpha=0.6)
+            ax.plot(truth[event], est[event], "*", ms=12, color=line.get_color(), mec="k")
+            top = max(top, float(np.nanmax(est, initial=0.0)))
+        top = max(top, 1.0) + 0.5
+        ax.plot([0, top], [0, top], "k-", lw=0.6, label="estimate = truth")
+        ax.set_xlim(top, 0.0)  # driving towards the end: the truth shrinks left to right
+        ax.set_ylim(0.0, top)
+        ax.grid(alpha=0.3)
+        ax.set_xlabel("true distance to the canopy end (m)")
+        ax.set_ylabel("row-end estimate (m)")
+        ax.set_title(f"{len(logs)} episodes; * = row end declared")
+        ax.legend(loc="upper left", fontsize=8)
+    return path
+
+
 def write_animation(frames: list[np.ndarray], path: Path, fps: float) -> Path | None:
     """An animated GIF of overlay frames (RGB); None when there are none."""
     if not frames:
@@ -92,7 +117,7 @@ def write_animation(frames: list[np.ndarray], path: Path, fps: float) -> Path | 
 
 
 #: The files :func:`write_report` writes into its folder.
-REPORT_FILES = ("trajectories.png", "lateral.png", "overlay.gif", "summary.json")
+REPORT_FILES = ("trajectories.png", "lateral.png", "row_end.png", "overlay.gif", "summary.json")
 
 
 def write_report(
@@ -103,6 +128,7 @@ def write_report(
     out.mkdir(parents=True, exist_ok=True)
     plot_trajectories(logs, out / "trajectories.png")
     plot_lateral(logs, out / "lateral.png")
+    plot_row_end(logs, out / "row_end.png")
     write_animation(logs[0].frames if logs else [], out / "overlay.gif", fps)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return out
