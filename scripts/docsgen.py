@@ -408,6 +408,38 @@ def results_sim(results: dict[str, dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
+def _row_end_cells(r: dict[str, Any]) -> str:
+    """One row's row-end cells: events, the error at the event, where it fired, per frame."""
+    err, at = r["event_error_m"], r["event_truth_m"]
+    rms = r["frame_error_rms_m"]
+    return (
+        f"{r['one_event']}/{r['episodes']} | {r['no_event']} | {r['several_events']} | "
+        + ("- | - | " if err is None else f"{err['median']:+.2f} | {err['p90_abs']:.2f} | ")
+        + ("- | " if at is None else f"{at['median']:.2f} ({at['min']:.2f}-{at['max']:.2f}) | ")
+        + ("-" if rms is None else f"{rms:.2f}")
+        + f" | {r['false_frames']} |"
+    )
+
+
+def results_row_end(results: dict[str, dict[str, Any]]) -> str:
+    """The row-end detection table (sim-row-end.json): every preset and all together."""
+    name = "sim-row-end"
+    r = results.get(name)
+    if r is None:
+        return _missing([name])
+    r = {**r, "_name": name}
+    total = get(r, "total")
+    lines = [
+        "| vineyard | one event | none | several | error at the event, median (m) | "
+        "p90 abs (m) | fired before the end (m) | per-frame RMS (m) | false frames |",
+        "|---" * 9 + "|",
+    ]
+    for preset, figures in (total.get("by_vineyard") or {}).items():
+        lines.append(f"| {preset} | " + _row_end_cells(figures["row_end"]))
+    lines.append("| **all** | " + _row_end_cells(get(r, ("total", "row_end"))))
+    return "\n".join(lines) + "\n\n" + provenance(name, r)
+
+
 def results_detector(results: dict[str, dict[str, Any]]) -> str:
     r = results.get("robustness")
     if r is None:
@@ -753,6 +785,7 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "results-files": lambda: results_files(load_results()),
     "results-sim": lambda: results_sim(load_results()),
     "results-detector": lambda: results_detector(load_results()),
+    "results-row-end": lambda: results_row_end(load_results()),
     "results-geometry": lambda: results_geometry(load_results()),
     "results-bench": lambda: results_bench(load_results()),
     "results-cnn": lambda: results_cnn(load_results()),

@@ -62,18 +62,32 @@ CONTINUES = WallSight(None, True)
 CACHE_SIZES = 4
 
 
+@dataclass(frozen=True)
+class _Sampling:
+    """The sampled pixels whose rays can meet the bands, flat in the frame, with per pixel
+    the depths (mm) that put its point in every band, its forward metres per metre of depth
+    and whether it looks left; ``below`` is the offset of the pixel one row down."""
+
+    index: np.ndarray
+    lo_mm: np.ndarray
+    hi_mm: np.ndarray
+    forward: np.ndarray
+    left: np.ndarray
+    below: int
+
+
 @lru_cache(maxsize=CACHE_SIZES)
 def _sampling(
     shape: tuple[int, int], intr: Intrinsics, cfg: RowEndConfig, mount: CameraMount
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple[slice, slice]]:
-    """Per sampled pixel: forward metres per metre of depth, whether it looks left, and the
-    depths (mm) whose points lie in all the bands; and the sampling."""
+) -> _Sampling:
+    """The sampling of one frame size, config and mount (each band an interval of depth)."""
     rows_px, cols_px = shape
     frame = scaled(intr, cols_px, rows_px)
     step = cfg.downsample
     # The rows stop one short of the bottom: each sample is checked against the pixel below.
-    rows, cols = slice(step // 2, rows_px - 1, step), slice(step // 2, cols_px, step)
-    kx, ky = level_rays(frame, np.arange(rows_px)[rows], np.arange(cols_px)[cols], mount.roll_deg)
+    row_ix = np.arange(step // 2, rows_px - 1, step)
+    col_ix = np.arange(step // 2, cols_px, step)
+    kx, ky = level_rays(frame, row_ix, col_ix, mount.roll_deg)
     pitch = math.radians(mount.pitch_deg)
     rise = math.sin(pitch) - ky * math.cos(pitch)
     forward = math.cos(pitch) + ky * math.sin(pitch)
@@ -97,10 +111,19 @@ def _sampling(
                 hi = np.where(rise == 0, -1.0, hi)
     lo_mm = np.clip(np.ceil(lo * 1000.0), 1, 65535).astype(np.uint16)
     hi_mm = np.clip(np.floor(np.minimum(hi, 70.0) * 1000.0), 0, 65535).astype(np.uint16)
-    left = kx < 0
-    for a in (forward, left, lo_mm, hi_mm):
+    # Rays that meet no band (most of those looking down at the ground) are never read.
+    r, c = np.nonzero(lo_mm <= hi_mm)
+    out = _Sampling(
+        index=row_ix[r] * cols_px + col_ix[c],
+        lo_mm=lo_mm[r, c],
+        hi_mm=hi_mm[r, c],
+        forward=forward[r, c],
+        left=kx[r, c] < 0,
+        below=cols_px,
+    )
+    for a in (out.index, out.lo_mm, out.hi_mm, out.forward, out.left):
         a.setflags(write=False)
-    return forward, left, lo_mm, hi_mm, (rows, cols)
+    return out
 
 
 def measure_walls(
@@ -108,18 +131,19 @@ def measure_walls(
 ) -> WallSight:
     """Where the walls end ahead in one uint16 mm depth frame (see the module docstring)."""
     shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
-    forward, left, lo_mm, hi_mm, (rows, cols) = _sampling(shape, intrinsics, cfg, mount)
-    sample = depth_mm[rows, cols]
-    r, c = np.nonzero((sample >= lo_mm) & (sample <= hi_mm))
-    z_mm = sample[r, c].astype(np.int32)
-    below = depth_mm[rows.start + 1 :: rows.step, cols][r, c].astype(np.int32)
+    s = _sampling(shape, intrinsics, cfg, mount)
+    flat = depth_mm.reshape(-1)
+    z = flat[s.index]
+    keep = np.flatnonzero((z >= s.lo_mm) & (z <= s.hi_mm))
+    z_mm = z[keep].astype(np.int32)
+    below = flat[s.index[keep] + s.below].astype(np.int32)
     # A surface reads about the same in the next pixel; a lone noisy reading does not.
     same = np.abs(z_mm - below) * 1000 <= z_mm * round(cfg.agree_fraction * 1000)
-    r, c, z_mm = r[same], c[same], z_mm[same]
-    if r.size == 0:
+    keep, z_mm = keep[same], z_mm[same]
+    if keep.size == 0:
         return NOT_SEEN
-    ahead_m = z_mm * (forward[r, c] * 1e-3) + mount.forward_m
-    is_left = left[r, c]
+    ahead_m = z_mm * (s.forward[keep] * 1e-3) + mount.forward_m
+    is_left = s.left[keep]
     nbins = max(1, math.ceil((cfg.max_range_m - cfg.min_range_m) / cfg.bin_m))
     bins = np.minimum(((ahead_m - cfg.min_range_m) / cfg.bin_m).astype(np.int64), nbins - 1)
     # Empty runs of this many steps or fewer are holes (a run of max_gap_m ends the wall).
@@ -133,8 +157,15 @@ def measure_walls(
             return CONTINUES  # this wall may go on just beyond the range: not an end
         far_m = cfg.min_range_m + (last + 1) * cfg.bin_m
         tail = ahead_m[side & (ahead_m < far_m) & (ahead_m >= far_m - 1.0)]
-        ends.append(float(np.percentile(tail, cfg.end_percentile)) if tail.size else far_m)
+        ends.append(_nearest_rank(tail, cfg.end_percentile) if tail.size else far_m)
     return WallSight(max(ends), False) if ends else NOT_SEEN
+
+
+def _nearest_rank(a: np.ndarray, q: float) -> float:
+    """The nearest-rank ``q``-th percentile (one partition: np.percentile costs more than
+    the rest of this module)."""
+    k = min(a.size - 1, max(0, math.ceil(q / 100.0 * a.size) - 1))
+    return float(np.partition(a, k)[k])
 
 
 def _last_canopy_bin(bins: np.ndarray, nbins: int, min_points: int, hole_bins: int) -> int | None:
