@@ -413,7 +413,8 @@ def _row_end_cells(r: dict[str, Any]) -> str:
     err, at = r["event_error_m"], r["event_truth_m"]
     rms = r["frame_error_rms_m"]
     return (
-        f"{r['one_event']}/{r['episodes']} | {r['no_event']} | {r['several_events']} | "
+        f"{r['one_event']}/{r['episodes']} | {r['missed']} | {r['several_events']} | "
+        f"{r['not_reached']} | "
         + ("- | - | " if err is None else f"{err['median']:+.2f} | {err['p90_abs']:.2f} | ")
         + ("- | " if at is None else f"{at['median']:.2f} ({at['min']:.2f}-{at['max']:.2f}) | ")
         + ("-" if rms is None else f"{rms:.2f}")
@@ -430,9 +431,10 @@ def results_row_end(results: dict[str, dict[str, Any]]) -> str:
     r = {**r, "_name": name}
     total = get(r, "total")
     lines = [
-        "| vineyard | one event | none | several | error at the event, median (m) | "
-        "p90 abs (m) | fired before the end (m) | per-frame RMS (m) | false frames |",
-        "|---" * 9 + "|",
+        "| vineyard | one event | missed | several | end not reached | error at the event, "
+        "median (m) | p90 abs (m) | fired before the end (m) | per-frame RMS (m) | "
+        "false frames |",
+        "|---" * 10 + "|",
     ]
     for preset, figures in (total.get("by_vineyard") or {}).items():
         lines.append(f"| {preset} | " + _row_end_cells(figures["row_end"]))

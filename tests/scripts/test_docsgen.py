@@ -73,24 +73,26 @@ def test_the_row_end_table_per_preset_and_in_all(docsgen: ModuleType) -> None:
     fired = {"median": 3.61, "mean": 3.6, "min": 3.42, "max": 3.8, "p90_abs": 3.7}
     row_end = {
         "episodes": 10,
+        "reached": 10,
         "one_event": 9,
-        "no_event": 1,
+        "missed": 1,
         "several_events": 0,
+        "not_reached": 0,
         "event_error_m": spread,
         "event_truth_m": fired,
         "frame_error_rms_m": 0.214,
         "false_frames": 2,
     }
-    never = {**row_end, "one_event": 0, "no_event": 10, "event_error_m": None}
+    never = {**row_end, "one_event": 0, "missed": 0, "not_reached": 10, "event_error_m": None}
     never = {**never, "event_truth_m": None, "frame_error_rms_m": None}
     total = {
         "row_end": row_end,
         "by_vineyard": {"dormant": {"row_end": never}, "full_canopy": {"row_end": row_end}},
     }
     text = docsgen.results_row_end({"sim-row-end": record({"total": total})})
-    assert row_of(text, "dormant") == "| dormant | 0/10 | 10 | 0 | - | - | - | - | 2 |"
+    assert row_of(text, "dormant") == "| dormant | 0/10 | 0 | 0 | 10 | - | - | - | - | 2 |"
     assert row_of(text, "**all**") == (
-        "| **all** | 9/10 | 1 | 0 | +0.12 | 0.25 | 3.61 (3.42-3.80) | 0.21 | 2 |"
+        "| **all** | 9/10 | 1 | 0 | 0 | +0.12 | 0.25 | 3.61 (3.42-3.80) | 0.21 | 2 |"
     )
     assert "- [`sim-row-end.json`](sim-row-end.json): `vinenav sim" in text
 

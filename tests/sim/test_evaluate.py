@@ -104,6 +104,8 @@ def test_row_end_figures_by_hand() -> None:
     log = _log(0, [0.0] * 6, ["depth"] * 5, "row_end", x=ROW_END_X, row_end=ROW_END)
     m = episode_metrics(log)["row_end"]
     assert m == {
+        "closest_m": 3.5,  # within row_end.trigger_m (4 m): one event is due
+        "reached": True,
         "events": 1,
         "event_truth_m": 3.5,
         "event_estimate_m": 3.7,
@@ -118,16 +120,19 @@ def test_row_end_figures_by_hand() -> None:
 
 def test_row_end_summary_per_preset() -> None:
     # Episode 1 (dormant) never declared the row end; episode 2 (dormant) twice, the first
-    # time 3.5 m before it with a +0.2 m error as episode 0.
+    # time 4 m before it with a +0.1 m error; episode 3 never came near it (x 1 to 3: the
+    # end 9 to 7 m ahead), and declared nothing either.
     twice = [*ROW_END[:3], (4.1, 1), (3.7, 1)]
     logs = [
         _log(0, [0.0] * 6, ["depth"] * 5, "row_end", x=ROW_END_X, row_end=ROW_END),
         _log(1, [0.0] * 6, ["depth"] * 5, "row_end", "dormant", ROW_END_X),
         _log(2, [0.0] * 6, ["depth"] * 5, "timeout", "dormant", ROW_END_X, twice),
+        _log(3, [0.0] * 3, ["stop"] * 2, "stalled", "dormant", [1.0, 2.0, 3.0]),
     ]
     s = summarize(logs)
     r = s["row_end"]
-    assert (r["episodes"], r["one_event"], r["no_event"], r["several_events"]) == (3, 1, 1, 1)
+    assert (r["episodes"], r["reached"], r["one_event"]) == (4, 3, 1)
+    assert (r["missed"], r["several_events"], r["not_reached"]) == (1, 1, 1)
     # Event errors: +0.2 (episode 0) and 4.1 - 4.0 = +0.1 (episode 2's first event).
     assert r["event_error_m"] == {
         "median": 0.15,
@@ -141,11 +146,12 @@ def test_row_end_summary_per_preset() -> None:
     assert r["frame_error_rms_m"] == pytest.approx(math.sqrt(0.03), abs=1e-4)
     by = s["by_vineyard"]
     assert sorted(by) == ["dormant", "full_canopy"]
-    assert by["dormant"]["episodes"] == 2 and by["dormant"]["rows_completed"] == 1
-    assert by["dormant"]["row_end"]["no_event"] == 1
+    assert by["dormant"]["episodes"] == 3 and by["dormant"]["rows_completed"] == 1
+    assert by["dormant"]["row_end"]["missed"] == 1
     assert summarize(logs[:1])["by_vineyard"] is None  # one preset: nothing to break down
     assert row_end_line(r) == (
-        "row end: one event in 1/3 episodes (none 1, several 1); estimate at the event "
+        "row end: one event in 1/4 episodes (missed 1, several 1, end not reached 1); "
+        "estimate at the event "
         "+0.15 m off (median, |error| p90 0.19 m), fired 3.75 m before the end (3.50-4.00 m)"
     )
     figures = {

@@ -32,7 +32,7 @@ from vinenav.io.drive import drive
 from vinenav.sim.config import SimConfig
 from vinenav.sim.env import COLLISION, OBSTACLE_STOP, ROW_END
 from vinenav.sim.source import SimSource
-from vinenav.sim.wrappers import EpisodeLog, EpisodeRecorder, make_env
+from vinenav.sim.wrappers import EpisodeLog, EpisodeRecorder, make_env, row_end_truth
 
 SOURCES = tuple(s.value for s in Source)
 
@@ -54,27 +54,26 @@ def _rms(v: np.ndarray) -> float:
     return float(np.sqrt(np.mean(v * v))) if v.size else 0.0
 
 
-def row_end_truth(log: EpisodeLog) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per planned frame: the true distance from the robot to the canopy end (the row's
-    length minus x, as the simulator ends the episode), the planner's estimate (NaN: none)
-    and whether the row end was declared on it."""
-    truth = log.length_m - log.column("x")[:-1]
-    return truth, log.column("row_end_m")[:-1], log.column("row_end_event")[:-1] > 0
+#: The planner's default row-end settings (what the figures are judged by unless given).
+DEFAULT_ROW_END = RowEndConfig()
 
 
-def row_end_metrics(
-    log: EpisodeLog, max_range_m: float = RowEndConfig().max_range_m
-) -> dict[str, Any]:
-    """How the planner's row-end estimate compares with the truth in one episode: the event
-    (the first one: where it fired, the estimate and its error there), the per-frame error
-    while the end was within ``max_range_m``, and estimates while it was farther (false)."""
+def row_end_metrics(log: EpisodeLog, row_end: RowEndConfig = DEFAULT_ROW_END) -> dict[str, Any]:
+    """How the planner's row-end estimate compares with the truth in one episode: how close
+    the robot came to the canopy end (``reached``: within ``trigger_m``, so one event is
+    due), the event (the first one: where it fired, the estimate and its error there), the
+    per-frame error while the end was within ``max_range_m``, and estimates while it was
+    farther (false)."""
     truth, est, event = row_end_truth(log)
     fired = np.flatnonzero(event)
     seen = ~np.isnan(est)
-    near = seen & (truth <= max_range_m)
+    near = seen & (truth <= row_end.max_range_m)
+    closest = float(truth.min()) if truth.size else None
     err = est[near] - truth[near]
     first = int(fired[0]) if fired.size else None
     return {
+        "closest_m": None if closest is None else round(closest, 3),
+        "reached": closest is not None and closest <= row_end.trigger_m,
         "events": int(fired.size),
         "event_truth_m": None if first is None else round(float(truth[first]), 3),
         "event_estimate_m": None if first is None else round(float(est[first]), 3),
@@ -82,7 +81,7 @@ def row_end_metrics(
         "frames_with_estimate": int(np.count_nonzero(near)),
         "frame_error_rms_m": round(_rms(err), 4) if err.size else None,
         "frame_error_median_m": round(float(np.median(err)), 4) if err.size else None,
-        "false_frames": int(np.count_nonzero(seen & (truth > max_range_m))),
+        "false_frames": int(np.count_nonzero(seen & (truth > row_end.max_range_m))),
     }
 
 
@@ -100,7 +99,9 @@ def _spread(values: list[float]) -> dict[str, float] | None:
 
 
 def row_end_summary(per: list[dict[str, Any]]) -> dict[str, Any]:
-    """The row-end figures over episodes (``per``: their :func:`episode_metrics`)."""
+    """The row-end figures over episodes (``per``: their :func:`episode_metrics`): one
+    event, ``missed`` (came within the trigger distance, no event), several events, and
+    ``not_reached`` (never came that close, e.g. stopped at the start: no event due)."""
     ends = [m["row_end"] for m in per]
     errors = [e["event_error_m"] for e in ends if e["event_error_m"] is not None]
     frames = [e for e in ends if e["frame_error_rms_m"] is not None]
@@ -112,9 +113,11 @@ def row_end_summary(per: list[dict[str, Any]]) -> dict[str, Any]:
     )
     return {
         "episodes": len(ends),
+        "reached": sum(e["reached"] for e in ends),
         "one_event": sum(e["events"] == 1 for e in ends),
-        "no_event": sum(e["events"] == 0 for e in ends),
+        "missed": sum(e["reached"] and e["events"] == 0 for e in ends),
         "several_events": sum(e["events"] > 1 for e in ends),
+        "not_reached": sum(not e["reached"] and e["events"] == 0 for e in ends),
         "event_error_m": _spread(errors),
         "event_truth_m": _spread([e["event_truth_m"] for e in ends if e["events"]]),
         "frame_error_rms_m": None if rms is None else round(rms, 4),
@@ -122,7 +125,9 @@ def row_end_summary(per: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def episode_metrics(log: EpisodeLog, settle_m: float = 5.0) -> dict[str, Any]:
+def episode_metrics(
+    log: EpisodeLog, settle_m: float = 5.0, row_end: RowEndConfig = DEFAULT_ROW_END
+) -> dict[str, Any]:
     """The per-episode figures (stable JSON names)."""
     lat = log.column("lateral")
     head = log.column("heading")
@@ -156,13 +161,15 @@ def episode_metrics(log: EpisodeLog, settle_m: float = 5.0) -> dict[str, Any]:
         "source_share": {s: round(log.sources.count(s) / n, 4) for s in SOURCES},
         "sunlight_frame_share": round(float(log.column("sunlight")[:-1].mean()) if n else 0.0, 4),
         "planner_rate_hz": round(1.0 / float(planned.mean()), 1) if planned.size else None,
-        "row_end": row_end_metrics(log),
+        "row_end": row_end_metrics(log, row_end),
     }
 
 
-def summarize(logs: list[EpisodeLog], settle_m: float = 5.0) -> dict[str, Any]:
+def summarize(
+    logs: list[EpisodeLog], settle_m: float = 5.0, row_end: RowEndConfig = DEFAULT_ROW_END
+) -> dict[str, Any]:
     """Totals over all episodes; errors are pooled over every frame of every episode."""
-    per = [episode_metrics(lg, settle_m) for lg in logs]
+    per = [episode_metrics(lg, settle_m, row_end) for lg in logs]
     lat = np.concatenate([lg.column("lateral") for lg in logs]) if logs else np.zeros(0)
     head = np.concatenate([lg.column("heading") for lg in logs]) if logs else np.zeros(0)
     settled = (
@@ -295,7 +302,7 @@ def simulate(
         finally:
             bar.close()
     wall = time.perf_counter() - start
-    total = summarize(logs)
+    total = summarize(logs, row_end=planner.config.row_end)
     total["row_end"]["trigger_m"] = planner.config.row_end.trigger_m
     per = total.pop("per_episode")
     figures = {
@@ -364,8 +371,8 @@ def row_end_line(r: Mapping[str, Any]) -> str:
     """The row-end figures in one line: events per episode, the error at the event and
     where it fired."""
     text = (
-        f"row end: one event in {r['one_event']}/{r['episodes']} episodes "
-        f"(none {r['no_event']}, several {r['several_events']})"
+        f"row end: one event in {r['one_event']}/{r['episodes']} episodes (missed "
+        f"{r['missed']}, several {r['several_events']}, end not reached {r['not_reached']})"
     )
     err, at = r["event_error_m"], r["event_truth_m"]
     if err is not None and at is not None:

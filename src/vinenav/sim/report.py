@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from vinenav.sim.wrappers import EpisodeLog
+from vinenav.sim.wrappers import EpisodeLog, row_end_truth
 from vinenav.viz.figure import figure
 
 _KIND_STYLE = {0: ("#3a7d2c", 6, "canopy"), 1: ("#6b4423", 10, "trunk"), 2: ("#7f7f7f", 14, "post")}
@@ -82,8 +82,6 @@ def plot_lateral(logs: list[EpisodeLog], path: Path) -> Path:
 def plot_row_end(logs: list[EpisodeLog], path: Path) -> Path:
     """The planner's row-end estimate against the true distance to the canopy end, every
     episode, with the frame on which the row end was declared marked."""
-    from vinenav.sim.evaluate import row_end_truth
-
     with figure(path, 1, 1, figsize=(7, 6)) as (_, ax):
         top = 0.0
         for log in logs:

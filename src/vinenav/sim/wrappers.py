@@ -237,6 +237,14 @@ class EpisodeLog:
         return np.array([r[i] for r in self.rows], dtype=np.float64)
 
 
+def row_end_truth(log: EpisodeLog) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per planned frame: the true distance from the robot to the canopy end (the row's
+    length minus x, as the simulator ends the episode), the planner's estimate (NaN: none)
+    and whether the row end was declared on it."""
+    truth = log.length_m - log.column("x")[:-1]
+    return truth, log.column("row_end_m")[:-1], log.column("row_end_event")[:-1] > 0
+
+
 def overlay_frame(
     rgb: np.ndarray, depth: np.ndarray, cmd: Command, max_depth_mm: int
 ) -> np.ndarray:
