@@ -83,8 +83,8 @@ def test_empty_file_gives_the_defaults(tmp_path: Path) -> None:
         ),
         (
             "colour: {}\n",
-            r"colour: no such section \(known sections: autolabel, camera, cnn, control, "
-            r"detector, lane, obstacle, perturb, planner, ros, sim, train\)",
+            r"colour: no such section \(known sections: autolabel, block, camera, cnn, "
+            r"control, detector, lane, obstacle, perturb, planner, ros, sim, train\)",
         ),
         (
             "control:\n  max_linear_m_s: fast\n",
@@ -305,8 +305,8 @@ def test_a_file_may_hold_sections_a_command_does_not_use(tmp_path: Path) -> None
 def test_a_key_of_no_section_is_refused_with_the_file_and_the_sections(tmp_path: Path) -> None:
     path = write(tmp_path, "control:\n  max_linear_m_s: 0.5\nsimulator:\n  vineyard: dormant\n")
     known = (
-        "autolabel, camera, cnn, control, detector, lane, obstacle, perturb, planner, ros, sim, "
-        "train"
+        "autolabel, block, camera, cnn, control, detector, lane, obstacle, perturb, planner, ros, "
+        "sim, train"
     )
     message = f"{path}: simulator: no such section (known sections: {known})"
     for sections in (["planner"], ["sim"], ["planner", "ros"]):

@@ -50,6 +50,22 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--row-length", type=float, metavar="M", help="row length in metres (default 20)"
     )
+    p.add_argument(
+        "--block",
+        type=int,
+        metavar="ROWS",
+        help="drive a whole block of ROWS rows (serpentine, headland turns) with the block "
+        "follower; the block's other keys are the config's block: section",
+    )
+    p.add_argument(
+        "--skip", type=int, metavar="K", help="with --block: each turn goes K lanes over (1)"
+    )
+    p.add_argument(
+        "--first", choices=("left", "right"), help="with --block: the first turn's side (left)"
+    )
+    p.add_argument(
+        "--headland-m", type=float, metavar="M", help="with --block: headland depth, 4-8 m (5)"
+    )
     p.add_argument("--model", help="CNN model: 'default', a path to NAME.onnx, or 'none'")
     add_runtime_options(p)
     p.add_argument("--json", type=Path, metavar="OUT", help="write the figures as JSON here")
@@ -71,6 +87,10 @@ def load_settings(args: argparse.Namespace) -> Loaded:
         ("sim.obstacle", args.obstacle),
         ("sim.row_length_m", args.row_length),
         ("sim.sensor.sunlight_share", args.sunlight),
+        ("block.rows", args.block),
+        ("block.skip", args.skip),
+        ("block.first", args.first),
+        ("block.headland_m", args.headland_m),
     ):
         if value is not None:
             flags.append((key, value))
@@ -81,12 +101,29 @@ def run(args: argparse.Namespace) -> int:
     from vinenav.factory import create_planner
     from vinenav.io.outputs import claim_outputs
     from vinenav.sim.config import simulated_camera
-    from vinenav.sim.report import REPORT_FILES
+    from vinenav.sim.report import BLOCK_REPORT_FILES, REPORT_FILES
 
     if args.episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
+    if args.block is None:
+        given = [
+            f
+            for f, v in (
+                ("--skip", args.skip),
+                ("--first", args.first),
+                ("--headland-m", args.headland_m),
+            )
+            if v is not None
+        ]
+        if given:
+            raise UsageError(f"{given[0]} needs --block ROWS")
+    elif args.block < 1:
+        raise UsageError(f"--block must be at least 1 row, got {args.block}")
+    elif args.obstacle:
+        raise UsageError("--obstacle is for single rows: a block run has none")
     settings = load_settings(args)
-    report = [] if args.report is None else [args.report / n for n in REPORT_FILES]
+    files = REPORT_FILES if args.block is None else BLOCK_REPORT_FILES
+    report = [] if args.report is None else [args.report / n for n in files]
     # Claimed before the episodes run: an existing output needs --overwrite.
     claim_outputs([args.json, *report], overwrite=args.overwrite, inputs=[args.config])
     vin = settings["planner"]
@@ -107,6 +144,10 @@ def run(args: argparse.Namespace) -> int:
     if warning and planner.model_problem is None:  # the factory has said it already
         logger.warning("%s: dual mode runs DEPTH-ONLY", warning)
 
+    command = "vinenav sim " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["sim"] else "vinenav sim"
+    if args.block is not None:
+        return _run_block(args, vin, sim, planner, effective, warning, command)
+
     from vinenav.sim.evaluate import format_summary, simulate
 
     result = simulate(
@@ -121,9 +162,7 @@ def run(args: argparse.Namespace) -> int:
             "loaded": planner.classifier is not None,
             "warning": warning,
         },
-        command="vinenav sim " + " ".join(sys.argv[2:])
-        if sys.argv[1:2] == ["sim"]
-        else "vinenav sim",
+        command=command,
         planner_camera=vin.camera,
         camera_warning=camera_warning,
         json_path=args.json,
@@ -135,4 +174,46 @@ def run(args: argparse.Namespace) -> int:
         print(f"figures: {args.json}")
     if args.report:
         print(f"report: {args.report}/ (trajectories.png, lateral.png, overlay.gif, summary.json)")
+    return 0
+
+
+def _run_block(
+    args: argparse.Namespace,
+    vin: Any,
+    sim: Any,
+    planner: Any,
+    effective: str,
+    warning: str | None,
+    command: str,
+) -> int:
+    """``vinenav sim --block``: the world's block is the planner's ``block:`` section."""
+    from dataclasses import replace
+
+    from vinenav.core.block import BlockFollower
+    from vinenav.sim.block import format_block_summary, simulate_block
+    from vinenav.sim.config import SimBlockConfig
+
+    b = vin.block
+    sim = replace(sim, block=SimBlockConfig(b.rows, b.skip, b.first, b.headland_m))
+    result = simulate_block(
+        BlockFollower(planner),
+        sim,
+        args.episodes,
+        args.seed,
+        command=command,
+        classifier={
+            "model": vin.planner.model,
+            "loaded": planner.classifier is not None,
+            "mode_effective": effective,
+            "warning": warning,
+        },
+        json_path=args.json,
+        report_dir=args.report,
+        progress=not args.quiet,
+    )
+    print(format_block_summary(result.figures))
+    if args.json:
+        print(f"figures: {args.json}")
+    if args.report:
+        print(f"report: {args.report}/ (block.png, overlay.gif, summary.json)")
     return 0

@@ -300,6 +300,70 @@ class PlannerConfig:
 
 
 @dataclass(frozen=True)
+class BlockConfig:
+    """Whole-block driving (:class:`vinenav.core.block.BlockFollower`): the serpentine of
+    ``rows`` rows, each turn going ``skip`` lanes over, first to the ``first`` side."""
+
+    rows: int = spec(6, "rows to drive in the block (the first one included)", ge=1, le=1000)
+    skip: int = spec(1, "each headland turn goes this many lanes over", ge=1, le=10)
+    first: str = spec("left", "the first turn's side", choices=("left", "right"))
+    headland_m: float = spec(
+        5.0, "headland depth: from the row ends to the headland's outer edge", ge=4.0, le=8.0
+    )
+    row_spacing_m: float = spec(
+        2.5, "lane centre to lane centre (the block's planting plan)", ge=1.0, le=6.0
+    )
+    turn_speed_m_s: float = spec(
+        0.5, "linear speed in the headland (capped at control.max_linear_m_s)", gt=0.0, le=2.0
+    )
+    min_turn_radius_m: float = spec(
+        0.6,
+        "the tightest turn the robot drives; a U-turn narrower than this becomes a bulb turn "
+        "that uses more of the headland",
+        ge=0.0,
+        le=10.0,
+    )
+    exit_m: float = spec(
+        1.2,
+        "drive this far past the row end before turning (the footprint clears the canopy)",
+        ge=0.3,
+        le=5.0,
+    )
+    edge_margin_m: float = spec(
+        0.6, "the turn stays this far from the headland's outer edge", ge=0.0, le=5.0
+    )
+    enter_budget_m: float = spec(
+        3.0,
+        "after the turn, stop (and say why) when the next row's entrance is not found within "
+        "this distance",
+        gt=0.0,
+        le=20.0,
+    )
+    enter_frames: int = spec(
+        3,
+        "the entrance is found: window and lane walls in this many frames in a row",
+        ge=1,
+        le=100,
+    )
+    min_row_m: float = spec(
+        3.0, "a row end is not believed in a row's first metres (the entrance)", ge=0.0, le=50.0
+    )
+    turn_timeout_s: float = spec(
+        90.0, "stop (and say why) when a turn takes longer than this", gt=0.0, le=600.0
+    )
+    lookahead_m: float = spec(
+        0.6, "the turn's pure-pursuit look-ahead (shortened on tight arcs)", gt=0.0, le=5.0
+    )
+    max_odom_jump_m: float = spec(
+        0.5,
+        "odometry that moves more than this beyond what the speed limit allows between two "
+        "frames (or turns 0.5 rad beyond it) is implausible: stop",
+        gt=0.0,
+        le=10.0,
+    )
+
+
+@dataclass(frozen=True)
 class VinenavConfig:
     """Everything the planner needs."""
 
@@ -310,6 +374,7 @@ class VinenavConfig:
     obstacle: ObstacleConfig = field(default_factory=ObstacleConfig)
     cnn: CnnControlConfig = field(default_factory=CnnControlConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
+    block: BlockConfig = field(default_factory=BlockConfig)
 
     def __post_init__(self) -> None:
         # Across sections: a CNN command beyond the control limits would bypass them.

@@ -23,6 +23,8 @@ class Source(StrEnum):
     CNN = "cnn"
     OBSTACLE = "obstacle"
     STOP = "stop"
+    #: Whole-block driving's headland manoeuvre, driven on wheel odometry.
+    ODOMETRY = "odometry"
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,45 @@ class MountState:
         }
 
 
+class BlockPhase(StrEnum):
+    """Where whole-block driving is (:class:`vinenav.core.block.BlockFollower`)."""
+
+    FOLLOW_ROW = "follow_row"
+    ROW_END = "row_end"
+    EXIT = "exit"
+    TURN = "turn"
+    ENTER = "enter"
+    DONE = "done"
+    STOPPED = "stopped"
+
+
+@dataclass(frozen=True)
+class BlockState:
+    """Whole-block driving's state on one frame: the phase, the row being driven (1-based,
+    of ``rows``), the headland turns finished, and why it stopped (STOPPED, DONE)."""
+
+    phase: BlockPhase
+    row: int
+    rows: int
+    turns: int = 0
+    why: str = ""
+
+    def text(self) -> str:
+        """``block follow_row row 2/6`` (and the reason of a stop): the Command's reason
+        prefix."""
+        out = f"block {self.phase.value} row {self.row}/{self.rows}"
+        return f"{out}: {self.why}" if self.why else out
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "phase": self.phase.value,
+            "row": self.row,
+            "rows": self.rows,
+            "turns": self.turns,
+            "why": self.why,
+        }
+
+
 @dataclass(frozen=True)
 class Command:
     """An immutable velocity command with its provenance."""
@@ -102,6 +143,8 @@ class Command:
     elapsed_s: float = 0.0
     #: The camera mount the obstacle check and lane term used (None: not planned).
     mount: MountState | None = None
+    #: Whole-block driving's state (None: the planner alone drives).
+    block: BlockState | None = None
 
     @staticmethod
     def stop(reason: str, source: Source = Source.STOP, elapsed_s: float = 0.0) -> Command:

@@ -12,6 +12,7 @@ from collections import Counter
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
+from vinenav.core.block import BlockFollower
 from vinenav.core.planner import Planner
 from vinenav.core.types import Command
 from vinenav.io.sources import Frame, FrameSource
@@ -35,24 +36,36 @@ class DriveStats:
         }
 
 
-def command_for(planner: Planner, frame: Frame) -> Command:
-    """The planner's command, or a stop naming why the frame is unusable."""
+def command_for(planner: Planner | BlockFollower, frame: Frame) -> Command:
+    """The planner's command, or a stop naming why the frame is unusable. A
+    :class:`BlockFollower` gets the frame's odometry too."""
     if frame.error:
-        planner.reset()  # stale smoothing state must not carry over a gap
+        if isinstance(planner, BlockFollower):
+            planner.planner.reset()  # the block's progress stays; the smoothing does not
+        else:
+            planner.reset()  # stale smoothing state must not carry over a gap
         return Command.stop(frame.error)
+    if isinstance(planner, BlockFollower):
+        return planner.step(
+            frame.depth,  # type: ignore[arg-type]
+            frame.rgb,
+            frame.stamp_s,
+            frame.intrinsics,
+            frame.odom,
+        )
     return planner.step(frame.depth, frame.rgb, frame.stamp_s, frame.intrinsics)  # type: ignore[arg-type]
 
 
 def drive(
     source: FrameSource | Iterable[Frame],
-    planner: Planner,
+    planner: Planner | BlockFollower,
     on_command: Callable[[Frame, Command], None] | None = None,
     max_frames: int | None = None,
     *,
     override: Callable[[Frame, Command], Command] | None = None,
     until: Callable[[], bool] | None = None,
 ) -> DriveStats:
-    """Run ``planner`` over ``source`` from a clean planner state.
+    """Run ``planner`` (or a :class:`BlockFollower`) over ``source`` from a clean state.
 
     Per frame: the planner's command (or a stop for an unusable frame) goes to
     ``on_command``; a closed-loop source then gets it back through ``feedback`` -- or the

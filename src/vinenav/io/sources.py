@@ -31,6 +31,9 @@ class Frame:
     #: The depth frame's intrinsics as the recording or camera gives them (camera_info, the
     #: RealSense stream); None: the planner uses the configured ones and logs which.
     intrinsics: Intrinsics | None = None
+    #: Wheel odometry's pose (x m, y m, yaw rad) at the frame, when the source has it
+    #: (whole-block driving needs it: :class:`vinenav.core.block.BlockFollower`).
+    odom: tuple[float, float, float] | None = None
 
     @property
     def ok(self) -> bool:

@@ -4,7 +4,9 @@ MuJoCo itself loads only when a name that needs it is used.
 
 Importing this package registers the default simulator (:func:`vinenav.sim.wrappers.make_env`)
 with Gymnasium: ``gymnasium.make("vinenav/VineyardRow-v0", config=..., render_mode=...)``, or
-without importing it first, ``gymnasium.make("vinenav.sim:vinenav/VineyardRow-v0")``."""
+without importing it first, ``gymnasium.make("vinenav.sim:vinenav/VineyardRow-v0")``; the
+block world as ``vinenav/VineyardBlock-v0`` (``rows=``, ``skip=``, ``first=``,
+``headland_m=``)."""
 
 from __future__ import annotations
 
@@ -39,6 +41,8 @@ __all__ = [
 
 #: The Gymnasium id of the default simulator.
 ENV_ID = "vinenav/VineyardRow-v0"
+#: The Gymnasium id of the block world (:func:`vinenav.sim.wrappers.make_block_env`).
+BLOCK_ENV_ID = "vinenav/VineyardBlock-v0"
 
 
 def _register() -> None:
@@ -49,6 +53,8 @@ def _register() -> None:
     if ENV_ID not in registry:
         # No max_episode_steps: make_env has its own time limit (SimConfig.timeout_s).
         register(id=ENV_ID, entry_point="vinenav.sim.wrappers:make_env")
+    if BLOCK_ENV_ID not in registry:
+        register(id=BLOCK_ENV_ID, entry_point="vinenav.sim.wrappers:make_block_env")
 
 
 _register()

@@ -26,6 +26,47 @@ class RobotConfig:
 
 
 @dataclass(frozen=True)
+class OdometryConfig:
+    """Simulated wheel odometry (:mod:`vinenav.sim.odometry`): how far it is from the
+    truth."""
+
+    scale_error_sd: float = spec(
+        0.01, "per-episode linear scale error, standard deviation (0.01: 1 %)", ge=0.0, le=0.5
+    )
+    yaw_scale_error_sd: float = spec(
+        0.02, "per-episode yaw-rate scale error, standard deviation", ge=0.0, le=0.5
+    )
+    yaw_bias_sd_rad_s: float = spec(
+        0.002, "per-episode yaw-rate bias, standard deviation (rad/s)", ge=0.0, le=0.5
+    )
+    linear_noise_m_s: float = spec(
+        0.01, "per-step noise on the measured speed (sd, m/s)", ge=0.0, le=1.0
+    )
+    angular_noise_rad_s: float = spec(
+        0.01, "per-step noise on the measured turn rate (sd, rad/s)", ge=0.0, le=1.0
+    )
+
+
+@dataclass(frozen=True)
+class SimBlockConfig:
+    """A block world: ``rows`` rows driven as a serpentine (0: the single-row episode)."""
+
+    rows: int = spec(0, "rows to drive (0 = one row, the row episode)", ge=0, le=100)
+    skip: int = spec(1, "each headland turn goes this many lanes over", ge=1, le=10)
+    first: str = spec("left", "the first turn's side", choices=("left", "right"))
+    headland_m: float = spec(5.0, "headland depth beyond the row ends (fenced)", ge=2.0, le=50.0)
+
+    @property
+    def lanes(self) -> int:
+        """Lanes the world needs: the driven ones and those skipped between them."""
+        return max(1, (self.rows - 1) * self.skip + 1)
+
+    @property
+    def side(self) -> int:
+        return 1 if self.first == "left" else -1
+
+
+@dataclass(frozen=True)
 class SimConfig:
     """One closed-loop episode and the world it runs in."""
 
@@ -57,12 +98,17 @@ class SimConfig:
         5.0, "standing still this long without an obstacle ahead ends the episode", gt=0.0
     )
     robot: RobotConfig = field(default_factory=RobotConfig)
+    block: SimBlockConfig = field(default_factory=SimBlockConfig)
+    odometry: OdometryConfig = field(default_factory=OdometryConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
     #: The simulated camera, mount included (``camera.mount``: where the renders are taken).
     camera: CameraConfig = field(default_factory=CameraConfig)
 
     def timeout_s(self, length_m: float) -> float:
-        return self.max_time_s if self.max_time_s > 0 else 4.0 * length_m + 10.0
+        if self.max_time_s > 0:
+            return self.max_time_s
+        rows = max(1, self.block.rows)
+        return rows * (4.0 * length_m + 10.0) + (rows - 1) * 60.0
 
 
 def simulated_camera(

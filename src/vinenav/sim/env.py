@@ -31,6 +31,7 @@ from vinenav.core.types import Command, Source
 from vinenav.sim.camera import CameraPose, RgbdCamera, scaled
 from vinenav.sim.collision import CollisionChecker
 from vinenav.sim.config import SimConfig
+from vinenav.sim.odometry import WheelOdometry
 from vinenav.sim.robot import DiffDrive, Pose2D
 from vinenav.sim.vineyard import Vineyard, generate
 
@@ -42,6 +43,8 @@ COLLISION = "collision"
 OBSTACLE_STOP = "obstacle_stop"
 STALLED = "stalled"
 TIMEOUT = "timeout"
+#: A block world (``config.block.rows`` > 0): the last row of the serpentine is done.
+BLOCK_DONE = "block_done"
 
 _STILL_M_S = 1e-3
 _OBSTACLE_NEAR_M = 2.0
@@ -124,6 +127,10 @@ class VineyardEnv(gymnasium.Env[Observation, Any]):
         space = self.render_space
         for layer in self.sensors:
             space = layer.observation_space(space)
+        if self.block:
+            # The wheel odometry's pose (x m, y m, yaw rad) in its own frame.
+            odom = spaces.Box(-np.inf, np.inf, (3,), np.float64)
+            space = spaces.Dict({**space.spaces, "odom": odom})
         self.observation_space = space  # type: ignore[assignment]
         rc = self.config.robot
         top = np.array([rc.max_linear_m_s, rc.max_angular_rad_s], dtype=np.float32)
@@ -135,6 +142,14 @@ class VineyardEnv(gymnasium.Env[Observation, Any]):
         self._done = True
         self.time_s = 0.0
         self.steps = 0
+        self.odometry: WheelOdometry | None = None
+        self.rows_done: list[int] = []
+        self._inside: tuple[int, int] | None = None
+
+    @property
+    def block(self) -> bool:
+        """A block world (``config.block.rows`` > 0) rather than one row."""
+        return self.config.block.rows > 0
 
     # --- episode ------------------------------------------------------------------------
     def reset(
@@ -164,6 +179,9 @@ class VineyardEnv(gymnasium.Env[Observation, Any]):
             obstacle_offset_m=cfg.obstacle_offset_m,
             offscreen=(max(w, cam_cfg.depth.width), max(h, cam_cfg.depth.height)),
             shadows=cfg.shadows,
+            lanes=cfg.block.lanes if self.block else 1,
+            side=cfg.block.side if self.block else 1,
+            headland_m=cfg.block.headland_m if self.block else 0.0,
         )
         self.close()
         self.vineyard = vy
@@ -174,6 +192,10 @@ class VineyardEnv(gymnasium.Env[Observation, Any]):
             layer.reset(rng, self.render_space)
         start = self._start_pose(opts.get("pose"))
         self.robot = DiffDrive(cfg.robot, start, self.dt)
+        self.odometry = WheelOdometry(cfg.odometry, start, vy.seed)
+        self.rows_done = []
+        self._inside = None
+        self._track(start)
         self.time_s = 0.0
         self.steps = 0
         self._still_s = 0.0
@@ -210,6 +232,9 @@ class VineyardEnv(gymnasium.Env[Observation, Any]):
         vy, cfg = self.vineyard, self.config
         x_before = self.robot.pose.x
         pose = self.robot.step(command.linear_m_s, command.angular_rad_s)
+        assert self.odometry is not None
+        self.odometry.step(*self.robot.velocity, self.dt)
+        self._track(pose)
         self.time_s += self.dt
         self.steps += 1
         hit = self._checker.check(pose)
@@ -224,7 +249,9 @@ class VineyardEnv(gymnasium.Env[Observation, Any]):
         terminated = False
         if hit:
             outcome, terminated = COLLISION, True
-        elif vy.length_m - pose.x <= cfg.row_end_margin_m:
+        elif self.block and len(self.rows_done) >= cfg.block.rows:
+            outcome, terminated = BLOCK_DONE, True
+        elif not self.block and vy.length_m - pose.x <= cfg.row_end_margin_m:
             outcome, terminated = ROW_END, True
         elif gap is not None and gap < _OBSTACLE_NEAR_M and self._still_s >= cfg.obstacle_stop_s:
             outcome, terminated = OBSTACLE_STOP, True
@@ -232,6 +259,21 @@ class VineyardEnv(gymnasium.Env[Observation, Any]):
         obs, extra = self._observe()
         reward = (pose.x - x_before) - (10.0 if hit else 0.0)
         return obs, reward, terminated, False, self._info(extra, outcome, hit or None, gap)
+
+    def _track(self, pose: Pose2D) -> None:
+        """The ground truth of the block: a lane entered at one end and left at the other is
+        a row completed (its index appended to :attr:`rows_done`)."""
+        vy = self.vineyard
+        assert vy is not None
+        inside = 0.0 <= pose.x <= vy.length_m
+        if inside and self._inside is None:
+            lane, _ = vy.lane_of(pose.x, pose.y)
+            self._inside = (lane, 0 if pose.x < vy.length_m / 2 else 1)
+        elif not inside and self._inside is not None:
+            lane, entered = self._inside
+            if (1 if pose.x > vy.length_m else 0) != entered:
+                self.rows_done.append(lane)
+            self._inside = None
 
     # --- sensing ------------------------------------------------------------------------
     def camera_pose(self, pose: Pose2D) -> CameraPose:
@@ -257,7 +299,11 @@ class VineyardEnv(gymnasium.Env[Observation, Any]):
         for layer in self.sensors:
             rgb = layer.rgb(rgb, rng)
         self._last_rgb = rgb
-        return {"rgb": rgb, "depth": depth}, extra
+        obs = {"rgb": rgb, "depth": depth}
+        if self.block:
+            assert self.odometry is not None
+            obs["odom"] = np.array(self.odometry.as_tuple(), dtype=np.float64)
+        return obs, extra
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
         """With ``render_mode="rgb_array"``: a copy of the newest observation's colour image
@@ -278,10 +324,21 @@ class VineyardEnv(gymnasium.Env[Observation, Any]):
         vy, robot = self.vineyard, self.robot
         assert vy is not None and robot is not None
         p = robot.pose
+        lane, off = vy.lane_of(p.x, p.y)
+        head = vy.heading_error(p.x, p.yaw)
+        if self.block:  # either way along the lane
+            head = (
+                head if abs(head) <= math.pi / 2 else math.atan2(-math.sin(head), -math.cos(head))
+            )
+        odom = self.odometry.as_tuple() if self.odometry is not None else None
         return {
             "pose": (p.x, p.y, p.yaw),
-            "lateral_offset_m": vy.lateral_offset(p.x, p.y),
-            "heading_error_rad": vy.heading_error(p.x, p.yaw),
+            "odom": odom,
+            "lane": lane,
+            "rows_done": list(self.rows_done),
+            "row_spacing_m": vy.spacing_m,
+            "lateral_offset_m": off if self.block else vy.lateral_offset(p.x, p.y),
+            "heading_error_rad": head,
             "distance_to_row_end_m": vy.length_m - p.x,
             "row_length_m": vy.length_m,
             "collision": collision,

@@ -106,3 +106,70 @@ def write_report(
     write_animation(logs[0].frames if logs else [], out / "overlay.gif", fps)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return out
+
+
+_PHASE_COLOUR = {
+    "follow_row": "#1f5fbf",
+    "row_end": "#8e44ad",
+    "exit": "#e67e22",
+    "turn": "#d62728",
+    "enter": "#2ca02c",
+    "done": "#000000",
+    "stopped": "#000000",
+    "": "#7f7f7f",
+}
+
+
+def plot_block(logs: list[EpisodeLog], path: Path, max_panels: int = 2) -> Path:
+    """Top view of whole block runs: every row of the block, the headland fences, and the
+    robot's path coloured by the block phase."""
+    shown = logs[:max_panels]
+    with figure(path, len(shown), 1, figsize=(11, 6.0 * len(shown)), squeeze=False) as (_, axes):
+        for ax, log in zip(axes[:, 0], shown, strict=True):
+            g = log.geometry
+            circles, kinds = g["circles"], g["kinds"]
+            for kind, (colour, size, label) in _KIND_STYLE.items():
+                sel = kinds == kind
+                ax.scatter(
+                    circles[sel, 0],
+                    circles[sel, 1],
+                    s=size / 3,
+                    c=colour,
+                    alpha=0.4,
+                    lw=0,
+                    label=label,
+                )
+            x, y = log.column("x"), log.column("y")
+            phases = [*log.phases, log.phases[-1] if log.phases else ""]
+            for phase, colour in _PHASE_COLOUR.items():
+                sel = np.array([p == phase for p in phases])
+                if sel.any() and phase:
+                    ax.scatter(x[sel], y[sel], s=3, c=colour, label=phase)
+            ax.plot(x, y, color="#555555", lw=0.5)
+            ax.plot(x[-1], y[-1], _OUTCOME_MARK.get(log.outcome, "o"), color="k", ms=9)
+            ax.set_aspect("equal")
+            ax.set_xlabel("x along the rows (m)")
+            ax.set_ylabel("y (m)")
+            ax.set_title(
+                f"episode {log.index} (seed {log.seed}, {log.vineyard}): {log.outcome}, "
+                f"rows done {log.rows_done}",
+                fontsize=9,
+            )
+        axes[0, 0].legend(loc="upper right", fontsize=7, ncol=4, markerscale=3)
+    return path
+
+
+#: The files :func:`write_block_report` writes into its folder.
+BLOCK_REPORT_FILES = ("block.png", "overlay.gif", "summary.json")
+
+
+def write_block_report(
+    logs: list[EpisodeLog], summary: dict[str, Any], out_dir: str | Path, fps: float
+) -> Path:
+    """The block run's report: the top view, the first episode's animation, the figures."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    plot_block(logs, out / "block.png")
+    write_animation(logs[0].frames if logs else [], out / "overlay.gif", fps)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return out

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import gymnasium
@@ -20,6 +20,8 @@ class SimSource:
     the last command given is always carried out. The episode's ground truth travels in
     ``Frame.info``; iteration ends when the episode does, with its :attr:`outcome`.
     ``reset(seed=None)`` continues the environment's generator (the next episode of a run).
+    ``on_reset(info)`` (optional) is called after the environment's reset, before the first
+    frame; the odometry (``info["odom"]``) travels in ``Frame.odom``.
     """
 
     def __init__(
@@ -27,8 +29,10 @@ class SimSource:
         env: gymnasium.Env[dict[str, np.ndarray], Any],
         seed: int | None = None,
         options: dict[str, Any] | None = None,
+        on_reset: Callable[[dict[str, Any]], None] | None = None,
     ) -> None:
         self.env = env
+        self.on_reset = on_reset
         self.seed = seed
         self.options = options
         self.outcome = ""
@@ -38,9 +42,18 @@ class SimSource:
     def __iter__(self) -> Iterator[Frame]:
         obs, info = self.env.reset(seed=self.seed, options=self.options)
         self.outcome, self._ended = "", False
+        if self.on_reset is not None:
+            self.on_reset(info)
         while not self._ended:
             self._next = None
-            yield Frame(float(info["time_s"]), obs["depth"], obs["rgb"], info=info)
+            odom = info.get("odom")
+            yield Frame(
+                float(info["time_s"]),
+                obs["depth"],
+                obs["rgb"],
+                info=info,
+                odom=None if odom is None else (float(odom[0]), float(odom[1]), float(odom[2])),
+            )
             if self._next is None:
                 raise RuntimeError("SimSource: call feedback(command) after each frame")
             obs, info = self._next

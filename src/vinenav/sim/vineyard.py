@@ -3,8 +3,11 @@
 World frame (REP 103): x along the rows (the rows run from x = 0 to x = length), y to the
 left, z up. The robot's lane is centred on the curve ``y = centerline_y(x)``; rows lie at
 ``centerline_y(x) +- spacing/2``, then every further ``spacing``. Beyond both row ends is an
-open headland. Everything the renderer draws that a robot can hit is also returned as a 2-D
-collision shape (circles and boxes), so collisions are checked analytically and fast.
+open headland. A block (``lanes`` > 1) puts further lanes beside the first, every
+``spacing`` to the ``side`` (+1 left, -1 right), and bounds both headlands ``headland_m``
+beyond the row ends with a post fence. Everything the renderer draws that a robot can hit
+is also returned as a 2-D collision shape (circles and boxes), so collisions are checked
+analytically and fast.
 """
 
 from __future__ import annotations
@@ -159,6 +162,11 @@ class Vineyard:
     obstacles: tuple[Obstacle, ...] = ()
     xml: str = field(default="", repr=False)
     n_geoms: int = 0
+    #: A block: this many lanes side by side, towards ``side`` (+1 left, -1 right).
+    lanes: int = 1
+    side: int = 1
+    #: The headland fences lie this far beyond the row ends (0: open headlands).
+    headland_m: float = 0.0
 
     # --- row geometry -------------------------------------------------------------------
     def centerline_y(self, x: np.ndarray | float) -> np.ndarray | float:
@@ -176,9 +184,24 @@ class Vineyard:
     def row_offsets(self) -> list[float]:
         """Lateral offsets of the row centres from the lane centre (left positive)."""
         n = self.rows_per_side
-        return [self.spacing_m * (i + 0.5) for i in range(n)] + [
-            -self.spacing_m * (i + 0.5) for i in range(n)
-        ]
+        extra = [self.side * self.spacing_m * (n + i + 0.5) for i in range(self.lanes - 1)]
+        return (
+            [self.spacing_m * (i + 0.5) for i in range(n)]
+            + [-self.spacing_m * (i + 0.5) for i in range(n)]
+            + extra
+        )
+
+    def lane_offset(self, lane: int) -> float:
+        """Lateral offset of lane ``lane``'s centre from the first lane's (left positive)."""
+        return self.side * lane * self.spacing_m
+
+    def lane_of(self, x: float, y: float) -> tuple[int, float]:
+        """(nearest lane index, signed offset from its centre, left positive); the index may
+        lie outside 0 .. lanes - 1 (beside the block)."""
+        rel = float(y - self.centerline_y(x)) * self.side
+        lane = int(round(rel / self.spacing_m))
+        off = (rel - lane * self.spacing_m) * self.side
+        return lane, off * math.cos(float(self.centerline_heading(x)))
 
     def ground_z(self, x: float) -> float:
         return self.slope * x
@@ -218,14 +241,24 @@ def generate(
     obstacle_offset_m: float = 0.1,
     offscreen: tuple[int, int] = (640, 480),
     shadows: bool = False,
+    lanes: int = 1,
+    side: int = 1,
+    headland_m: float = 0.0,
 ) -> Vineyard:
-    """Generate a vineyard of ``style`` from ``seed`` (same seed, same vineyard)."""
+    """Generate a vineyard of ``style`` from ``seed`` (same seed, same vineyard); ``lanes``
+    > 1 a block (see the module docstring; one lane draws the same vineyard as before)."""
     if isinstance(style, str):
         if style not in PRESETS:
             raise ConfigError(f"unknown vineyard preset {style!r} (known: {', '.join(PRESETS)})")
         style = PRESETS[style]
     if obstacle not in (None, "person", "box"):
         raise ConfigError(f"obstacle must be 'person' or 'box', got {obstacle!r}")
+    if not 1 <= lanes <= 200:
+        raise ConfigError(f"a block has 1-200 lanes, got {lanes}")
+    if side not in (1, -1):
+        raise ConfigError(f"side must be 1 (left) or -1 (right), got {side}")
+    if not (headland_m == 0.0 or 2.0 <= headland_m <= 50.0):
+        raise ConfigError(f"headland must be 0 (open) or 2-50 m, got {headland_m}")
     rng = np.random.default_rng(seed)
     length = float(length_m) if length_m is not None else float(rng.uniform(20.0, 30.0))
     if length < 2.0:
@@ -251,12 +284,17 @@ def generate(
         sun_dir=(float(sun[0]), float(sun[1]), float(sun[2])),
         circles=np.zeros((0, 3)),
         circle_kind=np.zeros(0, dtype=np.int8),
+        lanes=lanes,
+        side=side,
+        headland_m=float(headland_m),
     )
     geoms: list[str] = []
     circles: list[tuple[float, float, float]] = []
     kinds: list[int] = []
     for row, off in enumerate(vy.row_offsets()):
         _add_row(vy, rng, off, row, geoms, circles, kinds)
+    if headland_m > 0:
+        _add_fences(vy, geoms, circles, kinds)
     obstacles: list[Obstacle] = []
     if obstacle is not None:
         ox = obstacle_x if obstacle_x is not None else float(rng.uniform(0.45, 0.65) * length)
@@ -402,6 +440,36 @@ def _add_row(
         )
         circles.append((cx, cy, float(max(sx, sy))))
         kinds.append(0)
+
+
+def _add_fences(
+    vy: Vineyard,
+    geoms: list[str],
+    circles: list[tuple[float, float, float]],
+    kinds: list[int],
+) -> None:
+    """A post fence across each headland's outer edge, over the whole block's width."""
+    offs = vy.row_offsets()
+    lo, hi = min(offs) - vy.spacing_m, max(offs) + vy.spacing_m
+    for x in (vy.length_m + vy.headland_m, -vy.headland_m):
+        base = float(vy.centerline_y(min(max(x, 0.0), vy.length_m)))
+        z0 = vy.ground_z(x)
+        ys = np.arange(base + lo, base + hi + 1e-6, 2.0)
+        for y in ys:
+            geoms.append(
+                f'<geom type="box" size="0.05 0.05 0.6" pos="{x:.3f} {y:.3f} {z0 + 0.6:.3f}" '
+                'rgba="0.50 0.42 0.32 1"/>'
+            )
+            circles.append((x, float(y), 0.071))
+            kinds.append(2)
+        for y in np.arange(ys[0], ys[-1], 0.3):  # the wires: a robot does not pass
+            circles.append((x, float(y), 0.02))
+            kinds.append(2)
+        for wz in (0.5, 1.0):
+            geoms.append(
+                f'<geom type="capsule" size="0.006" fromto="{x:.3f} {ys[0]:.3f} {z0 + wz:.3f} '
+                f'{x:.3f} {ys[-1]:.3f} {z0 + wz:.3f}" rgba="0.55 0.55 0.55 1"/>'
+            )
 
 
 def _obstacle_geom(vy: Vineyard, rng: np.random.Generator, ob: Obstacle) -> str:

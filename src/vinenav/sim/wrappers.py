@@ -216,6 +216,10 @@ class EpisodeLog:
     min_obstacle_gap_m: float | None = None
     frames: list[np.ndarray] = field(default_factory=list)
     geometry: dict[str, Any] = field(default_factory=dict)
+    #: Per step the command's block phase ('' without whole-block driving).
+    phases: list[str] = field(default_factory=list)
+    #: A block world: the lanes completed, in the order driven (the ground truth).
+    rows_done: list[int] = field(default_factory=list)
 
     COLUMNS = (
         "t",
@@ -228,6 +232,7 @@ class EpisodeLog:
         "angular",
         "elapsed",
         "sunlight",
+        "lane",
     )
 
     def column(self, name: str) -> np.ndarray:
@@ -302,6 +307,7 @@ class EpisodeRecorder(gymnasium.Wrapper[Observation, Any, Observation, Any]):
         )
         log.sources.append(cmd.source.value)
         log.reasons.append(cmd.reason)
+        log.phases.append(cmd.block.phase.value if cmd.block is not None else "")
         result = self.env.step(action)
         obs, _reward, terminated, truncated, info = result
         self._steps += 1
@@ -310,6 +316,7 @@ class EpisodeRecorder(gymnasium.Wrapper[Observation, Any, Observation, Any]):
             log.rows.append(_row(info, 0, 0, 0, False))  # the final pose closes the trajectory
             log.outcome = info["outcome"]
             log.collision = info["collision"]
+            log.rows_done = list(info.get("rows_done", []))
             log.min_obstacle_gap_m = self.env.unwrapped.min_obstacle_gap_m  # type: ignore[attr-defined]
             self._last = None
         return result
@@ -336,6 +343,7 @@ def _row(
         angular,
         elapsed,
         1.0 if sunlight else 0.0,
+        float(info.get("lane", 0)),
     )
 
 
@@ -347,6 +355,9 @@ def _geometry(vy: Vineyard) -> dict[str, Any]:
         "centerline": np.stack([xs, np.asarray(vy.centerline_y(xs))], axis=1),
         "obstacles": [(o.kind, o.x, o.y, o.size) for o in vy.obstacles],
         "spacing_m": vy.spacing_m,
+        "lanes": vy.lanes,
+        "side": vy.side,
+        "headland_m": vy.headland_m,
     }
 
 
@@ -362,3 +373,28 @@ def make_env(
     env: gymnasium.Env[Observation, Any] = VineyardEnv(cfg, sensors, render_mode=render_mode)
     env = StallLimit(env, cfg.stall_s)
     return TimeLimit(env, cfg.timeout_s)
+
+
+def make_block_env(
+    config: SimConfig | None = None,
+    render_mode: str | None = None,
+    rows: int | None = None,
+    skip: int | None = None,
+    first: str | None = None,
+    headland_m: float | None = None,
+) -> gymnasium.Env[Observation, Any]:
+    """:func:`make_env` in a block world (``config.block``, 6 rows by default; the keyword
+    arguments override its fields, checked like a config file's): the observation gains
+    ``odom`` (the wheel odometry's x, y, yaw) and an episode ends when the last row is done.
+    Registered as ``vinenav/VineyardBlock-v0``."""
+    from vinenav.config import replace_paths
+
+    cfg = config or SimConfig()
+    given = {"rows": rows, "skip": skip, "first": first, "headland_m": headland_m}
+    changes = {f"block.{k}": v for k, v in given.items() if v is not None}
+    if cfg.block.rows == 0 and rows is None:
+        changes["block.rows"] = 6
+    cfg = replace_paths(cfg, changes)
+    if cfg.block.rows < 1:
+        raise ValueError(f"a block env needs at least 1 row, got {cfg.block.rows}")
+    return make_env(cfg, render_mode)

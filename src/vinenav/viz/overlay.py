@@ -23,6 +23,7 @@ SOURCE_COLOURS = {
     Source.CNN: (0, 200, 255),
     Source.OBSTACLE: RED,
     Source.STOP: RED,
+    Source.ODOMETRY: (255, 160, 0),
 }
 
 

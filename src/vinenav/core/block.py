@@ -1,0 +1,329 @@
+"""Whole-block driving: the row follower, the row end, the headland turn and the next row.
+
+:class:`BlockFollower` wraps a :class:`~vinenav.core.planner.Planner` and drives a
+serpentine of ``block.rows`` rows (:class:`~vinenav.core.settings.BlockConfig`)::
+
+    follower = BlockFollower(planner)            # planner.config.block configures it
+    cmd = follower.step(depth, rgb, stamp_s, intrinsics, odom=(x_m, y_m, yaw_rad))
+    cmd.block                                    # BlockState: phase, row, rows, turns, why
+
+One call per frame pair, like :meth:`Planner.step` (it never raises); ``odom`` is the wheel
+odometry's pose in its own frame (drift allowed: only its change over a few metres is
+used). ``reset(row_spacing_m=None)`` starts a new block (optionally with this block's row
+spacing). The phases (:class:`~vinenav.core.types.BlockPhase`):
+
+- ``follow_row``: the planner drives; its row-end estimate (``Command.row_end``, believed
+  after ``min_row_m`` of the row) fixes the row end's point in the odometry frame;
+- ``row_end``: the planner drives on to that point (straight on the lane's odometry heading
+  where it sees no window: the open headland);
+- ``exit``: straight on for ``exit_m``, so the footprint clears the canopy (after the last
+  row: ``done``, a stop);
+- ``turn``: the headland turn of :mod:`vinenav.core.headland` into the lane ``skip`` rows
+  over (``first`` side first, then alternating), by pure pursuit on the odometry;
+- ``enter``: on towards the next row until the planner sees its window and both lane walls
+  in ``enter_frames`` frames in a row; then ``follow_row`` again.
+
+The planner runs on every frame, so the obstacle stop holds in every phase (a stop, the
+phase kept), and a frame the planner cannot use stops the manoeuvre too. When unsure it
+stops for good (``stopped``, until :meth:`reset`) and says why: no plausible odometry,
+no turn that fits the headland, a turn past ``turn_timeout_s``, no entrance within
+``enter_budget_m``. Every command passes :func:`~vinenav.core.planner.bounded`; its reason
+starts with the block state (``block turn row 1/6; ...``).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections import deque
+from dataclasses import replace
+
+import numpy as np
+
+from vinenav.core.frames import stamp_seconds
+from vinenav.core.headland import PathFollower, Pose, plan_turn, straight
+from vinenav.core.planner import Planner, bounded
+from vinenav.core.types import BlockPhase, BlockState, Command, Source
+from vinenav.errors import FrameError
+
+log = logging.getLogger(__name__)
+
+#: Planner stops that mean the camera cannot be trusted (the obstacle check with it).
+CAMERA_PROBLEMS = ("bad frame", "planner error", "frozen camera")
+#: The lane's direction is the mean odometry heading over this last stretch of a row.
+HEADING_WINDOW_M = 3.0
+#: Odometry may turn this much (rad) beyond what the angular limit allows between frames.
+MAX_YAW_JUMP_RAD = 0.5
+
+
+def _wrap(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+class BlockFollower:
+    """See the module docstring."""
+
+    def __init__(self, planner: Planner) -> None:
+        self.planner = planner
+        self.config = planner.config.block
+        self.control = planner.config.control
+        self.spacing_m = self.config.row_spacing_m
+        self.reset()
+
+    # --- state ----------------------------------------------------------------------------
+    def reset(self, row_spacing_m: float | None = None) -> None:
+        """A new block from its first row; ``row_spacing_m`` this block's spacing (None:
+        ``block.row_spacing_m``). The planner is reset too."""
+        if row_spacing_m is not None:
+            if not (math.isfinite(row_spacing_m) and 1.0 <= row_spacing_m <= 6.0):
+                raise ValueError(f"row spacing must be 1-6 m, got {row_spacing_m}")
+            self.spacing_m = float(row_spacing_m)
+        self.planner.reset()
+        self.phase = BlockPhase.FOLLOW_ROW
+        self.row = 1
+        self.turns = 0
+        self.why = ""
+        self._last: tuple[Pose, float] | None = None
+        self._history: deque[tuple[float, float, float, float]] = deque()  # x, y, yaw, along
+        self._along = 0.0
+        self._row_start_along = 0.0
+        self._offsets: deque[float] = deque(maxlen=15)
+        self._end_point: tuple[float, float] | None = None
+        self._lane_yaw = 0.0
+        self._path: PathFollower | None = None
+        self._phase_start: tuple[Pose, float] | None = None
+        self._hits = 0
+        #: Seconds (stamp time) of each finished turn: from the row end to the next row.
+        self.turn_times_s: list[float] = []
+        self._turn_began_s: float | None = None
+
+    @property
+    def state(self) -> BlockState:
+        return BlockState(self.phase, self.row, self.config.rows, self.turns, self.why)
+
+    def side(self) -> int:
+        """+1 when the next turn goes left, -1 right (the first side, then alternating)."""
+        first = 1 if self.config.first == "left" else -1
+        return first if self.turns % 2 == 0 else -first
+
+    # --- the step ---------------------------------------------------------------------------
+    def step(
+        self,
+        depth: np.ndarray,
+        rgb: np.ndarray | None = None,
+        stamp_s: object = None,
+        intrinsics: object = None,
+        odom: Pose | None = None,
+    ) -> Command:
+        """The command for one frame pair and odometry pose; never raises."""
+        cmd = self.planner.step(depth, rgb, stamp_s, intrinsics)  # type: ignore[arg-type]
+        try:
+            stamp = time.monotonic() if stamp_s is None else stamp_seconds(stamp_s)
+        except FrameError:
+            stamp = self._last[1] if self._last is not None else 0.0
+        if self.phase in (BlockPhase.DONE, BlockPhase.STOPPED):
+            return self._out(Command.stop(self.why))
+        problem, pose = self._odometry(odom, stamp)
+        if problem:
+            return self._halt(problem)
+        assert pose is not None
+        if self.phase is BlockPhase.FOLLOW_ROW:
+            return self._follow(cmd, pose)
+        # The manoeuvre: the obstacle stop and an unusable camera stop it (phase kept).
+        if cmd.source is Source.OBSTACLE or cmd.reason.startswith(CAMERA_PROBLEMS):
+            return self._out(cmd)
+        if self.phase is BlockPhase.ROW_END:
+            return self._row_end(cmd, pose)
+        if self.phase is BlockPhase.EXIT:
+            return self._exit(pose, stamp)
+        if self.phase is BlockPhase.TURN:
+            return self._turn(pose, stamp)
+        return self._enter(cmd, pose, stamp)
+
+    # --- phases -----------------------------------------------------------------------------
+    def _follow(self, cmd: Command, pose: Pose) -> Command:
+        self._remember(pose)
+        lane = self.planner.last_lane
+        if cmd.source is Source.DEPTH and lane is not None:
+            self._offsets.append(lane.centre_at(0.0))  # the robot left of the lane centre
+        ending, distance = _row_end(cmd)
+        if ending and self._along - self._row_start_along >= self.config.min_row_m:
+            self._lane_yaw = self._heading(pose)
+            d = max(0.0, distance if distance is not None else 0.0)
+            self._end_point = (
+                pose[0] + d * math.cos(self._lane_yaw),
+                pose[1] + d * math.sin(self._lane_yaw),
+            )
+            self._turn_began_s = self._last[1] if self._last is not None else None
+            self._set(BlockPhase.ROW_END)
+            log.info("row %d ends %.1f m ahead", self.row, d)
+        return self._out(cmd)
+
+    def _row_end(self, cmd: Command, pose: Pose) -> Command:
+        assert self._end_point is not None
+        yaw = self._lane_yaw
+        along = (pose[0] - self._end_point[0]) * math.cos(yaw) + (
+            pose[1] - self._end_point[1]
+        ) * math.sin(yaw)
+        if along >= 0.0:
+            self._path = self._follower(straight(pose, yaw, max(0.1, self.config.exit_m - along)))
+            self._set(BlockPhase.EXIT)
+            return self._drive(pose, "past the row end")
+        if not cmd.is_stop and cmd.source is not Source.STOP:
+            return self._out(cmd)
+        # No window (the open headland ahead): straight on along the lane.
+        if self._path is None:
+            self._path = self._follower(straight(pose, yaw, -along + self.config.exit_m))
+        return self._drive(pose, f"to the row end, {-along:.1f} m")
+
+    def _exit(self, pose: Pose, stamp: float) -> Command:
+        assert self._path is not None
+        if not self._path.done(pose):
+            return self._drive(pose, f"exit {self._path.remaining_m:.1f} m")
+        if self.row >= self.config.rows:
+            self.phase, self.why = BlockPhase.DONE, f"block done: {self.row} rows"
+            log.info("%s", self.why)
+            return self._out(Command.stop(self.why))
+        lateral = self.side() * self.config.skip * self.spacing_m - self._offset()
+        plan = plan_turn((pose[0], pose[1], self._lane_yaw), lateral, self.config)
+        if isinstance(plan, str):
+            return self._halt(plan)
+        log.info(
+            "headland turn: %s, radius %.2f m, %.1f m into the headland, %+.2f m over",
+            plan.kind,
+            plan.radius_m,
+            plan.depth_m,
+            plan.lateral_m,
+        )
+        self._path = self._follower(plan.points)
+        self._set(BlockPhase.TURN, pose, stamp)
+        self.why = ""
+        return self._drive(pose, f"{plan.kind} r {plan.radius_m:.2f} m")
+
+    def _turn(self, pose: Pose, stamp: float) -> Command:
+        assert self._path is not None and self._phase_start is not None
+        took = stamp - self._phase_start[1]
+        if took > self.config.turn_timeout_s:
+            return self._halt(f"the turn took more than {self.config.turn_timeout_s:g} s")
+        if not self._path.done(pose):
+            return self._drive(pose, f"{self._path.remaining_m:.1f} m to go")
+        yaw = _wrap(self._lane_yaw + math.pi)
+        self._path = self._follower(straight(pose, yaw, self.config.enter_budget_m + 1.0))
+        self._lane_yaw = yaw
+        self._hits = 0
+        self._set(BlockPhase.ENTER, pose, stamp)
+        return self._drive(pose, "looking for the next row")
+
+    def _enter(self, cmd: Command, pose: Pose, stamp: float) -> Command:
+        assert self._path is not None and self._phase_start is not None
+        found = cmd.source is Source.DEPTH and (
+            self.planner.last_lane is not None or self.planner.config.lane.gain_rad_s_per_m == 0
+        )
+        self._hits = self._hits + 1 if found else 0
+        start = self._phase_start[0]
+        gone = math.hypot(pose[0] - start[0], pose[1] - start[1])
+        if self._hits >= self.config.enter_frames:
+            self.row += 1
+            self.turns += 1
+            if self._turn_began_s is not None:
+                self.turn_times_s.append(stamp - self._turn_began_s)
+            self._history.clear()
+            self._offsets.clear()
+            self._row_start_along = self._along
+            self._path = None
+            self._set(BlockPhase.FOLLOW_ROW)
+            log.info("row %d entered after %.1f m", self.row, gone)
+            return self._out(cmd)
+        if gone > self.config.enter_budget_m:
+            return self._halt(
+                f"the next row's entrance not found within {self.config.enter_budget_m:g} m "
+                f"after the turn ({cmd.reason})"
+            )
+        if cmd.source is Source.DEPTH:
+            slow = min(cmd.linear_m_s, self.config.turn_speed_m_s)
+            return self._out(replace(cmd, linear_m_s=slow))
+        return self._drive(pose, f"entrance not seen yet ({cmd.reason})")
+
+    # --- helpers ----------------------------------------------------------------------------
+    def _follower(self, points: np.ndarray) -> PathFollower:
+        cfg = self.config
+        return PathFollower(
+            points,
+            cfg.turn_speed_m_s,
+            self.control.max_linear_m_s,
+            self.control.max_angular_rad_s,
+            min(cfg.lookahead_m, max(0.2, 0.8 * cfg.min_turn_radius_m)),
+        )
+
+    def _drive(self, pose: Pose, what: str) -> Command:
+        assert self._path is not None
+        v, w = self._path.step(pose)
+        return self._out(Command(v, w, Source.ODOMETRY, what))
+
+    def _set(self, phase: BlockPhase, pose: Pose | None = None, stamp: float | None = None) -> None:
+        self.phase = phase
+        self._phase_start = None if pose is None or stamp is None else (pose, stamp)
+
+    def _halt(self, why: str) -> Command:
+        self.phase, self.why = BlockPhase.STOPPED, why
+        log.warning("block driving stopped: %s", why)
+        return self._out(Command.stop(why))
+
+    def _out(self, cmd: Command) -> Command:
+        state = self.state
+        reason = (
+            state.text()
+            if not cmd.reason or cmd.reason == state.why
+            else (f"{state.text()}; {cmd.reason}")
+        )
+        return bounded(replace(cmd, reason=reason, block=state), self.control)
+
+    def _odometry(self, odom: object, stamp: float) -> tuple[str, Pose | None]:
+        """(problem, pose): no odometry, a non-finite one, or a jump beyond the limits."""
+        if odom is None:
+            return "no odometry", None
+        try:
+            x, y, yaw = (float(v) for v in odom)  # type: ignore[attr-defined]
+        except (TypeError, ValueError):
+            return f"odometry unreadable: {odom!r}", None
+        if not all(math.isfinite(v) for v in (x, y, yaw)):
+            return f"odometry not finite: ({x}, {y}, {yaw})", None
+        pose = (x, y, yaw)
+        if self._last is not None:
+            (px, py, pyaw), pstamp = self._last
+            dt = max(0.0, stamp - pstamp)
+            moved = math.hypot(x - px, y - py)
+            turned = abs(_wrap(yaw - pyaw))
+            if moved > self.control.max_linear_m_s * dt + self.config.max_odom_jump_m:
+                return f"odometry implausible: moved {moved:.2f} m in {dt:.2f} s", None
+            if turned > self.control.max_angular_rad_s * dt + MAX_YAW_JUMP_RAD:
+                return f"odometry implausible: turned {turned:.2f} rad in {dt:.2f} s", None
+            self._along += moved
+        self._last = (pose, stamp)
+        return "", pose
+
+    def _remember(self, pose: Pose) -> None:
+        self._history.append((*pose, self._along))
+        while self._history and self._along - self._history[0][3] > HEADING_WINDOW_M:
+            self._history.popleft()
+
+    def _heading(self, pose: Pose) -> float:
+        """The lane's direction: the odometry's travel direction over the last metres."""
+        if len(self._history) >= 2:
+            x0, y0, _, a0 = self._history[0]
+            if self._along - a0 > 0.5:
+                return math.atan2(pose[1] - y0, pose[0] - x0)
+        return pose[2]
+
+    def _offset(self) -> float:
+        """The robot's offset left of its lane centre near the row end (0 when unseen)."""
+        return float(np.median(self._offsets)) if self._offsets else 0.0
+
+
+def _row_end(cmd: Command) -> tuple[bool, float | None]:
+    """(the row is ending, distance to its end) from the planner's row-end estimate."""
+    end = getattr(cmd, "row_end", None)
+    if end is None:
+        return False, None
+    return bool(end.event or end.ending), end.distance_m
