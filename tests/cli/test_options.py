@@ -68,8 +68,8 @@ def test_set_comes_after_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[
         ),
         (
             ["--set", "controls.max_linear_m_s=1"],
-            "ERROR: --set: controls: no such section (known sections: autolabel, camera, cnn, "
-            "control, detector, lane, obstacle, perturb, planner, ros, row_end, sim, train)\n",
+            "ERROR: --set: controls: no such section (known sections: autolabel, block, camera, "
+            "cnn, control, detector, lane, obstacle, perturb, planner, ros, row_end, sim, train)\n",
         ),
         (
             ["--set", "control.max_linear_m_s"],

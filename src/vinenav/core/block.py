@@ -94,6 +94,7 @@ class BlockFollower:
         self._path: PathFollower | None = None
         self._phase_start: tuple[Pose, float] | None = None
         self._hits = 0
+        self._armed = False
         #: Seconds (stamp time) of each finished turn: from the row end to the next row.
         self.turn_times_s: list[float] = []
         self._turn_began_s: float | None = None
@@ -144,11 +145,15 @@ class BlockFollower:
     # --- phases -----------------------------------------------------------------------------
     def _follow(self, cmd: Command, pose: Pose) -> Command:
         self._remember(pose)
-        lane = self.planner.last_lane
-        if cmd.source is Source.DEPTH and lane is not None:
-            self._offsets.append(lane.centre_at(0.0))  # the robot left of the lane centre
-        ending, distance = _row_end(cmd)
+        if cmd.source is Source.DEPTH and cmd.lateral_m is not None:
+            self._offsets.append(cmd.lateral_m)  # the robot left of its lane centre
+        end = cmd.row_end
+        if end is not None and not end.ending:
+            self._armed = True  # the walls seen running on: this row's end is still to come
+        ending = end is not None and (end.event or (end.ending and self._armed))
         if ending and self._along - self._row_start_along >= self.config.min_row_m:
+            assert end is not None
+            distance = end.distance_m
             self._lane_yaw = self._heading(pose)
             d = max(0.0, distance if distance is not None else 0.0)
             self._end_point = (
@@ -231,6 +236,7 @@ class BlockFollower:
             self._history.clear()
             self._offsets.clear()
             self._row_start_along = self._along
+            self._armed = False
             self._path = None
             self._set(BlockPhase.FOLLOW_ROW)
             log.info("row %d entered after %.1f m", self.row, gone)
@@ -319,11 +325,3 @@ class BlockFollower:
     def _offset(self) -> float:
         """The robot's offset left of its lane centre near the row end (0 when unseen)."""
         return float(np.median(self._offsets)) if self._offsets else 0.0
-
-
-def _row_end(cmd: Command) -> tuple[bool, float | None]:
-    """(the row is ending, distance to its end) from the planner's row-end estimate."""
-    end = getattr(cmd, "row_end", None)
-    if end is None:
-        return False, None
-    return bool(end.event or end.ending), end.distance_m

@@ -111,6 +111,22 @@
       providers: [cpu]  # ONNX Runtime execution providers in order (cpu, cuda, tensorrt, openvino or a full name); CPU is always last; one this onnxruntime build lacks stops with the reason
       threads: 1  # CNN inference threads (the planner shares a small CPU) (>= 1; <= 64)
       trt_cache_dir: ''  # TensorRT engine cache folder (built once, reused on the next start); '' for none
+    block:  # Whole-block driving (:class:`vinenav.core.block.BlockFollower`): the serpentine of
+      rows: 6  # rows to drive in the block (the first one included) (>= 1; <= 1000)
+      skip: 1  # each headland turn goes this many lanes over (>= 1; <= 10)
+      first: left  # the first turn's side (one of left, right)
+      headland_m: 5.0  # headland depth: from the row ends to the headland's outer edge (>= 4.0; <= 8.0)
+      row_spacing_m: 2.5  # lane centre to lane centre (the block's planting plan) (>= 1.0; <= 6.0)
+      turn_speed_m_s: 0.5  # linear speed in the headland (capped at control.max_linear_m_s) (> 0.0; <= 2.0)
+      min_turn_radius_m: 0.6  # the tightest turn the robot drives; a U-turn narrower than this becomes a bulb turn that uses more of the headland (>= 0.0; <= 10.0)
+      exit_m: 1.2  # drive this far past the row end before turning (the footprint clears the canopy) (>= 0.3; <= 5.0)
+      edge_margin_m: 0.6  # the turn stays this far from the headland's outer edge (>= 0.0; <= 5.0)
+      enter_budget_m: 3.0  # after the turn, stop (and say why) when the next row's entrance is not found within this distance (> 0.0; <= 20.0)
+      enter_frames: 3  # the entrance is found: window and lane walls in this many frames in a row (>= 1; <= 100)
+      min_row_m: 3.0  # a row end is not believed in a row's first metres (the entrance) (>= 0.0; <= 50.0)
+      turn_timeout_s: 90.0  # stop (and say why) when a turn takes longer than this (> 0.0; <= 600.0)
+      lookahead_m: 0.6  # the turn's pure-pursuit look-ahead (shortened on tight arcs) (> 0.0; <= 5.0)
+      max_odom_jump_m: 0.5  # odometry that moves more than this beyond what the speed limit allows between two frames (or turns 0.5 rad beyond it) is implausible: stop (> 0.0; <= 10.0)
     ros:
       depth_topic: camera/camera/aligned_depth_to_color/image_raw  # depth image topic (16UC1 millimetres; 32FC1 metres also accepted) [start-up only]
       color_topic: camera/camera/color/image_raw  # colour image topic (rgb8, bgr8, rgba8 or bgra8) [start-up only]
