@@ -72,6 +72,9 @@ class Measurement:
 
 
 SIM = ("sim", "--quiet")
+BLOCK = (*SIM, "--block", "6", "--episodes", "1", "--seed", "500", "--headland-m", "5")
+BLOCK = (*BLOCK, "--row-length", "20", "--set", "sim.image_scale=0.5")
+BLOCK_PRESETS = ("full_canopy", "young_leaves", "dormant", "tall_trellis_red_soil", "sparse_gravel")
 MEASUREMENTS: tuple[Measurement, ...] = (
     Measurement("sim-quick", (*SIM, "--episodes", "3"), cheap=True),
     Measurement("sim-dual", (*SIM, "--episodes", "20", "--seed", "100")),
@@ -84,6 +87,17 @@ MEASUREMENTS: tuple[Measurement, ...] = (
     Measurement("sim-sunlight30", (*SIM, "--episodes", "20", "--seed", "100", "--sunlight", "0.3")),
     Measurement("sim-person", (*SIM, "--episodes", "20", "--seed", "200", "--obstacle", "person")),
     Measurement("sim-box", (*SIM, "--episodes", "10", "--seed", "300", "--obstacle", "box")),
+    # Whole-block driving (issue 15): 6 rows of 20 m, headland 5 m, one episode per preset at
+    # half resolution (320 x 240) -- what fits ~15 minutes on 2 shared cores, not the
+    # target's 20 episodes per preset at full resolution.
+    *(
+        Measurement(f"sim-block-{preset}", (*BLOCK, "--vineyard", preset))
+        for preset in BLOCK_PRESETS
+    ),
+    Measurement(
+        "sim-block-sunlight30",
+        (*BLOCK, "--vineyard", "full_canopy", "--seed", "600", "--sunlight", "0.3"),
+    ),
     Measurement("robustness", ("bench", "--only", "depth"), cheap=True, pick=_robustness),
     Measurement("bench-depth", ("bench", "--only", "depth"), pick=_bench("depth")),
     Measurement("bench-render", ("bench", "--only", "render"), pick=_bench("render")),
