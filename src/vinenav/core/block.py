@@ -88,7 +88,7 @@ class BlockFollower:
         self._history: deque[tuple[float, float, float, float]] = deque()  # x, y, yaw, along
         self._along = 0.0
         self._row_start_along = 0.0
-        self._offsets: deque[float] = deque(maxlen=15)
+        self._offsets: deque[tuple[float, float, float]] = deque(maxlen=15)
         self._end_point: tuple[float, float] | None = None
         self._lane_yaw = 0.0
         self._path: PathFollower | None = None
@@ -131,6 +131,9 @@ class BlockFollower:
         assert pose is not None
         if self.phase is BlockPhase.FOLLOW_ROW:
             return self._follow(cmd, pose)
+        if self.phase is BlockPhase.TURN and self._phase_start is not None:
+            if stamp - self._phase_start[1] > self.config.turn_timeout_s:  # waits included
+                return self._halt(f"the turn took more than {self.config.turn_timeout_s:g} s")
         # The manoeuvre: the obstacle stop and an unusable camera stop it (phase kept).
         if cmd.source is Source.OBSTACLE or cmd.reason.startswith(CAMERA_PROBLEMS):
             return self._out(cmd)
@@ -146,7 +149,9 @@ class BlockFollower:
     def _follow(self, cmd: Command, pose: Pose) -> Command:
         self._remember(pose)
         if cmd.source is Source.DEPTH and cmd.lateral_m is not None:
-            self._offsets.append(cmd.lateral_m)  # the robot left of its lane centre
+            # Where the lane centre lies in the odometry frame: the robot, less its offset
+            # left of the centre (kept as a point; the lane's direction is known later).
+            self._offsets.append((pose[0], pose[1], cmd.lateral_m))
         end = cmd.row_end
         if end is not None and not end.ending:
             self._armed = True  # the walls seen running on: this row's end is still to come
@@ -190,7 +195,7 @@ class BlockFollower:
             self.phase, self.why = BlockPhase.DONE, f"block done: {self.row} rows"
             log.info("%s", self.why)
             return self._out(Command.stop(self.why))
-        lateral = self.side() * self.config.skip * self.spacing_m - self._offset()
+        lateral = self.side() * self.config.skip * self.spacing_m - self._offset(pose)
         plan = plan_turn((pose[0], pose[1], self._lane_yaw), lateral, self.config)
         if isinstance(plan, str):
             return self._halt(plan)
@@ -207,10 +212,7 @@ class BlockFollower:
         return self._drive(pose, f"{plan.kind} r {plan.radius_m:.2f} m")
 
     def _turn(self, pose: Pose, stamp: float) -> Command:
-        assert self._path is not None and self._phase_start is not None
-        took = stamp - self._phase_start[1]
-        if took > self.config.turn_timeout_s:
-            return self._halt(f"the turn took more than {self.config.turn_timeout_s:g} s")
+        assert self._path is not None
         if not self._path.done(pose):
             return self._drive(pose, f"{self._path.remaining_m:.1f} m to go")
         yaw = _wrap(self._lane_yaw + math.pi)
@@ -322,6 +324,11 @@ class BlockFollower:
                 return math.atan2(pose[1] - y0, pose[0] - x0)
         return pose[2]
 
-    def _offset(self) -> float:
-        """The robot's offset left of its lane centre near the row end (0 when unseen)."""
-        return float(np.median(self._offsets)) if self._offsets else 0.0
+    def _offset(self, pose: Pose) -> float:
+        """The robot's offset left of its lane's centre line now (the last metres' lane
+        estimates, carried along the lane's direction by odometry; 0 when never seen)."""
+        if not self._offsets:
+            return 0.0
+        nx, ny = -math.sin(self._lane_yaw), math.cos(self._lane_yaw)  # left of the lane
+        centre = np.median([x * nx + y * ny - off for x, y, off in self._offsets])
+        return float(pose[0] * nx + pose[1] * ny - centre)

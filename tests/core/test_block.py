@@ -1,0 +1,250 @@
+"""The block follower's state machine on hand-made frames (vinenav.synthetic.scenes) and
+odometry integrated from its own commands: the row end, the exit, the turn, the entrance,
+the next row; and every way it stops, with its reason."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from vinenav.core.block import BlockFollower
+from vinenav.core.camera import frame_intrinsics, scaled
+from vinenav.core.planner import Planner
+from vinenav.core.settings import VinenavConfig
+from vinenav.core.types import BlockPhase, Source
+from vinenav.synthetic.scenes import RowScene, render
+
+ROW_END_X = 12.0  # the first row runs from x = 0 to 12 m; the second back, 2.5 m left
+SPACING = 2.5
+DT = 0.1
+
+
+def config(**block: object) -> VinenavConfig:
+    cfg = VinenavConfig()
+    return replace(cfg, block=replace(cfg.block, **{"rows": 2, **block}))  # type: ignore[arg-type]
+
+
+class World:
+    """A two-row block seen through RowScene: frames agree with the robot's true pose."""
+
+    def __init__(self, cfg: VinenavConfig) -> None:
+        self.cfg = cfg
+        self.intr = scaled(frame_intrinsics(cfg.camera), 160, 120)
+        self.scene = RowScene(
+            camera_height_m=cfg.camera.mount.height_m, row_spacing_m=SPACING, noise_k=0.01
+        )
+        self.x, self.y, self.yaw, self.t, self.i = 0.0, 0.0, 0.0, 0.0, 0
+        self.obstacle = False
+        self.blind = False  # the next row is not where the robot looks: open headland
+
+    def frame(self) -> tuple[np.ndarray, np.ndarray]:
+        fwd = self.cfg.camera.mount.forward_m
+        back = math.cos(self.yaw) < 0  # heading back along the second row
+        lane_y = SPACING if back else 0.0
+        rel = self.yaw - (math.pi if back else 0.0)
+        rel_yaw = math.atan2(math.sin(rel), math.cos(rel))
+        left = (self.y - lane_y) * (-1.0 if back else 1.0)
+        ahead = (self.x if back else ROW_END_X - self.x) - fwd
+        inside = abs(rel_yaw) < math.radians(40) and abs(left) < 0.8 and not self.blind
+        if back and self.x > ROW_END_X - 0.5:
+            ahead = self.x  # facing the second row from the headland: its far end
+        scene = self.scene.with_(
+            row_end_m=max(0.25, ahead) if inside else 0.25,
+            lateral_offset_m=-left if inside else 0.0,
+            yaw_deg=math.degrees(rel_yaw) if inside else 0.0,
+            obstacle_m=(0.0, 0.6, 0.6, 1.0) if self.obstacle else None,
+        )
+        self.i += 1
+        return render(scene, self.intr, self.i)
+
+    def move(self, v: float, w: float) -> None:
+        if abs(w) < 1e-9:
+            self.x += v * DT * math.cos(self.yaw)
+            self.y += v * DT * math.sin(self.yaw)
+        else:
+            y1 = self.yaw + w * DT
+            r = v / w
+            self.x += r * (math.sin(y1) - math.sin(self.yaw))
+            self.y -= r * (math.cos(y1) - math.cos(self.yaw))
+            self.yaw = math.atan2(math.sin(y1), math.cos(y1))
+        self.t += DT
+
+
+def run(
+    follower: BlockFollower,
+    world: World,
+    steps: int,
+    until: BlockPhase | None = None,
+) -> list[tuple[BlockPhase, str, float, float]]:
+    """Drive ``steps`` frames (or until ``until`` is reached); (phase, reason, v, w)."""
+    out = []
+    for _ in range(steps):
+        depth, rgb = world.frame()
+        cmd = follower.step(depth, rgb, world.t, world.intr, (world.x, world.y, world.yaw))
+        assert cmd.block is not None
+        out.append((cmd.block.phase, cmd.reason, cmd.linear_m_s, cmd.angular_rad_s))
+        world.move(cmd.linear_m_s, cmd.angular_rad_s)
+        if cmd.block.phase in (BlockPhase.DONE, BlockPhase.STOPPED) or cmd.block.phase is until:
+            break
+    return out
+
+
+def phases(log: list[tuple[BlockPhase, str, float, float]]) -> list[BlockPhase]:
+    seen: list[BlockPhase] = []
+    for phase, *_ in log:
+        if not seen or seen[-1] is not phase:
+            seen.append(phase)
+    return seen
+
+
+def test_two_rows_go_through_every_phase_in_order_and_turn_left() -> None:
+    cfg = config()
+    world = World(cfg)
+    follower = BlockFollower(Planner(cfg))
+    log = run(follower, world, 900)
+    assert phases(log) == [
+        BlockPhase.FOLLOW_ROW,
+        BlockPhase.ROW_END,
+        BlockPhase.EXIT,
+        BlockPhase.TURN,
+        BlockPhase.ENTER,
+        BlockPhase.FOLLOW_ROW,
+        BlockPhase.ROW_END,
+        BlockPhase.EXIT,
+        BlockPhase.DONE,
+    ]
+    assert log[0][1].startswith("block follow_row row 1/2; ")
+    assert log[-1][1] == "block done row 2/2: block done: 2 rows"
+    assert follower.turns == 1 and len(follower.turn_times_s) == 1
+    # The turn went left (y > 0) by about one row spacing, and the robot left the second
+    # row past its far end (x < 0), heading back.
+    turn = [i for i, (p, *_) in enumerate(log) if p is BlockPhase.TURN]
+    assert all(w >= 0.0 for _, _, _, w in log[turn[0] : turn[-1]])
+    assert world.x < 0.0 and math.cos(world.yaw) < -0.9
+    assert abs(world.y - SPACING) < 0.3
+
+
+def test_first_right_turns_right() -> None:
+    cfg = config(first="right", rows=2)
+    follower = BlockFollower(Planner(cfg))
+    world = World(cfg)
+    log = run(follower, world, 400, until=BlockPhase.ENTER)
+    assert log[-1][0] is BlockPhase.ENTER
+    turn = [(v, w) for p, _, v, w in log if p is BlockPhase.TURN]
+    assert turn and all(w <= 0.0 for _, w in turn)
+    assert world.y < -2.0
+
+
+def test_every_manoeuvre_command_is_within_the_limits_and_says_its_phase() -> None:
+    cfg = config()
+    follower = BlockFollower(Planner(cfg))
+    log = run(follower, World(cfg), 400, until=BlockPhase.ENTER)
+    for phase, reason, v, w in log:
+        assert reason.startswith(f"block {phase.value} row ")
+        assert 0.0 <= v <= cfg.control.max_linear_m_s
+        assert abs(w) <= cfg.control.max_angular_rad_s
+    turn = [v for p, _, v, _ in log if p is BlockPhase.TURN]
+    assert max(turn) <= cfg.block.turn_speed_m_s
+
+
+def test_the_obstacle_stop_holds_in_the_turn_and_the_turn_goes_on_after_it() -> None:
+    cfg = config()
+    follower = BlockFollower(Planner(cfg))
+    world = World(cfg)
+    run(follower, world, 400, until=BlockPhase.TURN)
+    world.obstacle = True
+    depth, rgb = world.frame()
+    cmd = follower.step(depth, rgb, world.t, world.intr, (world.x, world.y, world.yaw))
+    assert cmd.is_stop and cmd.source is Source.OBSTACLE
+    assert cmd.block is not None and cmd.block.phase is BlockPhase.TURN
+    assert cmd.reason.startswith("block turn row 1/2; obstacle")
+    world.obstacle = False
+    world.t += DT
+    log = run(follower, world, 400, until=BlockPhase.ENTER)
+    assert log[-1][0] is BlockPhase.ENTER
+
+
+def test_no_odometry_stops_for_good_until_reset() -> None:
+    cfg = config()
+    follower = BlockFollower(Planner(cfg))
+    world = World(cfg)
+    depth, rgb = world.frame()
+    cmd = follower.step(depth, rgb, 0.0, world.intr, None)
+    assert cmd.is_stop and cmd.reason == "block stopped row 1/2: no odometry"
+    again = follower.step(depth, rgb, 0.1, world.intr, (0.0, 0.0, 0.0))
+    assert again.is_stop and again.reason == "block stopped row 1/2: no odometry"
+    follower.reset()
+    assert not follower.step(depth, rgb, 0.2, world.intr, (0.0, 0.0, 0.0)).is_stop
+
+
+@pytest.mark.parametrize(
+    ("odom", "message"),
+    [
+        ((3.0, 0.0, 0.0), "odometry implausible: moved 3.00 m in 0.10 s"),
+        ((0.0, 0.0, 1.0), "odometry implausible: turned 1.00 rad in 0.10 s"),
+        ((math.nan, 0.0, 0.0), "odometry not finite: (nan, 0.0, 0.0)"),
+        (("a", 0.0, 0.0), "odometry unreadable: ('a', 0.0, 0.0)"),
+    ],
+)
+def test_implausible_odometry_stops_with_the_reason(odom: object, message: str) -> None:
+    cfg = config()
+    follower = BlockFollower(Planner(cfg))
+    world = World(cfg)
+    depth, rgb = world.frame()
+    assert not follower.step(depth, rgb, 0.0, world.intr, (0.0, 0.0, 0.0)).is_stop
+    cmd = follower.step(depth, rgb, 0.1, world.intr, odom)  # type: ignore[arg-type]
+    assert cmd.is_stop and cmd.reason == f"block stopped row 1/2: {message}"
+    assert follower.state.phase is BlockPhase.STOPPED and follower.state.why == message
+
+
+def test_an_entrance_never_seen_stops_after_the_budget() -> None:
+    cfg = config(enter_budget_m=1.0)
+    follower = BlockFollower(Planner(cfg))
+    world = World(cfg)
+    run(follower, world, 400, until=BlockPhase.ENTER)
+    world.blind = True
+    log = run(follower, world, 100)
+    assert log[-1][0] is BlockPhase.STOPPED
+    assert "the next row's entrance not found within 1 m after the turn" in log[-1][1]
+    assert log[-1][2] == 0.0 and log[-1][3] == 0.0
+
+
+def test_a_turn_that_takes_too_long_stops() -> None:
+    cfg = config(turn_timeout_s=5.0)
+    follower = BlockFollower(Planner(cfg))
+    world = World(cfg)
+    run(follower, world, 400, until=BlockPhase.TURN)
+    world.obstacle = True  # the robot waits in front of it ...
+    log = run(follower, world, 80)
+    assert log[-1][0] is BlockPhase.STOPPED
+    assert log[-1][1] == "block stopped row 1/2: the turn took more than 5 s"
+
+
+def test_a_headland_too_shallow_for_the_turn_stops_at_the_exit() -> None:
+    cfg = config(headland_m=4.0, exit_m=3.0)
+    follower = BlockFollower(Planner(cfg))
+    log = run(follower, World(cfg), 400)
+    assert phases(log)[-2:] == [BlockPhase.EXIT, BlockPhase.STOPPED]
+    # room 4 - 3 - 0.6 - 0.35 m: needs 3 + 0.6 + 0.6 + 0.35 = 4.55 m
+    assert log[-1][1].startswith("block stopped row 1/2: headland 4.0 m too shallow")
+
+
+def test_one_row_is_done_after_its_exit() -> None:
+    cfg = config(rows=1)
+    follower = BlockFollower(Planner(cfg))
+    world = World(cfg)
+    log = run(follower, world, 400)
+    assert phases(log)[-1] is BlockPhase.DONE
+    assert log[-1][1] == "block done row 1/1: block done: 1 rows"
+    assert world.x > ROW_END_X + cfg.block.exit_m - 0.2
+
+
+def test_bad_row_spacing_is_refused() -> None:
+    follower = BlockFollower(Planner(config()))
+    with pytest.raises(ValueError, match=r"^row spacing must be 1-6 m, got 0.5$"):
+        follower.reset(row_spacing_m=0.5)
+    follower.reset(row_spacing_m=3.0)
+    assert follower.spacing_m == 3.0
