@@ -131,9 +131,10 @@ class BlockFollower:
         assert pose is not None
         if self.phase is BlockPhase.FOLLOW_ROW:
             return self._follow(cmd, pose)
-        if self.phase is BlockPhase.TURN and self._phase_start is not None:
-            if stamp - self._phase_start[1] > self.config.turn_timeout_s:  # waits included
-                return self._halt(f"the turn took more than {self.config.turn_timeout_s:g} s")
+        started = self._phase_start
+        late = started is not None and stamp - started[1] > self.config.turn_timeout_s
+        if self.phase is BlockPhase.TURN and late:  # waits for an obstacle included
+            return self._halt(f"the turn took more than {self.config.turn_timeout_s:g} s")
         # The manoeuvre: the obstacle stop and an unusable camera stop it (phase kept).
         if cmd.source is Source.OBSTACLE or cmd.reason.startswith(CAMERA_PROBLEMS):
             return self._out(cmd)

@@ -67,10 +67,10 @@ def _line(x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
 
 
 def _join(*parts: np.ndarray) -> np.ndarray:
-    out = [parts[0]]
-    for p in parts[1:]:
-        out.append(p[1:] if np.allclose(p[0], out[-1][-1]) else p)
-    return np.concatenate(out, axis=0)
+    """The parts end to end, without repeated points (a zero-length straight)."""
+    pts = np.concatenate(parts, axis=0)
+    keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 1e-9])
+    return pts[keep]
 
 
 def turn_shape(lateral_m: float, cfg: BlockConfig) -> tuple[str, float, float, np.ndarray] | str:
