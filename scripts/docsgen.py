@@ -408,6 +408,59 @@ def results_sim(results: dict[str, dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
+BLOCK_RUNS = (
+    *(
+        (f"sim-block-{p}", p)
+        for p in (
+            "full_canopy",
+            "young_leaves",
+            "dormant",
+            "tall_trellis_red_soil",
+            "sparse_gravel",
+        )
+    ),
+    ("sim-block-sunlight30", "full_canopy, sunlight on 30 % of frames"),
+)
+
+
+def results_block(results: dict[str, dict[str, Any]]) -> str:
+    """Whole-block runs (``vinenav sim --block``): rows in order, turns, per-row lateral."""
+    head = (
+        "| run | episodes | rows in order | turns | collisions | reasoned stops | "
+        "turn median (s) | turn max (s) | row lateral RMS median / max (m) | rows <= 0.10 m |"
+    )
+    lines = [head, "|---" * 10 + "|"]
+    have, missing = [], []
+    for name, label in BLOCK_RUNS:
+        r = results.get(name)
+        if r is None:
+            missing.append(name)
+            lines.append(f"| {label} | {NOT_MEASURED} |" + " |" * 8)
+            continue
+        have.append(name)
+        t = get({**r, "_name": name}, "total")
+        med, top = t["turn_time_median_s"], t["turn_time_max_s"]
+        lat, lat_max = t["row_lateral_rms_median_m"], t["row_lateral_rms_max_m"]
+        lines.append(
+            f"| [{label}]({name}.json) | {t['episodes']} | "
+            f"{t['rows_in_order']}/{t['rows_expected']} | "
+            f"{t['turns_succeeded']}/{t['turns_needed']} | {t['collisions']} | "
+            f"{t['reasoned_stops']} | {'-' if med is None else f'{med:.1f}'} | "
+            f"{'-' if top is None else f'{top:.1f}'} | "
+            + ("-" if lat is None else f"{lat:.3f} / {lat_max:.3f}")
+            + f" | {t['rows_within_0_10_m']}/{t['rows_measured']} |"
+        )
+    out = ["\n".join(lines), ""]
+    for name in have:
+        why = [w for w in results[name]["results"]["total"]["stop_reasons"]]
+        if why:
+            out.append(f"- `{name}` stopped: " + "; ".join(f"*{w}*" for w in why))
+    if missing:
+        out += ["", _missing(missing), ""]
+    out += [provenance(n, results[n]) for n in have]
+    return "\n".join(out)
+
+
 def results_detector(results: dict[str, dict[str, Any]]) -> str:
     r = results.get("robustness")
     if r is None:
@@ -752,6 +805,7 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "results-overview": lambda: overview_table(load_results(), ""),
     "results-files": lambda: results_files(load_results()),
     "results-sim": lambda: results_sim(load_results()),
+    "results-block": lambda: results_block(load_results()),
     "results-detector": lambda: results_detector(load_results()),
     "results-geometry": lambda: results_geometry(load_results()),
     "results-bench": lambda: results_bench(load_results()),

@@ -73,6 +73,15 @@ def test_one_episode_writes_json_and_report(
         (["--row-length", "300"], "ERROR: sim.row_length_m: 300.0 is above the maximum 200.0"),
         (["--set", "sim.rows_per_side=9"], "ERROR: --set: sim.rows_per_side: 9 is above the"),
         (["--set", "ros.cmd_type=twist"], "ERROR: --set: ros.cmd_type: the 'ros' section is not"),
+        (["--skip", "2"], "ERROR: --skip needs --block ROWS"),
+        (["--first", "right"], "ERROR: --first needs --block ROWS"),
+        (["--block", "0"], "ERROR: --block must be at least 1 row, got 0"),
+        (["--block", "2", "--obstacle"], "ERROR: --obstacle is for single rows: a block run has"),
+        (["--block", "2", "--skip", "0"], "ERROR: block.skip: 0 is below the minimum 1"),
+        (
+            ["--block", "2", "--headland-m", "3"],
+            "ERROR: block.headland_m: 3.0 is below the minimum",
+        ),
     ],
 )
 def test_errors_are_one_line(
