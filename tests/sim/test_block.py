@@ -140,4 +140,5 @@ def test_a_short_block_drives_both_rows_through_one_turn() -> None:
     assert 5.0 < per["turn_time_s"][0] < 60.0
     assert [r["lane"] for r in per["rows"]] == [0, 1]
     phases = set(run.logs[0].phases)
-    assert {"follow_row", "row_end", "exit", "turn", "enter", "done"} <= phases
+    # the world ends the episode once the last row is left (before the follower's "done")
+    assert {"follow_row", "row_end", "exit", "turn", "enter"} <= phases
