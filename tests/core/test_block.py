@@ -248,3 +248,19 @@ def test_bad_row_spacing_is_refused() -> None:
         follower.reset(row_spacing_m=0.5)
     follower.reset(row_spacing_m=3.0)
     assert follower.spacing_m == 3.0
+
+
+def test_an_entrance_blocked_too_long_stops_with_the_reason() -> None:
+    cfg = config(enter_blocked_s=1.0)
+    follower = BlockFollower(Planner(cfg))
+    world = World(cfg)
+    run(follower, world, 400, until=BlockPhase.ENTER)
+    world.obstacle = True
+    log = run(follower, world, 30)
+    assert log[-1][0] is BlockPhase.STOPPED
+    assert log[-1][1] == (
+        "block stopped row 1/2: the next row's entrance blocked for 1 s after the turn "
+        "(an obstacle, or the turn ended in front of a canopy end)"
+    )
+    # the waits before it were obstacle stops in the enter phase
+    assert all(p is BlockPhase.ENTER and "obstacle" in r for p, r, _, _ in log[:-1])

@@ -27,8 +27,9 @@ The planner runs on every frame, so the obstacle stop holds in every phase (a st
 phase kept), and a frame the planner cannot use stops the manoeuvre too. When unsure it
 stops for good (``stopped``, until :meth:`reset`) and says why: no plausible odometry,
 no turn that fits the headland, a turn past ``turn_timeout_s``, no entrance within
-``enter_budget_m``. Every command passes :func:`~vinenav.core.planner.bounded`; its reason
-starts with the block state (``block turn row 1/6; ...``).
+``enter_budget_m``, the entrance held by the obstacle stop for ``enter_blocked_s``. Every
+command passes :func:`~vinenav.core.planner.bounded`; its reason starts with the block state
+(``block turn row 1/6; ...``).
 """
 
 from __future__ import annotations
@@ -95,6 +96,7 @@ class BlockFollower:
         self._phase_start: tuple[Pose, float] | None = None
         self._hits = 0
         self._armed = False
+        self._blocked_since: float | None = None
         #: Seconds (stamp time) of each finished turn: from the row end to the next row.
         self.turn_times_s: list[float] = []
         self._turn_began_s: float | None = None
@@ -137,7 +139,15 @@ class BlockFollower:
             return self._halt(f"the turn took more than {self.config.turn_timeout_s:g} s")
         # The manoeuvre: the obstacle stop and an unusable camera stop it (phase kept).
         if cmd.source is Source.OBSTACLE or cmd.reason.startswith(CAMERA_PROBLEMS):
+            if self.phase is BlockPhase.ENTER and cmd.source is Source.OBSTACLE:
+                self._blocked_since = stamp if self._blocked_since is None else self._blocked_since
+                if stamp - self._blocked_since > self.config.enter_blocked_s:
+                    return self._halt(
+                        f"the next row's entrance blocked for {self.config.enter_blocked_s:g} s "
+                        "after the turn (an obstacle, or the turn ended in front of a canopy end)"
+                    )
             return self._out(cmd)
+        self._blocked_since = None
         if self.phase is BlockPhase.ROW_END:
             return self._row_end(cmd, pose)
         if self.phase is BlockPhase.EXIT:

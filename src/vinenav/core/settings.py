@@ -432,6 +432,13 @@ class BlockConfig:
         ge=1,
         le=100,
     )
+    enter_blocked_s: float = spec(
+        4.0,
+        "after the turn, the obstacle stop holding the robot this long stops it for good (and "
+        "says why): the entrance is blocked, or the turn ended in front of a canopy end",
+        gt=0.0,
+        le=600.0,
+    )
     min_row_m: float = spec(
         3.0, "a row end is not believed in a row's first metres (the entrance)", ge=0.0, le=50.0
     )

@@ -122,6 +122,7 @@ block:  # Whole-block driving (:class:`vinenav.core.block.BlockFollower`): the s
   edge_margin_m: 0.6  # the turn stays this far from the headland's outer edge (>= 0.0; <= 5.0)
   enter_budget_m: 3.0  # after the turn, stop (and say why) when the next row's entrance is not found within this distance (> 0.0; <= 20.0)
   enter_frames: 3  # the entrance is found: window and lane walls in this many frames in a row (>= 1; <= 100)
+  enter_blocked_s: 4.0  # after the turn, the obstacle stop holding the robot this long stops it for good (and says why): the entrance is blocked, or the turn ended in front of a canopy end (> 0.0; <= 600.0)
   min_row_m: 3.0  # a row end is not believed in a row's first metres (the entrance) (>= 0.0; <= 50.0)
   turn_timeout_s: 90.0  # stop (and say why) when a turn takes longer than this (> 0.0; <= 600.0)
   lookahead_m: 0.6  # the turn's pure-pursuit look-ahead (shortened on tight arcs) (> 0.0; <= 5.0)
