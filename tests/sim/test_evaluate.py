@@ -70,7 +70,13 @@ def test_episode_metrics_by_hand() -> None:
     assert m["lateral_max_m"] == pytest.approx(0.4)
     assert m["lateral_rms_settled_m"] == 0.0
     assert m["heading_rms_deg"] == pytest.approx(2.0)
-    assert m["source_share"] == {"depth": 0.5, "cnn": 0.5, "obstacle": 0.0, "stop": 0.0}
+    assert m["source_share"] == {
+        "depth": 0.5,
+        "cnn": 0.5,
+        "obstacle": 0.0,
+        "stop": 0.0,
+        "odometry": 0.0,  # the block follower's headland manoeuvre
+    }
     assert m["planner_rate_hz"] == pytest.approx(250.0)
     assert m["distance_m"] == pytest.approx(6.0)
     assert m["distance_to_row_end_m"] == pytest.approx(3.0)
