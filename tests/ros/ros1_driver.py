@@ -22,7 +22,9 @@ import rospy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped
 from ros_helpers import (
+    COLOR_FRAME,
     COLOR_ROS1,
+    DEPTH_INFO_ROS1,
     DEPTH_ROS1,
     DriverBase,
     Raw,
@@ -31,8 +33,9 @@ from ros_helpers import (
     stop_process,
 )
 from rosgraph_msgs.msg import Log
-from sensor_msgs.msg import Image
-from std_msgs.msg import String
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Float32, String, UInt32
+from std_srvs.srv import SetBool
 
 PARAMS = Path(__file__).resolve().parents[2] / "src/vinenav/ros/params/vinenav_ros1.yaml"
 
@@ -83,9 +86,16 @@ class Driver(DriverBase):
             rospy.Subscriber("/diagnostics", DiagnosticArray, self.diags.append),
             rospy.Subscriber(self.fqn + "/debug_image", Image, self.debug.append),
         ]
+        for topic, values in self.telemetry.items():
+            kind = {"source": String, "row_end": UInt32}.get(topic, Float32)
+            self.subs.append(
+                rospy.Subscriber(f"{self.fqn}/{topic}", kind, lambda m, v=values: v.append(m.data))
+            )
+        self.info_pub = rospy.Publisher(prefix + DEPTH_INFO_ROS1, CameraInfo, queue_size=10)
 
     def close(self) -> None:
         stop_process(self.proc)
+        self.info_pub.unregister()
         for p in self.pubs.values():
             p.unregister()
         for s in self.subs:
@@ -112,7 +122,22 @@ class Driver(DriverBase):
     def debug_ready(self) -> bool:
         return spin_until(lambda: self.subs[4].get_num_connections() > 0)
 
-    def send(self, stream: str, raw: Raw, ms: int) -> None:
+    def send_camera_info(
+        self, width: int, height: int, k: tuple[float, ...], frame_id: str = COLOR_FRAME
+    ) -> None:
+        msg = CameraInfo(width=width, height=height, K=list(k))
+        msg.header.frame_id = frame_id
+        assert spin_until(lambda: self.info_pub.get_num_connections() > 0, 10.0)
+        self.info_pub.publish(msg)
+
+    def set_enabled(self, on: bool) -> str:
+        name = self.fqn + "/enable"
+        rospy.wait_for_service(name, timeout=10.0)
+        result = rospy.ServiceProxy(name, SetBool)(on)
+        assert result.success
+        return str(result.message)
+
+    def send(self, stream: str, raw: Raw, ms: int, frame_id: str = COLOR_FRAME) -> None:
         msg = Image(
             height=raw.height,
             width=raw.width,
@@ -122,7 +147,7 @@ class Driver(DriverBase):
             data=raw.data,
         )
         msg.header.stamp = rospy.Time(ms // 1000, (ms % 1000) * 1_000_000)
-        msg.header.frame_id = "camera_color_optical_frame"
+        msg.header.frame_id = frame_id
         self.pubs[stream].publish(msg)
 
     @staticmethod

@@ -24,9 +24,19 @@ from rcl_interfaces.msg import Log
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
-from ros_helpers import COLOR, DEPTH, DriverBase, Raw, start_process, stop_process
-from sensor_msgs.msg import Image
-from std_msgs.msg import String
+from ros_helpers import (
+    COLOR,
+    COLOR_FRAME,
+    DEPTH,
+    DEPTH_INFO,
+    DriverBase,
+    Raw,
+    start_process,
+    stop_process,
+)
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Float32, String, UInt32
+from std_srvs.srv import SetBool
 
 LAUNCH = Path(__file__).resolve().parents[2] / "src/vinenav/ros/launch/vinenav.launch.py"
 
@@ -80,6 +90,13 @@ class Driver(DriverBase):
             Image, self.fqn + "/debug_image", self.debug.append, 5
         )
         self.params = AsyncParameterClient(self.node, self.fqn)
+        self.info_pub = self.node.create_publisher(CameraInfo, prefix + DEPTH_INFO, 10)
+        for topic, values in self.telemetry.items():
+            kind = {"source": String, "row_end": UInt32}.get(topic, Float32)
+            self.node.create_subscription(
+                kind, f"{self.fqn}/{topic}", lambda m, v=values: v.append(m.data), 50
+            )
+        self.enable = self.node.create_client(SetBool, self.fqn + "/enable")
 
     def close(self) -> None:
         stop_process(self.proc)
@@ -111,7 +128,52 @@ class Driver(DriverBase):
     def debug_ready(self) -> bool:
         return self.spin_until(lambda: self.debug_sub.get_publisher_count() > 0)
 
-    def send(self, stream: str, raw: Raw, ms: int) -> None:
+    def lifecycle_state(self) -> str:
+        """The managed node's state label, from its ``~/get_state`` service."""
+        from lifecycle_msgs.srv import GetState
+
+        client = self.node.create_client(GetState, self.fqn + "/get_state")
+        try:
+            assert client.wait_for_service(timeout_sec=20.0), "no lifecycle services"
+            future = client.call_async(GetState.Request())
+            assert self.spin_until(future.done, 10.0)
+            return str(future.result().current_state.label)
+        finally:
+            self.node.destroy_client(client)
+
+    def transition(self, label: str) -> bool:
+        """A lifecycle transition by label (configure, activate, ...) through ``~/change_state``,
+        as ``ros2 lifecycle set`` sends it: whether it succeeded (False: refused, or not a
+        transition from the current state)."""
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+
+        client = self.node.create_client(ChangeState, self.fqn + "/change_state")
+        try:
+            assert client.wait_for_service(timeout_sec=10.0)
+            future = client.call_async(ChangeState.Request(transition=Transition(label=label)))
+            assert self.spin_until(future.done, 10.0)
+            return bool(future.result().success)
+        finally:
+            self.node.destroy_client(client)
+
+    def send_camera_info(
+        self, width: int, height: int, k: tuple[float, ...], frame_id: str = COLOR_FRAME
+    ) -> None:
+        msg = CameraInfo(width=width, height=height, k=list(k))
+        msg.header.frame_id = frame_id
+        assert self.spin_until(lambda: self.info_pub.get_subscription_count() > 0, 10.0)
+        self.info_pub.publish(msg)
+
+    def set_enabled(self, on: bool) -> str:
+        assert self.enable.wait_for_service(timeout_sec=10.0)
+        future = self.enable.call_async(SetBool.Request(data=on))
+        assert self.spin_until(future.done, 10.0)
+        result = future.result()
+        assert result.success
+        return str(result.message)
+
+    def send(self, stream: str, raw: Raw, ms: int, frame_id: str = COLOR_FRAME) -> None:
         msg = Image(
             height=raw.height,
             width=raw.width,
@@ -121,7 +183,7 @@ class Driver(DriverBase):
         )
         msg.data = raw.data
         msg.header.stamp.sec, msg.header.stamp.nanosec = ms // 1000, (ms % 1000) * 1_000_000
-        msg.header.frame_id = "camera_color_optical_frame"
+        msg.header.frame_id = frame_id
         self.pubs[stream].publish(msg)
 
     @staticmethod
@@ -162,14 +224,20 @@ class Middleware:
         prefix: str = "",
         overrides: Mapping[str, Any] | None = None,
         twist_stamped: bool = True,
+        lifecycle: bool = False,
     ) -> Driver:
         """A node process from the launch file's command line (the shipped parameter file, then
         ``overrides`` by dotted name; started in the namespace ``prefix``, ``-r __ns:=``) and a
-        driver talking to it."""
-        cmd = launch_module().node_command(overrides=overrides, name=name, namespace=prefix)
+        driver talking to it. ``lifecycle``: the managed node, left unconfigured."""
+        cmd = launch_module().node_command(
+            overrides=overrides, name=name, namespace=prefix, lifecycle=lifecycle
+        )
         driver = Driver(start_process(cmd, log_path), name, prefix, twist_stamped)
         try:
-            driver.wait_ready()
+            if lifecycle:
+                assert driver.lifecycle_state() == "unconfigured"
+            else:
+                driver.wait_ready()
         except BaseException:
             driver.close()
             raise

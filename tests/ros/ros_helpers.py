@@ -36,6 +36,13 @@ COLOR = "/camera/camera/color/image_raw"
 #: the ROS 1 driver's (realsense2_camera) topics, the ROS 1 node's defaults
 DEPTH_ROS1 = "/camera/aligned_depth_to_color/image_raw"
 COLOR_ROS1 = "/camera/color/image_raw"
+#: the camera_info of the aligned depth stream, by driver (the nodes' defaults)
+DEPTH_INFO = "/camera/camera/aligned_depth_to_color/camera_info"
+DEPTH_INFO_ROS1 = "/camera/aligned_depth_to_color/camera_info"
+#: realsense-ros stamps aligned depth and colour with the colour optical frame
+COLOR_FRAME = "camera_color_optical_frame"
+#: the node's typed telemetry topics (private: under its name)
+TELEMETRY = ("lateral_offset_m", "heading_error_rad", "confidence", "source", "row_end")
 #: topics every node has outside its namespace, by ROS convention
 GLOBAL_TOPICS = frozenset({"/diagnostics", "/rosout", "/parameter_events", "/clock"})
 _ms = itertools.count(1_000_000, 100)  # frame stamps in ms, 100 ms apart, never reused
@@ -219,21 +226,35 @@ class DriverBase:
         self.logs: list[Any] = []
         self.diags: list[Any] = []
         self.debug: list[Any] = []
+        #: telemetry topic -> the values received (``msg.data``)
+        self.telemetry: dict[str, list[Any]] = {t: [] for t in TELEMETRY}
 
     def spin_until(self, pred: Callable[[], bool], timeout: float = 8.0) -> bool:
         raise NotImplementedError
 
-    def send(self, stream: str, raw: Raw, ms: int) -> None:
+    def send(self, stream: str, raw: Raw, ms: int, frame_id: str = COLOR_FRAME) -> None:
+        raise NotImplementedError
+
+    def send_camera_info(
+        self, width: int, height: int, k: tuple[float, ...], frame_id: str = COLOR_FRAME
+    ) -> None:
+        """A sensor_msgs/CameraInfo on the depth stream's camera_info topic."""
+        raise NotImplementedError
+
+    def set_enabled(self, on: bool) -> str:
+        """Through the node's ``~/enable`` service (std_srvs/SetBool): its answer's message."""
         raise NotImplementedError
 
     @staticmethod
     def cmd_stamp(cmd: Any) -> tuple[int, int]:
         raise NotImplementedError
 
-    def send_pair(self, depth: Raw, color: Raw) -> int:
+    def send_pair(
+        self, depth: Raw, color: Raw, depth_frame: str = COLOR_FRAME, color_frame: str = COLOR_FRAME
+    ) -> int:
         ms = next(_ms)
-        self.send("depth", depth, ms)
-        self.send("color", live(color, ms), ms)
+        self.send("depth", depth, ms, depth_frame)
+        self.send("color", live(color, ms), ms, color_frame)
         return ms
 
     def _state(self, ms: int) -> dict[str, Any] | None:

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import pytest
 from ros_helpers import (
+    COLOR_FRAME,
     FAULTS,
     GLOBAL_TOPICS,
     H,
@@ -298,3 +299,144 @@ def test_bench_writes_its_json(middleware: Any, tmp_path: Path) -> None:
     assert result["sources"]["depth"] >= 1  # the lane frames drive on the depth layer
     assert sum(result["sources"].values()) == result["commands_received"]
     assert 0 < result["latency_ms"]["median"] <= result["latency_ms"]["p95"]
+
+
+def test_typed_telemetry_per_frame(node: Any) -> None:
+    """~/source, ~/confidence, ~/lateral_offset_m, ~/heading_error_rad: one value per planned
+    frame, the same the state gives."""
+    state = node.state_for(node.send_pair(*lane_pair(15.0)))
+    assert state["source"] == "depth"
+
+    def last(topic: str) -> Any:
+        return node.telemetry[topic][-1] if node.telemetry[topic] else None
+
+    # the newest values (each topic delivers in order): the depth window's
+    assert node.spin_until(lambda: (last("source"), last("confidence")) == ("depth", 1.0), 5.0)
+    assert node.spin_until(
+        lambda: None not in (last("lateral_offset_m"), last("heading_error_rad"))
+    )
+    # a wall: the obstacle stop, no window, no confidence
+    node.state_for(node.send_pair(*map(lambda a, f: f(a), wall(), (depth_raw, rgb_raw))))
+    assert node.spin_until(lambda: (last("source"), last("confidence")) == ("obstacle", 0.0), 5.0)
+
+
+def _no_command_for(driver: Any, seconds: float, since: int) -> bool:
+    """No command arrived from number ``since`` on, for ``seconds`` (the watchdog's timeout is
+    0.5 s: a disabled node that still guarded the topic would have sent one)."""
+    driver.spin_until(lambda: len(driver.cmds) > since, seconds)
+    return len(driver.cmds) == since
+
+
+def test_disabled_publishes_nothing_on_cmd_vel(middleware: Any, tmp_path: Path) -> None:
+    """Started disabled (ros.start_enabled false): frames give a state that says so and no
+    command, the watchdog stays silent; ~/enable (std_srvs/SetBool) hands the row over and
+    back: one zero when switched off, then nothing again."""
+    overrides = {"planner.model": "none", "ros.start_enabled": False}
+    driver = middleware.start_node(tmp_path / "node_en.log", "vinenav_en", "/en", overrides)
+    try:
+        state = driver.state_for(driver.send_pair(*lane_pair(15.0)))
+        assert (state["enabled"], state["source"]) == (False, "stop")
+        assert state["reason"] == "disabled (~/enable): nothing published on the command topic"
+        assert _no_command_for(driver, 1.5, 0)  # no frames, no watchdog zero either
+        assert all(not v for v in driver.telemetry.values())
+
+        assert driver.set_enabled(True) == "enabled"
+        assert driver.set_enabled(True) == "already enabled"
+        ms = driver.send_pair(*lane_pair(15.0))
+        state = driver.state_for(ms)
+        assert (state["enabled"], state["source"]) == (True, "depth")
+        assert driver.cmd_for(ms).twist.linear.x > 0.0
+        assert driver.logged(r"enabled by ~/enable", level="info")
+
+        seen = len(driver.cmds)
+        assert driver.set_enabled(False) == "disabled"
+        # the hand-off: exactly one zero, with the reason on the state topic
+        assert driver.spin_until(lambda: len(driver.cmds) > seen, 5.0)
+        last = driver.cmds[-1]
+        assert (last.twist.linear.x, last.twist.angular.z) == (0.0, 0.0)
+        assert driver.spin_until(
+            lambda: any(s["reason"] == "disabled by ~/enable" for s in driver.states), 5.0
+        )
+        after = len(driver.cmds)
+        assert after == seen + 1
+        state = driver.state_for(driver.send_pair(*lane_pair(15.0)))
+        assert (state["enabled"], state["source"]) == (False, "stop")
+        assert _no_command_for(driver, 1.5, after)
+    finally:
+        driver.close()
+
+
+#: (camera_info width, height, fx, fy, cx, cy) -> the intrinsics of a 160 x 120 frame
+CAMERA_INFOS = [
+    # the same aspect (4:3): scaled by 0.5 on both axes
+    ((320, 240, 193.6, 193.6, 160.0, 120.0), (96.8, 96.8, 80.0, 60.0)),
+    # realsense-ros's default colour profile, 1280 x 720: 160 / 1280 = 0.125 across and
+    # 120 / 720 = 1/6 down (a squash; the node warns that the aspect differs)
+    ((1280, 720, 925.0, 925.0, 640.0, 360.0), (115.625, 925.0 / 6, 80.0, 60.0)),
+]
+
+
+def _intrinsics_once_taken(driver: Any, w: int, h: int, k: tuple[float, ...]) -> dict[str, Any]:
+    """The intrinsics the node plans with once it took this camera_info (sent with every pair,
+    as a driver does: the first may arrive before the subscription matched)."""
+    got: dict[str, Any] = {}
+
+    def taken() -> bool:
+        driver.send_camera_info(w, h, k)
+        got.update(driver.state_for(driver.send_pair(*lane_pair(0.0)))["intrinsics"])
+        return got["source"] == "camera_info" and got["fx"] == pytest.approx(k[0] * 160 / w)
+
+    assert driver.spin_until(taken, 10.0), got
+    return got
+
+
+def test_intrinsics_follow_camera_info(middleware: Any, tmp_path: Path) -> None:
+    driver = middleware.start_node(
+        tmp_path / "node_ki.log", "vinenav_ki", "/ki", {"planner.model": "none"}
+    )
+    try:
+        state = driver.state_for(driver.send_pair(*lane_pair(0.0)))
+        assert state["intrinsics"]["source"] == "camera.color"  # the parameters, until then
+        for (w, h, fx, fy, cx, cy), want in CAMERA_INFOS:
+            k = (fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0)
+            got = _intrinsics_once_taken(driver, w, h, k)
+            assert got["source"] == "camera_info"
+            assert (got["width"], got["height"]) == (160, 120)
+            assert (got["fx"], got["fy"], got["cx"], got["cy"]) == pytest.approx(want)
+        assert driver.logged(
+            r"camera_info is 1280x720, the depth frames 160x120: intrinsics scaled by "
+            r"0\.125 x 0\.167; the aspect ratios differ",
+            level="warn",
+        )
+        # camera_info of another stream (the unaligned depth's frame): refused, with the reason
+        k = (193.6, 0.0, 160.0, 0.0, 193.6, 120.0, 0.0, 0.0, 1.0)
+        driver.send_camera_info(320, 240, k, frame_id="camera_depth_optical_frame")
+        assert driver.spin_until(
+            lambda: driver.state_for(driver.send_pair(*lane_pair(0.0)))["source"] == "stop", 10
+        )
+        state = driver.states[-1]
+        assert state["reason"] == (
+            "camera_info frame_id 'camera_depth_optical_frame' is not the depth frame's "
+            f"'{COLOR_FRAME}': point ros.camera_info_topic at the depth stream's camera_info"
+        )
+        driver.send_camera_info(320, 240, k)
+        assert driver.spin_until(
+            lambda: driver.state_for(driver.send_pair(*lane_pair(0.0)))["source"] == "depth", 10
+        )
+    finally:
+        driver.close()
+
+
+def test_depth_and_colour_frames_must_agree_with_aligned(node: Any) -> None:
+    """camera.aligned (the default): depth in the colour's frame. The unaligned depth stream
+    (its own optical frame) stops the robot with the reason."""
+    ms = node.send_pair(*lane_pair(0.0), depth_frame="camera_depth_optical_frame")
+    state = node.state_for(ms)
+    assert (state["source"], state["reason"]) == (
+        "stop",
+        f"depth frame_id 'camera_depth_optical_frame' is not the colour's '{COLOR_FRAME}', "
+        "but camera.aligned is true: subscribe to the aligned depth (align_depth.enable:=true) "
+        "or set camera.aligned false",
+    )
+    assert (node.cmd_for(ms).twist.linear.x, node.cmd_for(ms).twist.angular.z) == (0.0, 0.0)
+    assert node.state_for(node.send_pair(*lane_pair(0.0)))["source"] == "depth"

@@ -62,7 +62,11 @@ def test_ros1_defaults_are_what_the_node_uses(ros1: Any, tmp_path: Path) -> None
     )
     try:
         pubs, subs = driver.node_topics()
-        assert subs == {"/camera/aligned_depth_to_color/image_raw", "/camera/color/image_raw"}
+        assert subs == {
+            "/camera/aligned_depth_to_color/image_raw",
+            "/camera/color/image_raw",
+            "/camera/aligned_depth_to_color/camera_info",
+        }
         assert {"/cmd_vel", "/vinenav_f/state", "/vinenav_f/debug_image"} <= pubs
         ms = driver.send_pair(*lane_pair(15.0))
         assert driver.state_for(ms)["source"] == "depth"

@@ -4,9 +4,11 @@ The behaviour both nodes share is tests/ros/test_node.py."""
 from __future__ import annotations
 
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
+from ros_helpers import lane_pair
 
 pytestmark = pytest.mark.ros2
 
@@ -61,3 +63,56 @@ def test_descriptor_ranges_are_the_specs_bounds(node: Any) -> None:
         else:
             (r,) = ranges
             assert (r.from_value, r.to_value) == spec.bounds, spec.name
+
+
+def test_lifecycle_transitions_and_inactive_is_silent(ros2: Any, tmp_path: Path) -> None:
+    """``--lifecycle`` (launch: ``lifecycle:=true``): a managed node driven through its
+    lifecycle_msgs services as a lifecycle manager does. Unconfigured: no topics; inactive:
+    frames are taken but nothing is published; active: it drives; deactivate: one zero, then
+    silence; cleanup: the topics go; shutdown: finalized."""
+    overrides = {"planner.model": "none"}
+    driver = ros2.start_node(tmp_path / "node_l.log", "vinenav_l", "/l", overrides, lifecycle=True)
+    try:
+        pubs, _ = driver.node_topics()
+        assert "/l/cmd_vel" not in pubs and "/l/vinenav_l/state" not in pubs
+        assert driver.transition("activate") is False  # not from unconfigured
+        assert driver.transition("configure")
+        assert driver.lifecycle_state() == "inactive"
+        assert driver.spin_until(lambda: "/l/cmd_vel" in driver.node_topics()[0], 10.0)
+        for _ in range(5):  # inactive: no state, no command, no watchdog zero
+            driver.send_pair(*lane_pair(15.0))
+        driver.spin_until(lambda: bool(driver.cmds or driver.states), 1.5)
+        assert (driver.cmds, driver.states) == ([], [])
+
+        assert driver.transition("activate")
+        assert driver.lifecycle_state() == "active"
+        driver.wait_answering()  # frames get a state and a command
+        ms = driver.send_pair(*lane_pair(15.0))
+        assert driver.state_for(ms)["source"] == "depth"
+        assert driver.cmd_for(ms).twist.linear.x > 0.0
+
+        seen = len(driver.cmds)
+        assert driver.transition("deactivate")
+        assert driver.lifecycle_state() == "inactive"
+        assert driver.spin_until(lambda: len(driver.cmds) > seen, 5.0)
+        assert (driver.cmds[-1].twist.linear.x, driver.cmds[-1].twist.angular.z) == (0.0, 0.0)
+        after, states = len(driver.cmds), len(driver.states)
+        assert driver.states[-1]["reason"] == "deactivated (lifecycle)"
+        for _ in range(5):
+            driver.send_pair(*lane_pair(15.0))
+        driver.spin_until(lambda: len(driver.cmds) > after, 1.5)
+        assert (len(driver.cmds), len(driver.states)) == (after, states)
+
+        assert driver.transition("cleanup")
+        assert driver.lifecycle_state() == "unconfigured"
+        assert driver.spin_until(lambda: "/l/cmd_vel" not in driver.node_topics()[0], 10.0)
+        # parameters stay settable (and validated) while unconfigured
+        assert driver.set_param("control.max_linear_m_s", 0.5) is None
+        assert driver.transition("configure") and driver.transition("activate")
+        driver.wait_answering()
+        assert driver.get_param("control.max_linear_m_s") == 0.5
+        assert driver.transition("deactivate")
+        assert driver.transition("shutdown")
+        assert driver.lifecycle_state() == "finalized"
+    finally:
+        driver.close()

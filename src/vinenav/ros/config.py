@@ -30,6 +30,11 @@ STARTUP_ONLY: frozenset[str] = frozenset(
         "watchdog_period_s",
         "diagnostics_period_s",
         "param_poll_s",
+        "start_enabled",
+        "camera_info_topic",
+        "use_camera_info",
+        "mount_tf_frame",
+        "publish_telemetry",
     }
 )
 
@@ -38,12 +43,30 @@ STARTUP_ONLY: frozenset[str] = frozenset(
 class RosConfig:
     """What the ROS 1 and ROS 2 nodes need besides :class:`vinenav.core.settings.VinenavConfig`."""
 
+    start_enabled: bool = spec(
+        True,
+        "drive from start-up; false: publish nothing on cmd_topic until ~/enable (SetBool) "
+        "says so (a global planner hands the row over)",
+    )
     depth_topic: str = spec(
         "camera/camera/aligned_depth_to_color/image_raw",
         "depth image topic (16UC1 millimetres; 32FC1 metres also accepted)",
     )
     color_topic: str = spec(
         "camera/camera/color/image_raw", "colour image topic (rgb8, bgr8, rgba8 or bgra8)"
+    )
+    camera_info_topic: str = spec(
+        "camera/camera/aligned_depth_to_color/camera_info",
+        "sensor_msgs/CameraInfo of the depth stream the node plans on (its K and size, "
+        "scaled to the frame size); until one arrives, camera.color / camera.depth",
+    )
+    use_camera_info: bool = spec(
+        True, "take the intrinsics from camera_info_topic (false: the camera.* parameters)"
+    )
+    mount_tf_frame: str = spec(
+        "",
+        "ROS 2 with tf2_ros only: the ground-level frame (e.g. base_footprint) whose TF to the "
+        "depth frame gives camera.mount; empty: the parameters and the ground-plane estimate",
     )
     cmd_topic: str = spec(
         "cmd_vel", "velocity command topic (point it at a twist_mux / collision_monitor input)"
@@ -58,6 +81,11 @@ class RosConfig:
         "~/state", "std_msgs/String with JSON: source, d, reason, probabilities"
     )
     debug_image_topic: str = spec("~/debug_image", "rgb8 image with the window drawn")
+    publish_telemetry: bool = spec(
+        True,
+        "typed topics per frame: ~/lateral_offset_m, ~/heading_error_rad, ~/confidence "
+        "(std_msgs/Float32), ~/source (std_msgs/String); ~/row_end (std_msgs/UInt32)",
+    )
     publish_debug_image: bool = spec(False, "publish the debug image (costs a copy per frame)")
     queue_size: int = spec(5, "subscription queue depth (sensor-data QoS keeps the last N)", ge=1)
     image_reliability: str = spec(
@@ -89,6 +117,7 @@ ROS1_DEFAULTS: RosConfig = replace(
     RosConfig(),
     depth_topic="camera/aligned_depth_to_color/image_raw",
     color_topic="camera/color/image_raw",
+    camera_info_topic="camera/aligned_depth_to_color/camera_info",
     cmd_type="twist",
     state_topic="~state",
     debug_image_topic="~debug_image",

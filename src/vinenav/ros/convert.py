@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from typing import Any
 
 from vinenav.core.types import LABELS, Command
@@ -49,5 +50,6 @@ def state_dict(cmd: Command, stamp_s: float | None) -> dict[str, Any]:
     }
 
 
-def state_json(cmd: Command, stamp_s: float | None) -> str:
-    return json.dumps(state_dict(cmd, stamp_s), allow_nan=False)
+def state_json(cmd: Command, stamp_s: float | None, extra: Mapping[str, Any] | None = None) -> str:
+    """The state topic's text; ``extra`` (the node's switch, the intrinsics used) joins it."""
+    return json.dumps({**state_dict(cmd, stamp_s), **(extra or {})}, allow_nan=False)

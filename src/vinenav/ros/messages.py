@@ -7,9 +7,11 @@ diagnostics say); a node only copies these fields into its middleware's messages
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
+from vinenav.core.types import Command, Source
 from vinenav.io.images import ImageFields, rgb_to_fields
 from vinenav.ros.config import RosConfig
 from vinenav.ros.convert import split_stamp, state_json
@@ -24,6 +26,46 @@ def stamped_commands(ros: RosConfig) -> bool:
     return ros.cmd_type == "twist_stamped"
 
 
+#: The node's private Float32 telemetry topics (``~/NAME``; ROS 1 ``~NAME``), next to
+#: ``source`` (String) and ``row_end`` (UInt32): one :class:`Telemetry` field each.
+FLOAT_TOPICS = ("lateral_offset_m", "heading_error_rad", "confidence")
+
+
+@dataclass(frozen=True)
+class Telemetry:
+    """The typed topics of one planned frame (std_msgs/Float32, String, UInt32).
+
+    NaN where the frame gave no value (no lane estimate, no window). ``confidence``: the
+    CNN's top probability for a CNN command, 1 for a depth-window command, 0 for a stop.
+    ``row_end``: the number of row ends so far, on the one frame a row end is declared
+    (None on every other frame).
+    """
+
+    lateral_offset_m: float
+    heading_error_rad: float
+    confidence: float
+    source: str
+    row_end: int | None
+
+
+def _value(x: float | None) -> float:
+    return math.nan if x is None or not math.isfinite(x) else float(x)
+
+
+def telemetry(cmd: Command) -> Telemetry:
+    if cmd.source == Source.CNN and cmd.probabilities is not None:
+        confidence = float(max(cmd.probabilities))
+    else:
+        confidence = 1.0 if cmd.source == Source.DEPTH else 0.0
+    return Telemetry(
+        lateral_offset_m=math.nan,
+        heading_error_rad=math.nan,
+        confidence=confidence,
+        source=cmd.source.value,
+        row_end=None,
+    )
+
+
 @dataclass(frozen=True)
 class CommandMessages:
     """One :class:`Output`, ready to publish: the command, the state and the debug image."""
@@ -35,6 +77,8 @@ class CommandMessages:
     frame_id: str  # the TwistStamped header's frame_id
     state: str  # std_msgs/String for the state topic (JSON)
     debug: ImageFields | None  # sensor_msgs/Image rgb8, stamped like the command
+    drive: bool  # False (disabled): publish the state only
+    telemetry: Telemetry | None  # planned frames only (not the watchdog's or a shutdown's)
 
 
 def command_messages(out: Output, ros: RosConfig) -> CommandMessages:
@@ -45,7 +89,9 @@ def command_messages(out: Output, ros: RosConfig) -> CommandMessages:
         stamped=stamped_commands(ros),
         stamp=None if out.stamp_s is None else split_stamp(out.stamp_s),
         frame_id=ros.base_frame,
-        state=state_json(cmd, out.stamp_s),
+        state=state_json(cmd, out.stamp_s, {"enabled": out.drive, **out.info}),
+        drive=out.drive,
+        telemetry=telemetry(cmd) if out.stamp_s is not None else None,
         debug=None if out.debug_rgb is None else rgb_to_fields(out.debug_rgb),
     )
 

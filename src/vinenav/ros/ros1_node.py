@@ -25,13 +25,15 @@ from typing import Any
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
-from sensor_msgs.msg import Image
-from std_msgs.msg import String
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Float32, String, UInt32
+from std_srvs.srv import SetBool, SetBoolResponse
 
 from vinenav.config import ConfigError
 from vinenav.io.images import ImageFields
 from vinenav.ros.config import ROS1_DEFAULTS
 from vinenav.ros.messages import (
+    FLOAT_TOPICS,
     command_messages,
     diagnostic_array,
     diagnostics,
@@ -84,11 +86,23 @@ class Ros1Node:
         self._state_pub = rospy.Publisher(ros.state_topic, String, queue_size=10)
         self._diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
         self._debug_pub = rospy.Publisher(ros.debug_image_topic, Image, queue_size=2)
+        self._telemetry: dict[str, Any] = {}
+        if ros.publish_telemetry:
+            self._telemetry = {
+                t: rospy.Publisher(f"~{t}", Float32, queue_size=10) for t in FLOAT_TOPICS
+            }
+            self._telemetry["source"] = rospy.Publisher("~source", String, queue_size=10)
+            self._telemetry["row_end"] = rospy.Publisher("~row_end", UInt32, queue_size=10)
         sub = {"queue_size": ros.queue_size, "buff_size": 1 << 24, "tcp_nodelay": True}
         self._subs = [
             rospy.Subscriber(ros.depth_topic, Image, self._on_image, "depth", **sub),
             rospy.Subscriber(ros.color_topic, Image, self._on_image, "color", **sub),
         ]
+        if ros.use_camera_info:
+            self._subs.append(
+                rospy.Subscriber(ros.camera_info_topic, CameraInfo, self._on_camera_info)
+            )
+        self._enable = rospy.Service("~enable", SetBool, self._on_enable)
         # Wall-clock threads, not rospy.Timer: with /use_sim_time and a paused bag, ROS time
         # stands still and the watchdog would never fire.
         self._closed = threading.Event()
@@ -123,6 +137,16 @@ class Ros1Node:
         with self._lock:
             self._publish(self.session.on_image(stream, _fields(msg), time.monotonic()))  # type: ignore[arg-type]
 
+    def _on_camera_info(self, msg: CameraInfo) -> None:
+        with self._lock:
+            self.session.on_camera_info(msg)
+
+    def _on_enable(self, request: Any) -> Any:
+        with self._lock:
+            out, message = self.session.set_enabled(bool(request.data), time.monotonic())
+            self._publish(out)
+        return SetBoolResponse(success=True, message=message)
+
     def _on_watchdog(self) -> None:
         with self._lock:
             self._publish(self.session.tick(time.monotonic()))
@@ -156,11 +180,20 @@ class Ros1Node:
         # (sec, nanosec) from split_stamp, which rounds: rospy.Time.from_sec truncates
         # 2000.1 to 2000.099999999
         stamp = rospy.Time.now() if m.stamp is None else rospy.Time(*m.stamp)
+        self._state_pub.publish(String(data=m.state))
+        if not m.drive:  # disabled: the state says so, nothing else goes out
+            return
         msg, header = twist_message(m, Twist, TwistStamped)
         if header is not None:
             header.stamp = stamp
         self._cmd_pub.publish(msg)
-        self._state_pub.publish(String(data=m.state))
+        if m.telemetry is not None and self._telemetry:
+            t = m.telemetry
+            for name in FLOAT_TOPICS:
+                self._telemetry[name].publish(Float32(data=getattr(t, name)))
+            self._telemetry["source"].publish(String(data=t.source))
+            if t.row_end is not None:
+                self._telemetry["row_end"].publish(UInt32(data=t.row_end))
         if m.debug is not None:
             f = m.debug
             img = Image(

@@ -17,16 +17,18 @@ import math
 import re
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from vinenav.core.camera import CameraMount, Intrinsics, scaled
 from vinenav.core.frames import check_rgb
 from vinenav.core.planner import Planner
 from vinenav.core.types import Classifier, Command, MountState, Source
-from vinenav.errors import FrameError
+from vinenav.errors import ConfigError, FrameError
 from vinenav.factory import create_planner
+from vinenav.io.camera_info import as_record, intrinsics_from_message
 from vinenav.io.images import ImageError, ImageFields, depth_from_image, rgb_from_image
 from vinenav.io.pairing import Pairer, Stream
 from vinenav.io.sources import Frame
@@ -40,14 +42,23 @@ Loader = Callable[[str], Classifier | None]
 
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels
 
+#: The state's reason while the node is switched off (``~/enable``).
+DISABLED = "disabled (~/enable): nothing published on the command topic"
+
 
 @dataclass(frozen=True)
 class Output:
-    """A command to publish; ``stamp_s`` is the frames' time (None: stamp it now)."""
+    """A command to publish; ``stamp_s`` is the frames' time (None: stamp it now).
+
+    ``drive`` False: the node is disabled, so only the state goes out (not the command, the
+    telemetry or the debug image). ``info`` goes into the state JSON next to the command.
+    """
 
     command: Command
     stamp_s: float | None = None
     debug_rgb: np.ndarray | None = None
+    drive: bool = True
+    info: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -102,6 +113,12 @@ class PlannerSession:
         self._pairer = Pairer(config.ros.pair_slop_s, on_out_of_order="fault")
         self.watchdog = Watchdog(config.ros.watchdog_timeout_s, started_s=now_s)
         self._planner = self._make_planner()
+        #: False: disabled (``~/enable``): frames give a state, never a command.
+        self.enabled = config.ros.start_enabled
+        self._camera_info: Intrinsics | None = None
+        self._camera_info_frame = ""
+        self._frame_ids: dict[str, str] = {"depth": "", "color": ""}
+        self._scaled_note: tuple[int, int, int, int] | None = None  # (info, frame) sizes
         if self.config_error:
             self._say(
                 "config",
@@ -170,9 +187,13 @@ class PlannerSession:
     def on_image(self, stream: Stream, img: ImageFields, now_s: float) -> Output | None:
         """One depth or colour message; the command it gives, or None while waiting for its pair."""
         try:
-            return self._on_image(stream, img, now_s)
+            out = self._on_image(stream, img, now_s)
         except Exception as exc:  # noqa: BLE001 - last line of defence: stop, never crash
-            return self._fault("internal", f"internal error on a {stream} frame: {exc!r}", img)
+            out = self._fault("internal", f"internal error on a {stream} frame: {exc!r}", img)
+        if out is not None and not self.enabled:
+            # Switched off: the state says why (a fault's reason too), the command stays away.
+            out = replace(out, drive=False, debug_rgb=None)
+        return out
 
     def _on_image(self, stream: Stream, img: ImageFields, now_s: float) -> Output | None:
         try:
@@ -188,6 +209,7 @@ class PlannerSession:
             self._count.depth += 1
         else:
             self._count.color += 1
+        self._frame_ids[stream] = img.frame_id
         pair = self._pairer.push(stream, img.stamp_s, array)
         if pair is not None and pair.error:
             return self._fault(stream, pair.error, img)
@@ -210,20 +232,164 @@ class PlannerSession:
             self._say("watchdog", "info", "frames are back", throttle=False)
             self.watchdog.expired = False
         self.watchdog.paired(now_s)
+        contradiction = self._frame_contradiction()
+        if contradiction:
+            return self._fault("frames", contradiction, stamp_s=pair.stamp_s)
+        intr = self._intrinsics(depth.shape[1], depth.shape[0])
+        info = {"intrinsics": self._intrinsics_record(intr)}
+        if not self.enabled:  # nothing to plan for: no command will go out
+            return Output(Command.stop(DISABLED), pair.stamp_s, drive=False, info=info)
         blocked = self.config_error or self.model_error
         if blocked:
             cmd = Command.stop(blocked)
         else:  # Planner.step never raises and never gives a non-finite command
-            cmd = self._planner.step(depth, rgb, stamp_s=pair.stamp_s)
+            cmd = self._planner.step(depth, rgb, stamp_s=pair.stamp_s, intrinsics=intr)
             self._mount = cmd.mount or self._mount
         self._note(cmd)
         debug = None
         if self._config.ros.publish_debug_image:
             debug = debug_image(rgb, cmd, depth, self._config.planner.camera.max_depth_mm)
-        return Output(cmd, pair.stamp_s, debug)
+        return Output(cmd, pair.stamp_s, debug, info=info)
+
+    # -- camera geometry ------------------------------------------------------------------
+
+    def on_camera_info(self, msg: Any) -> str | None:
+        """A sensor_msgs/CameraInfo (ROS 1 or ROS 2) of the depth stream: its intrinsics are
+        used from the next frame on (with ``ros.use_camera_info``). The reason it was not
+        taken, or None."""
+        if not self._config.ros.use_camera_info:
+            return None
+        try:
+            intr = intrinsics_from_message(msg)
+        except ConfigError as exc:
+            reason = f"camera_info ignored: {exc}"
+            self._say("camera_info:bad", "warn", reason)
+            return reason
+        frame_id = str(getattr(getattr(msg, "header", None), "frame_id", "") or "")
+        if intr != self._camera_info:
+            self._say(
+                "camera_info",
+                "info",
+                f"intrinsics from camera_info ({frame_id or 'no frame_id'}): fx {intr.fx:.2f} "
+                f"fy {intr.fy:.2f} cx {intr.cx:.2f} cy {intr.cy:.2f} at "
+                f"{intr.width}x{intr.height}",
+                throttle=False,
+            )
+        self._camera_info, self._camera_info_frame = intr, frame_id
+        return None
+
+    def _intrinsics(self, width: int, height: int) -> Intrinsics | None:
+        """The depth frame's intrinsics: the camera_info's, scaled to the frame where its size
+        differs; None (the planner's configured ones) before any camera_info."""
+        info = self._camera_info
+        if info is None or not self._config.ros.use_camera_info:
+            return None
+        if (info.width, info.height) == (width, height):
+            return info
+        if self._scaled_note != (info.width, info.height, width, height):
+            self._scaled_note = (info.width, info.height, width, height)
+            sx, sy = width / info.width, height / info.height
+            aspect = (
+                ""
+                if math.isclose(sx, sy, rel_tol=1e-3)
+                else (
+                    "; the aspect ratios differ, so this camera_info is likely another stream "
+                    "profile's: point ros.camera_info_topic at the planned stream's"
+                )
+            )
+            self._say(
+                "camera_info:scaled",
+                "warn" if aspect else "info",
+                f"camera_info is {info.width}x{info.height}, the depth frames "
+                f"{width}x{height}: intrinsics scaled by {sx:.3f} x {sy:.3f}{aspect}",
+                throttle=False,
+            )
+        return scaled(info, width, height)
+
+    def _intrinsics_record(self, intr: Intrinsics | None) -> dict[str, Any]:
+        if intr is not None:
+            return as_record(intr, "camera_info")
+        cam = self._config.planner.camera
+        configured = cam.color if cam.aligned else cam.depth
+        return as_record(configured, "camera.color" if cam.aligned else "camera.depth")
+
+    def _frame_contradiction(self) -> str | None:
+        """Why the frames' frame_ids contradict ``camera.aligned`` (None: they agree, or a
+        driver left them empty). realsense-ros stamps aligned depth with the colour frame."""
+        depth_id, color_id = self._frame_ids["depth"], self._frame_ids["color"]
+        aligned = self._config.planner.camera.aligned
+        if depth_id and color_id:
+            if aligned and depth_id != color_id:
+                return (
+                    f"depth frame_id '{depth_id}' is not the colour's '{color_id}', but "
+                    "camera.aligned is true: subscribe to the aligned depth "
+                    "(align_depth.enable:=true) or set camera.aligned false"
+                )
+            if not aligned and depth_id == color_id:
+                return (
+                    f"depth and colour share frame_id '{depth_id}' (aligned depth), but "
+                    "camera.aligned is false: set camera.aligned true"
+                )
+        info_id = self._camera_info_frame
+        if self._intrinsics_used() and info_id and depth_id and info_id != depth_id:
+            return (
+                f"camera_info frame_id '{info_id}' is not the depth frame's '{depth_id}': "
+                "point ros.camera_info_topic at the depth stream's camera_info"
+            )
+        return None
+
+    def _intrinsics_used(self) -> bool:
+        return self._camera_info is not None and self._config.ros.use_camera_info
+
+    def use_mount(self, mount: CameraMount, where: str) -> None:
+        """The camera mount from TF (``where`` names the transform): the configured mount
+        from now on, still checked against the ground when camera.mount_estimate is on."""
+        planner = self._config.planner
+        if planner.camera.mount == mount:
+            return
+        camera = replace(planner.camera, mount=mount)
+        self.reconfigure(replace(self._config, planner=replace(planner, camera=camera)))
+        self._say(
+            "mount",
+            "info",
+            f"camera mount from TF {where}: {mount.height_m:.3f} m high, pitch "
+            f"{mount.pitch_deg:+.2f} deg, roll {mount.roll_deg:+.2f} deg, "
+            f"{mount.forward_m:+.3f} m ahead, {mount.lateral_m:+.3f} m left",
+            throttle=False,
+        )
+
+    def reset_planner(self) -> None:
+        """Forget shaping and frozen-camera state (a pause: deactivated, disabled)."""
+        self._planner.reset()
+
+    # -- the switch -----------------------------------------------------------------------
+
+    def set_enabled(
+        self, on: bool, now_s: float, why: str = "~/enable"
+    ) -> tuple[Output | None, str]:
+        """Switch driving on or off. Switching off gives one last zero command (the hand-off:
+        the robot is left standing, not coasting on the last command), then the node
+        publishes nothing on the command topic; switching on starts from a reset planner.
+        Returns that zero (or None) and what happened, for the service's answer."""
+        if on == self.enabled:
+            return None, f"already {'enabled' if on else 'disabled'}"
+        self.enabled = on
+        if on:
+            self._planner.reset()
+            self.watchdog.expired = False
+            self.watchdog.paired(now_s)  # a pair is due within the timeout from now
+            self._say("enable", "info", f"enabled by {why}", throttle=False)
+            return None, "enabled"
+        self._say("enable", "info", f"disabled by {why}", throttle=False)
+        cmd = Command.stop(f"disabled by {why}")
+        self._note(cmd, quiet=True)
+        return Output(cmd), "disabled"
 
     def tick(self, now_s: float) -> Output | None:
-        """The watchdog: a stop while the newest frames are too old, else None."""
+        """The watchdog: a stop while the newest frames are too old, else None (always None
+        while disabled: the node must not own the command topic then)."""
+        if not self.enabled:
+            return None
         was = self.watchdog.expired
         reason = self.watchdog.check(now_s)
         if reason is None:
@@ -240,7 +406,7 @@ class PlannerSession:
         cmd = Command.stop(reason)
         self._note(cmd, quiet=True)
         self._say("stop", "info", reason, throttle=False)
-        return Output(cmd)
+        return Output(cmd, drive=self.enabled)  # disabled: nothing on the command topic
 
     # -- bookkeeping ----------------------------------------------------------------------
 
@@ -303,6 +469,8 @@ class PlannerSession:
             ("mode", self._config.planner.planner.mode),
             ("model", self._config.planner.planner.model),
             ("watchdog timeout (s)", self._config.ros.watchdog_timeout_s),
+            ("enabled", self.enabled),
+            ("intrinsics", "camera_info" if self._intrinsics_used() else "parameters"),
         ]
         if self.config_error:
             level, message = ERROR, f"invalid configuration: {self.config_error}"
@@ -314,6 +482,8 @@ class PlannerSession:
             level, message = WARN, c.last_fault
         elif last is not None and last.source == Source.STOP:
             level, message = WARN, last.reason
+        elif not self.enabled:
+            level, message = OK, "disabled (~/enable)"
         else:
             level, message = OK, f"running ({last.source.value})" if last else "waiting for frames"
         return Health(level, message, [(k, str(v)) for k, v in values])

@@ -1,6 +1,7 @@
 """ROS 2 launch file: the vinenav node with the shipped (or your) parameter file.
 
     ros2 launch vinenav vinenav.launch.py namespace:=j100_0001 params_file:=my.yaml
+    ros2 launch vinenav vinenav.launch.py lifecycle:=true   # a managed node, unconfigured
     ros2 launch /path/to/vinenav/ros/launch/vinenav.launch.py   # pip install, by path
 
 The node is a ``launch_ros`` ``Node``, so a ``PushRosNamespace`` (or ``namespace:=``) above it
@@ -44,11 +45,14 @@ def node_command(
     executable: list[str] | None = None,
     name: str = NODE_NAME,
     namespace: str = "",
+    lifecycle: bool = False,
 ) -> list[str]:
     """The node's command line: parameter file first, then ``-p name:=value`` overrides.
     ``executable`` defaults to this interpreter with ``-m vinenav.ros.ros2_node`` (what the
-    console script runs)."""
+    console script runs); ``lifecycle``: the managed node (``--lifecycle``)."""
     cmd = list(executable or [sys.executable, "-m", "vinenav.ros.ros2_node"])
+    if lifecycle:
+        cmd.append("--lifecycle")
     cmd += ["--ros-args", "-r", f"__node:={name}"]
     if namespace:
         cmd += ["-r", f"__ns:={namespace}"]
@@ -62,8 +66,9 @@ def node_command(
 def generate_launch_description() -> Any:
     from launch import LaunchDescription
     from launch.actions import DeclareLaunchArgument
+    from launch.conditions import IfCondition, UnlessCondition
     from launch.substitutions import LaunchConfiguration
-    from launch_ros.actions import Node
+    from launch_ros.actions import LifecycleNode, Node
     from launch_ros.parameter_descriptions import ParameterValue
 
     args = [
@@ -72,21 +77,31 @@ def generate_launch_description() -> Any:
         ("node_name", NODE_NAME, "node name (the key in the parameter file)"),
         ("use_sim_time", "false", "use /clock (bag replay, simulation)"),
         ("log_level", "info", "debug, info, warn or error"),
+        (
+            "lifecycle",
+            "false",
+            "true: a managed node (configure/activate it, e.g. with a lifecycle manager)",
+        ),
     ]
     sim_time = ParameterValue(LaunchConfiguration("use_sim_time"), value_type=bool)
+    log_args = ["--ros-args", "--log-level", LaunchConfiguration("log_level")]
+    common: dict[str, Any] = {
+        "package": node_package(),
+        "executable": EXECUTABLE,
+        "name": LaunchConfiguration("node_name"),
+        "namespace": LaunchConfiguration("namespace"),
+        "parameters": [LaunchConfiguration("params_file"), {"use_sim_time": sim_time}],
+        "output": "screen",
+        # SIGINT on shutdown: the node sends a zero command before it exits.
+        "sigterm_timeout": "5",
+    }
+    lifecycle = LaunchConfiguration("lifecycle")
     return LaunchDescription(
         [DeclareLaunchArgument(n, default_value=d, description=t) for n, d, t in args]
         + [
-            Node(
-                package=node_package(),
-                executable=EXECUTABLE,
-                name=LaunchConfiguration("node_name"),
-                namespace=LaunchConfiguration("namespace"),
-                parameters=[LaunchConfiguration("params_file"), {"use_sim_time": sim_time}],
-                arguments=["--ros-args", "--log-level", LaunchConfiguration("log_level")],
-                output="screen",
-                # SIGINT on shutdown: the node sends a zero command before it exits.
-                sigterm_timeout="5",
-            )
+            Node(arguments=log_args, condition=UnlessCondition(lifecycle), **common),
+            LifecycleNode(
+                arguments=["--lifecycle", *log_args], condition=IfCondition(lifecycle), **common
+            ),
         ]
     )

@@ -95,13 +95,18 @@ planner:  # How the layers are combined.
   threads: 1  # CNN inference threads (the planner shares a small CPU) (>= 1; <= 64)
   trt_cache_dir: ''  # TensorRT engine cache folder (built once, reused on the next start); '' for none
 ros:
+  start_enabled: true  # drive from start-up; false: publish nothing on cmd_topic until ~/enable (SetBool) says so (a global planner hands the row over) [start-up only]
   depth_topic: camera/aligned_depth_to_color/image_raw  # depth image topic (16UC1 millimetres; 32FC1 metres also accepted) [start-up only]
   color_topic: camera/color/image_raw  # colour image topic (rgb8, bgr8, rgba8 or bgra8) [start-up only]
+  camera_info_topic: camera/aligned_depth_to_color/camera_info  # sensor_msgs/CameraInfo of the depth stream the node plans on (its K and size, scaled to the frame size); until one arrives, camera.color / camera.depth [start-up only]
+  use_camera_info: true  # take the intrinsics from camera_info_topic (false: the camera.* parameters) [start-up only]
+  mount_tf_frame: ''  # ROS 2 with tf2_ros only: the ground-level frame (e.g. base_footprint) whose TF to the depth frame gives camera.mount; empty: the parameters and the ground-plane estimate [start-up only]
   cmd_topic: cmd_vel  # velocity command topic (point it at a twist_mux / collision_monitor input) [start-up only]
   cmd_type: twist  # message type on cmd_topic: geometry_msgs TwistStamped or Twist (one of twist_stamped, twist) [start-up only]
   base_frame: base_link  # frame_id of TwistStamped commands
   state_topic: ~state  # std_msgs/String with JSON: source, d, reason, probabilities [start-up only]
   debug_image_topic: ~debug_image  # rgb8 image with the window drawn [start-up only]
+  publish_telemetry: true  # typed topics per frame: ~/lateral_offset_m, ~/heading_error_rad, ~/confidence (std_msgs/Float32), ~/source (std_msgs/String); ~/row_end (std_msgs/UInt32) [start-up only]
   publish_debug_image: false  # publish the debug image (costs a copy per frame)
   queue_size: 5  # subscription queue depth (sensor-data QoS keeps the last N) (>= 1) [start-up only]
   image_reliability: best_effort  # ROS 2 only: image subscriptions' reliability (sensor-data QoS is best_effort; see fastdds_large_images.xml for full-size frames) (one of best_effort, reliable) [start-up only]
