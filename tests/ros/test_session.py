@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -445,3 +446,83 @@ def test_a_frozen_camera_stops_with_the_reason() -> None:
     )
     out = feed(s, *lane_pair(-15.0), stamp=1.8, now=0.9)  # the camera moves again
     assert out is not None and out.command.source is Source.DEPTH
+
+
+def test_disabled_gives_states_only_and_a_silent_watchdog() -> None:
+    from vinenav.ros.session import DISABLED
+
+    log = Log()
+    s = make(log, **{"ros.start_enabled": False})
+    out = feed(s, *lane_pair(15.0), stamp=1.0)
+    assert out is not None and out.drive is False
+    assert (out.command.source, out.command.reason, out.command.is_stop) == (
+        Source.STOP,
+        DISABLED,
+        True,
+    )
+    assert s.tick(5.0) is None  # frames long gone: still nothing while disabled
+    assert s.stop("shutdown (SIGINT)").drive is False  # not even the last zero
+    assert s.health(5.0).message == "disabled (~/enable)"
+    assert s.set_enabled(False, 5.0) == (None, "already disabled")
+    assert s.set_enabled(True, 5.0) == (None, "enabled")
+    assert ("info", "enabled by ~/enable") in log
+    out = feed(s, *lane_pair(15.0), stamp=1.1, now=5.1)
+    assert out is not None and out.drive and out.command.source == Source.DEPTH
+    zero, said = s.set_enabled(False, 5.2, "the GNSS planner")
+    assert said == "disabled" and zero is not None and zero.drive
+    assert (zero.command.is_stop, zero.command.reason) == (True, "disabled by the GNSS planner")
+
+
+def _camera_info(width: int, height: int, k: list[float], frame_id: str = "") -> object:
+    msg = pytest.importorskip("sensor_msgs.msg").CameraInfo(width=width, height=height, k=k)
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def test_camera_info_scaled_to_the_frame() -> None:
+    log = Log()
+    s = make(log)
+    out = feed(s, *lane_pair(0.0), stamp=1.0)
+    assert out is not None and out.info["intrinsics"]["source"] == "camera.color"
+    k = [925.0, 0.0, 640.0, 0.0, 925.0, 360.0, 0.0, 0.0, 1.0]
+    assert s.on_camera_info(_camera_info(1280, 720, k)) is None
+    out = feed(s, *lane_pair(0.0), stamp=1.1)
+    assert out is not None
+    got = out.info["intrinsics"]
+    assert (got["source"], got["width"], got["height"]) == ("camera_info", W, H)
+    want = (925.0 * W / 1280, 925.0 * H / 720, 640.0 * W / 1280, 360.0 * H / 720)
+    assert (got["fx"], got["fy"], got["cx"], got["cy"]) == pytest.approx(want)
+    assert any("the aspect ratios differ" in t for t in log.texts("warn"))
+    # a camera_info that is no camera: ignored with the reason, the last good one stays
+    bad = s.on_camera_info(_camera_info(1280, 720, [0.0] * 9))
+    assert (
+        bad == "camera_info ignored: CameraInfo message: focal lengths fx 0, fy 0 must be positive"
+    )
+    out = feed(s, *lane_pair(0.0), stamp=1.2)
+    assert out is not None and out.info["intrinsics"]["fx"] == pytest.approx(want[0])
+
+
+def test_use_camera_info_false_keeps_the_parameters() -> None:
+    s = make(Log(), **{"ros.use_camera_info": False})
+    k = [925.0, 0.0, 640.0, 0.0, 925.0, 360.0, 0.0, 0.0, 1.0]
+    assert s.on_camera_info(_camera_info(1280, 720, k)) is None
+    out = feed(s, *lane_pair(0.0), stamp=1.0)
+    assert out is not None and out.info["intrinsics"]["source"] == "camera.color"
+
+
+def test_unaligned_frames_with_aligned_false_drive() -> None:
+    """camera.aligned false: depth in its own frame is right, a shared frame_id is refused."""
+    s = make(Log(), **{"camera.aligned": False})
+    d, c = lane_pair(0.0)
+
+    def pair(depth_frame: str, stamp: float) -> Output | None:
+        s.on_image("depth", replace(img(d, stamp), frame_id=depth_frame), 0.1)
+        return s.on_image("color", replace(img(c, stamp), frame_id="cam_color"), 0.1)
+
+    out = pair("cam_depth", 1.0)
+    assert out is not None and out.command.source == Source.DEPTH
+    out = pair("cam_color", 1.1)
+    assert out is not None and out.command.reason == (
+        "depth and colour share frame_id 'cam_color' (aligned depth), but camera.aligned is "
+        "false: set camera.aligned true"
+    )

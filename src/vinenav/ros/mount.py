@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from vinenav.config import from_mapping
 from vinenav.core.camera import CameraMount
 
 
@@ -33,11 +34,17 @@ def rotation(quaternion: Sequence[float]) -> np.ndarray:
 
 def mount_from_transform(translation: Sequence[float], quaternion: Sequence[float]) -> CameraMount:
     """Height (z), forward (x) and left (y) offsets of the optical centre; pitch: the optical
-    axis above the horizontal (> 0 looks up); roll: the image's right axis below the
-    horizontal (> 0 tilts the right side down). ConfigError where that is no valid mount."""
+    axis above the horizontal (> 0 looks up); roll: the turn about the optical axis from the
+    level image (> 0 tilts the right side down), as :func:`vinenav.core.camera.level_rays`
+    undoes it. ConfigError (the key and its limit) where that is no valid mount."""
     r = rotation(quaternion)
     axis, right = r[:, 2], r[:, 0]
     pitch = math.degrees(math.atan2(axis[2], math.hypot(axis[0], axis[1])))
-    roll = math.degrees(math.asin(max(-1.0, min(1.0, -right[2]))))
+    # The level image's right and down axes: horizontal, and down in the pitch plane.
+    level_right = np.cross(axis, (0.0, 0.0, 1.0))
+    level_right /= np.linalg.norm(level_right)
+    level_down = np.cross(axis, level_right)
+    roll = math.degrees(math.atan2(float(right @ level_down), float(right @ level_right)))
     x, y, z = (float(v) for v in translation)
-    return CameraMount(height_m=z, pitch_deg=pitch, roll_deg=roll, forward_m=x, lateral_m=y)
+    values = {"height_m": z, "pitch_deg": pitch, "roll_deg": roll, "forward_m": x, "lateral_m": y}
+    return from_mapping(CameraMount, values, "camera.mount")

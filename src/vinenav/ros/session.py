@@ -480,10 +480,10 @@ class PlannerSession:
             level, message = ERROR, last.reason if last else "watchdog"
         elif time.monotonic() - c.last_fault_s < 2.0:
             level, message = WARN, c.last_fault
-        elif last is not None and last.source == Source.STOP:
-            level, message = WARN, last.reason
         elif not self.enabled:
             level, message = OK, "disabled (~/enable)"
+        elif last is not None and last.source == Source.STOP:
+            level, message = WARN, last.reason
         else:
             level, message = OK, f"running ({last.source.value})" if last else "waiting for frames"
         return Health(level, message, [(k, str(v)) for k, v in values])
