@@ -11,12 +11,14 @@ suites.
 
 from __future__ import annotations
 
+import importlib.util
 import itertools
 import os
 import re
 import signal
 import socket
 import subprocess
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -311,3 +313,64 @@ class DriverBase:
             if self.answered(self.send_pair(*lane_pair(0.0)), 1.0):
                 return
         raise AssertionError("the node never answered a frame")
+
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: Reads a recording with vinenav's own bag reader and keeps its frames as arrays
+#: (argv: the bag, the .npz to write).
+_EXPORT = """
+import sys
+import numpy as np
+from vinenav.io.bags.reader import BagFrames
+frames = [f for f in BagFrames(sys.argv[1]) if f.ok]
+i = frames[0].intrinsics
+np.savez_compressed(
+    sys.argv[2],
+    stamps=np.array([f.stamp_s for f in frames]),
+    depth=np.stack([f.depth for f in frames]),
+    rgb=np.stack([f.rgb for f in frames]),
+    camera=np.array([i.width, i.height, i.fx, i.fy, i.cx, i.cy]),
+)
+"""
+
+
+@dataclass(frozen=True)
+class SimRow:
+    """The frames of one simulated row, as recorded: depth (mm), colour and the camera."""
+
+    stamps: np.ndarray
+    depth: np.ndarray
+    rgb: np.ndarray
+    camera: tuple[int, int, tuple[float, ...]]  # width, height, K (row-major)
+
+
+def _sim_python() -> str:
+    """An interpreter with MuJoCo and rosbags: this one, else the main environment's (the ROS 1
+    suite's .venv-ros1 has neither)."""
+    if importlib.util.find_spec("mujoco") and importlib.util.find_spec("rosbags"):
+        return sys.executable
+    return str(ROOT / ".venv" / "bin" / "python")
+
+
+def recorded_sim_row(folder: Path, seed: int = 0) -> SimRow:
+    """One row of the default vineyard driven in closed loop by ``vinenav run --source sim``,
+    recorded with ``--record`` (an MCAP bag) and read back with vinenav's bag reader. The
+    simulator ends the episode at the row end by ground truth."""
+    bag, frames = folder / "sim_row.mcap", folder / "sim_row.npz"
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    run = [_sim_python(), "-m", "vinenav", "run", "--source", "sim", "--model", "none"]
+    run += ["--image-scale", "0.25", "--seed", str(seed), "--record", str(bag)]
+    run += ["--csv", str(folder / "sim_row.csv")]
+    subprocess.run(run, check=True, capture_output=True, env=env, timeout=600)
+    subprocess.run(
+        [_sim_python(), "-c", _EXPORT, str(bag), str(frames)],
+        check=True,
+        capture_output=True,
+        env=env,
+        timeout=300,
+    )
+    with np.load(frames) as data:
+        w, h, fx, fy, cx, cy = (float(v) for v in data["camera"])
+        k = (fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0)
+        return SimRow(data["stamps"], data["depth"], data["rgb"], (int(w), int(h), k))

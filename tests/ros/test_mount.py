@@ -5,8 +5,6 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
 
 from vinenav.errors import ConfigError
 from vinenav.ros.mount import mount_from_transform, rotation
@@ -47,7 +45,9 @@ def test_a_level_camera() -> None:
     assert (m.pitch_deg, m.roll_deg) == pytest.approx((0.0, 0.0), abs=1e-9)
 
 
-@given(st.floats(-40.0, 40.0), st.floats(-40.0, 40.0))
+# a grid, not hypothesis: this file is collected by the ROS 1 suite too (.venv-ros1 has none)
+@pytest.mark.parametrize("pitch_deg", [-40.0, -12.5, 0.0, 3.0, 40.0])
+@pytest.mark.parametrize("roll_deg", [-40.0, -7.0, 0.0, 0.5, 40.0])
 def test_pitch_and_roll_come_back(pitch_deg: float, roll_deg: float) -> None:
     """Rolled about the forward axis (+: the left side up, the right side down), then pitched
     about the left axis (REP 103: + turns the nose down, so pitch up is a negative turn)."""

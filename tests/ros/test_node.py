@@ -32,6 +32,7 @@ from ros_helpers import (
     W,
     depth_raw,
     lane_pair,
+    recorded_sim_row,
     rgb_raw,
     row_end_side,
     solid,
@@ -304,20 +305,28 @@ def test_bench_writes_its_json(middleware: Any, tmp_path: Path) -> None:
 def test_typed_telemetry_per_frame(node: Any) -> None:
     """~/source, ~/confidence, ~/lateral_offset_m, ~/heading_error_rad: one value per planned
     frame, the same the state gives."""
-    state = node.state_for(node.send_pair(*lane_pair(15.0)))
-    assert state["source"] == "depth"
+    state = node.state_for(node.send_pair(*lane_pair(5.0)))
+    assert state["source"] == "depth"  # 5 degrees off the row: the lane walls are seen
 
     def last(topic: str) -> Any:
         return node.telemetry[topic][-1] if node.telemetry[topic] else None
 
     # the newest values (each topic delivers in order): the depth window's
     assert node.spin_until(lambda: (last("source"), last("confidence")) == ("depth", 1.0), 5.0)
+    # the same heading error and lane offset as the state (float32), REP 103 signs: the row end
+    # right of the centre is a heading error to the right (< 0)
     assert node.spin_until(
-        lambda: None not in (last("lateral_offset_m"), last("heading_error_rad"))
+        lambda: last("heading_error_rad") == pytest.approx(state["heading_rad"], abs=1e-4)
     )
-    # a wall: the obstacle stop, no window, no confidence
-    node.state_for(node.send_pair(*map(lambda a, f: f(a), wall(), (depth_raw, rgb_raw))))
+    assert np.sign(last("heading_error_rad")) == -row_end_side(5.0)
+    assert state["lateral_m"] > 0.05  # the lane centre right of the camera: we are left of it
+    assert last("lateral_offset_m") == pytest.approx(state["lateral_m"], abs=1e-3)
+    # a wall: the obstacle stop, no window, no confidence, no lane (NaN, not a stale value)
+    depth, rgb = wall()
+    node.state_for(node.send_pair(depth_raw(depth), rgb_raw(rgb)))
     assert node.spin_until(lambda: (last("source"), last("confidence")) == ("obstacle", 0.0), 5.0)
+    assert node.spin_until(lambda: np.isnan(last("heading_error_rad")), 5.0)
+    assert np.isnan(last("lateral_offset_m"))
 
 
 def _no_command_for(driver: Any, seconds: float, since: int) -> bool:
@@ -440,3 +449,32 @@ def test_depth_and_colour_frames_must_agree_with_aligned(node: Any) -> None:
     )
     assert (node.cmd_for(ms).twist.linear.x, node.cmd_for(ms).twist.angular.z) == (0.0, 0.0)
     assert node.state_for(node.send_pair(*lane_pair(0.0)))["source"] == "depth"
+
+
+@pytest.mark.slow
+def test_row_end_fires_once_per_simulated_row(middleware: Any, tmp_path: Path) -> None:
+    """A simulated row recorded with ``vinenav run --source sim --record`` played into the node
+    frame by frame (with its camera_info): exactly one ~/row_end (std_msgs/UInt32, the count),
+    and exactly one state whose row_end says event, near the end of the row."""
+    row = recorded_sim_row(tmp_path)
+    assert len(row.stamps) > 50
+    driver = middleware.start_node(
+        tmp_path / "node_r.log", "vinenav_r", "/r", {"planner.model": "none"}
+    )
+    try:
+        seen = len(driver.telemetry["row_end"])
+        events = []
+        for i in range(len(row.stamps)):
+            driver.send_camera_info(*row.camera)  # a driver sends one with every frame
+            state = driver.state_for(driver.send_pair(depth_raw(row.depth[i]), rgb_raw(row.rgb[i])))
+            assert state["source"] != "stop", state["reason"]
+            if state["row_end"] is not None and state["row_end"]["event"]:
+                events.append(i)
+        assert len(events) == 1, events
+        assert events[0] > len(row.stamps) // 2  # declared in the row's second half
+        assert driver.spin_until(lambda: len(driver.telemetry["row_end"]) > seen, 5.0)
+        driver.spin_until(lambda: len(driver.telemetry["row_end"]) > seen + 1, 1.0)
+        assert driver.telemetry["row_end"][seen:] == [1]
+        assert driver.logged(r"row end 1: ", level="info")
+    finally:
+        driver.close()

@@ -35,7 +35,9 @@ FLOAT_TOPICS = ("lateral_offset_m", "heading_error_rad", "confidence")
 class Telemetry:
     """The typed topics of one planned frame (std_msgs/Float32, String, UInt32).
 
-    NaN where the frame gave no value (no lane estimate, no window). ``confidence``: the
+    NaN where the frame gave no value: ``lateral_offset_m`` is :attr:`Command.lateral_m`
+    (REP 103: > 0 the robot is left of the lane centre), ``heading_error_rad``
+    :attr:`Command.heading_rad` (> 0 the row end lies to the left). ``confidence``: the
     CNN's top probability for a CNN command, 1 for a depth-window command, 0 for a stop.
     ``row_end``: the number of row ends so far, on the one frame a row end is declared
     (None on every other frame).
@@ -52,17 +54,18 @@ def _value(x: float | None) -> float:
     return math.nan if x is None or not math.isfinite(x) else float(x)
 
 
-def telemetry(cmd: Command) -> Telemetry:
+def telemetry(cmd: Command, row_end: int | None = None) -> Telemetry:
+    """The typed topics' values of ``cmd``; ``row_end``: the row-end count on an event frame."""
     if cmd.source == Source.CNN and cmd.probabilities is not None:
         confidence = float(max(cmd.probabilities))
     else:
         confidence = 1.0 if cmd.source == Source.DEPTH else 0.0
     return Telemetry(
-        lateral_offset_m=math.nan,
-        heading_error_rad=math.nan,
+        lateral_offset_m=_value(cmd.lateral_m),
+        heading_error_rad=_value(cmd.heading_rad),
         confidence=confidence,
         source=cmd.source.value,
-        row_end=None,
+        row_end=row_end,
     )
 
 
@@ -91,7 +94,7 @@ def command_messages(out: Output, ros: RosConfig) -> CommandMessages:
         frame_id=ros.base_frame,
         state=state_json(cmd, out.stamp_s, {"enabled": out.drive, **out.info}),
         drive=out.drive,
-        telemetry=telemetry(cmd) if out.stamp_s is not None else None,
+        telemetry=telemetry(cmd, out.row_end) if out.stamp_s is not None else None,
         debug=None if out.debug_rgb is None else rgb_to_fields(out.debug_rgb),
     )
 

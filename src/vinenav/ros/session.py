@@ -59,6 +59,8 @@ class Output:
     debug_rgb: np.ndarray | None = None
     drive: bool = True
     info: Mapping[str, Any] = field(default_factory=dict)
+    #: on the one frame a row end is declared: the node's row ends so far (else None)
+    row_end: int | None = None
 
 
 @dataclass(frozen=True)
@@ -77,6 +79,7 @@ class _Counters:
     pairs: int = 0
     faults: int = 0
     stops: int = 0
+    row_ends: int = 0
     last_fault: str = ""
     last_fault_s: float = -math.inf
     window_pairs: int = 0
@@ -246,10 +249,15 @@ class PlannerSession:
             cmd = self._planner.step(depth, rgb, stamp_s=pair.stamp_s, intrinsics=intr)
             self._mount = cmd.mount or self._mount
         self._note(cmd)
+        row_end = None
+        if cmd.row_end is not None and cmd.row_end.event:
+            self._count.row_ends += 1
+            row_end = self._count.row_ends
+            self._say("row_end", "info", f"row end {row_end}: {cmd.row_end.as_dict()}", False)
         debug = None
         if self._config.ros.publish_debug_image:
             debug = debug_image(rgb, cmd, depth, self._config.planner.camera.max_depth_mm)
-        return Output(cmd, pair.stamp_s, debug, info=info)
+        return Output(cmd, pair.stamp_s, debug, info=info, row_end=row_end)
 
     # -- camera geometry ------------------------------------------------------------------
 
@@ -470,6 +478,7 @@ class PlannerSession:
             ("model", self._config.planner.planner.model),
             ("watchdog timeout (s)", self._config.ros.watchdog_timeout_s),
             ("enabled", self.enabled),
+            ("row ends", c.row_ends),
             ("intrinsics", "camera_info" if self._intrinsics_used() else "parameters"),
         ]
         if self.config_error:
