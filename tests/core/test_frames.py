@@ -251,7 +251,7 @@ class Header:
         (" 2 ", 2.0),
         (np.datetime64(1_500_000_000, "s"), 1_500_000_000.0),
         (np.datetime64(2_500_000_000, "ns"), 2.5),
-        (datetime.datetime(2024, 1, 1, tzinfo=datetime.UTC), 1704067200.0),
+        (datetime.datetime(2024, 1, 1, tzinfo=datetime.timezone.utc), 1704067200.0),
         (Ros2Time(5, 250_000_000), 5.25),
         (Ros1Time(6, 500_000_000), 6.5),
         (RclpyTime(7_125_000_000), 7.125),

@@ -6,10 +6,11 @@ Sign convention (ROS REP 103): linear > 0 drives forward, angular > 0 turns left
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import StrEnum
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+
+from vinenav._compat import StrEnum
 
 #: Class order of every classifier output in vinenav. "left" means the camera
 #: points at the left side of the row (so the robot must turn right).

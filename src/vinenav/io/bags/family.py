@@ -13,10 +13,10 @@ path the user gives is the path written.
 
 from __future__ import annotations
 
-from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
+from vinenav._compat import StrEnum
 from vinenav.errors import BagError
 
 IMAGE = "sensor_msgs/Image"
