@@ -216,6 +216,10 @@ class EpisodeLog:
     min_obstacle_gap_m: float | None = None
     frames: list[np.ndarray] = field(default_factory=list)
     geometry: dict[str, Any] = field(default_factory=dict)
+    #: Per step the command's block phase ('' without whole-block driving).
+    phases: list[str] = field(default_factory=list)
+    #: A block world: the lanes completed, in the order driven (the ground truth).
+    rows_done: list[int] = field(default_factory=list)
 
     COLUMNS = (
         "t",
@@ -228,6 +232,9 @@ class EpisodeLog:
         "angular",
         "elapsed",
         "sunlight",
+        "row_end_m",  # the planner's row-end estimate (NaN: none)
+        "row_end_event",  # 1 on the frame the planner declared the row end
+        "lane",
     )
 
     def column(self, name: str) -> np.ndarray:
@@ -297,19 +304,19 @@ class EpisodeRecorder(gymnasium.Wrapper[Observation, Any, Observation, Any]):
         if every and self._steps % every == 0 and len(log.frames) < self.max_frames:
             max_mm = self.env.unwrapped.config.camera.max_depth_mm  # type: ignore[attr-defined]
             log.frames.append(overlay_frame(obs["rgb"], obs["depth"], cmd, max_mm))
-        log.rows.append(
-            _row(info, cmd.linear_m_s, cmd.angular_rad_s, cmd.elapsed_s, info.get("sunlight"))
-        )
+        log.rows.append(_row(info, cmd, info.get("sunlight")))
         log.sources.append(cmd.source.value)
         log.reasons.append(cmd.reason)
+        log.phases.append(cmd.block.phase.value if cmd.block is not None else "")
         result = self.env.step(action)
         obs, _reward, terminated, truncated, info = result
         self._steps += 1
         self._last = (obs, info)
         if terminated or truncated:
-            log.rows.append(_row(info, 0, 0, 0, False))  # the final pose closes the trajectory
+            log.rows.append(_row(info, None, False))  # the final pose closes the trajectory
             log.outcome = info["outcome"]
             log.collision = info["collision"]
+            log.rows_done = list(info.get("rows_done", []))
             log.min_obstacle_gap_m = self.env.unwrapped.min_obstacle_gap_m  # type: ignore[attr-defined]
             self._last = None
         return result
@@ -321,10 +328,9 @@ class EpisodeRecorder(gymnasium.Wrapper[Observation, Any, Observation, Any]):
         return vy
 
 
-def _row(
-    info: dict[str, Any], linear: float, angular: float, elapsed: float, sunlight: Any
-) -> tuple[float, ...]:
+def _row(info: dict[str, Any], cmd: Command | None, sunlight: Any) -> tuple[float, ...]:
     x, y, yaw = info["pose"]
+    row_end = None if cmd is None else cmd.row_end
     return (
         info["time_s"],
         x,
@@ -332,10 +338,13 @@ def _row(
         yaw,
         info["lateral_offset_m"],
         info["heading_error_rad"],
-        linear,
-        angular,
-        elapsed,
+        0.0 if cmd is None else cmd.linear_m_s,
+        0.0 if cmd is None else cmd.angular_rad_s,
+        0.0 if cmd is None else cmd.elapsed_s,
         1.0 if sunlight else 0.0,
+        np.nan if row_end is None or row_end.distance_m is None else row_end.distance_m,
+        1.0 if row_end is not None and row_end.event else 0.0,
+        float(info.get("lane", 0)),
     )
 
 
@@ -347,6 +356,9 @@ def _geometry(vy: Vineyard) -> dict[str, Any]:
         "centerline": np.stack([xs, np.asarray(vy.centerline_y(xs))], axis=1),
         "obstacles": [(o.kind, o.x, o.y, o.size) for o in vy.obstacles],
         "spacing_m": vy.spacing_m,
+        "lanes": vy.lanes,
+        "side": vy.side,
+        "headland_m": vy.headland_m,
     }
 
 
@@ -362,3 +374,28 @@ def make_env(
     env: gymnasium.Env[Observation, Any] = VineyardEnv(cfg, sensors, render_mode=render_mode)
     env = StallLimit(env, cfg.stall_s)
     return TimeLimit(env, cfg.timeout_s)
+
+
+def make_block_env(
+    config: SimConfig | None = None,
+    render_mode: str | None = None,
+    rows: int | None = None,
+    skip: int | None = None,
+    first: str | None = None,
+    headland_m: float | None = None,
+) -> gymnasium.Env[Observation, Any]:
+    """:func:`make_env` in a block world (``config.block``, 6 rows by default; the keyword
+    arguments override its fields, checked like a config file's): the observation gains
+    ``odom`` (the wheel odometry's x, y, yaw) and an episode ends when the last row is done.
+    Registered as ``vinenav/VineyardBlock-v0``."""
+    from vinenav.config import replace_paths
+
+    cfg = config or SimConfig()
+    given = {"rows": rows, "skip": skip, "first": first, "headland_m": headland_m}
+    changes = {f"block.{k}": v for k, v in given.items() if v is not None}
+    if cfg.block.rows == 0 and rows is None:
+        changes["block.rows"] = 6
+    cfg = replace_paths(cfg, changes)
+    if cfg.block.rows < 1:
+        raise ValueError(f"a block env needs at least 1 row, got {cfg.block.rows}")
+    return make_env(cfg, render_mode)

@@ -86,13 +86,14 @@
     row_end:  # Row-end detection (:mod:`vinenav.core.rowend`): where the lane's canopy walls end ahead.
       enabled: true  # estimate the row end and fire the row-end event
       trigger_m: 4.0  # declare the row end when the walls end this close ahead (> 0.0; <= 20.0)
-      release_m: 6.0  # re-arm when the walls are seen continuing beyond this (the next row); above trigger_m (> 0.0; <= 20.0)
+      release_m: 5.0  # re-arm when the walls are seen continuing beyond this (the next row); above trigger_m (> 0.0; <= 20.0)
       min_frames: 3  # frames in a row that must agree before declaring or re-arming (>= 1; <= 100)
       min_range_m: 1.0  # wall points are looked for from this far ahead ... (> 0.0; <= 20.0)
       max_range_m: 7.0  # ... to this far (stereo noise grows with the square of depth); walls that reach it continue (> 0.0; <= 20.0)
       min_height_m: 0.5  # wall points are at least this high above the ground (canopy, trunks, posts) (>= 0.0; <= 5.0)
       max_height_m: 2.0  # and at most this high (> 0.0; <= 5.0)
       max_lateral_m: 4.0  # wall points lie within this of the camera's centre line (> 0.0; <= 20.0)
+      agree_fraction: 0.15  # a wall point counts only if the pixel below reads within this fraction of its depth (lone noisy readings do not) (> 0.0; <= 1.0)
       bin_m: 0.25  # the walls are followed in steps this long (> 0.0; <= 5.0)
       min_bin_points: 2  # a step holds canopy with this many points (on the downsampled grid) (>= 1; <= 100000)
       max_gap_m: 1.0  # a gap in the walls shorter than this is a hole in the canopy, not the row end (>= 0.0; <= 10.0)
@@ -111,6 +112,22 @@
       providers: [cpu]  # ONNX Runtime execution providers in order (cpu, cuda, tensorrt, openvino or a full name); CPU is always last; one this onnxruntime build lacks stops with the reason
       threads: 1  # CNN inference threads (the planner shares a small CPU) (>= 1; <= 64)
       trt_cache_dir: ''  # TensorRT engine cache folder (built once, reused on the next start); '' for none
+    block:  # Whole-block driving (:class:`vinenav.core.block.BlockFollower`): the serpentine of
+      rows: 6  # rows to drive in the block (the first one included) (>= 1; <= 1000)
+      skip: 1  # each headland turn goes this many lanes over (>= 1; <= 10)
+      first: left  # the first turn's side (one of left, right)
+      headland_m: 5.0  # headland depth: from the row ends to the headland's outer edge (>= 4.0; <= 8.0)
+      row_spacing_m: 2.5  # lane centre to lane centre (the block's planting plan) (>= 1.0; <= 6.0)
+      turn_speed_m_s: 0.5  # linear speed in the headland (capped at control.max_linear_m_s) (> 0.0; <= 2.0)
+      min_turn_radius_m: 0.6  # the tightest turn the robot drives; a U-turn narrower than this becomes a bulb turn that uses more of the headland (>= 0.0; <= 10.0)
+      exit_m: 1.2  # drive this far past the row end before turning (the footprint clears the canopy) (>= 0.3; <= 5.0)
+      edge_margin_m: 0.6  # the turn stays this far from the headland's outer edge (>= 0.0; <= 5.0)
+      enter_budget_m: 3.0  # after the turn, stop (and say why) when the next row's entrance is not found within this distance (> 0.0; <= 20.0)
+      enter_frames: 3  # the entrance is found: window and lane walls in this many frames in a row (>= 1; <= 100)
+      min_row_m: 3.0  # a row end is not believed in a row's first metres (the entrance) (>= 0.0; <= 50.0)
+      turn_timeout_s: 90.0  # stop (and say why) when a turn takes longer than this (> 0.0; <= 600.0)
+      lookahead_m: 0.6  # the turn's pure-pursuit look-ahead (shortened on tight arcs) (> 0.0; <= 5.0)
+      max_odom_jump_m: 0.5  # odometry that moves more than this beyond what the speed limit allows between two frames (or turns 0.5 rad beyond it) is implausible: stop (> 0.0; <= 10.0)
     ros:
       start_enabled: true  # drive from start-up; false: publish nothing on cmd_topic until ~/enable (SetBool) says so (a global planner hands the row over) [start-up only]
       depth_topic: camera/camera/aligned_depth_to_color/image_raw  # depth image topic (16UC1 millimetres; 32FC1 metres also accepted) [start-up only]
