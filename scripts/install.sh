@@ -8,7 +8,7 @@ ROOT=$(pwd)
 
 APT_PACKAGES=(
   libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6   # MuJoCo offscreen rendering on the CPU
-  python3-rospy python3-rosmaster python3-sensor-msgs python3-geometry-msgs python3-std-msgs python3-diagnostic-msgs python3-std-srvs  # ROS 1
+  python3-rospy python3-rosmaster python3-sensor-msgs python3-geometry-msgs python3-std-msgs python3-diagnostic-msgs python3-std-srvs python3-nav-msgs  # ROS 1
   libusb-1.0-0                                       # pyrealsense2
   python3-venv util-linux iproute2
 )

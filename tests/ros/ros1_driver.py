@@ -6,6 +6,7 @@ driver and consumer with rospy. Runs in .venv-ros1 (Debian's rospy); imported on
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import socket
@@ -21,6 +22,7 @@ import rosgraph
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
 from ros_helpers import (
     COLOR_FRAME,
     COLOR_ROS1,
@@ -92,10 +94,17 @@ class Driver(DriverBase):
                 rospy.Subscriber(f"{self.fqn}/{topic}", kind, lambda m, v=values: v.append(m.data))
             )
         self.info_pub = rospy.Publisher(prefix + DEPTH_INFO_ROS1, CameraInfo, queue_size=10)
+        self.odom_pub = rospy.Publisher(prefix + "/odom", Odometry, queue_size=10)
+        self.subs.append(
+            rospy.Subscriber(
+                self.fqn + "/block_state", String, lambda m: self.block.append(json.loads(m.data))
+            )
+        )
 
     def close(self) -> None:
         stop_process(self.proc)
         self.info_pub.unregister()
+        self.odom_pub.unregister()
         for p in self.pubs.values():
             p.unregister()
         for s in self.subs:
@@ -136,6 +145,14 @@ class Driver(DriverBase):
         result = rospy.ServiceProxy(name, SetBool)(on)
         assert result.success
         return str(result.message)
+
+    def send_odometry(self, x_m: float, y_m: float, yaw_rad: float) -> None:
+        msg = Odometry()
+        msg.pose.pose.position.x, msg.pose.pose.position.y = x_m, y_m
+        msg.pose.pose.orientation.z = math.sin(yaw_rad / 2)
+        msg.pose.pose.orientation.w = math.cos(yaw_rad / 2)
+        assert spin_until(lambda: self.odom_pub.get_num_connections() > 0, 10.0)
+        self.odom_pub.publish(msg)
 
     def send(self, stream: str, raw: Raw, ms: int, frame_id: str = COLOR_FRAME) -> None:
         msg = Image(

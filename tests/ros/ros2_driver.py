@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import os
 import re
 import time
@@ -20,6 +21,7 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Log
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
@@ -97,6 +99,10 @@ class Driver(DriverBase):
                 kind, f"{self.fqn}/{topic}", lambda m, v=values: v.append(m.data), 50
             )
         self.enable = self.node.create_client(SetBool, self.fqn + "/enable")
+        self.odom_pub = self.node.create_publisher(Odometry, prefix + "/odom", 10)
+        self.node.create_subscription(
+            String, self.fqn + "/block_state", lambda m: self.block.append(json.loads(m.data)), 50
+        )
 
     def close(self) -> None:
         stop_process(self.proc)
@@ -172,6 +178,14 @@ class Driver(DriverBase):
         result = future.result()
         assert result.success
         return str(result.message)
+
+    def send_odometry(self, x_m: float, y_m: float, yaw_rad: float) -> None:
+        msg = Odometry()
+        msg.pose.pose.position.x, msg.pose.pose.position.y = x_m, y_m
+        msg.pose.pose.orientation.z = math.sin(yaw_rad / 2)
+        msg.pose.pose.orientation.w = math.cos(yaw_rad / 2)
+        assert self.spin_until(lambda: self.odom_pub.get_subscription_count() > 0, 10.0)
+        self.odom_pub.publish(msg)
 
     def send(self, stream: str, raw: Raw, ms: int, frame_id: str = COLOR_FRAME) -> None:
         msg = Image(

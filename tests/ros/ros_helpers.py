@@ -230,6 +230,8 @@ class DriverBase:
         self.debug: list[Any] = []
         #: telemetry topic -> the values received (``msg.data``)
         self.telemetry: dict[str, list[Any]] = {t: [] for t in TELEMETRY}
+        #: ~/block_state (JSON), with ros.block_follow
+        self.block: list[dict[str, Any]] = []
 
     def spin_until(self, pred: Callable[[], bool], timeout: float = 8.0) -> bool:
         raise NotImplementedError
@@ -245,6 +247,10 @@ class DriverBase:
 
     def set_enabled(self, on: bool) -> str:
         """Through the node's ``~/enable`` service (std_srvs/SetBool): its answer's message."""
+        raise NotImplementedError
+
+    def send_odometry(self, x_m: float, y_m: float, yaw_rad: float) -> None:
+        """A nav_msgs/Odometry pose on ``odom`` (the node's default, in its namespace)."""
         raise NotImplementedError
 
     @staticmethod

@@ -71,7 +71,7 @@ def test_diagnostics_are_named_after_the_node_and_kept_to_one_line() -> None:
 
 def test_twist_message_builds_the_real_ros2_messages() -> None:
     geometry = pytest.importorskip("geometry_msgs.msg")
-    m = CommandMessages(0.4, -0.2, True, (12, 5), "base_link", "{}", None, True, None)
+    m = CommandMessages(0.4, -0.2, True, (12, 5), "base_link", "{}", None, True, None, None)
     msg, header = twist_message(m, geometry.Twist, geometry.TwistStamped)
     assert isinstance(msg, geometry.TwistStamped) and header is msg.header
     assert (msg.twist.linear.x, msg.twist.angular.z, header.frame_id) == (0.4, -0.2, "base_link")

@@ -62,3 +62,14 @@ def test_no_mount() -> None:
         mount_from_transform((0.0, 0.0, 0.5), (0, 0, 0, 0))
     with pytest.raises(ConfigError, match=r"camera.mount.height_m: 0.0 must be greater than 0.05"):
         mount_from_transform((0.0, 0.0, 0.0), OPTICAL)  # on the ground: below 0.05 m
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 30.0, 90.0, -135.0, 180.0])
+def test_the_heading_of_an_odometry_pose(yaw_deg: float) -> None:
+    from vinenav.ros.mount import yaw_of
+
+    half = math.radians(yaw_deg) / 2
+    got = yaw_of((0.0, 0.0, math.sin(half), math.cos(half)))
+    # +-180 degrees are one heading
+    assert math.cos(got - math.radians(yaw_deg)) == pytest.approx(1.0)
+    assert math.sin(got - math.radians(yaw_deg)) == pytest.approx(0.0, abs=1e-12)

@@ -478,3 +478,36 @@ def test_row_end_fires_once_per_simulated_row(middleware: Any, tmp_path: Path) -
         assert driver.logged(r"row end 1: ", level="info")
     finally:
         driver.close()
+
+
+def test_block_follow_starts_with_the_switch_on_odometry(middleware: Any, tmp_path: Path) -> None:
+    """ros.block_follow: the node drives vinenav.core.block's state machine on nav_msgs/Odometry
+    and publishes its state on ~/block_state. Without odometry it stops for good with the
+    reason; ~/enable true starts a new block from its first row."""
+    overrides = {"planner.model": "none", "ros.block_follow": True}
+    driver = middleware.start_node(tmp_path / "node_bl.log", "vinenav_bl", "/bl", overrides)
+    try:
+        state = driver.state_for(driver.send_pair(*lane_pair(5.0)))
+        assert (state["source"], state["reason"]) == ("stop", "block stopped row 1/6: no odometry")
+        assert driver.spin_until(lambda: bool(driver.block), 5.0)
+        assert driver.block[-1] == {
+            "phase": "stopped",
+            "row": 1,
+            "rows": 6,
+            "turns": 0,
+            "why": "no odometry",
+        }
+        assert driver.set_enabled(False) == "disabled"
+        driver.send_odometry(0.0, 0.0, 0.0)
+        assert driver.set_enabled(True) == "enabled"
+        assert driver.logged(r"block started: block follow_row row 1/6", level="info")
+        for i in range(1, 4):  # driving down the row, 0.1 m a frame
+            driver.send_odometry(0.1 * i, 0.0, 0.0)
+            state = driver.state_for(driver.send_pair(*lane_pair(5.0)))
+            assert state["source"] == "depth", state["reason"]
+            assert state["block"]["phase"] == "follow_row"
+            assert state["reason"].startswith("block follow_row row 1/6; ")
+        assert driver.spin_until(lambda: driver.block[-1]["phase"] == "follow_row", 5.0)
+        assert driver.cmds and driver.cmds[-1].twist.linear.x > 0.0
+    finally:
+        driver.close()

@@ -35,6 +35,8 @@ STARTUP_ONLY: frozenset[str] = frozenset(
         "use_camera_info",
         "mount_tf_frame",
         "publish_telemetry",
+        "block_follow",
+        "odom_topic",
     }
 )
 
@@ -68,6 +70,12 @@ class RosConfig:
         "ROS 2 with tf2_ros only: the ground-level frame (e.g. base_footprint) whose TF to the "
         "depth frame gives camera.mount; empty: the parameters and the ground-plane estimate",
     )
+    block_follow: bool = spec(
+        False,
+        "drive the whole block (vinenav.core.block: rows, headland turns, the block section) on "
+        "odom_topic; ~/enable true starts a block from its first row",
+    )
+    odom_topic: str = spec("odom", "nav_msgs/Odometry of the wheels (block_follow only)")
     cmd_topic: str = spec(
         "cmd_vel", "velocity command topic (point it at a twist_mux / collision_monitor input)"
     )

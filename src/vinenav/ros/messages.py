@@ -7,6 +7,7 @@ diagnostics say); a node only copies these fields into its middleware's messages
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -82,6 +83,7 @@ class CommandMessages:
     debug: ImageFields | None  # sensor_msgs/Image rgb8, stamped like the command
     drive: bool  # False (disabled): publish the state only
     telemetry: Telemetry | None  # planned frames only (not the watchdog's or a shutdown's)
+    block: str | None  # ~/block_state (JSON) with ros.block_follow, planned frames only
 
 
 def command_messages(out: Output, ros: RosConfig) -> CommandMessages:
@@ -95,6 +97,7 @@ def command_messages(out: Output, ros: RosConfig) -> CommandMessages:
         state=state_json(cmd, out.stamp_s, {"enabled": out.drive, **out.info}),
         drive=out.drive,
         telemetry=telemetry(cmd, out.row_end) if out.stamp_s is not None else None,
+        block=json.dumps(out.info["block"]) if "block" in out.info else None,
         debug=None if out.debug_rgb is None else rgb_to_fields(out.debug_rgb),
     )
 

@@ -48,3 +48,10 @@ def mount_from_transform(translation: Sequence[float], quaternion: Sequence[floa
     x, y, z = (float(v) for v in translation)
     values = {"height_m": z, "pitch_deg": pitch, "roll_deg": roll, "forward_m": x, "lateral_m": y}
     return from_mapping(CameraMount, values, "camera.mount")
+
+
+def yaw_of(quaternion: Sequence[float]) -> float:
+    """The heading (rad, REP 103: counter-clockwise from x) of an (x, y, z, w) orientation,
+    as a nav_msgs/Odometry pose gives it."""
+    r = rotation(quaternion)
+    return math.atan2(float(r[1, 0]), float(r[0, 0]))

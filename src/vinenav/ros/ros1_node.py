@@ -40,6 +40,7 @@ from vinenav.ros.messages import (
     stamped_commands,
     twist_message,
 )
+from vinenav.ros.mount import yaw_of
 from vinenav.ros.params import (
     NODE_NAME,
     ROS1_CONFIG,
@@ -102,6 +103,11 @@ class Ros1Node:
             self._subs.append(
                 rospy.Subscriber(ros.camera_info_topic, CameraInfo, self._on_camera_info)
             )
+        if ros.block_follow:
+            from nav_msgs.msg import Odometry
+
+            self._subs.append(rospy.Subscriber(ros.odom_topic, Odometry, self._on_odometry))
+            self._block_pub = rospy.Publisher("~block_state", String, queue_size=10)
         self._enable = rospy.Service("~enable", SetBool, self._on_enable)
         # Wall-clock threads, not rospy.Timer: with /use_sim_time and a paused bag, ROS time
         # stands still and the watchdog would never fire.
@@ -146,6 +152,12 @@ class Ros1Node:
             out, message = self.session.set_enabled(bool(request.data), time.monotonic())
             self._publish(out)
         return SetBoolResponse(success=True, message=message)
+
+    def _on_odometry(self, msg: Any) -> None:
+        p = msg.pose.pose
+        q = p.orientation
+        with self._lock:
+            self.session.on_odometry(p.position.x, p.position.y, yaw_of((q.x, q.y, q.z, q.w)))
 
     def _on_watchdog(self) -> None:
         with self._lock:
@@ -194,6 +206,8 @@ class Ros1Node:
             self._telemetry["source"].publish(String(data=t.source))
             if t.row_end is not None:
                 self._telemetry["row_end"].publish(UInt32(data=t.row_end))
+        if m.block is not None:
+            self._block_pub.publish(String(data=m.block))
         if m.debug is not None:
             f = m.debug
             img = Image(

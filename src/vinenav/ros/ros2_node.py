@@ -57,7 +57,7 @@ from vinenav.ros.messages import (
     stamped_commands,
     twist_message,
 )
-from vinenav.ros.mount import mount_from_transform
+from vinenav.ros.mount import mount_from_transform, yaw_of
 from vinenav.ros.params import NODE_NAME, ParamSpec, ParamState, param_specs
 from vinenav.ros.session import Output, PlannerSession
 
@@ -142,6 +142,11 @@ class NodeIO:
         if ros.use_camera_info:
             # camera_info is published reliable by realsense-ros: best effort matches both.
             self._subs.append(sub(CameraInfo, ros.camera_info_topic, self._on_camera_info, qos))
+        if ros.block_follow:
+            from nav_msgs.msg import Odometry
+
+            self._subs.append(sub(Odometry, ros.odom_topic, self._on_odometry, 10))
+            self._block_pub = pub(String, "~/block_state", 10)
         self._enable = node.create_service(SetBool, "~/enable", self._on_enable)
         # Steady clock: with use_sim_time and a paused bag, a ROS-time timer would never fire.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -167,6 +172,8 @@ class NodeIO:
             n.destroy_publisher(p)
         for p in self._telemetry.values():
             n.destroy_publisher(p)
+        if hasattr(self, "_block_pub"):
+            n.destroy_publisher(self._block_pub)
 
     # -- callbacks -------------------------------------------------------------------------
 
@@ -182,6 +189,11 @@ class NodeIO:
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
         self.session.on_camera_info(msg)
+
+    def _on_odometry(self, msg: Any) -> None:
+        p = msg.pose.pose
+        q = p.orientation
+        self.session.on_odometry(p.position.x, p.position.y, yaw_of((q.x, q.y, q.z, q.w)))
 
     def _on_watchdog(self) -> None:
         if self.active:
@@ -224,6 +236,8 @@ class NodeIO:
             self._telemetry["source"].publish(String(data=t.source))
             if t.row_end is not None:
                 self._telemetry["row_end"].publish(UInt32(data=t.row_end))
+        if m.block is not None:
+            self._block_pub.publish(String(data=m.block))
         if m.debug is not None:
             f = m.debug
             img = Image(height=f.height, width=f.width, encoding=f.encoding, step=f.step)

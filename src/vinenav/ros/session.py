@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from vinenav.core.block import BlockFollower
 from vinenav.core.camera import CameraMount, Intrinsics, scaled
 from vinenav.core.frames import check_rgb
 from vinenav.core.planner import Planner
@@ -116,6 +117,9 @@ class PlannerSession:
         self._pairer = Pairer(config.ros.pair_slop_s, on_out_of_order="fault")
         self.watchdog = Watchdog(config.ros.watchdog_timeout_s, started_s=now_s)
         self._planner = self._make_planner()
+        #: whole-block driving (ros.block_follow) on the newest odometry pose (x, y, yaw)
+        self._odom: tuple[float, float, float] | None = None
+        self._block = BlockFollower(self._planner) if config.ros.block_follow else None
         #: False: disabled (``~/enable``): frames give a state, never a command.
         self.enabled = config.ros.start_enabled
         self._camera_info: Intrinsics | None = None
@@ -168,6 +172,10 @@ class PlannerSession:
             self._planner = self._make_planner()
         elif config.planner != old.planner:  # same model: keep the loaded classifier
             self._planner = self._make_planner(self._planner.classifier)
+        if self._block is not None and self._block.planner is not self._planner:
+            # a new planner (new settings) means a new block from its first row
+            self._block = BlockFollower(self._planner)
+            self._say("block", "warn", "planner settings changed: the block starts over", False)
         if config.ros.pair_slop_s != old.ros.pair_slop_s:
             self._pairer.slop_s = config.ros.pair_slop_s
         self.watchdog.timeout_s = config.ros.watchdog_timeout_s
@@ -239,14 +247,17 @@ class PlannerSession:
         if contradiction:
             return self._fault("frames", contradiction, stamp_s=pair.stamp_s)
         intr = self._intrinsics(depth.shape[1], depth.shape[0])
-        info = {"intrinsics": self._intrinsics_record(intr)}
+        info: dict[str, Any] = {"intrinsics": self._intrinsics_record(intr)}
         if not self.enabled:  # nothing to plan for: no command will go out
             return Output(Command.stop(DISABLED), pair.stamp_s, drive=False, info=info)
         blocked = self.config_error or self.model_error
         if blocked:
             cmd = Command.stop(blocked)
         else:  # Planner.step never raises and never gives a non-finite command
-            cmd = self._planner.step(depth, rgb, stamp_s=pair.stamp_s, intrinsics=intr)
+            if self._block is not None:  # never raises either
+                cmd = self._block.step(depth, rgb, pair.stamp_s, intr, odom=self._odom)
+            else:
+                cmd = self._planner.step(depth, rgb, stamp_s=pair.stamp_s, intrinsics=intr)
             self._mount = cmd.mount or self._mount
         self._note(cmd)
         row_end = None
@@ -257,7 +268,13 @@ class PlannerSession:
         debug = None
         if self._config.ros.publish_debug_image:
             debug = debug_image(rgb, cmd, depth, self._config.planner.camera.max_depth_mm)
+        if cmd.block is not None:
+            info["block"] = cmd.block.as_dict()
         return Output(cmd, pair.stamp_s, debug, info=info, row_end=row_end)
+
+    def on_odometry(self, x_m: float, y_m: float, yaw_rad: float) -> None:
+        """The wheel odometry's newest pose (nav_msgs/Odometry), for whole-block driving."""
+        self._odom = (float(x_m), float(y_m), float(yaw_rad))
 
     # -- camera geometry ------------------------------------------------------------------
 
@@ -370,6 +387,10 @@ class PlannerSession:
         """Forget shaping and frozen-camera state (a pause: deactivated, disabled)."""
         self._planner.reset()
 
+    @property
+    def block(self) -> BlockFollower | None:
+        return self._block
+
     # -- the switch -----------------------------------------------------------------------
 
     def set_enabled(
@@ -384,6 +405,9 @@ class PlannerSession:
         self.enabled = on
         if on:
             self._planner.reset()
+            if self._block is not None:
+                self._block.reset()  # a new block from its first row
+                self._say("block", "info", f"block started: {self._block.state.text()}", False)
             self.watchdog.expired = False
             self.watchdog.paired(now_s)  # a pair is due within the timeout from now
             self._say("enable", "info", f"enabled by {why}", throttle=False)

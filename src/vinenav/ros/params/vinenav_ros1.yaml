@@ -133,6 +133,8 @@ ros:
   camera_info_topic: camera/aligned_depth_to_color/camera_info  # sensor_msgs/CameraInfo of the depth stream the node plans on (its K and size, scaled to the frame size); until one arrives, camera.color / camera.depth [start-up only]
   use_camera_info: true  # take the intrinsics from camera_info_topic (false: the camera.* parameters) [start-up only]
   mount_tf_frame: ''  # ROS 2 with tf2_ros only: the ground-level frame (e.g. base_footprint) whose TF to the depth frame gives camera.mount; empty: the parameters and the ground-plane estimate [start-up only]
+  block_follow: false  # drive the whole block (vinenav.core.block: rows, headland turns, the block section) on odom_topic; ~/enable true starts a block from its first row [start-up only]
+  odom_topic: odom  # nav_msgs/Odometry of the wheels (block_follow only) [start-up only]
   cmd_topic: cmd_vel  # velocity command topic (point it at a twist_mux / collision_monitor input) [start-up only]
   cmd_type: twist  # message type on cmd_topic: geometry_msgs TwistStamped or Twist (one of twist_stamped, twist) [start-up only]
   base_frame: base_link  # frame_id of TwistStamped commands
