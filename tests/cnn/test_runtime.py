@@ -193,13 +193,14 @@ def copy_default(tmp_path: Path, cut_bytes: int = 0) -> Path:
 def test_a_model_that_does_not_match_its_sidecars_sha256_is_refused(tmp_path: Path) -> None:
     # Cutting the last 100 bytes only lost metadata: the copy loaded with identical output.
     path = copy_default(tmp_path, cut_bytes=100)
+    recorded = json.loads(DEFAULT_MODEL.with_suffix(".json").read_text())["sha256"]
     with pytest.raises(
         ModelError,
-        match=r"copy\.onnx: sha256 [0-9a-f]{16}\.\.\. does not match 9bb87e2af73716c5\.\.\. in "
+        match=rf"copy\.onnx: sha256 [0-9a-f]{{16}}\.\.\. does not match {recorded[:16]}\.\.\. in "
         r"sidecar copy\.json: the model file was changed or damaged after export",
     ):
         OnnxClassifier(path)
-    assert OnnxClassifier(copy_default(tmp_path)).sidecar.sha256.startswith("9bb87e2af73716c5")
+    assert OnnxClassifier(copy_default(tmp_path)).sidecar.sha256 == recorded
 
 
 def test_a_sidecar_without_sha256_loads_with_a_warning(

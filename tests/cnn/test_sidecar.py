@@ -51,8 +51,26 @@ def test_the_bundled_sidecar_round_trips_exactly() -> None:
     assert side.to_json() == raw
     assert side.parity == Parity("onnx fp32", 3.2857513427734375, 1.0, 64)
     assert side.quantization == Quantization(
-        "QDQ", True, "uint8", "int8", 200, "minmax", ("/head/head.0/Gemm", "/head/head.3/Gemm")
+        "QDQ",
+        True,
+        "uint8",
+        "int8",
+        200,
+        "minmax",
+        # Everything from the pooling on is float (scripts/strip_head_qdq.py).
+        (
+            "/trunk/global_pool/flatten/Flatten",
+            "/head/head.0/Gemm",
+            "/head/head.1/Relu",
+            "/head/head.3/Gemm",
+            "/Slice_2",
+            "/Slice_1",
+            "/Gather_1",
+            "/Add",
+            "/Div",
+        ),
     )
+    assert side.metrics["graph_surgery"]["removed_nodes"] == 10
     assert (side.precision, side.opset, side.mirror_average) == ("int8", 17, True)
     assert side.training["freeze_blocks"] == 4
 

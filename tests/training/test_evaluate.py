@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable
 from pathlib import Path
 
@@ -61,7 +62,25 @@ def test_onnx_model_gives_the_same_report(
     onnx = tmp_path / "m.onnx"
     export_onnx(ck.model, onnx, ck.input_size, {"arch": ck.arch, "training": {}, "data_hash": ""})
     assert "onnx, fp32" in load_predictor(onnx).name
-    assert evaluate(onnx, data)["confusion"] == [[0, 3, 0], [0, 3, 0], [0, 3, 0]]
+    result = evaluate(onnx, data)
+    assert result["confusion"] == [[0, 3, 0], [0, 3, 0], [0, 3, 0]]
+    # Always 'center' with logits (0, 5, 0): confidence e^5 / (e^5 + 2), right a third of the time.
+    conf = math.exp(5) / (math.exp(5) + 2)
+    assert result["calibration"]["mean_confidence"] == pytest.approx(conf, abs=1e-6)
+    assert result["calibration"]["ece"] == pytest.approx(conf - 1 / 3, abs=1e-6)
+    sym = result["symmetry"]
+    assert (sym["n"], sym["exact_ties"], sym["mirror_average"]) == (9, 0, False)
+    assert sym["max_mirror_asymmetry"] == pytest.approx(0.0, abs=1e-6)
+    assert "single_pass" not in sym
+
+
+def test_default_names_the_bundled_model() -> None:
+    from vinenav.cnn.runtime import DEFAULT_MODEL
+    from vinenav.training.evaluate import resolve_model_name
+
+    assert resolve_model_name("default") == DEFAULT_MODEL
+    assert resolve_model_name(" Default ") == DEFAULT_MODEL
+    assert resolve_model_name("runs/x") == Path("runs/x")
 
 
 def test_errors(tiny_dataset: Callable[..., Path], tmp_path: Path) -> None:

@@ -173,3 +173,87 @@ def test_quantize_errors(fp32: tuple[Path, Path], tmp_path: Path) -> None:
     write_sidecar(half, replace(read_sidecar(src), precision="fp16"))
     with pytest.raises(QuantizeError, match=r"half\.onnx: expected an fp32 model, .* says fp16"):
         convert_fp16(half, tmp_path / "h2.onnx", x)
+
+
+class MirrorAveraged(nn.Module):
+    """The tiny net as VineNet averages it: the frame and its mirror, left/right swapped."""
+
+    def __init__(self, inner: nn.Module) -> None:
+        super().__init__()
+        self.inner = inner
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        n = x.shape[0]
+        both = self.inner(torch.cat([x, torch.flip(x, dims=[3])]))
+        return (both[:n] + both[n:, [2, 1, 0]]) / 2
+
+
+def test_int8_keeps_everything_after_the_head_float(tmp_path: Path) -> None:
+    data = make_dataset(tmp_path / "data")
+    model = MirrorAveraged(trained_model(data)).eval()
+    src = tmp_path / "m.onnx"
+    export_onnx(
+        model, src, SIZE, {"arch": "tiny", "mean": MEAN, "std": STD, "mirror_average": True}
+    )
+    calib, _ = load_images(data, "train", 16, SIZE, MEAN, STD)
+    test_x, _ = load_images(data, "test", 100, SIZE, MEAN, STD)
+    side = quantize_int8(src, tmp_path / "q.onnx", calib, test_x)
+    graph = onnx.load(str(tmp_path / "q.onnx")).graph
+    gemm = next(n for n in graph.node if n.op_type == "Gemm")
+    after = graph.node[list(graph.node).index(gemm) :]
+    assert not [n.name for n in after if n.op_type in ("QuantizeLinear", "DequantizeLinear")]
+    assert side.quantization is not None
+    assert gemm.name in side.quantization.kept_fp32
+    assert any(n.op_type == "Add" and n.name in side.quantization.kept_fp32 for n in graph.node)
+    # Exactly symmetric: a mirrored frame gives the mirrored logits.
+    clf = OnnxClassifier(tmp_path / "q.onnx")
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal((20, 3, *SIZE)).astype(np.float32)
+    a = clf.logits_from_tensor(x)
+    b = np.concatenate([clf.logits_from_tensor(x[i : i + 1, :, :, ::-1].copy()) for i in range(20)])
+    np.testing.assert_allclose(a, b[:, [2, 1, 0]], atol=1e-6)
+
+
+def test_strip_qdq_after_head_on_a_hand_built_graph() -> None:
+    from onnx import TensorProto, helper
+
+    from vinenav.training.quantize import float_nodes_after_head, strip_qdq_after_head
+
+    def qdq(name: str, src: str) -> list[onnx.NodeProto]:
+        return [
+            helper.make_node("QuantizeLinear", [src, "s", "z"], [f"{name}_q"], name=f"{name}Q"),
+            helper.make_node(
+                "DequantizeLinear", [f"{name}_q", "s", "z"], [f"{name}_dq"], name=f"{name}DQ"
+            ),
+        ]
+
+    nodes = [
+        *qdq("in", "input"),
+        helper.make_node("GlobalAveragePool", ["in_dq"], ["pool"], name="pool"),
+        *qdq("pool", "pool"),
+        helper.make_node("Flatten", ["pool_dq"], ["flat"], name="flat"),
+        helper.make_node("Gemm", ["flat", "W", "b"], ["head"], name="head"),
+        *qdq("head", "head"),
+        helper.make_node("Neg", ["head_dq"], ["logits"], name="neg"),
+    ]
+    graph = helper.make_graph(
+        nodes,
+        "g",
+        [helper.make_tensor_value_info("input", TensorProto.FLOAT, [1, 3, 2, 2])],
+        [helper.make_tensor_value_info("logits", TensorProto.FLOAT, [1, 3])],
+        [
+            helper.make_tensor("s", TensorProto.FLOAT, [], [0.1]),
+            helper.make_tensor("z", TensorProto.UINT8, [], [128]),
+            helper.make_tensor("W", TensorProto.FLOAT, [3, 3], np.eye(3).flatten().tolist()),
+            helper.make_tensor("b", TensorProto.FLOAT, [3], [0.0, 0.0, 0.0]),
+        ],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    removed = strip_qdq_after_head(model)
+    # The pair before the pooling stays; the pooled features' and the logits' pairs go.
+    assert sorted(removed) == ["headDQ", "headQ", "poolDQ", "poolQ"]
+    assert [n.name for n in model.graph.node] == ["inQ", "inDQ", "pool", "flat", "head", "neg"]
+    assert list(model.graph.node[3].input) == ["pool"]
+    assert list(model.graph.node[5].input) == ["head"]
+    assert float_nodes_after_head(model) == ["flat", "head", "neg"]
+    assert strip_qdq_after_head(model) == []  # nothing left to strip

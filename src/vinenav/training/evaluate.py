@@ -14,6 +14,7 @@ import numpy as np
 
 from vinenav.core.types import LABELS
 from vinenav.errors import DatasetError, ModelError
+from vinenav.training.calibration import expected_calibration_error
 from vinenav.training.data import load_split, read_rgb
 from vinenav.training.metrics import confusion_matrix, report, report_markdown
 
@@ -70,9 +71,10 @@ class OnnxPredictor:
 def load_predictor(
     model: str | Path, threads: int = 0, mirror_average: bool | None = None
 ) -> Predictor:
-    """ONNX for .onnx files, else a torch checkpoint (``mirror_average``: override its flag;
-    an ONNX model's averaging is in its graph and cannot be changed)."""
-    path = Path(model)
+    """ONNX for .onnx files (``default``: the bundled model, as ``vinenav sim``/``run`` take
+    it), else a torch checkpoint (``mirror_average``: override its flag; an ONNX model's
+    averaging is in its graph and cannot be changed)."""
+    path = resolve_model_name(model)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such model")
     if path.suffix == ".onnx":
@@ -80,6 +82,15 @@ def load_predictor(
             raise ModelError(f"{path}: mirror averaging of an ONNX model is fixed at export")
         return OnnxPredictor(path, threads or 1)
     return TorchPredictor(path, threads, mirror_average)
+
+
+def resolve_model_name(model: str | Path) -> Path:
+    """``default`` -> the bundled ONNX model, anything else a path."""
+    if str(model).strip().lower() == "default":
+        from vinenav.cnn.runtime import DEFAULT_MODEL
+
+        return DEFAULT_MODEL
+    return Path(model)
 
 
 def predict_split(
@@ -123,7 +134,16 @@ def evaluate(
         "confusion": cm.tolist(),
         "report": report(cm, LABELS),
         "per_domain": per_domain_accuracy(y, pred, domains),
+        "calibration": expected_calibration_error(probs, y),
     }
+    if isinstance(predictor, OnnxPredictor):
+        # Mirror symmetry and the single pass's left/right bias on the same frames.
+        from vinenav.training.symmetry import symmetry_report
+
+        clf = predictor.clf
+        samples = load_split(data, split, 0)
+        x = np.concatenate([clf.preprocess(read_rgb(Path(data) / s.path)) for s in samples])
+        result["symmetry"] = symmetry_report(clf.path, x)
     if out is not None:
         write_outputs(result, Path(out))
     return result

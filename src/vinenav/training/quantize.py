@@ -128,7 +128,9 @@ def quantize_int8(
     u8 activations x s8 weights is the combination x86 CPUs run fastest (VNNI/AVX2).
     Nodes of the ``keep_fp32`` op types stay float: the fully connected head is < 0.5 %
     of the compute but carries the widest range (a trained net's logits reach hundreds;
-    quantising it cost 3.5 accuracy points on data/synth, keeping it float none).
+    quantising it cost 3.5 accuracy points on data/synth, keeping it float none). Everything
+    from the global pooling on stays float too (:func:`strip_qdq_after_head`), so a
+    mirror-averaging graph is exactly mirror-symmetric; ``kept_fp32`` lists those nodes.
     The sidecar records the calibration set size and the class agreement with fp32.
     """
     import onnx
@@ -171,6 +173,11 @@ def quantize_int8(
             calibrate_method=methods[method],
             nodes_to_exclude=keep,
         )
+        # The head and everything after it (the mirror average) in float: exact symmetry.
+        quantised = onnx.load(str(dst))
+        strip_qdq_after_head(quantised, keep_fp32)
+        keep = float_nodes_after_head(quantised, keep_fp32)
+        onnx.save(quantised, str(dst))
     parity = agreement(onnx_logits(src, check_inputs), onnx_logits(dst, check_inputs))
     write_sidecar(
         dst,
@@ -190,3 +197,96 @@ def quantize_int8(
         ),
     )
     return read_sidecar(dst)
+
+
+#: Ops between the trunk's last quantised activation and the head: where float begins.
+POOLING_OPS: tuple[str, ...] = ("GlobalAveragePool", "ReduceMean", "Flatten", "Reshape", "Squeeze")
+
+
+def _float_region(graph: Any, keep_fp32: Sequence[str]) -> set[str]:
+    """Names of the tensors that must stay float: the output of the global pooling that feeds
+    the first kept-float node (the head), and every tensor computed from it."""
+    producer = {out: n for n in graph.node for out in n.output}
+    heads = [n for n in graph.node if n.op_type in keep_fp32]
+    if not heads:
+        return set()
+    # Walk up from the head's input through QDQ and pooling/reshaping ops to the pooling's
+    # output: the head's input (the pooled features) is then float as well.
+    start = heads[0].input[0]
+    seeds = {start}
+    node = producer.get(start)
+    while node is not None and node.op_type in ("QuantizeLinear", "DequantizeLinear", *POOLING_OPS):
+        if node.op_type in POOLING_OPS:
+            seeds.add(node.output[0])
+        if node.op_type in ("GlobalAveragePool", "ReduceMean"):
+            break
+        node = producer.get(node.input[0])
+    region = set(seeds)
+    changed = True
+    while changed:  # forward closure (graph.node is topologically sorted, one pass suffices)
+        changed = False
+        for n in graph.node:
+            if any(i in region for i in n.input) and not set(n.output) <= region:
+                region.update(n.output)
+                changed = True
+    return region
+
+
+def strip_qdq_after_head(model: Any, keep_fp32: Sequence[str] = KEEP_FP32_OPS) -> list[str]:
+    """Remove every QuantizeLinear -> DequantizeLinear pair on a tensor from the global pooling
+    onwards (the head's input, the head, the mirror branches, their average), in place.
+
+    ONNX Runtime's quantiser leaves the Gemm head float but puts QDQ pairs on the ops after it
+    (the mirror-average's Slice/Gather/Add): that rounds the logits in steps of ~0.6, so mirror
+    images no longer give mirrored scores and near-ties become exact ties. Returns the names
+    of the removed nodes.
+    """
+    graph = model.graph
+    region = _float_region(graph, keep_fp32)
+    consumers: dict[str, list[Any]] = {}
+    for n in graph.node:
+        for i in n.input:
+            consumers.setdefault(i, []).append(n)
+    rename: dict[str, str] = {}
+    removed: list[Any] = []
+    for q in graph.node:
+        if q.op_type != "QuantizeLinear" or q.input[0] not in region:
+            continue
+        dqs = consumers.get(q.output[0], [])
+        if not dqs or any(d.op_type != "DequantizeLinear" for d in dqs):
+            continue  # a quantised tensor some integer op reads: not a plain QDQ pair
+        removed.append(q)
+        for d in dqs:
+            removed.append(d)
+            rename[d.output[0]] = q.input[0]
+    if not removed:
+        return []
+    for n in graph.node:
+        for k, name in enumerate(n.input):
+            if name in rename:
+                n.input[k] = rename[name]
+    for o in graph.output:
+        if o.name in rename:  # the quantiser never ends a graph on a DQ; refuse, not rewire
+            raise QuantizeError(f"a QDQ pair produces the graph output {o.name!r}")
+    names = [n.name for n in removed]
+    gone = {id(n) for n in removed}
+    kept = [n for n in graph.node if id(n) not in gone]
+    del graph.node[:]
+    graph.node.extend(kept)
+    # Scales and zero points only those pairs used.
+    used = {i for n in graph.node for i in n.input}
+    inits = [t for t in graph.initializer if t.name in used]
+    del graph.initializer[:]
+    graph.initializer.extend(inits)
+    return names
+
+
+def float_nodes_after_head(model: Any, keep_fp32: Sequence[str] = KEEP_FP32_OPS) -> list[str]:
+    """The compute nodes (not Q/DQ) that read float tensors from the pooling onwards."""
+    region = _float_region(model.graph, keep_fp32)
+    return [
+        n.name
+        for n in model.graph.node
+        if n.op_type not in ("QuantizeLinear", "DequantizeLinear")
+        and any(i in region for i in n.input)
+    ]
