@@ -81,6 +81,8 @@ MEASUREMENTS: tuple[Measurement, ...] = (
         (*SIM, "--episodes", "20", "--seed", "100", "--mode", "depth")
         + ("--config", "configs/paper_law.yaml"),
     ),
+    # The CNN backup alone (issue 11's target: >= 90 % rows, 0 collisions, RMS <= 0.20 m).
+    Measurement("sim-cnn", (*SIM, "--episodes", "20", "--seed", "100", "--mode", "cnn")),
     Measurement("sim-sunlight30", (*SIM, "--episodes", "20", "--seed", "100", "--sunlight", "0.3")),
     Measurement("sim-person", (*SIM, "--episodes", "20", "--seed", "200", "--obstacle", "person")),
     Measurement("sim-box", (*SIM, "--episodes", "10", "--seed", "300", "--obstacle", "box")),

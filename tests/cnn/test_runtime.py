@@ -276,7 +276,8 @@ def test_sidecar_not_json(tmp_path: Path) -> None:
         ({"std": [0.5, 0.0, 0.5]}, r"std: \[0.5, 0.0, 0.5\] must be positive"),
         ({"precision": "int4"}, r"precision: 'int4' is not one of 'fp32', 'fp16', 'int8'"),
         ({"pruned_ratio": 1.5}, r"pruned_ratio: 1.5 must be less than 1.0"),
-        ({"colour": 0.5}, r"colour: unknown key \(known keys: arch, data_hash, input_size"),
+        ({"temperature": 0.0}, r"temperature: 0.0 must be greater than 0.0"),
+        ({"colour": 0.5}, r"colour: unknown key \(known keys: arch, bearing_output, data_hash"),
         ({"std": [1e-30, 1e-30, 1e-30]}, r"std: \[1e-30, 1e-30, 1e-30\] must each lie in"),
         ({"mean": [1e30, 0.0, 0.0]}, r"mean: \[1e\+30, 0.0, 0.0\] must each lie in \[0, 1\]"),
     ],
@@ -411,3 +412,70 @@ def test_runtime_preprocess_is_the_documented_arithmetic(
     assert fast.shape == ref.shape == (1, 3, *size)
     assert fast.dtype == np.float32 and fast.flags.c_contiguous
     np.testing.assert_allclose(fast, ref, atol=1e-5, rtol=0)
+
+
+def bearing_model(path: Path, v: tuple[float, float, float] = (0.1, 0.0, 0.0)) -> Path:
+    """channel_mean_model's logits plus a second output ``row_bearing_rad`` = mean_hw(x) @ v."""
+    nodes = [
+        helper.make_node("ReduceMean", ["input"], ["m"], axes=[2, 3], keepdims=0),
+        helper.make_node("MatMul", ["m", "W"], ["logits"]),
+        helper.make_node("MatMul", ["m", "V"], ["row_bearing_rad"]),
+    ]
+    graph = helper.make_graph(
+        nodes,
+        "bearing",
+        [helper.make_tensor_value_info("input", TensorProto.FLOAT, ["N", 3, 8, 8])],
+        [
+            helper.make_tensor_value_info("logits", TensorProto.FLOAT, ["N", 3]),
+            helper.make_tensor_value_info("row_bearing_rad", TensorProto.FLOAT, ["N", 1]),
+        ],
+        [
+            helper.make_tensor("W", TensorProto.FLOAT, [3, 3], np.eye(3).flatten().tolist()),
+            helper.make_tensor("V", TensorProto.FLOAT, [3, 1], list(v)),
+        ],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    model.ir_version = 8
+    onnx.save(model, str(path))
+    return path
+
+
+WHITE = np.full((8, 8, 3), 255, np.uint8)  # normalised (1 - mean) / std = (1, 3, 1)
+
+
+def test_the_sidecar_temperature_divides_the_logits(tmp_path: Path) -> None:
+    path = channel_mean_model(tmp_path / "m.onnx")
+    write_json(tmp_path / "m.json", sidecar(temperature=2.0))
+    clf = OnnxClassifier(path)
+    np.testing.assert_allclose(clf.logits(WHITE), [1.0, 3.0, 1.0], atol=1e-5)
+    e = np.exp([0.5, 1.5, 0.5])
+    np.testing.assert_allclose(clf.predict(WHITE), e / e.sum(), atol=1e-5)
+    pred = clf.infer(WHITE)
+    assert pred.bearing_rad is None and not clf.has_heading
+    assert pred.confidence == pytest.approx(e[1] / e.sum(), abs=1e-5)
+
+
+def test_a_heading_output_gives_the_bearing(tmp_path: Path) -> None:
+    path = bearing_model(tmp_path / "m.onnx")
+    write_json(tmp_path / "m.json", sidecar(bearing_output="row_bearing_rad"))
+    clf = OnnxClassifier(path)
+    assert clf.has_heading
+    pred = clf.infer(WHITE)
+    assert pred.bearing_rad == pytest.approx(0.1, abs=1e-6)  # 0.1 x 1
+    e = np.exp([1.0, 3.0, 1.0])
+    np.testing.assert_allclose(pred.probabilities, e / e.sum(), atol=1e-5)
+    np.testing.assert_allclose(clf.predict(WHITE), e / e.sum(), atol=1e-5)
+    # Without bearing_output in the sidecar (an old sidecar), the same graph loads class-only.
+    write_json(tmp_path / "m.json", sidecar())
+    assert OnnxClassifier(path).infer(WHITE).bearing_rad is None
+
+
+def test_a_bearing_output_the_graph_lacks_is_refused(tmp_path: Path) -> None:
+    path = channel_mean_model(tmp_path / "m.onnx")
+    write_json(tmp_path / "m.json", sidecar(bearing_output="heading"))
+    with pytest.raises(
+        ModelError,
+        match=r"m\.onnx \(sidecar m\.json\): bearing_output 'heading' is not an output of the "
+        r"graph \(outputs: logits\)",
+    ):
+        OnnxClassifier(path)

@@ -10,7 +10,7 @@ import pytest
 from vinenav.core.frames import FrameError
 from vinenav.core.planner import Planner, bounded
 from vinenav.core.settings import ControlConfig, LaneConfig, PlannerConfig, VinenavConfig
-from vinenav.core.types import LABELS, Command, Source
+from vinenav.core.types import LABELS, Command, HeadingClassifier, Prediction, Source
 from vinenav.synthetic.scenes import corridor_frame
 
 SHAPE = (480, 640)
@@ -367,3 +367,69 @@ def test_the_clamp_leaves_commands_within_the_limits_alone() -> None:
     assert bounded(cmd, ControlConfig()) is cmd
     over = bounded(Command(1.0 + 1e-12, 0.0, Source.DEPTH, "window found"), ControlConfig())
     assert (over.linear_m_s, over.reason) == (1.0, "window found")  # rounding: not reported
+
+
+class BearingClassifier(FixedClassifier):
+    """A classifier with a heading output: fixed probabilities and row bearing."""
+
+    def __init__(self, probs: list[float], bearing_rad: float | None) -> None:
+        super().__init__(probs)
+        self.bearing_rad = bearing_rad
+
+    def infer(self, rgb: np.ndarray) -> Prediction:
+        return Prediction.of(self.predict(rgb), self.bearing_rad)
+
+
+def cnn_config(controller: str = "proportional", **cnn: object) -> VinenavConfig:
+    base = config("cnn")
+    return dataclasses.replace(
+        base, cnn=dataclasses.replace(base.cnn, controller=controller, **cnn)
+    )
+
+
+def test_the_proportional_controller_steers_from_the_bearing() -> None:
+    clf = BearingClassifier([0.1, 0.8, 0.1], 0.2)  # the row runs 0.2 rad left of the axis
+    assert isinstance(clf, HeadingClassifier)
+    cmd = Planner(cnn_config(), clf).plan(BLANK, RGB)
+    # Defaults: 1.2 rad/s per rad, 0.4 m/s: turn left by 0.24 rad/s.
+    assert (cmd.linear_m_s, cmd.angular_rad_s) == pytest.approx((0.4, 0.24))
+    assert cmd.source is Source.CNN
+    assert cmd.reason == "depth layer off; cnn center 0.80, row bearing +11.5 deg"
+    right = Planner(
+        cnn_config(bearing_gain_rad_s_per_rad=2.0), BearingClassifier([0.1, 0.1, 0.8], -0.1)
+    )
+    assert right.plan(BLANK, RGB).angular_rad_s == pytest.approx(-0.2)
+
+
+def test_the_proportional_command_is_bounded() -> None:
+    # 10 rad/s per rad x 1 rad = 10 rad/s: clamped to the control limit.
+    clf = BearingClassifier([0.1, 0.8, 0.1], 1.0)
+    cmd = Planner(cnn_config(bearing_gain_rad_s_per_rad=10.0), clf).plan(BLANK, RGB)
+    assert cmd.angular_rad_s == VinenavConfig().control.max_angular_rad_s
+
+
+def test_the_class_controller_stays_selectable_and_is_the_fallback() -> None:
+    clf = BearingClassifier([0.1, 0.1, 0.8], 0.3)
+    cmd = Planner(cnn_config("classes"), clf).plan(BLANK, RGB)
+    assert (cmd.linear_m_s, cmd.angular_rad_s) == (0.3, 0.5)
+    assert cmd.reason == "depth layer off; cnn right 0.80"
+    # A model without a heading (bearing None) drives the class commands.
+    cmd = Planner(cnn_config(), BearingClassifier([0.8, 0.1, 0.1], None)).plan(BLANK, RGB)
+    assert (cmd.linear_m_s, cmd.angular_rad_s) == (0.3, -0.5)
+
+
+def test_low_confidence_or_a_bad_bearing_stops_the_proportional_controller() -> None:
+    cmd = Planner(cnn_config(), BearingClassifier([0.3, 0.4, 0.3], 0.1)).plan(BLANK, RGB)
+    assert cmd.is_stop and cmd.reason == "depth layer off; cnn center 0.40 below 0.60"
+    cmd = Planner(cnn_config(), BearingClassifier([0.1, 0.8, 0.1], float("nan"))).plan(BLANK, RGB)
+    assert cmd.is_stop and cmd.reason == "depth layer off; classifier bearing invalid: nan"
+
+
+def test_the_controller_setting_is_checked() -> None:
+    from vinenav.config import from_mapping
+    from vinenav.errors import ConfigError
+
+    with pytest.raises(
+        ConfigError, match=r"controller: 'pid' is not one of 'proportional', 'classes'"
+    ):
+        from_mapping(VinenavConfig, {"cnn": {"controller": "pid"}})

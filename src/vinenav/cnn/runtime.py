@@ -16,7 +16,7 @@ import numpy as np
 
 from vinenav.cnn.preprocess import preprocess
 from vinenav.cnn.sidecar import ModelError, Sidecar, file_sha256, read_sidecar, sidecar_path
-from vinenav.core.types import LABELS
+from vinenav.core.types import LABELS, Prediction
 
 log = logging.getLogger(__name__)
 
@@ -138,7 +138,19 @@ class OnnxClassifier:
                 f"got {len(inputs)} input(s) and {len(outputs)} output(s)"
             )
         self._input_name: str = inputs[0].name
-        self._output_name: str = outputs[0].name
+        names = [o.name for o in outputs]
+        bearing = self.sidecar.bearing_output
+        if bearing and bearing not in names:
+            raise ModelError(
+                f"{self.path} (sidecar {sidecar_path(self.path).name}): bearing_output "
+                f"{bearing!r} is not an output of the graph (outputs: {', '.join(names)})"
+            )
+        classes = [o for o in outputs if o.name != bearing]
+        if not classes:
+            raise ModelError(f"{self.path}: the graph has no class output beside {bearing!r}")
+        self._output_name: str = classes[0].name
+        self._bearing_name: str | None = bearing or None
+        outputs = classes
         self._input_dtype = np.float16 if inputs[0].type == "tensor(float16)" else np.float32
         self._check_graph(inputs[0].shape, outputs[0].shape)
         # The start-up check: a real-looking frame through the real preprocessing, so a bad
@@ -146,6 +158,13 @@ class OnnxClassifier:
         out = self.logits_from_tensor(self.preprocess(probe_frame()))
         self._check_output(out)
         self._check_output_kind(out[0])
+        if self._bearing_name is not None:
+            b = self._run(self.preprocess(probe_frame()))[1]
+            if b is None or b.shape != (1,) or not np.all(np.isfinite(b)):
+                raise ModelError(
+                    f"{self.path}: bearing output {self._bearing_name!r} must give one finite "
+                    f"value per frame, got {None if b is None else b.tolist()}"
+                )
 
     # -- Classifier protocol --------------------------------------------------
     @property
@@ -153,8 +172,18 @@ class OnnxClassifier:
         return LABELS
 
     def predict(self, rgb: np.ndarray) -> np.ndarray:
-        """RGB H x W x 3 uint8 -> probabilities (3,) over LABELS."""
+        """RGB H x W x 3 uint8 -> probabilities (3,) over LABELS (temperature-scaled)."""
         return self.probabilities_from_logits(self.logits(rgb))
+
+    def infer(self, rgb: np.ndarray) -> Prediction:
+        """Probabilities, the row bearing (None without a heading output) and confidence."""
+        logits, bearing = self._run(self.preprocess(rgb))
+        probs = self.probabilities_from_logits(logits[0])
+        return Prediction.of(probs, None if bearing is None else float(bearing[0]))
+
+    @property
+    def has_heading(self) -> bool:
+        return self._bearing_name is not None
 
     # -- extras ---------------------------------------------------------------
     @property
@@ -181,15 +210,24 @@ class OnnxClassifier:
 
     def logits_from_tensor(self, x: np.ndarray) -> np.ndarray:
         """Run the graph on a preprocessed N x 3 x H x W batch -> N x 3 float32."""
-        out = self._session.run(
-            [self._output_name], {self._input_name: x.astype(self._input_dtype, copy=False)}
-        )[0]
-        return np.asarray(out, dtype=np.float32).reshape(x.shape[0], -1)
+        return self._run(x)[0]
+
+    def _run(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """(N x 3 class output, N bearings or None) of one graph run."""
+        names = [self._output_name] + ([self._bearing_name] if self._bearing_name else [])
+        outs = self._session.run(names, {self._input_name: x.astype(self._input_dtype, copy=False)})
+        classes = np.asarray(outs[0], dtype=np.float32).reshape(x.shape[0], -1)
+        if self._bearing_name is None:
+            return classes, None
+        return classes, np.asarray(outs[1], dtype=np.float64).reshape(-1)
 
     def probabilities_from_logits(self, out: np.ndarray) -> np.ndarray:
+        """Softmax of the logits divided by the sidecar's temperature (a probabilities
+        graph's output as it is)."""
         out = np.asarray(out, dtype=np.float64)
         if self.sidecar.output == "probabilities":
             return out.astype(np.float32)
+        out = out / self.sidecar.temperature
         z = np.exp(out - out.max(axis=-1, keepdims=True))
         return (z / z.sum(axis=-1, keepdims=True)).astype(np.float32)
 

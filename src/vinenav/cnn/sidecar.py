@@ -82,6 +82,18 @@ class Sidecar:
     output: str = spec(
         "logits", "what the graph returns (the runtime applies softmax to logits)", choices=OUTPUTS
     )
+    temperature: float = spec(
+        1.0,
+        "the runtime divides the class logits by it before the softmax (temperature scaling, "
+        "fitted at export on held-out frames; 1: uncalibrated)",
+        gt=0.0,
+        le=1000.0,
+    )
+    bearing_output: str = spec(
+        "",
+        "name of the graph output with the row bearing in rad (N x 1; REP 103: > 0 when the row "
+        "runs left of the optical axis); '' when the model gives no heading",
+    )
     pruned_ratio: float = spec(0.0, "share of channels removed (0: not pruned)", ge=0.0, lt=1.0)
     mirror_average: bool = spec(False, "the graph averages each frame with its mirror image")
     opset: int = spec(0, "ONNX opset of the export (0: not recorded)", ge=0)
@@ -136,7 +148,8 @@ def _without_none(obj: dict[str, Any]) -> dict[str, Any]:
         for k, v in obj.items()
         if v is not None
         and not (k in ("pruning", "metrics") and v == {})
-        and not (k == "sha256" and v == "")
+        and not (k in ("sha256", "bearing_output") and v == "")
+        and not (k == "temperature" and v == 1.0)
     }
 
 

@@ -33,7 +33,15 @@ from vinenav.core.lane import LaneEstimate, centring_rad_s, estimate_lane
 from vinenav.core.obstacle import check_obstacle
 from vinenav.core.settings import ControlConfig, VinenavConfig
 from vinenav.core.shaping import CommandShaper
-from vinenav.core.types import LABELS, Classifier, Command, Detection, Source
+from vinenav.core.types import (
+    LABELS,
+    Classifier,
+    Command,
+    Detection,
+    HeadingClassifier,
+    Prediction,
+    Source,
+)
 from vinenav.errors import FrameError
 
 log = logging.getLogger(__name__)
@@ -211,20 +219,36 @@ class Planner:
             return Command.stop(why if self.mode == "dual" else NO_CLASSIFIER)
         if rgb is None:
             return Command.stop(f"{why}; no RGB frame for the classifier")
-        probs = np.asarray(self.classifier.predict(rgb), dtype=np.float64).reshape(-1)
+        pred = self._predict(rgb)
+        probs = pred.probabilities
         if probs.shape != (len(LABELS),) or not np.all(np.isfinite(probs)):
             return Command.stop(f"{why}; classifier output invalid: {probs.tolist()}")
         best = int(np.argmax(probs))
         conf = float(probs[best])
         ptuple = tuple(float(p) for p in probs)
         label = LABELS[best]
-        if conf < self.config.cnn.min_confidence:
-            cmd = Command.stop(
-                f"{why}; cnn {label} {conf:.2f} below {self.config.cnn.min_confidence:.2f}"
-            )
+        cnn = self.config.cnn
+        if conf < cnn.min_confidence:
+            cmd = Command.stop(f"{why}; cnn {label} {conf:.2f} below {cnn.min_confidence:.2f}")
             return _with(cmd, probabilities=ptuple)
-        lin, ang = class_command(label, self.config.cnn)
+        bearing = pred.bearing_rad
+        if cnn.controller == "proportional" and bearing is not None:
+            if not math.isfinite(bearing):
+                cmd = Command.stop(f"{why}; classifier bearing invalid: {bearing}")
+                return _with(cmd, probabilities=ptuple)
+            # REP 103: the row runs left of the axis (bearing > 0) -> turn left (angular > 0).
+            ang = cnn.bearing_gain_rad_s_per_rad * bearing
+            reason = f"{why}; cnn {label} {conf:.2f}, row bearing {math.degrees(bearing):+.1f} deg"
+            return Command(cnn.bearing_linear_m_s, ang, Source.CNN, reason, probabilities=ptuple)
+        lin, ang = class_command(label, cnn)
         return Command(lin, ang, Source.CNN, f"{why}; cnn {label} {conf:.2f}", probabilities=ptuple)
+
+    def _predict(self, rgb: np.ndarray) -> Prediction:
+        """The classifier's :class:`Prediction` (``infer`` where it has one: the heading)."""
+        assert self.classifier is not None
+        if isinstance(self.classifier, HeadingClassifier):
+            return self.classifier.infer(rgb)
+        return Prediction.of(np.asarray(self.classifier.predict(rgb), dtype=np.float64))
 
 
 def bounded(cmd: Command, control: ControlConfig) -> Command:

@@ -244,9 +244,30 @@ class ObstacleConfig:
 
 @dataclass(frozen=True)
 class CnnControlConfig:
-    """Discrete ML controller: a class to a (linear, angular) command."""
+    """The CNN backup's controller: class commands, or steering from the row bearing.
 
-    min_confidence: float = spec(0.6, "below this top probability the robot stops", ge=0.0, le=1.0)
+    ``controller`` proportional steers k x the model's row bearing where the model gives one
+    (the paper's three class commands otherwise); classes always uses the three commands."""
+
+    min_confidence: float = spec(
+        0.6,
+        "below this top probability the robot stops (a calibrated probability for models "
+        "whose sidecar has a temperature)",
+        ge=0.0,
+        le=1.0,
+    )
+    controller: str = spec(
+        "proportional",
+        "proportional: angular = bearing_gain x the model's row bearing (models with a heading "
+        "output; others use the class commands); classes: the paper's three commands",
+        choices=("proportional", "classes"),
+    )
+    bearing_gain_rad_s_per_rad: float = spec(
+        1.2, "proportional controller: angular rad/s per rad of row bearing", ge=0.0, le=10.0
+    )
+    bearing_linear_m_s: float = spec(
+        0.4, "proportional controller: forward speed", ge=0.0, le=MAX_LINEAR_M_S
+    )
     left: tuple[float, float] = spec(
         (0.3, -0.5),
         "camera points at the left side: turn right [linear, angular] (within control's limits)",

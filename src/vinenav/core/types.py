@@ -121,6 +121,27 @@ class Command:
         }
 
 
+@dataclass(frozen=True)
+class Prediction:
+    """What the CNN says about one frame.
+
+    ``probabilities`` (3,) over :data:`LABELS`; ``bearing_rad`` the direction of the row in
+    the camera frame (REP 103: > 0 when the row runs left of the optical axis, so turning by
+    + k x bearing steers onto it; a "left" view has a negative bearing), None for models
+    without a heading output; ``confidence`` the top probability.
+    """
+
+    probabilities: np.ndarray
+    bearing_rad: float | None = None
+    confidence: float = 0.0
+
+    @staticmethod
+    def of(probabilities: np.ndarray, bearing_rad: float | None = None) -> Prediction:
+        p = np.asarray(probabilities, dtype=np.float64).reshape(-1)
+        conf = float(np.max(p)) if p.size else 0.0
+        return Prediction(p, None if bearing_rad is None else float(bearing_rad), conf)
+
+
 @runtime_checkable
 class Classifier(Protocol):
     """Backup layer: an RGB frame (H x W x 3 uint8, RGB order) to class probabilities.
@@ -132,3 +153,11 @@ class Classifier(Protocol):
     def labels(self) -> tuple[str, ...]: ...
 
     def predict(self, rgb: np.ndarray) -> np.ndarray: ...
+
+
+@runtime_checkable
+class HeadingClassifier(Classifier, Protocol):
+    """A classifier that may also estimate the row's bearing (:class:`Prediction`); the
+    planner uses :meth:`infer` where a classifier has it, :meth:`predict` otherwise."""
+
+    def infer(self, rgb: np.ndarray) -> Prediction: ...

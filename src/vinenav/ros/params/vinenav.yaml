@@ -83,8 +83,11 @@
       ground_clearance_m: 0.15  # only points higher than this above the ground count (ground, mount/pitch errors) (>= 0.0; <= 2.0)
       roi_x: [0.0, 1.0]  # outer bound: columns as fractions of the width
       roi_y: [0.0, 1.0]  # outer bound: rows as fractions of the height
-    cnn:  # Discrete ML controller: a class to a (linear, angular) command.
-      min_confidence: 0.6  # below this top probability the robot stops (>= 0.0; <= 1.0)
+    cnn:  # The CNN backup's controller: class commands, or steering from the row bearing.
+      min_confidence: 0.6  # below this top probability the robot stops (a calibrated probability for models whose sidecar has a temperature) (>= 0.0; <= 1.0)
+      controller: proportional  # proportional: angular = bearing_gain x the model's row bearing (models with a heading output; others use the class commands); classes: the paper's three commands (one of proportional, classes)
+      bearing_gain_rad_s_per_rad: 1.2  # proportional controller: angular rad/s per rad of row bearing (>= 0.0; <= 10.0)
+      bearing_linear_m_s: 0.4  # proportional controller: forward speed (>= 0.0; <= 2.0)
       left: [0.3, -0.5]  # camera points at the left side: turn right [linear, angular] (within control's limits)
       center: [0.5, 0.0]  # camera points along the row: drive forward [linear, angular]
       right: [0.3, 0.5]  # camera points at the right side: turn left [linear, angular]
