@@ -138,3 +138,7 @@ def test_mirror_average_needs_the_three_classes() -> None:
     model = build_model("efficientnet_lite0", num_classes=5, verbose=False)
     with pytest.raises(ValueError, match="mirror averaging needs the 3 classes"):
         model.mirror_average = True
+    # Heading bins are ordered left-turned to right-turned: mirroring reverses them.
+    model.heading_bins = True
+    model.mirror_average = True
+    assert model.mirror_order == [4, 3, 2, 1, 0]

@@ -27,6 +27,17 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     y.add_argument("--vineyard", nargs="+", metavar="PRESET", help="presets (default: all)")
     y.add_argument("--size", type=int, nargs=2, metavar=("H", "W"), default=(240, 320))
     y.add_argument("--seed", type=int, default=0)
+    y.add_argument(
+        "--style",
+        choices=("classic", "randomized"),
+        default="classic",
+        help="classic: the paper's frames (centre 0+-7 deg, sides 45+-10); randomized: "
+        "continuous yaw -60..60 deg (classes at +-10), field of view 40-100 deg, mount height "
+        "0.3-1.5 m, pitch +-15, roll +-5, blur, noise, JPEG",
+    )
+    y.add_argument(
+        "--frames-per-vineyard", type=int, default=60, help="frames from each vineyard built"
+    )
     y.set_defaults(func=run_synth)
 
     t = s.add_parser("split", help="write the split column of a data set's manifest")
@@ -65,7 +76,15 @@ def run_synth(args: argparse.Namespace) -> int:
     unknown = [p for p in presets if p not in PRESETS]
     if unknown:
         raise UsageError(f"unknown vineyard preset {unknown[0]!r} (known: {', '.join(PRESETS)})")
-    samples = generate_dataset(args.out, args.n, presets, args.seed, size=tuple(args.size))
+    samples = generate_dataset(
+        args.out,
+        args.n,
+        presets,
+        args.seed,
+        size=tuple(args.size),
+        style=args.style,
+        frames_per_vineyard=args.frames_per_vineyard,
+    )
     counts = Counter(s.label for s in samples)
     print(f"[dataset] wrote {len(samples)} frames to {args.out}: {dict(counts)}")
     return 0

@@ -62,6 +62,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         default=None,
         help="channels-last memory layout (default on)",
     )
+    p.add_argument(
+        "--heading",
+        action="store_true",
+        default=None,
+        help="learn the yaw in bins (needs yaw_deg in the manifest): classes + row bearing",
+    )
+    p.add_argument(
+        "--class-boundary-deg", type=float, help="heading models: |yaw| below this is centre"
+    )
     p.add_argument("--finetune", metavar="CHECKPOINT", help="continue from this model")
     p.add_argument("--replay", metavar="OLD_DIR", help="mix in this data set's training split")
     p.add_argument("--replay-share", type=float)
@@ -96,6 +105,8 @@ FLAGS = [
     "finetune",
     "replay",
     "replay_share",
+    "heading",
+    "class_boundary_deg",
 ]
 
 

@@ -30,6 +30,11 @@ from vinenav.sim.vineyard import PRESETS, Vineyard, generate
 import mujoco  # noqa: E402  isort: skip  (vinenav.sim set MUJOCO_GL above)
 
 
+#: ``dataset synth --style``: classic (the paper's frames, the old data path, reproducible)
+#: or randomized (continuous yaw and per-vineyard/per-image randomisation for the real world).
+STYLES: tuple[str, ...] = ("classic", "randomized")
+
+
 @dataclass(frozen=True)
 class YawRanges:
     """Camera yaw relative to the row (deg, REP 103) for each class: centre and half width."""
@@ -43,17 +48,100 @@ class YawRanges:
         return float(rng.uniform(mid - half, mid + half))
 
 
+@dataclass(frozen=True)
+class ContinuousYaw:
+    """Every yaw in [-max_deg, max_deg], the class from the boundary: |yaw| <= boundary_deg is
+    centre, yaw > boundary_deg left (the camera turned towards the row's left side), below
+    -boundary_deg right. Classes stay balanced: the yaw is uniform within the drawn class."""
+
+    max_deg: float = 60.0
+    boundary_deg: float = 10.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.boundary_deg < self.max_deg <= 90.0:
+            raise ConfigError(
+                f"need 0 < boundary_deg < max_deg <= 90, got {self.boundary_deg}, {self.max_deg}"
+            )
+
+    def draw(self, label: str, rng: np.random.Generator) -> float:
+        b, m = self.boundary_deg, self.max_deg
+        lo, hi = {"center": (-b, b), "left": (b, m), "right": (-m, -b)}[label]
+        return float(rng.uniform(lo, hi))
+
+
+@dataclass(frozen=True)
+class Randomization:
+    """What ``--style randomized`` varies that the network must learn to ignore: per vineyard
+    the colour camera's horizontal field of view; per image the mount height, pitch and roll,
+    the sun, exposure and white balance (SensorConfig), blur (defocus or motion), sensor noise
+    and JPEG compression."""
+
+    hfov_deg: tuple[float, float] = (40.0, 100.0)
+    height_m: tuple[float, float] = (0.3, 1.5)
+    pitch_deg: tuple[float, float] = (-15.0, 15.0)
+    roll_deg: tuple[float, float] = (-5.0, 5.0)
+    blur_share: float = 0.4
+    jpeg_share: float = 0.5
+    noise_sd: tuple[float, float] = (0.0, 8.0)
+
+
+def camera_with_hfov(camera: CameraConfig | None, hfov_deg: float) -> CameraConfig:
+    """``camera`` (default: the D435i) with its colour stream's focal length set for a
+    horizontal field of view of ``hfov_deg`` (square pixels, principal point kept)."""
+    from dataclasses import replace
+
+    base = camera or CameraConfig()
+    fx = base.color.width / 2.0 / math.tan(math.radians(hfov_deg) / 2.0)
+    return replace(base, color=replace(base.color, fx=fx, fy=fx))
+
+
+def degrade(rgb: np.ndarray, rng: np.random.Generator, cfg: Randomization) -> np.ndarray:
+    """Blur (defocus or motion), sensor noise and JPEG, each drawn per image."""
+    out: np.ndarray = rgb
+    if rng.random() < cfg.blur_share:
+        if rng.random() < 0.5:
+            sigma = float(rng.uniform(0.5, 1.8))
+            out = cv2.GaussianBlur(out, (0, 0), sigma)
+        else:
+            k = int(rng.integers(3, 8))
+            kernel: np.ndarray = np.zeros((k, k), np.float32)
+            kernel[k // 2, :] = 1.0 / k
+            rot = cv2.getRotationMatrix2D((k / 2 - 0.5, k / 2 - 0.5), float(rng.uniform(0, 180)), 1)
+            kernel = cv2.warpAffine(kernel, rot, (k, k))
+            kernel = (kernel / max(float(kernel.sum()), 1e-6)).astype(np.float32)
+            out = cv2.filter2D(out, -1, kernel)
+    sd = float(rng.uniform(*cfg.noise_sd))
+    if sd > 0:
+        noisy = out.astype(np.float32) + rng.normal(0.0, sd, out.shape).astype(np.float32)
+        out = np.clip(noisy, 0, 255).astype(np.uint8)
+    if rng.random() < cfg.jpeg_share:
+        quality = int(rng.integers(25, 95))
+        ok, buf = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, quality])
+        decoded = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED) if ok else None
+        if decoded is not None:
+            out = decoded
+    return np.ascontiguousarray(out)
+
+
 def _sample_pose(
-    vy: Vineyard, rng: np.random.Generator, yaw_rel_deg: float
+    vy: Vineyard,
+    rng: np.random.Generator,
+    yaw_rel_deg: float,
+    rand: Randomization | None = None,
 ) -> tuple[CameraPose, dict[str, float]]:
     x = float(rng.uniform(0.5, vy.length_m - 3.0))
     margin = vy.spacing_m / 2 - 0.45
     offset = float(rng.uniform(-margin, margin))
     heading = float(vy.centerline_heading(x))
     y = float(vy.centerline_y(x)) + offset / math.cos(heading)
-    height = float(rng.uniform(0.35, 0.7))
-    pitch = math.radians(float(rng.uniform(-10.0, 5.0)))
-    roll = math.radians(float(rng.normal(0.0, 2.0)))
+    if rand is None:  # the classic draw, kept as it was (the old data path reproduces)
+        height = float(rng.uniform(0.35, 0.7))
+        pitch = math.radians(float(rng.uniform(-10.0, 5.0)))
+        roll = math.radians(float(rng.normal(0.0, 2.0)))
+    else:
+        height = float(rng.uniform(*rand.height_m))
+        pitch = math.radians(float(rng.uniform(*rand.pitch_deg)))
+        roll = math.radians(float(rng.uniform(*rand.roll_deg)))
     pose = CameraPose(
         x, y, vy.ground_z(x) + height, heading + math.radians(yaw_rel_deg), pitch, roll
     )
@@ -80,13 +168,20 @@ def generate_dataset(
     append: bool = False,
     camera: CameraConfig | None = None,
     sensor: SensorConfig | None = None,
-    yaw: YawRanges | None = None,
+    yaw: YawRanges | ContinuousYaw | None = None,
+    style: str = "classic",
     progress: bool = True,
 ) -> list[Sample]:
     """Render ``n`` labelled frames (balanced over classes and presets) into ``out_dir``.
 
-    ``size`` is (height, width). Returns the new samples, also written to the manifest.
+    ``size`` is (height, width). ``style`` classic renders the paper's frames (yaw ranges of
+    :class:`YawRanges`); randomized renders continuous yaw (:class:`ContinuousYaw`, unless
+    ``yaw`` is given) with :class:`Randomization`'s field of view, mount, blur, noise and JPEG,
+    its domain named ``PRESET-rand``. The manifest's yaw_deg is the ground truth (REP 103: > 0
+    the camera turned left). Returns the new samples, also written to the manifest.
     """
+    if style not in STYLES:
+        raise ConfigError(f"unknown style {style!r} (known: {', '.join(STYLES)})")
     names = list(PRESETS) if presets is None else list(presets)
     unknown = [p for p in names if p not in PRESETS]
     if unknown:
@@ -108,7 +203,8 @@ def generate_dataset(
     for label in LABELS:
         (root / label).mkdir(parents=True, exist_ok=True)
     sensor = sensor or SensorConfig()
-    yaw = yaw or YawRanges()
+    rand = Randomization() if style == "randomized" else None
+    yaw = yaw or (YawRanges() if rand is None else ContinuousYaw())
     rng = np.random.default_rng(seed)
     # Balanced classes: a shuffled label sequence; vineyards cycle through the presets.
     labels = [LABELS[i % 3] for i in range(n)]
@@ -124,14 +220,20 @@ def generate_dataset(
                 preset, vy_seed, length_m=float(rng.uniform(15.0, 40.0)), offscreen=(w, h)
             )
             model = mujoco.MjModel.from_xml_string(vy.xml)
-            with RgbdCamera(model, camera, color_size=(w, h), depth=False) as cam:
+            cam_cfg = camera
+            if rand is not None:
+                cam_cfg = camera_with_hfov(camera, float(rng.uniform(*rand.hfov_deg)))
+            domain = preset if rand is None else f"{preset}-rand"
+            with RgbdCamera(model, cam_cfg, color_size=(w, h), depth=False) as cam:
                 for i in range(v * frames_per_vineyard, min(n, (v + 1) * frames_per_vineyard)):
                     label = labels[i]
                     yaw_deg = round(yaw.draw(label, rng), 3)  # as the manifest stores it
-                    pose, _ = _sample_pose(vy, rng, yaw_deg)
+                    pose, _ = _sample_pose(vy, rng, yaw_deg, rand)
                     _random_sun(cam, rng)
                     rgb, _ = cam.render(pose)
                     rgb = apply_rgb(rgb, rng, sensor, ColorJitter.draw(rng, sensor))
+                    if rand is not None:
+                        rgb = degrade(rgb, rng, rand)
                     rel = f"{label}/sim_{seed}_{i:06d}.png"
                     ok = cv2.imwrite(
                         str(root / rel),
@@ -141,7 +243,7 @@ def generate_dataset(
                     if not ok:
                         raise OSError(f"{root / rel}: could not write the image")
                     samples.append(
-                        Sample(path=rel, label=label, source="sim", domain=preset, yaw_deg=yaw_deg)
+                        Sample(path=rel, label=label, source="sim", domain=domain, yaw_deg=yaw_deg)
                     )
                     bar.update(1)
     finally:

@@ -109,9 +109,19 @@ class Item:
     label: int
 
 
-def items_of(root: str | Path, samples: Sequence[Sample]) -> list[Item]:
+def items_of(root: str | Path, samples: Sequence[Sample], bins: Any = None) -> list[Item]:
+    """Items with class indices, or with the yaw bin of ``bins``
+    (:class:`vinenav.training.heading.HeadingBins`: the manifest's yaw_deg must be known)."""
     root = Path(root)
-    return [Item(root / s.path, LABELS.index(s.label)) for s in samples]
+    if bins is None:
+        return [Item(root / s.path, LABELS.index(s.label)) for s in samples]
+    missing = [s.path for s in samples if s.yaw_deg is None]
+    if missing:
+        raise DatasetError(
+            f"{root}: heading training needs yaw_deg for every sample; {len(missing)} lack it "
+            f"(first: {missing[0]})"
+        )
+    return [Item(root / s.path, bins.index(float(s.yaw_deg or 0.0))) for s in samples]
 
 
 def load_split(root: str | Path, split: str, seed: int = 0) -> list[Sample]:
@@ -137,8 +147,11 @@ class ImageDataset(Dataset[tuple[torch.Tensor, int]]):
         std: Sequence[float] = IMAGENET_STD,
         augment: Augment | None = None,
         seed: int = 0,
+        n_classes: int = len(LABELS),
     ) -> None:
         self.items = list(items)
+        #: 3 classes, or heading bins ordered left-turned to right-turned (mirror = reversed).
+        self.n_classes = n_classes
         self.size_hw = (int(size_hw[0]), int(size_hw[1]))
         self.mean = tuple(mean)
         self.std = tuple(std)
@@ -159,8 +172,8 @@ class ImageDataset(Dataset[tuple[torch.Tensor, int]]):
         if self.augment is not None:
             rng = np.random.default_rng((self.seed, self.epoch, index))
             rgb, mirrored = self.augment(rgb, rng)
-            if mirrored:
-                label = LABELS.index(MIRROR[LABELS[label]])
+            if mirrored:  # left <-> right, for classes and yaw bins alike
+                label = self.n_classes - 1 - label
         x = preprocess(rgb, self.size_hw, self.mean, self.std)[0]
         return torch.from_numpy(x), label
 
@@ -181,4 +194,6 @@ def replay_mix(new: Sequence[Item], old: Sequence[Item], share: float, seed: int
 
 def class_counts(items: Sequence[Item]) -> dict[str, int]:
     counts = np.bincount([i.label for i in items], minlength=len(LABELS))
+    if counts.size != len(LABELS):  # heading bins
+        return {f"bin{k}": int(c) for k, c in enumerate(counts)}
     return {name: int(c) for name, c in zip(LABELS, counts, strict=True)}

@@ -41,10 +41,13 @@ def random_inputs(input_size: tuple[int, int], n: int = 4, seed: int = 0) -> np.
 
 
 def torch_logits(model: nn.Module, x: np.ndarray) -> np.ndarray:
-    """The model's outputs for a preprocessed batch (eval mode, no grad)."""
+    """The model's (first) output for a preprocessed batch (eval mode, no grad)."""
     model.eval()
     with torch.inference_mode():
-        return model(torch.from_numpy(np.ascontiguousarray(x))).float().numpy()
+        out = model(torch.from_numpy(np.ascontiguousarray(x)))
+        if isinstance(out, (tuple, list)):  # classes and bearing: the classes
+            out = out[0]
+        return out.float().numpy()
 
 
 def compare_logits(reference: np.ndarray, other: np.ndarray) -> dict[str, float]:
@@ -64,13 +67,15 @@ def export_onnx(
     opset: int = DEFAULT_OPSET,
     parity_inputs: np.ndarray | None = None,
     tolerance: float = FP32_TOLERANCE,
+    extra_outputs: Sequence[str] = (),
 ) -> Sidecar:
     """Export ``model`` to ``out_path`` (fp32), check it against torch, write the sidecar.
 
     ``sidecar`` supplies arch, mean, std, training, data_hash...; labels, input_size,
     precision and parity are set here. Returns the sidecar as written. Raises
     :class:`ExportError` (and leaves no model behind) when the max abs logit difference
-    exceeds ``tolerance`` x max(1, largest |logit|).
+    exceeds ``tolerance`` x max(1, largest |logit|). ``extra_outputs`` names the graph's
+    outputs after the logits (a heading model's ``row_bearing_rad``).
     """
     out_path = Path(out_path)
     if out_path.suffix != ".onnx":
@@ -90,8 +95,11 @@ def export_onnx(
             (dummy,),
             str(out_path),
             input_names=[INPUT_NAME],
-            output_names=[OUTPUT_NAME],
-            dynamic_axes={INPUT_NAME: {0: "N"}, OUTPUT_NAME: {0: "N"}},
+            output_names=[OUTPUT_NAME, *extra_outputs],
+            dynamic_axes={
+                INPUT_NAME: {0: "N"},
+                **{o: {0: "N"} for o in (OUTPUT_NAME, *extra_outputs)},
+            },
             opset_version=opset,
             do_constant_folding=True,
             dynamo=False,
@@ -159,8 +167,14 @@ def export_checkpoint(
     opset: int = DEFAULT_OPSET,
     progress: bool = True,
     mirror_average: bool | None = None,
+    temperature: bool = True,
+    calib_split: str = "val",
 ) -> dict[str, Any]:
     """Every requested artefact of a trained checkpoint, each with its sidecar.
+
+    With a data set and ``temperature`` on, each variant's sidecar gets the temperature fitted
+    on ``calib_split`` (held out from training), and the summary its expected calibration
+    error before and after (:func:`calibrate_variants`).
 
     ``mirror_average`` (None: as the checkpoint says) exports models that average each
     frame's logits with its mirror image's, left and right swapped (see VineNet).
@@ -183,6 +197,9 @@ def export_checkpoint(
     ck = load_checkpoint(checkpoint)
     if mirror_average is not None:
         ck.model.mirror_average = mirror_average
+    heading = bool(ck.training.get("heading", False))
+    if heading and prune:
+        raise ExportError("pruning a heading model is not supported: export it unpruned")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     size = ck.input_size
@@ -213,6 +230,14 @@ def export_checkpoint(
         "data_hash": ck.data_hash,
         "mirror_average": bool(ck.model.mirror_average),
     }
+    net: nn.Module = ck.model
+    extra: tuple[str, ...] = ()
+    if heading:
+        from vinenav.training.heading import BEARING_OUTPUT, ClassesAndBearing, HeadingBins
+
+        net = ClassesAndBearing(ck.model, HeadingBins.from_training(ck.training)).eval()
+        extra = (BEARING_OUTPUT,)
+        base["bearing_output"] = BEARING_OUTPUT
     rows: list[dict[str, Any]] = []
 
     def say(msg: str) -> None:
@@ -223,7 +248,13 @@ def export_checkpoint(
     fp32_path = out / f"{name}.onnx"
     say(f"{ck.arch} {size[0]}x{size[1]} -> {fp32_path}")
     side = export_onnx(
-        ck.model, fp32_path, size, {**base, "metrics": ck.metrics}, opset, parity_inputs=check_x
+        net,
+        fp32_path,
+        size,
+        {**base, "metrics": ck.metrics},
+        opset,
+        parity_inputs=check_x,
+        extra_outputs=extra,
     )
     rows.append(_variant_row(fp32_path, side, macs))
     if fp16:
@@ -272,6 +303,13 @@ def export_checkpoint(
             say(f"pruned int8 -> {qpath}")
             side = quantize_int8(path, qpath, calib_x, check_x, method=calib_method)
             rows.append(_variant_row(qpath, side, info["macs_after"]))
+    calibration = None
+    if data_dir is not None and temperature:
+        calibration = calibrate_variants(
+            [Path(r["file"]) for r in rows], data_dir, size, mean, std, seed, calib_split
+        )
+        for r in rows:
+            r["calibration"] = calibration[r["file"]]
     summary = {
         "checkpoint": str(checkpoint),
         "arch": ck.arch,
@@ -283,6 +321,54 @@ def export_checkpoint(
     }
     (out / "export.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return summary
+
+
+def calibrate_variants(
+    paths: Sequence[Path],
+    data_dir: str | Path,
+    size: tuple[int, int],
+    mean: Sequence[float],
+    std: Sequence[float],
+    seed: int,
+    split: str = "val",
+    n: int = 1000,
+) -> dict[str, dict[str, Any]]:
+    """Fit each model's temperature on up to ``n`` images of ``split``, store it in its
+    sidecar (the runtime divides the logits by it) and return the fit and the ECE before and
+    after, per file."""
+    from dataclasses import replace
+
+    from vinenav.training.calibration import (
+        expected_calibration_error,
+        fit_temperature,
+        softmax,
+    )
+    from vinenav.training.quantize import load_images
+
+    x, y = load_images(data_dir, split, n, size, list(mean), list(std), seed)
+    out: dict[str, dict[str, Any]] = {}
+    for path in paths:
+        logits = onnx_logits(path, x).astype(np.float64)
+        t = fit_temperature(logits, y)
+        side = read_sidecar(path)
+        write_sidecar(path, replace(side, temperature=t))
+        out[str(path)] = {
+            "split": split,
+            "n": int(y.size),
+            "temperature": t,
+            "before": expected_calibration_error(softmax(logits), y),
+            "after": expected_calibration_error(softmax(logits, t), y),
+        }
+        log.info(
+            "%s: temperature %.3f (ECE %.4f -> %.4f on %d %s images)",
+            path.name,
+            t,
+            out[str(path)]["before"]["ece"],
+            out[str(path)]["after"]["ece"],
+            y.size,
+            split,
+        )
+    return out
 
 
 def format_summary(summary: Mapping[str, Any]) -> str:

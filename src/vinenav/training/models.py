@@ -73,6 +73,8 @@ class VineNet(nn.Module):
             nn.Linear(HEAD_WIDTH, num_classes),
         )
         self.frozen: list[nn.Module] = []
+        #: The outputs are yaw bins (vinenav.training.heading), symmetric under mirroring.
+        self.heading_bins = False
         self.mirror_average = mirror_average
 
     @property
@@ -81,17 +83,25 @@ class VineNet(nn.Module):
 
     @mirror_average.setter
     def mirror_average(self, on: bool) -> None:
-        if on and self.num_classes != len(LABELS):
+        if on and self.num_classes != len(LABELS) and not self.heading_bins:
             raise ValueError(
                 f"mirror averaging needs the {len(LABELS)} classes {LABELS}, not {self.num_classes}"
             )
         self._mirror_average = bool(on)
 
+    @property
+    def mirror_order(self) -> list[int]:
+        """Output index of each output's mirror image: left <-> right for the three classes,
+        the reversed order for heading bins (ordered from left-turned to right-turned)."""
+        if self.num_classes == len(LABELS):
+            return MIRROR_ORDER
+        return list(range(self.num_classes - 1, -1, -1))
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if self._mirror_average and not self.training:
             n = x.shape[0]
             both = self.head(self.trunk(torch.cat([x, torch.flip(x, dims=[3])])))
-            return (both[:n] + both[n:, MIRROR_ORDER]) / 2
+            return (both[:n] + both[n:, self.mirror_order]) / 2
         return self.head(self.trunk(x))
 
     def train(self, mode: bool = True) -> VineNet:
@@ -301,6 +311,8 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
             f"{file}: tensors do not match {meta['arch']} "
             f"(missing {len(missing)}, unexpected {len(unexpected)})"
         )
+    training = json.loads(meta.get("training", "{}"))
+    model.heading_bins = bool(training.get("heading", False))
     model.mirror_average = bool(json.loads(meta.get("mirror_average", "false")))
     model.eval()
     metrics_file = file.parent / "metrics.json"
@@ -316,7 +328,7 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
         mean=(float(mean[0]), float(mean[1]), float(mean[2])),
         std=(float(std[0]), float(std[1]), float(std[2])),
         dropout=dropout,
-        training=json.loads(meta.get("training", "{}")),
+        training=training,
         data_hash=meta.get("data_hash", ""),
         metrics=metrics,
     )

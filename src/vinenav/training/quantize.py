@@ -161,7 +161,11 @@ def quantize_int8(
         pre = Path(tmp) / "pre.onnx"
         # Folds constants and infers shapes so every Conv/MatMul gets a QDQ pair.
         quant_pre_process(str(src), str(pre), skip_symbolic_shape=True)
-        keep = [n.name for n in onnx.load(str(pre)).graph.node if n.op_type in keep_fp32]
+        pre_model = onnx.load(str(pre))
+        # The head and every node after it (mirror average, classes, bearing) stay float: no
+        # quantised weights or activations there (strip_qdq_after_head removes what is left).
+        keep = [n.name for n in pre_model.graph.node if n.op_type in keep_fp32]
+        keep += [n for n in float_nodes_after_head(pre_model, keep_fp32) if n not in keep]
         quantize_static(
             str(pre),
             str(dst),
@@ -247,7 +251,9 @@ def strip_qdq_after_head(model: Any, keep_fp32: Sequence[str] = KEEP_FP32_OPS) -
     for n in graph.node:
         for i in n.input:
             consumers.setdefault(i, []).append(n)
-    rename: dict[str, str] = {}
+    outputs = {o.name for o in graph.output}
+    rename: dict[str, str] = {}  # a DQ's output -> the float tensor it stood for
+    keep_name: dict[str, str] = {}  # a float tensor -> the graph output name it becomes
     removed: list[Any] = []
     for q in graph.node:
         if q.op_type != "QuantizeLinear" or q.input[0] not in region:
@@ -258,16 +264,22 @@ def strip_qdq_after_head(model: Any, keep_fp32: Sequence[str] = KEEP_FP32_OPS) -
         removed.append(q)
         for d in dqs:
             removed.append(d)
-            rename[d.output[0]] = q.input[0]
+            if d.output[0] in outputs:  # the pair ends the graph: its producer takes the name
+                keep_name[q.input[0]] = d.output[0]
+            else:
+                rename[d.output[0]] = q.input[0]
     if not removed:
         return []
+    rename = {k: keep_name.get(v, v) for k, v in rename.items()}
     for n in graph.node:
         for k, name in enumerate(n.input):
             if name in rename:
                 n.input[k] = rename[name]
-    for o in graph.output:
-        if o.name in rename:  # the quantiser never ends a graph on a DQ; refuse, not rewire
-            raise QuantizeError(f"a QDQ pair produces the graph output {o.name!r}")
+            elif name in keep_name:
+                n.input[k] = keep_name[name]
+        for k, name in enumerate(n.output):
+            if name in keep_name:
+                n.output[k] = keep_name[name]
     names = [n.name for n in removed]
     gone = {id(n) for n in removed}
     kept = [n for n in graph.node if id(n) not in gone]

@@ -27,6 +27,7 @@ from torch.utils.data import DataLoader, Dataset, Subset
 from torch.utils.data.distributed import DistributedSampler
 
 from vinenav.config import load, spec, to_mapping
+from vinenav.core.types import LABELS
 from vinenav.datasets.layout import data_hash
 from vinenav.errors import ConfigError, DatasetError
 from vinenav.training import distributed
@@ -39,6 +40,7 @@ from vinenav.training.data import (
     load_split,
     replay_mix,
 )
+from vinenav.training.heading import HeadingBins
 from vinenav.training.models import (
     ARCHS,
     DEFAULT_ARCH,
@@ -107,6 +109,16 @@ class TrainConfig:
     channels_last: bool = spec(
         True, "channels-last memory layout (much faster depthwise convs on CPU)"
     )
+    heading: bool = spec(
+        False,
+        "learn the camera's yaw in heading_bin_deg bins (needs the manifest's yaw_deg): the "
+        "export gives the three classes and the row bearing (vinenav.training.heading)",
+    )
+    heading_max_deg: float = spec(60.0, "heading bins span -max..max deg of yaw", gt=0.0, le=90.0)
+    heading_bin_deg: float = spec(10.0, "width of a heading bin (deg)", gt=0.0, le=45.0)
+    class_boundary_deg: float = spec(
+        10.0, "heading models: |yaw| below this is 'center' (a multiple of heading_bin_deg)", gt=0.0
+    )
 
     def __post_init__(self) -> None:
         if min(self.input_size) < 32:
@@ -149,14 +161,21 @@ def _items(cfg: TrainConfig) -> tuple[list[Item], list[Item], list[Any]]:
     val_s = load_split(cfg.data, "val", cfg.seed)
     if not train_s:
         raise DatasetError(f"{cfg.data}: the manifest has no 'train' samples")
-    train = items_of(cfg.data, train_s)
+    bins = _bins(cfg)
+    train = items_of(cfg.data, train_s, bins)
     if cfg.max_samples and len(train) > cfg.max_samples:
         keep = np.random.default_rng(cfg.seed).permutation(len(train))[: cfg.max_samples]
         train = [train[int(i)] for i in sorted(keep)]
     if cfg.replay:
-        old = items_of(cfg.replay, load_split(cfg.replay, "train", cfg.seed))
+        old = items_of(cfg.replay, load_split(cfg.replay, "train", cfg.seed), bins)
         train = replay_mix(train, old, cfg.replay_share, cfg.seed)
-    return train, items_of(cfg.data, val_s), [*train_s, *val_s]
+    return train, items_of(cfg.data, val_s, bins), [*train_s, *val_s]
+
+
+def _bins(cfg: TrainConfig) -> HeadingBins | None:
+    if not cfg.heading:
+        return None
+    return HeadingBins(cfg.heading_max_deg, cfg.heading_bin_deg, cfg.class_boundary_deg)
 
 
 def _model(cfg: TrainConfig, verbose: bool) -> tuple[VineNet, TrainConfig]:
@@ -166,9 +185,19 @@ def _model(cfg: TrainConfig, verbose: bool) -> tuple[VineNet, TrainConfig]:
             log.info("fine-tuning %s from %s", ck.arch, cfg.finetune)
         ck.model.mirror_average = ck.model.mirror_average or cfg.mirror_average
         return ck.model, replace(cfg, arch=ck.arch, dropout=ck.dropout)
-    model = build_model(cfg.arch, dropout=cfg.dropout, pretrained=cfg.pretrained, verbose=verbose)
+    bins = _bins(cfg)
+    n_out = len(LABELS) if bins is None else bins.n
+    model = build_model(
+        cfg.arch, n_out, dropout=cfg.dropout, pretrained=cfg.pretrained, verbose=verbose
+    )
+    model.heading_bins = bins is not None
     model.mirror_average = cfg.mirror_average
     return model, cfg
+
+
+def _labels(cfg: TrainConfig) -> list[str]:
+    bins = _bins(cfg)
+    return list(LABELS) if bins is None else bins.names()
 
 
 def _evaluate(
@@ -228,8 +257,11 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
     augment = Augment(cfg.zoom, cfg.brightness, cfg.mirror, cfg.colour)
     train_ds: ImageDataset | CachedFeatures
     val_ds: ImageDataset | CachedFeatures
-    train_ds = ImageDataset(train_items, cfg.input_size, augment=augment, seed=cfg.seed)
-    val_ds = ImageDataset(val_items, cfg.input_size)
+    n_out = model.num_classes
+    train_ds = ImageDataset(
+        train_items, cfg.input_size, augment=augment, seed=cfg.seed, n_classes=n_out
+    )
+    val_ds = ImageDataset(val_items, cfg.input_size, n_classes=n_out)
     trained: nn.Module = model
     workers = cfg.workers
     if cfg.cache_copies:
@@ -318,7 +350,13 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
         if score >= best_acc and world.main:
             best_acc, best_epoch = score, epoch + 1
             save_checkpoint(
-                out, model, cfg.input_size, cfg.dropout, training=to_mapping(cfg), data_hash=""
+                out,
+                model,
+                cfg.input_size,
+                cfg.dropout,
+                training=to_mapping(cfg),
+                data_hash="",
+                labels=_labels(cfg),
             )
         distributed.barrier(world)
     metrics: dict[str, Any] = {
@@ -392,7 +430,9 @@ def _finish(
     digest = data_hash(cfg.data, samples)
     metrics["data_hash"] = digest
     best = _load(out)
-    save_checkpoint(out, best.model, cfg.input_size, cfg.dropout, to_mapping(cfg), digest)
+    save_checkpoint(
+        out, best.model, cfg.input_size, cfg.dropout, to_mapping(cfg), digest, labels=_labels(cfg)
+    )
     text = yaml.safe_dump({"train": to_mapping(cfg)}, sort_keys=False, default_flow_style=None)
     (out / "config.yaml").write_text(text, encoding="utf-8")
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2), encoding="utf-8")
