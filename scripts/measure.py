@@ -36,6 +36,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS_DIR = ROOT / "docs" / "results"
 CNN_DATA = "data/measure/cnn-seed1"  # under /data/, which git ignores
+CNN_RAND_DATA = "data/measure/cnn-rand-seed2"
 
 
 def _bench(section: str) -> Callable[[dict[str, Any]], dict[str, Any]]:
@@ -103,6 +104,17 @@ MEASUREMENTS: tuple[Measurement, ...] = (
             ("dataset", "split", CNN_DATA, "--fractions", "0", "0", "1"),
         ),
         clean=(CNN_DATA,),
+    ),
+    Measurement(
+        "cnn-randomized",
+        ("evaluate", "default", "--data", CNN_RAND_DATA),
+        setup=(
+            # Randomised frames (continuous yaw, field of view, mount, blur, JPEG): seed 2.
+            ("dataset", "synth", "--out", CNN_RAND_DATA, "--n", "450", "--size", "180", "240")
+            + ("--seed", "2", "--style", "randomized", "--frames-per-vineyard", "30"),
+            ("dataset", "split", CNN_RAND_DATA, "--fractions", "0", "0", "1"),
+        ),
+        clean=(CNN_RAND_DATA,),
     ),
 )
 

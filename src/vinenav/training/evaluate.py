@@ -144,9 +144,33 @@ def evaluate(
         samples = load_split(data, split, 0)
         x = np.concatenate([clf.preprocess(read_rgb(Path(data) / s.path)) for s in samples])
         result["symmetry"] = symmetry_report(clf.path, x)
+        if clf.has_heading:
+            result["heading"] = heading_errors(clf, data, samples)
     if out is not None:
         write_outputs(result, Path(out))
     return result
+
+
+def heading_errors(clf: Any, data: str | Path, samples: Sequence[Any]) -> dict[str, Any]:
+    """|predicted row bearing - true bearing| in deg over the samples with a yaw_deg
+    (REP 103: the true bearing is -yaw), median, 90th percentile and mean."""
+    import math
+
+    errs = []
+    for s in samples:
+        if s.yaw_deg is None:
+            continue
+        pred = clf.infer(read_rgb(Path(data) / s.path))
+        errs.append(abs(math.degrees(pred.bearing_rad) + float(s.yaw_deg)))
+    if not errs:
+        return {"n": 0}
+    e = np.asarray(errs)
+    return {
+        "n": int(e.size),
+        "median_abs_error_deg": float(np.median(e)),
+        "p90_abs_error_deg": float(np.percentile(e, 90)),
+        "mean_abs_error_deg": float(e.mean()),
+    }
 
 
 def per_domain_accuracy(y: np.ndarray, pred: np.ndarray, domains: Sequence[str]) -> dict[str, Any]:
