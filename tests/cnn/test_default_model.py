@@ -53,4 +53,12 @@ def test_no_quantisation_after_the_head() -> None:
     side = read_sidecar(DEFAULT_MODEL)
     assert side.quantization is not None
     assert set(side.quantization.kept_fp32) <= set(names)
-    assert "/head/head.3/Gemm" in side.quantization.kept_fp32
+    assert "/model/head/head.3/Gemm" in side.quantization.kept_fp32
+
+
+def test_the_bundled_bearing_is_mirror_antisymmetric(clf: OnnxClassifier) -> None:
+    assert clf.has_heading
+    for rgb in random_frames(20, 2):
+        a, m = clf.infer(rgb), clf.infer(np.ascontiguousarray(rgb[:, ::-1]))
+        assert a.bearing_rad is not None and m.bearing_rad is not None
+        assert a.bearing_rad == pytest.approx(-m.bearing_rad, abs=1e-5)

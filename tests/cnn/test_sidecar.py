@@ -49,30 +49,22 @@ def test_the_bundled_sidecar_round_trips_exactly() -> None:
     raw = json.loads(DEFAULT_MODEL.with_suffix(".json").read_text())
     side = read_sidecar(DEFAULT_MODEL)
     assert side.to_json() == raw
-    assert side.parity == Parity("onnx fp32", 3.2857513427734375, 1.0, 64)
-    assert side.quantization == Quantization(
-        "QDQ",
-        True,
-        "uint8",
-        "int8",
-        200,
-        "minmax",
-        # Everything from the pooling on is float (scripts/strip_head_qdq.py).
-        (
-            "/trunk/global_pool/flatten/Flatten",
-            "/head/head.0/Gemm",
-            "/head/head.1/Relu",
-            "/head/head.3/Gemm",
-            "/Slice_2",
-            "/Slice_1",
-            "/Gather_1",
-            "/Add",
-            "/Div",
-        ),
+    assert side.parity == Parity("onnx fp32", 3.107893466949463, 0.96875, 64)
+    assert side.quantization is not None
+    assert (side.quantization.format, side.quantization.calibration_images) == ("QDQ", 100)
+    # Everything from the pooling on is float: the head, the mirror average, classes, bearing.
+    kept = side.quantization.kept_fp32
+    assert kept[:4] == (
+        "/model/trunk/global_pool/flatten/Flatten",
+        "/model/head/head.0/Gemm",
+        "/model/head/head.1/Relu",
+        "/model/head/head.3/Gemm",
     )
-    assert side.metrics["graph_surgery"]["removed_nodes"] == 10
+    assert {"/model/Add", "/Softmax", "/ReduceSum", "/Concat"} <= set(kept)
     assert (side.precision, side.opset, side.mirror_average) == ("int8", 17, True)
-    assert side.training["freeze_blocks"] == 4
+    assert side.bearing_output == "row_bearing_rad"
+    assert side.temperature == raw["temperature"] and 1.0 < side.temperature < 3.0
+    assert side.training["freeze_blocks"] == 4 and side.training["heading"] is True
 
 
 def test_records_are_read_only() -> None:

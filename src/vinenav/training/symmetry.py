@@ -56,6 +56,17 @@ def _shares(classes: np.ndarray) -> dict[str, float]:
     return {c: float(counts[i] / max(1, classes.size)) for i, c in enumerate(LABELS)}
 
 
+def _bins_to_classes(both: np.ndarray, training: Any) -> np.ndarray:
+    """A heading model's bin logits (N x 2 x K) -> class logits (log-sum-exp of each class's
+    bins, as its export does)."""
+    from vinenav.training.heading import HeadingBins
+
+    groups = HeadingBins.from_training(training).groups()
+    m = both.max(axis=2, keepdims=True)
+    e = np.exp(both - m)
+    return np.stack([np.log(e[:, :, g].sum(axis=2)) + m[:, :, 0] for g in groups], axis=2)
+
+
 def symmetry_report(path: str | Path, x: np.ndarray, threads: int = 1) -> dict[str, Any]:
     """Mirror symmetry and single-pass bias of the model at ``path`` on preprocessed frames
     ``x`` (N x 3 x H x W), as a JSON-able dict.
@@ -88,7 +99,9 @@ def symmetry_report(path: str | Path, x: np.ndarray, threads: int = 1) -> dict[s
         sess = single_pass_session(path, threads)
         name = sess.get_inputs()[0].name
         rows = [np.asarray(sess.run(None, {name: x[i : i + 1]})[0]) for i in range(x.shape[0])]
-        both = np.stack(rows).astype(np.float64)  # N x 2 x 3: the frame, then its mirror
+        both = np.stack(rows).astype(np.float64)  # N x 2 x K: the frame, then its mirror
+        if both.shape[1] == 2 and both.shape[2] != len(LABELS) and side.bearing_output:
+            both = _bins_to_classes(both, side.training)
         if both.shape[1:] != (2, len(LABELS)):
             raise ModelError(f"{path}: the head gives {both.shape[1:]} per frame, expected 2 x 3")
         single, of_mirror = both[:, 0], both[:, 1]
