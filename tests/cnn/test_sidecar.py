@@ -14,7 +14,6 @@ from vinenav.cnn.runtime import DEFAULT_MODEL
 from vinenav.cnn.sidecar import (
     ModelError,
     Parity,
-    Quantization,
     Sidecar,
     file_sha256,
     read_sidecar,
