@@ -37,6 +37,7 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS_DIR = ROOT / "docs" / "results"
 CNN_DATA = "data/measure/cnn-seed1"  # under /data/, which git ignores
 PROXY_DATA = "data/measure/proxy-seed1"  # the held-out proxy family: nobody trains on it
+CNN_RAND_DATA = "data/measure/cnn-rand-seed2"
 
 
 def _bench(section: str) -> Callable[[dict[str, Any]], dict[str, Any]]:
@@ -85,6 +86,8 @@ MEASUREMENTS: tuple[Measurement, ...] = (
         (*SIM, "--episodes", "20", "--seed", "100", "--mode", "depth")
         + ("--config", "configs/paper_law.yaml"),
     ),
+    # The CNN backup alone (issue 11's target: >= 90 % rows, 0 collisions, RMS <= 0.20 m).
+    Measurement("sim-cnn", (*SIM, "--episodes", "20", "--seed", "100", "--mode", "cnn")),
     Measurement("sim-sunlight30", (*SIM, "--episodes", "20", "--seed", "100", "--sunlight", "0.3")),
     Measurement("sim-person", (*SIM, "--episodes", "20", "--seed", "200", "--obstacle", "person")),
     Measurement("sim-box", (*SIM, "--episodes", "10", "--seed", "300", "--obstacle", "box")),
@@ -133,6 +136,17 @@ MEASUREMENTS: tuple[Measurement, ...] = (
         clean=(PROXY_DATA,),
     ),
     Measurement("cue-proxy", ("bench", "--only", "cue"), pick=_bench("cue")),
+    Measurement(
+        "cnn-randomized",
+        ("evaluate", "default", "--data", CNN_RAND_DATA),
+        setup=(
+            # Randomised frames (continuous yaw, field of view, mount, blur, JPEG): seed 2.
+            ("dataset", "synth", "--out", CNN_RAND_DATA, "--n", "450", "--size", "180", "240")
+            + ("--seed", "2", "--style", "randomized", "--frames-per-vineyard", "30"),
+            ("dataset", "split", CNN_RAND_DATA, "--fractions", "0", "0", "1"),
+        ),
+        clean=(CNN_RAND_DATA,),
+    ),
 )
 
 

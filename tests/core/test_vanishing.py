@@ -10,13 +10,14 @@ import pytest
 
 from vinenav.core.camera import Intrinsics
 from vinenav.core.settings import CnnControlConfig
+from vinenav.core.types import Prediction
 from vinenav.core.vanishing import (
     RowDirection,
     VanishingConfig,
     bearing_probabilities,
     estimate,
     fuse,
-    row_probabilities,
+    row_prediction,
 )
 
 
@@ -96,19 +97,27 @@ def test_fusion_weights_by_confidence() -> None:
     assert alone.probabilities == pytest.approx([0.2, 0.6, 0.2])
 
 
-def test_row_probabilities_by_mode() -> None:
+def test_row_prediction_by_mode() -> None:
     intr = Intrinsics(width=320, height=240, fx=200.0, fy=200.0, cx=160.0, cy=120.0)
     img = rays_from(60.0, 120.0)  # bearing +26.6 deg: the camera points at the right side
-    net = np.array([0.7, 0.2, 0.1])
-    off = row_probabilities(net, img, intr, CnnControlConfig(cue="off"))
-    assert off.tolist() == net.tolist()
-    alone = row_probabilities(net, img, intr, CnnControlConfig(cue="alone"))
-    assert alone.argmax() == 2
+    net = Prediction.of(np.array([0.7, 0.2, 0.1]), bearing_rad=-0.3)
+    off = row_prediction(net, img, intr, CnnControlConfig(cue="off"))
+    assert off is net
+    alone = row_prediction(net, img, intr, CnnControlConfig(cue="alone"))
+    assert alone.probabilities.argmax() == 2
+    assert alone.bearing_rad == pytest.approx(math.atan2(160.0 - 60.0, math.hypot(200.0, 0.0)))
+    fused = row_prediction(net, img, intr, CnnControlConfig(cue="fuse"))
+    # The fused bearing lies between the network's and the cue's.
+    assert net.bearing_rad is not None and alone.bearing_rad is not None
+    assert fused.bearing_rad is not None
+    assert net.bearing_rad < fused.bearing_rad < alone.bearing_rad
     blank = np.zeros((240, 320, 3), np.uint8)
-    nothing = row_probabilities(None, blank, intr, CnnControlConfig(cue="alone"))
-    assert nothing == pytest.approx([1 / 3] * 3)
-    bad = row_probabilities(np.array([np.nan, 0.0, 1.0]), img, intr, CnnControlConfig(cue="fuse"))
-    assert np.isnan(bad[0])  # the planner refuses a broken network output, not the cue
+    nothing = row_prediction(None, blank, intr, CnnControlConfig(cue="alone"))
+    assert nothing.probabilities == pytest.approx([1 / 3] * 3)
+    assert nothing.bearing_rad is None
+    broken = Prediction.of(np.array([np.nan, 0.0, 1.0]))
+    bad = row_prediction(broken, img, intr, CnnControlConfig(cue="fuse"))
+    assert np.isnan(bad.probabilities[0])  # the planner refuses a broken network output
 
 
 def test_the_cue_setting_is_checked() -> None:

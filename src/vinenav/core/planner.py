@@ -34,8 +34,16 @@ from vinenav.core.obstacle import check_obstacle
 from vinenav.core.rowend import RowEndTracker
 from vinenav.core.settings import ControlConfig, VinenavConfig
 from vinenav.core.shaping import CommandShaper
-from vinenav.core.types import LABELS, Classifier, Command, Detection, Source
-from vinenav.core.vanishing import row_probabilities
+from vinenav.core.types import (
+    LABELS,
+    Classifier,
+    Command,
+    Detection,
+    HeadingClassifier,
+    Prediction,
+    Source,
+)
+from vinenav.core.vanishing import row_prediction
 from vinenav.errors import FrameError
 
 log = logging.getLogger(__name__)
@@ -236,9 +244,9 @@ class Planner:
             return Command.stop(why if self.mode == "dual" else NO_CLASSIFIER)
         if rgb is None:
             return Command.stop(f"{why}; no RGB frame for the classifier")
-        net = None if alone or self.classifier is None else self.classifier.predict(rgb)
-        probs = np.asarray(row_probabilities(net, rgb, intr, self.config.cnn), np.float64)
-        probs = probs.reshape(-1)
+        net = None if alone or self.classifier is None else self._predict(rgb)
+        pred = row_prediction(net, rgb, intr, self.config.cnn)
+        probs = np.asarray(pred.probabilities, np.float64).reshape(-1)
         if probs.shape != (len(LABELS),) or not np.all(np.isfinite(probs)):
             return Command.stop(f"{why}; classifier output invalid: {probs.tolist()}")
         best = int(np.argmax(probs))
@@ -246,15 +254,30 @@ class Planner:
         ptuple = tuple(float(p) for p in probs)
         label = LABELS[best]
         who = "cue" if alone else "cnn"
-        if conf < self.config.cnn.min_confidence:
-            cmd = Command.stop(
-                f"{why}; {who} {label} {conf:.2f} below {self.config.cnn.min_confidence:.2f}"
-            )
+        cnn = self.config.cnn
+        if conf < cnn.min_confidence:
+            cmd = Command.stop(f"{why}; {who} {label} {conf:.2f} below {cnn.min_confidence:.2f}")
             return _with(cmd, probabilities=ptuple)
-        lin, ang = class_command(label, self.config.cnn)
-        return Command(
-            lin, ang, Source.CNN, f"{why}; {who} {label} {conf:.2f}", probabilities=ptuple
-        )
+        bearing = pred.bearing_rad
+        if cnn.controller == "proportional" and bearing is not None:
+            if not math.isfinite(bearing):
+                cmd = Command.stop(f"{why}; classifier bearing invalid: {bearing}")
+                return _with(cmd, probabilities=ptuple)
+            # REP 103: the row runs left of the axis (bearing > 0) -> turn left (angular > 0).
+            ang = cnn.bearing_gain_rad_s_per_rad * bearing
+            deg = math.degrees(bearing)
+            reason = f"{why}; {who} {label} {conf:.2f}, row bearing {deg:+.1f} deg"
+            return Command(cnn.bearing_linear_m_s, ang, Source.CNN, reason, probabilities=ptuple)
+        lin, ang = class_command(label, cnn)
+        reason = f"{why}; {who} {label} {conf:.2f}"
+        return Command(lin, ang, Source.CNN, reason, probabilities=ptuple)
+
+    def _predict(self, rgb: np.ndarray) -> Prediction:
+        """The classifier's :class:`Prediction` (``infer`` where it has one: the heading)."""
+        assert self.classifier is not None
+        if isinstance(self.classifier, HeadingClassifier):
+            return self.classifier.infer(rgb)
+        return Prediction.of(np.asarray(self.classifier.predict(rgb), dtype=np.float64))
 
 
 def bounded(cmd: Command, control: ControlConfig) -> Command:

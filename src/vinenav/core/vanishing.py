@@ -30,7 +30,7 @@ import numpy as np
 
 from vinenav.core.camera import Intrinsics
 from vinenav.core.settings import CnnControlConfig
-from vinenav.core.types import LABELS
+from vinenav.core.types import LABELS, Prediction
 
 #: The cue works on frames this wide (larger ones are shrunk first: the same cost at any size).
 WORK_WIDTH_PX = 160
@@ -237,22 +237,24 @@ def fuse(
     return Fused(np.asarray(probs, np.float64), bearing, conf)
 
 
-def row_probabilities(
-    net_probs: np.ndarray | None, rgb: np.ndarray, intr: Intrinsics, cnn: CnnControlConfig
-) -> np.ndarray:
-    """The planner's backup probabilities under ``cnn.cue``: the network's as they are (off,
-    or an output that is not three finite numbers: the planner refuses it), fused with the
-    cue (fuse), or the cue's alone (alone; uniform, so a stop, when it finds no row)."""
-    if cnn.cue == "off" and net_probs is not None:
-        return np.asarray(net_probs)
-    net = None
-    if net_probs is not None and cnn.cue != "alone":
-        net = np.asarray(net_probs, np.float64).reshape(-1)
-        if net.shape != (len(LABELS),) or not np.all(np.isfinite(net)):
+def row_prediction(
+    net: Prediction | None, rgb: np.ndarray, intr: Intrinsics, cnn: CnnControlConfig
+) -> Prediction:
+    """The planner's backup prediction under ``cnn.cue``: the network's as it is (off, or an
+    output that is not three finite numbers: the planner refuses it), fused with the cue
+    (fuse: probabilities and, where the network has one, bearings weighted by confidence), or
+    the cue's alone (alone; uniform, so a stop, when it finds no row)."""
+    if cnn.cue == "off" and net is not None:
+        return net
+    net_probs = None
+    if net is not None and cnn.cue != "alone":
+        net_probs = np.asarray(net.probabilities, np.float64).reshape(-1)
+        if net_probs.shape != (len(LABELS),) or not np.all(np.isfinite(net_probs)):
             return net
     config = VanishingConfig(boundary_deg=cnn.cue_boundary_deg)
     cue = estimate(rgb, intr.fx, intr.cx, intr.cy, config)
-    fused = fuse(net, cue, cue_weight=cnn.cue_weight, config=config)
+    bearing = None if net is None or cnn.cue == "alone" else net.bearing_rad
+    fused = fuse(net_probs, cue, net_bearing_rad=bearing, cue_weight=cnn.cue_weight, config=config)
     if fused is None:
-        return np.full(len(LABELS), 1.0 / len(LABELS))
-    return fused.probabilities
+        return Prediction.of(np.full(len(LABELS), 1.0 / len(LABELS)))
+    return Prediction.of(fused.probabilities, fused.bearing_rad)

@@ -99,8 +99,11 @@ row_end:  # Row-end detection (:mod:`vinenav.core.rowend`): where the lane's can
   max_gap_m: 1.0  # a gap in the walls shorter than this is a hole in the canopy, not the row end (>= 0.0; <= 10.0)
   end_percentile: 95.0  # the walls' end: this percentile of the forward distances of the last metre of canopy (robust to depth noise) (> 0.0; <= 100.0)
   downsample: 6  # wall points come from every n-th row and column (>= 1; <= 16)
-cnn:  # Discrete ML controller: a class to a (linear, angular) command.
-  min_confidence: 0.6  # below this top probability the robot stops (>= 0.0; <= 1.0)
+cnn:  # The CNN backup's controller: class commands, or steering from the row bearing.
+  min_confidence: 0.6  # below this top probability the robot stops (a calibrated probability for models whose sidecar has a temperature) (>= 0.0; <= 1.0)
+  controller: proportional  # proportional: angular = bearing_gain x the model's row bearing (models with a heading output; others use the class commands); classes: the paper's three commands (one of proportional, classes)
+  bearing_gain_rad_s_per_rad: 1.2  # proportional controller: angular rad/s per rad of row bearing (>= 0.0; <= 10.0)
+  bearing_linear_m_s: 0.4  # proportional controller: forward speed (>= 0.0; <= 2.0)
   left: [0.3, -0.5]  # camera points at the left side: turn right [linear, angular] (within control's limits)
   center: [0.5, 0.0]  # camera points along the row: drive forward [linear, angular]
   right: [0.3, 0.5]  # camera points at the right side: turn left [linear, angular]
