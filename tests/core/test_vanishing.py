@@ -105,7 +105,8 @@ def test_row_prediction_by_mode() -> None:
     assert off is net
     alone = row_prediction(net, img, intr, CnnControlConfig(cue="alone"))
     assert alone.probabilities.argmax() == 2
-    assert alone.bearing_rad == pytest.approx(math.atan2(160.0 - 60.0, math.hypot(200.0, 0.0)))
+    # +26.6 deg worked out from the rays, to the refinement's half a degree.
+    assert alone.bearing_rad == pytest.approx(math.atan2(160.0 - 60.0, 200.0), abs=0.01)
     fused = row_prediction(net, img, intr, CnnControlConfig(cue="fuse"))
     # The fused bearing lies between the network's and the cue's.
     assert net.bearing_rad is not None and alone.bearing_rad is not None

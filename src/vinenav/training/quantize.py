@@ -23,6 +23,7 @@ from vinenav.cnn.sidecar import Parity, Quantization, Sidecar, read_sidecar, wri
 from vinenav.core.types import LABELS
 from vinenav.datasets.layout import random_split, read_manifest
 from vinenav.errors import QuantizeError
+from vinenav.io.outputs import atomic_output
 
 CALIBRATION_METHODS: tuple[str, ...] = ("minmax", "percentile", "entropy")
 #: Op types left in float by default: the fully connected head (see quantize_int8).
@@ -90,7 +91,9 @@ def convert_fp16(src: str | Path, dst: str | Path, check_inputs: np.ndarray) -> 
         # "number truncated to 1e-07": tiny weights flush to fp16's smallest normal; expected.
         warnings.simplefilter("ignore", UserWarning)
         half = float16.convert_float_to_float16(model, keep_io_types=True)
-    onnx.save(half, str(dst))
+    # Temporary name, then rename (the output rule: `vinenav export` claimed dst up front).
+    with atomic_output(dst, overwrite=True) as temporary:
+        onnx.save(half, str(temporary))
     parity = agreement(onnx_logits(src, check_inputs), onnx_logits(dst, check_inputs))
     write_sidecar(
         dst, replace(side, precision="fp16", parity=Parity(**parity, reference="onnx fp32"))
@@ -166,9 +169,10 @@ def quantize_int8(
         # quantised weights or activations there (strip_qdq_after_head removes what is left).
         keep = [n.name for n in pre_model.graph.node if n.op_type in keep_fp32]
         keep += [n for n in float_nodes_after_head(pre_model, keep_fp32) if n not in keep]
+        raw = Path(tmp) / "int8.onnx"
         quantize_static(
             str(pre),
-            str(dst),
+            str(raw),
             _Batches(name, calibration.astype(np.float32)),
             quant_format=QuantFormat.QDQ,
             per_channel=per_channel,
@@ -178,10 +182,12 @@ def quantize_int8(
             nodes_to_exclude=keep,
         )
         # The head and everything after it (the mirror average) in float: exact symmetry.
-        quantised = onnx.load(str(dst))
+        quantised = onnx.load(str(raw))
         strip_qdq_after_head(quantised, keep_fp32)
         keep = float_nodes_after_head(quantised, keep_fp32)
-        onnx.save(quantised, str(dst))
+        # Temporary name, then rename (the output rule: `vinenav export` claimed dst up front).
+        with atomic_output(dst, overwrite=True) as temporary:
+            onnx.save(quantised, str(temporary))
     parity = agreement(onnx_logits(src, check_inputs), onnx_logits(dst, check_inputs))
     write_sidecar(
         dst,
