@@ -169,6 +169,15 @@ def test_yaml_1_2_floats_are_numbers(tmp_path: Path, text: str, value: float) ->
     assert parse_assignment(f"control.max_linear_accel_m_s2={text}")[1] == value
 
 
+def test_yaml_1_2_booleans_only_true_and_false(tmp_path: Path) -> None:
+    text = "a: off\nb: on\nc: yes\nd: no\ne: true\nf: False\n"
+    data = read_yaml(write(tmp_path, text))
+    assert data == {"a": "off", "b": "on", "c": "yes", "d": "no", "e": True, "f": False}
+    # A choice named "off" reaches the key as the word, from a file and from --set.
+    assert load_config(write(tmp_path, "cnn:\n  cue: off\n")).cnn.cue == "off"
+    assert parse_assignment("cnn.cue=off")[1] == "off"
+
+
 def test_an_exponent_float_configures_the_planner(tmp_path: Path) -> None:
     cfg = load_config(write(tmp_path, "control:\n  max_linear_accel_m_s2: 5E-1\n"))
     assert cfg.control.max_linear_accel_m_s2 == 0.5
