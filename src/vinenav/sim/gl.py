@@ -16,7 +16,9 @@ def _default_backend() -> str:
     return "osmesa"
 
 
-if "MUJOCO_GL" not in os.environ:
+# An empty MUJOCO_GL (e.g. `MUJOCO_GL= vinenav sim`) counts as unset: MuJoCo would otherwise
+# try GLFW, which has no display here, and fail with an OpenGL error.
+if not os.environ.get("MUJOCO_GL", "").strip():
     os.environ["MUJOCO_GL"] = _default_backend()
 if os.environ["MUJOCO_GL"] == "osmesa":
     os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
