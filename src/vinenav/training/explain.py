@@ -66,6 +66,7 @@ def explain_image(
     ck: Checkpoint, image: str | Path, out: str | Path, channels: int = 8
 ) -> list[Path]:
     """Grad-CAM for every class and feature maps of one image; returns the PNGs written."""
+    from vinenav.viz.explain import plot_feature_maps
     from vinenav.viz.figure import figure
 
     out = Path(out)
@@ -88,18 +89,5 @@ def explain_image(
         for ax in axes:
             ax.axis("off")
 
-    maps = feature_maps(ck, rgb)
-    size_in = (1.6 * channels, 1.6 * len(maps))
-    with figure(fm_path, len(maps), channels, figsize=size_in, dpi=100) as (_, axes):
-        for r, (name, fm) in enumerate(maps.items()):
-            # The most active channels say the most.
-            order = np.argsort(fm.reshape(fm.shape[0], -1).mean(1))[::-1][:channels]
-            for c in range(channels):
-                ax = axes[r, c]
-                if c < len(order):
-                    ax.imshow(fm[order[c]], cmap="viridis")
-                ax.axis("off")
-            axes[r, 0].set_title(
-                f"{name}: {fm.shape[0]}x{fm.shape[1]}x{fm.shape[2]}", fontsize=8, loc="left"
-            )
+    plot_feature_maps(feature_maps(ck, rgb), fm_path, channels)
     return [cam_path, fm_path]

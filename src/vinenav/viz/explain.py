@@ -129,15 +129,20 @@ def explain_onnx(
             axes[k + 1].set_title(f"occlusion '{label}' (p={probs[k]:.2f})", fontsize=9)
         for ax in axes:
             ax.axis("off")
-    maps = feature_maps(clf, rgb)
-    fm_path = out / f"{stem}_features.png"
+    fm_path = plot_feature_maps(feature_maps(clf, rgb), out / f"{stem}_features.png", channels)
+    return [occ_path, fm_path]
+
+
+def plot_feature_maps(maps: dict[str, np.ndarray], path: Path, channels: int) -> Path:
+    """One row per feature map (C x H x W), its ``channels`` most active channels across (the
+    picture both explain paths write: ONNX here, torch in vinenav.training.explain)."""
+    from vinenav.viz.figure import figure
+
     with figure(
-        fm_path, len(maps), channels, figsize=(1.6 * channels, 1.6 * len(maps)), dpi=100
-    ) as (
-        _,
-        axes,
-    ):
+        path, len(maps), channels, figsize=(1.6 * channels, 1.6 * len(maps)), dpi=100
+    ) as (_, axes):
         for r, (name, fm) in enumerate(maps.items()):
+            # The most active channels say the most.
             order = np.argsort(fm.reshape(fm.shape[0], -1).mean(1))[::-1][:channels]
             for c in range(channels):
                 ax = axes[r, c]
@@ -147,4 +152,4 @@ def explain_onnx(
             axes[r, 0].set_title(
                 f"{name}: {fm.shape[0]}x{fm.shape[1]}x{fm.shape[2]}", fontsize=8, loc="left"
             )
-    return [occ_path, fm_path]
+    return path
