@@ -137,6 +137,18 @@ def twist_message(m: CommandMessages, twist_type: Any, stamped_type: Any) -> tup
     return msg, msg.header
 
 
+def telemetry_messages(
+    t: Telemetry, float32_type: Any, string_type: Any, uint32_type: Any
+) -> list[tuple[str, Any]]:
+    """(topic key, message) for each typed telemetry topic of one frame, built from the
+    middleware's std_msgs classes; ``row_end`` only on the frame a row end is declared."""
+    out: list[tuple[str, Any]] = [(n, float32_type(data=getattr(t, n))) for n in FLOAT_TOPICS]
+    out.append(("source", string_type(data=t.source)))
+    if t.row_end is not None:
+        out.append(("row_end", uint32_type(data=t.row_end)))
+    return out
+
+
 def diagnostic_array(
     d: Diagnostics, array_type: Any, status_type: Any, key_value_type: Any, level: Any
 ) -> Any:

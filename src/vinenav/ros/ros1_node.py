@@ -38,6 +38,7 @@ from vinenav.ros.messages import (
     diagnostic_array,
     diagnostics,
     stamped_commands,
+    telemetry_messages,
     twist_message,
 )
 from vinenav.ros.mount import yaw_of
@@ -200,12 +201,8 @@ class Ros1Node:
             header.stamp = stamp
         self._cmd_pub.publish(msg)
         if m.telemetry is not None and self._telemetry:
-            t = m.telemetry
-            for name in FLOAT_TOPICS:
-                self._telemetry[name].publish(Float32(data=getattr(t, name)))
-            self._telemetry["source"].publish(String(data=t.source))
-            if t.row_end is not None:
-                self._telemetry["row_end"].publish(UInt32(data=t.row_end))
+            for key, msg in telemetry_messages(m.telemetry, Float32, String, UInt32):
+                self._telemetry[key].publish(msg)
         if m.block is not None:
             self._block_pub.publish(String(data=m.block))
         if m.debug is not None:

@@ -55,6 +55,7 @@ from vinenav.ros.messages import (
     diagnostic_array,
     diagnostics,
     stamped_commands,
+    telemetry_messages,
     twist_message,
 )
 from vinenav.ros.mount import mount_from_transform, yaw_of
@@ -230,12 +231,8 @@ class NodeIO:
             self._stamp(header, m.stamp)
         self._cmd_pub.publish(msg)
         if m.telemetry is not None and self._telemetry:
-            t = m.telemetry
-            for name in FLOAT_TOPICS:
-                self._telemetry[name].publish(Float32(data=getattr(t, name)))
-            self._telemetry["source"].publish(String(data=t.source))
-            if t.row_end is not None:
-                self._telemetry["row_end"].publish(UInt32(data=t.row_end))
+            for key, msg in telemetry_messages(m.telemetry, Float32, String, UInt32):
+                self._telemetry[key].publish(msg)
         if m.block is not None:
             self._block_pub.publish(String(data=m.block))
         if m.debug is not None:
