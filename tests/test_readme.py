@@ -61,9 +61,34 @@ def test_python_example_prints_what_the_readme_says(tmp_path: Path) -> None:
         check=False,
     )
     assert done.returncode == 0, done.stderr
-    assert done.stdout == expected, (
-        "the README's example now prints something else; update its text block to:\n" + done.stdout
-    )
+    hint = "the README's example now prints something else; update its text block to:\n"
+    assert _exact_part(done.stdout) == _exact_part(expected), hint + done.stdout
+    # The CNN's figures come from INT8 kernels that round differently on different CPUs
+    # (0.58 on an AMD EPYC against 0.43 on an Intel Xeon, seen with one model): the words
+    # must match exactly, the probability within 0.15 and the bearing within 2 degrees.
+    got, want = _cnn_figures(done.stdout), _cnn_figures(expected)
+    assert abs(got[0] - want[0]) <= 0.15, hint + done.stdout
+    assert abs(got[1] - want[1]) <= 2.0, hint + done.stdout
+
+
+CNN_FIGURES = re.compile(r"cnn (\w+) ([0-9.]+), row bearing ([+-][0-9.]+) deg")
+
+
+def _cnn_figures(text: str) -> tuple[float, float]:
+    match = CNN_FIGURES.search(text)
+    assert match is not None, f"no 'cnn LABEL P, row bearing B deg' in {text!r}"
+    return float(match[2]), float(match[3])
+
+
+def _exact_part(text: str) -> str:
+    return CNN_FIGURES.sub(r"cnn \1 P, row bearing B deg", text)
+
+
+def test_cnn_figures_are_read_from_the_example_line() -> None:
+    line = "no valid depth; cnn center 0.66, row bearing -1.5 deg\n"
+    assert _cnn_figures(line) == (0.66, -1.5)
+    assert _exact_part(line) == "no valid depth; cnn center P, row bearing B deg\n"
+    assert _exact_part(line.replace("center", "left")) != _exact_part(line)
 
 
 def test_results_table_is_the_generators_output() -> None:
