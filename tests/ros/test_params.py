@@ -199,3 +199,17 @@ def test_params_yaml_comments_and_round_trip(tmp_path: Path) -> None:
     path = tmp_path / "p.yaml"
     path.write_text(text)
     assert from_tree(load_params_file(path)).planner.control.max_linear_m_s == 0.75
+
+
+def test_rcl_booleans_for_choice_words_become_the_words() -> None:
+    # rcl's YAML 1.1 parser reads an unquoted `cue: off` as False, `first: on` would be True.
+    assert from_flat({"cnn.cue": False}).planner.cnn.cue == "off"
+    state = ParamState({**param_values(from_flat({})), "cnn.cue": False})
+    assert state.error is None and state.config.planner.cnn.cue == "off"
+    # No word of the key could have been that boolean: refused with the key named.
+    with pytest.raises(ConfigError, match=r"^planner\.mode: "):
+        from_flat({"planner.mode": True})
+    with pytest.raises(ConfigError, match=r"^cnn\.cue: "):
+        from_flat({"cnn.cue": True})
+    # A boolean key stays a boolean.
+    assert from_flat({"ros.start_enabled": False}).ros.start_enabled is False

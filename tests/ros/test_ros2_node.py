@@ -116,3 +116,29 @@ def test_lifecycle_transitions_and_inactive_is_silent(ros2: Any, tmp_path: Path)
         assert driver.lifecycle_state() == "finalized"
     finally:
         driver.close()
+
+
+def test_unquoted_off_in_a_params_file_reaches_the_node_as_the_word(tmp_path: Path) -> None:
+    """rcl parses YAML 1.1: `cue: off` arrives as the boolean False; the node takes the word."""
+    import subprocess
+    import sys
+
+    params = tmp_path / "p.yaml"
+    params.write_text("vinenav:\n  ros__parameters:\n    cnn:\n      cue: off\n")
+    code = (
+        "import rclpy\n"
+        "from rclpy.node import Node\n"
+        "from vinenav.ros.ros2_node import declare_parameters\n"
+        f"rclpy.init(args=['--ros-args', '--params-file', {str(params)!r}])\n"
+        "node = Node('vinenav')\n"
+        "state = declare_parameters(node)\n"
+        "cue = state.config.planner.cnn.cue\n"
+        "print(repr(node.get_parameter('cnn.cue').value), cue, state.error)\n"
+        "node.destroy_node()\n"
+        "rclpy.shutdown()\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "off", "None"]

@@ -8,6 +8,7 @@ a bad value is refused with the same message a bad YAML file gets.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import typing
 from collections.abc import Mapping
@@ -44,6 +45,8 @@ class ParamSpec:
     #: inclusive range: what the ROS 2 node puts into its FloatingPointRange / IntegerRange
     #: (an open float bound is the range's edge; an open int bound the next integer inside)
     bounds: tuple[float, float] | None = None
+    #: the allowed words of a choice key (empty: not a choice)
+    choices: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -96,6 +99,7 @@ def _specs(obj: Any, prefix: str, startup_only: frozenset[str]) -> list[ParamSpe
                 constraints=_limits_text(f.metadata),
                 read_only=name in startup_only,
                 bounds=_bounds(f.metadata, kind),
+                choices=tuple(str(c) for c in f.metadata.get("choices", ())),
             )
         )
     return out
@@ -129,8 +133,28 @@ def nest(flat: Mapping[str, Any]) -> dict[str, Any]:
             if not isinstance(child, dict):
                 raise ConfigError(f"{name}: '{p}' is a value, not a section")
             node = child
+        value = _rcl_word(name, value)
         node[leaf] = list(value) if isinstance(value, (tuple, list)) or _is_array(value) else value
     return tree
+
+
+#: What rcl's YAML 1.1 parser makes of the unquoted words: ``cnn.cue: off`` in a ROS 2
+#: parameter file arrives as the boolean False.
+_RCL_BOOL_WORDS = {False: ("off", "no", "false"), True: ("on", "yes", "true")}
+
+
+@functools.lru_cache(maxsize=1)
+def _choice_words() -> dict[str, tuple[str, ...]]:
+    return {s.name: s.choices for s in param_specs() if s.choices}
+
+
+def _rcl_word(name: str, value: Any) -> Any:
+    """A boolean given for a choice key back to the choice's word it was written as (the only
+    word of that key the parser could have turned into that boolean); anything else as is."""
+    if not isinstance(value, bool):
+        return value
+    words = [w for w in _choice_words().get(name, ()) if w in _RCL_BOOL_WORDS[value]]
+    return words[0] if len(words) == 1 else value
 
 
 def _is_array(value: Any) -> bool:
