@@ -16,6 +16,8 @@ from vinenav.core.camera import CameraMount, Intrinsics, frame_intrinsics
 from vinenav.core.obstacle import (
     check_obstacle,
     depth_limits_mm,
+    edge_rows,
+    lowered_mount,
     min_pixels_for,
     obstacle_mask,
     roi_bounds,
@@ -25,6 +27,7 @@ from vinenav.core.settings import ObstacleConfig, VinenavConfig
 from vinenav.synthetic.scenes import RowScene, render
 
 CFG = ObstacleConfig()
+EVERY = ObstacleConfig(downsample=1)  # every pixel counted
 INTR = frame_intrinsics(VinenavConfig().camera)  # aligned: the colour intrinsics
 
 
@@ -49,17 +52,43 @@ def test_counts_only_valid_near_pixels_in_the_corridor() -> None:
     depth[100:110, 250:260] = 0  # invalid: unknown, not near
     # at 0.75 m column 40 is (40 - 316.72) * 0.75 / 617.42 = -0.336 m: outside +-0.315 m
     depth[100:300, 0:41] = 750
-    assert check_obstacle(depth, CFG, INTR) == (True, 500)
+    assert check_obstacle(depth, EVERY, INTR) == (True, 500)
+    # Sampled (every 4th row and column from 1): rows 101, 105, 109 and columns 201 .. 249,
+    # 13 of them: 39 samples x 16 = 624.
+    assert check_obstacle(depth, CFG, INTR) == (True, 624)
 
 
 def test_threshold_is_more_than_min_pixels() -> None:
     depth = np.full((480, 640), 3000, np.uint16)
     depth[100:108, 200:250] = 799  # exactly 400 pixels nearer than 800 mm
-    assert check_obstacle(depth, CFG, INTR) == (False, 400)
+    assert check_obstacle(depth, EVERY, INTR) == (False, 400)
     depth[100:108, 200:251] = 799
-    assert check_obstacle(depth, CFG, INTR) == (True, 408)
+    assert check_obstacle(depth, EVERY, INTR) == (True, 408)
     depth[100:108, 200:251] = 800  # not nearer than near_mm
-    assert check_obstacle(depth, CFG, INTR) == (False, 0)
+    assert check_obstacle(depth, EVERY, INTR) == (False, 0)
+    # Sampled: rows 101 and 105, columns 201 .. 249 (13): 26 x 16 = 416 > 400.
+    depth[100:108, 200:250] = 799
+    assert check_obstacle(depth, CFG, INTR) == (True, 416)
+    depth[100:105, 200:250] = 3000  # only row 105 is left: 13 x 16 = 208
+    assert check_obstacle(depth, CFG, INTR) == (False, 208)
+
+
+def test_sampling_and_the_smallest_obstacle_that_stops() -> None:
+    # Every 4th row and column from 1: any 24 consecutive rows hold exactly 6 sampled ones, so
+    # a 24 x 24 block (576 pixels) is 36 samples x 16 = 576 wherever it lies. A 23 x 23 block
+    # (529 pixels, a stop counting every pixel) holds 5 or 6 a side: from row and column 100
+    # (samples 101 .. 121) 6 x 6, a stop; from 102 (105 .. 121) 5 x 5 x 16 = 400, no stop. The
+    # sampled check's smallest square that always stops is 24 x 24 (counting every pixel, 21 x
+    # 21): at 0.8 m and the depth intrinsics (fx 387) that is 5 cm.
+    for r, c in ((100, 200), (101, 201), (102, 202), (103, 203)):
+        depth = np.full((480, 640), 3000, np.uint16)
+        depth[r : r + 24, c : c + 24] = 700
+        assert check_obstacle(depth, CFG, INTR) == (True, 576)
+    for r, expected in ((100, (True, 576)), (102, (False, 400))):
+        depth = np.full((480, 640), 3000, np.uint16)
+        depth[r : r + 23, r + 100 : r + 123] = 700
+        assert check_obstacle(depth, CFG, INTR) == expected
+        assert check_obstacle(depth, EVERY, INTR) == (True, 529)
 
 
 def test_min_pixels_scales_with_the_frame_area() -> None:
@@ -68,9 +97,11 @@ def test_min_pixels_scales_with_the_frame_area() -> None:
     # 320 x 240: intrinsics halved (fx 308.71, cx 158.36); column 100 at 0.7 m is -0.132 m
     depth = np.full((240, 320), 3000, np.uint16)
     depth[50:55, 100:120] = 700  # 100 pixels: not more than 100
-    assert check_obstacle(depth, CFG, INTR) == (False, 100)
+    assert check_obstacle(depth, EVERY, INTR) == (False, 100)
     depth[55, 100] = 700
-    assert check_obstacle(depth, CFG, INTR) == (True, 101)
+    assert check_obstacle(depth, EVERY, INTR) == (True, 101)
+    # Sampled: row 53 only, columns 101 .. 117 (5): 5 x 16 = 80, no stop.
+    assert check_obstacle(depth, CFG, INTR) == (False, 80)
 
 
 def test_disabled() -> None:
@@ -93,10 +124,12 @@ def test_person_off_centre_inside_the_corridor_stops() -> None:
     # x = 0.15..0.35 m, i.e. columns 450..652 (column 449 is at 0.14997 m). The old ROI
     # (columns 192-447, up to 0.148 m) misses it; the corridor (x < 0.315 m: up to column 594,
     # (594 - 316.72) * 0.7 / 617.42 = 0.3144 m) holds 145 of its columns, all 480 rows (the
-    # bottom row is 0.27 m below the camera, 0.18 m above the ground).
+    # bottom row is 0.27 m below the camera, 0.18 m above the ground). Sampled: columns
+    # 453 .. 593, 36 of them, on 120 rows, x 16.
     scene = RowScene(camera_height_m=0.45, obstacle_m=(0.25, 0.7, 0.2, 1.75))
     depth, _ = render(scene, INTR, 0)
-    assert check_obstacle(depth, CFG, INTR) == (True, 145 * 480)
+    assert check_obstacle(depth, EVERY, INTR) == (True, 145 * 480)
+    assert check_obstacle(depth, CFG, INTR) == (True, 36 * 120 * 16)
     old = ObstacleConfig(roi_x=(0.3, 0.7), roi_y=(0.2, 0.7))
     assert check_obstacle(depth, old, INTR) == (False, 0)
 
@@ -197,3 +230,53 @@ def test_planner_reads_the_mount_from_the_camera() -> None:
     assert Planner(cfg).plan(depth).reason == "obstacle"
     low = replace(cfg, camera=replace(cfg.camera, mount=CameraMount(height_m=0.2)))
     assert Planner(low).plan(depth).reason != "obstacle"
+
+
+def test_the_bottom_edge_counts_a_little_farther() -> None:
+    # Camera 1.2 m up, level, ROUND. The edge is the bottom round(0.04 x 480) = 19 rows,
+    # 461 .. 479. At (u 321, v 477) the ray is (0.002, 0.474): the clearance allows z <
+    # 1.05 / 0.474 = 2.2 m, the corridor 157 m, so near_mm bounds it: 1.25 x 800 = 1000 mm at
+    # the edge, 800 mm just above it (row 460).
+    high = CameraMount(height_m=1.2)
+    assert edge_rows(480) == 19
+    limit, _ = depth_limits_mm((480, 640), ROUND, CFG, high)
+    assert (int(limit[477, 321]), int(limit[461, 321]), int(limit[460, 321])) == (1000, 1000, 800)
+    # A box top 0.9 m away at the edge (sampled rows 461 .. 477: 5, columns 301 .. 377: 20):
+    # 100 samples x 16 = 1600, a stop; the same 0.9 m in rows 440 .. 459 is no obstacle.
+    depth = np.full((480, 640), 3000, np.uint16)
+    depth[461:480, 300:380] = 900
+    assert check_obstacle(depth, CFG, ROUND, high) == (True, 1600)
+    depth = np.full((480, 640), 3000, np.uint16)
+    depth[440:460, 300:380] = 900
+    assert check_obstacle(depth, CFG, ROUND, high) == (False, 0)
+
+
+def _box_top_frame(with_ground: bool) -> np.ndarray:
+    """ROUND, columns 300 .. 340: a box's top 0.45 m below the camera in rows 440 .. 479 (z =
+    450 / ky mm, ky = (v - 240) / 500: 1125 .. 941 mm) and, with_ground, the ground 1.0 m
+    below the camera behind it in rows 420 .. 439 (z = 1000 / ky: 2778 .. 2513 mm)."""
+    depth = np.zeros((480, 640), np.uint16)
+    ky = (np.arange(480) - 240.0) / 500.0
+    rows = np.arange(440, 480)
+    depth[rows, 300:341] = np.rint(450.0 / ky[rows])[:, None].astype(np.uint16)
+    if with_ground:
+        rows = np.arange(420, 440)
+        depth[rows, 300:341] = np.rint(1000.0 / ky[rows])[:, None].astype(np.uint16)
+    return depth
+
+
+def test_a_box_top_taken_for_the_ground_still_stops() -> None:
+    # The mount says 0.45 m: the box's top is its ground, nothing is above it. The ground seen
+    # behind the box lies 0.55 m below that plane (over 0.25 m), inside the corridor and
+    # within 3 m: sampled rows 421 .. 437 (5) x columns 301 .. 337 (10) = 50 x 16 = 800 > 400.
+    # Their median drop below the camera is 1.0 m, so the ground moves to 1.0 m: the box top
+    # is 0.55 m high, and at the bottom edge nearer than 1000 mm in rows 469, 473, 477 (row
+    # 465 reads 450 / 0.45 = 1000 mm, not nearer): 3 x 10 x 16 = 480, a stop.
+    box = CameraMount(height_m=0.45)
+    depth = _box_top_frame(with_ground=True)
+    assert lowered_mount(depth, CFG, ROUND, box) == replace(box, height_m=1.0)
+    assert check_obstacle(depth, CFG, ROUND, box) == (True, 480)
+    # Without the ground behind it nothing says the plane is no ground.
+    depth = _box_top_frame(with_ground=False)
+    assert lowered_mount(depth, CFG, ROUND, box) is None
+    assert check_obstacle(depth, CFG, ROUND, box) == (False, 0)

@@ -126,10 +126,27 @@ def robust_max_of(sub: np.ndarray, valid: np.ndarray, cfg: DetectorConfig) -> in
     The percentile comes from every other row of the mask grid: thousands of pixels are
     plenty for a percentile, it halves the cost, and (whole rows) it keeps the detector exactly
     mirror-symmetric."""
-    values = sub[::2][valid[::2]]
-    if values.size == 0:
-        values = sub[valid]
-    return robust_max(values, cfg.max_percentile)
+    rows, mask = sub[::2], valid[::2]
+    if not mask.any():
+        rows, mask = sub, valid
+    # OpenCV's masked histogram (no gather of the valid values first) in the same 32 mm bins
+    # as robust_max; float32 counts are exact below 2^24 samples.
+    hist = cv2.calcHist([rows], [0], mask.view(np.uint8), [_BINS], [0, 65536]).reshape(-1)
+    top = int(cv2.minMaxLoc(rows, mask.view(np.uint8))[1])
+    return _percentile_of_hist(hist, percentile=cfg.max_percentile, top=top)
+
+
+_BINS = 65536 >> _BIN_SHIFT
+
+
+def _percentile_of_hist(hist: np.ndarray, percentile: float, top: int) -> int:
+    """:func:`robust_max` from its histogram (``hist``, 32 mm bins) and the maximum ``top``."""
+    cum = np.cumsum(hist[: (top >> _BIN_SHIFT) + 1], dtype=np.int64)
+    rank = percentile / 100.0 * (cum[-1] - 1)
+    idx = int(np.searchsorted(cum, rank, side="right"))
+    if idx < cum.size - 1:  # below the top bin, whose upper edge may lie above the maximum
+        return (idx + 1) << _BIN_SHIFT
+    return min((idx + 1) << _BIN_SHIFT, top)
 
 
 def far_threshold(sub: np.ndarray, valid: np.ndarray, cfg: DetectorConfig) -> int:
@@ -216,16 +233,23 @@ def detect_window(
     for label in order:
         area = int(areas[label - 1])
         bx, by, bw, bh = (int(v) for v in stats[label, :4])
+        # The region's cells in its box grown by one cell (the hole test's border ring), once
+        # for the three tests below.
+        y0, x0 = max(0, by - 1), max(0, bx - 1)
+        grown = labels[y0 : by + bh + 1, x0 : bx + bw + 1] == label
+        inner = grown[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw]
+        full_x = bx
         if cfg.column_profile > 0:
-            bx, bw = _column_span(labels, label, (bx, by, bw, bh), cfg.column_profile)
+            bx, bw = _column_span(inner, bx, cfg.column_profile)
         if bw * s > cfg.max_width_fraction * width:
             reason = TOO_LARGE
             continue
-        if cfg.min_border_ratio > 0 and _is_hole(sub, valid, labels, label, stats, thr, cfg):
+        if cfg.min_border_ratio > 0 and _is_hole(sub, valid, grown, (y0, x0), thr, cfg):
             reason = HOLES_ONLY if reason == TOO_SMALL else reason
             continue
         if cfg.core_ratio > 0:
-            cx, cw, runs = _core_span(sub, valid, labels, label, (bx, by, bw, bh), cfg, top)
+            mask = inner[:, bx - full_x : bx - full_x + bw]
+            cx, cw, runs = _core_span(sub, mask, (bx, by, bw, bh), cfg, top)
             # Doubled centres relative to the image centre, in mask columns.
             box_d, core_d = 2 * bx + bw - mid2, 2 * cx + cw - mid2
             # One core: it replaces the box only where it turns the robot the same way and
@@ -314,17 +338,15 @@ def _open_band(valid: np.ndarray, sky: _Sky) -> np.ndarray:
     return gap
 
 
-def _column_span(
-    labels: np.ndarray, label: int, box: tuple[int, int, int, int], fraction: float
-) -> tuple[int, int]:
-    """(x, w) of the region's columns that hold at least ``fraction`` of its tallest column.
+def _column_span(region: np.ndarray, x: int, fraction: float) -> tuple[int, int]:
+    """(x, w) of the region's columns (``region``: its cells in its box, which starts at
+    column ``x``) that hold at least ``fraction`` of its tallest column.
 
     Far field seen low through the trunks, or through a gap merged with the region, adds short
     columns at the sides; the row end is the tall part between the canopies."""
-    bx, by, bw, bh = box
-    cols = _count_down(labels[by : by + bh, bx : bx + bw] == label)
+    cols = _count_down(region)
     keep = np.flatnonzero(cols >= fraction * cols.max())
-    return bx + int(keep[0]), int(keep[-1] - keep[0] + 1)
+    return x + int(keep[0]), int(keep[-1] - keep[0] + 1)
 
 
 def _best_run(keep: np.ndarray, weight: np.ndarray) -> tuple[int, int, int]:
@@ -343,15 +365,13 @@ def _best_run(keep: np.ndarray, weight: np.ndarray) -> tuple[int, int, int]:
 
 def _core_span(
     sub: np.ndarray,
-    valid: np.ndarray,
-    labels: np.ndarray,
-    label: int,
+    mask: np.ndarray,
     box: tuple[int, int, int, int],
     cfg: DetectorConfig,
     top: int,
 ) -> tuple[int, int, int]:
     """(x, w, runs) of the deepest part of the region, the row end itself, and how many
-    separate runs of core columns the region holds.
+    separate runs of core columns the region holds (``mask``: the region's cells in ``box``).
 
     The far region is bounded by the threshold contour on the two walls; seen yawed or from
     off centre, one wall's far band is much wider in the image than the other's, so the box's
@@ -361,7 +381,6 @@ def _core_span(
     Without such a core the region's own span stands."""
     bx, by, bw, bh = box
     cols = slice(bx, bx + bw)
-    mask = labels[by : by + bh, cols] == label
     # Each row's first and last far pixel (a row without any, outside the profiled columns,
     # gets an empty span).
     first = np.where(mask.any(axis=1), mask.argmax(axis=1), bw)
@@ -389,27 +408,27 @@ def _core_span(
 
 
 def _count_down(mask: np.ndarray) -> np.ndarray:
-    """Per column, the number of True pixels (faster than count_nonzero with an axis)."""
-    return mask.view(np.uint8).sum(axis=0, dtype=np.int32)
+    """Per column, the number of True pixels (OpenCV's column sum: ~4x numpy's)."""
+    if mask.shape[0] == 0:
+        return np.zeros(mask.shape[1], np.int32)
+    sums: np.ndarray = cv2.reduce(mask.view(np.uint8), 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
+    return sums.reshape(-1)
 
 
 def _is_hole(
     sub: np.ndarray,
     valid: np.ndarray,
-    labels: np.ndarray,
-    label: int,
-    stats: np.ndarray,
+    grown: np.ndarray,
+    origin: tuple[int, int],
     thr: int,
     cfg: DetectorConfig,
 ) -> bool:
-    """True when much of the region's valid border is far nearer than the threshold."""
-    bx, by, bw, bh = (int(v) for v in stats[label, :4])
-    rows, cols = labels.shape
-    y0, y1 = max(0, by - 1), min(rows, by + bh + 1)
-    x0, x1 = max(0, bx - 1), min(cols, bx + bw + 1)
-    region = (labels[y0:y1, x0:x1] == label).view(np.uint8)
-    grown = cv2.dilate(region, np.ones((3, 3), np.uint8))
-    ring = (grown > region) & valid[y0:y1, x0:x1]
+    """True when much of the region's valid border is far nearer than the threshold
+    (``grown``: the region's cells in its box grown by one cell, from mask cell ``origin``)."""
+    y0, x0 = origin
+    y1, x1 = y0 + grown.shape[0], x0 + grown.shape[1]
+    region = grown.view(np.uint8)
+    ring = (cv2.dilate(region, _KERNEL) > region) & valid[y0:y1, x0:x1]
     border = sub[y0:y1, x0:x1][ring]
     if border.size == 0:
         return False  # surrounded by invalid depth only: no evidence either way
@@ -417,3 +436,6 @@ def _is_hole(
     # threshold distance all round. A quarter of the border far too near marks a hole.
     near_share = np.count_nonzero(border < cfg.min_border_ratio * thr) / border.size
     return near_share > _HOLE_NEAR_SHARE
+
+
+_KERNEL = np.ones((3, 3), np.uint8)

@@ -330,6 +330,13 @@ class ObstacleConfig:
         ge=0.0,
         le=2.0,
     )
+    downsample: int = spec(
+        4,
+        "count obstacle pixels on every n-th row and column, scaled by n^2 (speed; the "
+        "detector's grid at 4; 1 = every pixel)",
+        ge=1,
+        le=4,
+    )
     roi_x: tuple[float, float] = spec((0.0, 1.0), "outer bound: columns as fractions of the width")
     roi_y: tuple[float, float] = spec((0.0, 1.0), "outer bound: rows as fractions of the height")
 
