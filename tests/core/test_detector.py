@@ -309,3 +309,39 @@ def test_fragmented_far_field_is_washed_out() -> None:
     assert detect_window(depth, CFG, 8000).reason == "depth washed out"
     off = dataclasses.replace(CFG, washout_fragments=False)
     assert detect_window(depth, off, 8000).reason == "window too small"
+
+
+def test_a_far_patch_open_above_is_no_hole() -> None:
+    # The same far patch as a canopy hole (framed directly by 1.5 m canopy at its sides and
+    # below), but with no reading above it (sky, beyond range): a hole is capped by the wall
+    # it is cut into, the row end is open above. The cell over its top (mask row 49, image
+    # row 197) reads nothing in all its columns: the row end, columns 400 .. 479, d = 120.
+    depth = corridor_frame(SHAPE, [(400, 200, 80, 80)], ring_px=0)
+    assert detect_window(depth, CFG, 8000).reason == "far field only in canopy holes"
+    depth[:200, 400:480] = 0
+    det = detect_window(depth, CFG, 8000)
+    assert det.reason == "window found" and det.window is not None
+    assert (det.window.x, det.window.w, det.window.d_px) == (400, 80, 120.0)
+
+
+def test_the_sky_reading_nothing_is_not_too_little_depth() -> None:
+    # Mask grid (every 4th row and column from 1): 120 x 160 cells. No reading in rows 0 .. 239
+    # (the sky: mask rows 0 .. 59) nor in columns 0 .. 279 (a dead band: mask columns 0 .. 69):
+    # 60 x 90 = 5400 of 19200 cells read, 0.28 < 0.3. Under the horizon (row 240, mask rows
+    # 60 .. 119) 5400 of 60 x 160 = 9600 read, 0.5625 >= 0.55: the window is found.
+    no_band = dataclasses.replace(CFG, open_above_horizon=False)
+    depth = corridor_frame(SHAPE, [(400, 300, 80, 60)])
+    depth[:240], depth[:, :280] = 0, 0
+    det = detect_window(depth, no_band, 8000)
+    assert det.reason == "window found" and det.window is not None
+    assert (det.window.x, det.window.w, det.window.d_px) == (400, 80, 120.0)
+    strict = dataclasses.replace(no_band, min_ground_valid_fraction=0.6)
+    assert detect_window(depth, strict, 8000).reason == "too little valid depth"
+    # Dead to column 319 (mask columns 0 .. 79): 80 / 160 = 0.5 under the horizon, too little.
+    depth[:, :320] = 0
+    assert detect_window(depth, no_band, 8000).reason == "too little valid depth"
+    # Without the sky cut the horizon is not known: the whole frame's share decides.
+    plain = dataclasses.replace(no_band, sky_cut=False)
+    depth = corridor_frame(SHAPE, [(400, 300, 80, 60)])
+    depth[:240], depth[:, :280] = 0, 0
+    assert detect_window(depth, plain, 8000).reason == "too little valid depth"

@@ -68,6 +68,8 @@ FOUND = "window found"
 _BIN_SHIFT = 5
 # Share of a region's border nearer than min_border_ratio x threshold that makes it a hole.
 _HOLE_NEAR_SHARE = 0.25
+# A region is a hole only when the cell above it reads near in this share of its columns.
+_HOLE_CAPPED_SHARE = 0.5
 # A core (row end beyond range or deepest) shorter than this many mask rows is noise.
 _MIN_CORE_ROWS = 2
 # How much a core column that is open all the way up outweighs one capped by canopy.
@@ -76,6 +78,9 @@ _OPEN_ABOVE_WEIGHT = 3.0
 # than this many cells is washed out (a real row end is one solid region, runs of tens of
 # cells; speckle and flying pixels add a few one-cell runs at most).
 _FRAGMENT_RUN = 2
+# The valid share is judged under the horizon only when at least this many mask rows lie
+# there (a camera looking at the sky has no ground to judge).
+_MIN_GROUND_ROWS = 8
 # A column with more than this share of no reading below the horizon is a dead band of the
 # sensor (the D435i's left edge, an invalid stripe), not range: its gaps above are not far.
 _DEAD_COLUMN_SHARE = 0.5
@@ -178,7 +183,19 @@ def detect_window(
     n_valid = int(np.count_nonzero(valid))
     if n_valid == 0:
         return Detection(None, NO_VALID)
-    if n_valid < cfg.min_valid_fraction * sub.size:
+    sky = None
+    if cfg.sky_cut:
+        sky = _sky_geometry(
+            sub.shape,
+            s,
+            o,
+            height,
+            _frame_intrinsics(intr, width, height),
+            mount,
+            cfg.horizon_row_fraction,
+            cfg.sky_margin_fraction,
+        )
+    if not _enough_valid(valid, n_valid, sky, cfg):
         return Detection(None, TOO_LITTLE_VALID)
     if cfg.washout_invalid_fraction < 1.0:
         # The ground just ahead always reads (it is near and textured); sunlight that blinds
@@ -194,17 +211,7 @@ def detect_window(
     far = (sub > thr) & valid
     if cfg.washout_fragments and _fragmented(far, cfg.min_area_fraction * far.size):
         return Detection(None, WASHED_OUT)
-    if cfg.sky_cut:
-        sky = _sky_geometry(
-            far.shape,
-            s,
-            o,
-            height,
-            _frame_intrinsics(intr, width, height),
-            mount,
-            cfg.horizon_row_fraction,
-            cfg.sky_margin_fraction,
-        )
+    if sky is not None:
         if sky.keep is None:  # a level horizon: one slice
             far[: sky.top] = False
         else:
@@ -244,7 +251,9 @@ def detect_window(
         if bw * s > cfg.max_width_fraction * width:
             reason = TOO_LARGE
             continue
-        if cfg.min_border_ratio > 0 and _is_hole(sub, valid, grown, (y0, x0), thr, cfg):
+        if cfg.min_border_ratio > 0 and _is_hole(
+            sub, valid, grown, (full_x, by, inner.shape[1], bh), thr, cfg
+        ):
             reason = HOLES_ONLY if reason == TOO_SMALL else reason
             continue
         if cfg.core_ratio > 0:
@@ -265,6 +274,22 @@ def detect_window(
         d_px = x + w / 2.0 - width / 2.0
         return Detection(Window(x, y, w, h, area, d_px), FOUND)
     return Detection(None, reason)
+
+
+def _enough_valid(valid: np.ndarray, n_valid: int, sky: _Sky | None, cfg: DetectorConfig) -> bool:
+    """True when at least ``min_valid_fraction`` of the frame reads, or (the horizon known:
+    ``sky``) at least ``min_ground_valid_fraction`` of the rows below it in every column.
+
+    The sky gives no reading by nature: pitched up with the sky reading nothing, half the
+    frame is without a reading, and speckle and a dead band at the side take the rest under
+    the threshold; the ground and the canopy under the horizon still read. Sunlight that
+    blinds the sensor takes out the part under the horizon too."""
+    if n_valid >= cfg.min_valid_fraction * valid.size:
+        return True
+    if sky is None or sky.ground_lo >= valid.shape[0] - _MIN_GROUND_ROWS:
+        return False
+    below = valid[sky.ground_lo :]
+    return int(np.count_nonzero(below)) >= cfg.min_ground_valid_fraction * below.size
 
 
 def _fragmented(far: np.ndarray, min_cells: float) -> bool:
@@ -419,13 +444,14 @@ def _is_hole(
     sub: np.ndarray,
     valid: np.ndarray,
     grown: np.ndarray,
-    origin: tuple[int, int],
+    box: tuple[int, int, int, int],
     thr: int,
     cfg: DetectorConfig,
 ) -> bool:
-    """True when much of the region's valid border is far nearer than the threshold
-    (``grown``: the region's cells in its box grown by one cell, from mask cell ``origin``)."""
-    y0, x0 = origin
+    """True when much of the region's valid border is far nearer than the threshold and the
+    near wall caps it (``grown``: the region's cells in its ``box`` grown by one cell)."""
+    bx, by, bw, bh = box
+    y0, x0 = max(0, by - 1), max(0, bx - 1)
     y1, x1 = y0 + grown.shape[0], x0 + grown.shape[1]
     region = grown.view(np.uint8)
     ring = (cv2.dilate(region, _KERNEL) > region) & valid[y0:y1, x0:x1]
@@ -434,8 +460,21 @@ def _is_hole(
         return False  # surrounded by invalid depth only: no evidence either way
     # A hole is framed by the near wall it is cut into; the row end's border is the lane at the
     # threshold distance all round. A quarter of the border far too near marks a hole.
-    near_share = np.count_nonzero(border < cfg.min_border_ratio * thr) / border.size
-    return near_share > _HOLE_NEAR_SHARE
+    near = cfg.min_border_ratio * thr
+    if np.count_nonzero(border < near) <= _HOLE_NEAR_SHARE * border.size:
+        return False
+    # A hole is cut into the wall, so the wall caps it: over most of its columns the cell just
+    # above the region reads near. The row end is open above (sky, beyond range, far field
+    # up the lane), also where trunks or the canopy tops of a camera above the canopy frame
+    # its sides and bottom with near readings.
+    inner = grown[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw]
+    tops = inner.argmax(axis=0) + by - 1
+    cols = np.arange(bx, bx + bw)
+    inside = tops >= 0
+    above = np.zeros(bw, bool)
+    r, c = tops[inside], cols[inside]
+    above[inside] = valid[r, c] & (sub[r, c] < near)
+    return np.count_nonzero(above) >= _HOLE_CAPPED_SHARE * bw
 
 
 _KERNEL = np.ones((3, 3), np.uint8)

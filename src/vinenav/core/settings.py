@@ -49,6 +49,13 @@ class DetectorConfig:
         ge=0.0,
         le=1.0,
     )
+    min_ground_valid_fraction: float = spec(
+        0.55,
+        "a frame under min_valid_fraction still gives a window when this fraction of the part "
+        "below the horizon reads (sky_cut on: the sky reads nothing by nature; 1 = off)",
+        ge=0.0,
+        le=1.0,
+    )
     max_percentile: float = spec(
         99.0,
         "the frame's maximum depth is this percentile of its valid depths (robust to speckle)",
