@@ -474,7 +474,7 @@ def _is_hole(
     above = np.zeros(bw, bool)
     r, c = tops[inside], cols[inside]
     above[inside] = valid[r, c] & (sub[r, c] < near)
-    return np.count_nonzero(above) >= _HOLE_CAPPED_SHARE * bw
+    return bool(np.count_nonzero(above) >= _HOLE_CAPPED_SHARE * bw)
 
 
 _KERNEL = np.ones((3, 3), np.uint8)
