@@ -345,3 +345,17 @@ def test_the_sky_reading_nothing_is_not_too_little_depth() -> None:
     depth = corridor_frame(SHAPE, [(400, 300, 80, 60)])
     depth[:240], depth[:, :280] = 0, 0
     assert detect_window(depth, plain, 8000).reason == "too little valid depth"
+
+
+def test_a_sky_of_scattered_far_readings_is_no_washout() -> None:
+    # The sky reading far: scattered values about the range limit, some beyond max_depth_mm
+    # (invalid), some just under it. Over rows 0 .. 191 (the sky cut: 10 % of the height above
+    # the horizon at row 240 is 192) every other mask cell of every other mask row reads 7000:
+    # 24 x 80 = 1920 one-cell runs, fragments. They lie above the cut, so only the row end
+    # counts for the washout test: the window at columns 400 .. 479 (d = 120) is found.
+    depth = corridor_frame(SHAPE, [(400, 200, 80, 80)])
+    depth[:192] = 9000  # beyond max_depth_mm: no reading
+    depth[1:192:8, 1::8] = 7000
+    det = detect_window(depth, CFG, 8000)
+    assert det.reason == "window found" and det.window is not None
+    assert (det.window.x, det.window.w, det.window.d_px) == (400, 80, 120.0)

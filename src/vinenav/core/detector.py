@@ -209,15 +209,17 @@ def detect_window(
     top = robust_max_of(sub, valid, cfg)
     thr = int(cfg.far_ratio * top)
     far = (sub > thr) & valid
-    if cfg.washout_fragments and _fragmented(far, cfg.min_area_fraction * far.size):
-        return Detection(None, WASHED_OUT)
     if sky is not None:
         if sky.keep is None:  # a level horizon: one slice
             far[: sky.top] = False
         else:
             far &= sky.keep
-        if cfg.open_above_horizon and sky.band_hi > sky.band_lo:
-            far[sky.band_lo : sky.band_hi] |= _open_band(valid, sky)
+    # Judged under the sky cut: a sky that reads far reads scattered values around the range
+    # limit, fragments of valid depth that say nothing about sunlight on the row.
+    if cfg.washout_fragments and _fragmented(far, cfg.min_area_fraction * far.size):
+        return Detection(None, WASHED_OUT)
+    if sky is not None and cfg.open_above_horizon and sky.band_hi > sky.band_lo:
+        far[sky.band_lo : sky.band_hi] |= _open_band(valid, sky)
     # Grana's block-based labelling is ~3x faster than the default on these masks.
     n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
         far.view(np.uint8), 8, cv2.CV_32S, cv2.CCL_GRANA
