@@ -189,9 +189,10 @@ def below_ground_bounds(
     :data:`BELOW_GROUND_M` below the mount's ground plane, inside the corridor and nearer than
     :data:`BELOW_RANGE_MM`, and per sample the drop below the camera per mm of depth.
 
-    The point's drop below the camera is z (y cos p - z sin p) / z = z ray (ray as in
-    :func:`depth_limits_mm`), so it lies below the plane by more than b where z ray > h + b:
-    z > (h + b) / ray, for rays pointing down (ray > 0); the corridor bounds z from above."""
+    A point at depth z lies z ray below the camera, ray = (v - cy) / fy cos p - sin p per
+    metre of depth (of the unrolled ray, as in :func:`depth_limits_mm`), so it lies more than
+    b below the plane h under the camera where z ray > h + b: z > (h + b) / ray, for rays
+    pointing down (ray > 0); the corridor and the range bound z from above."""
     frame = scaled(intr, shape[1], shape[0])
     r0, r1, c0, c1 = roi_bounds(shape, cfg)
     o = sample_offset(step)
@@ -223,8 +224,9 @@ def lowered_mount(
     drop of those points below the camera. None when the plane has no such surface under it.
 
     The ground is the lowest surface seen (nothing solid lies below it); a ground estimate
-    that a box's top took over leaves the real ground visible behind and beside the box,
-    0.3 m and more below its plane, and with that mount the box would be ground."""
+    that a box's top took over leaves the real ground visible behind and beside the box, more
+    than :data:`BELOW_GROUND_M` below its plane, and with that mount the box would be
+    ground. The height is rounded to :data:`LOWERED_STEP_M` and never below the mount's."""
     step = cfg.downsample
     shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
     lo, hi, drop = below_ground_bounds(shape, intr, cfg, mount, step)
