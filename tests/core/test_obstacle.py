@@ -276,6 +276,9 @@ def test_a_box_top_taken_for_the_ground_still_stops() -> None:
     depth = _box_top_frame(with_ground=True)
     assert lowered_mount(depth, CFG, ROUND, box) == replace(box, height_m=1.0)
     assert check_obstacle(depth, CFG, ROUND, box) == (True, 480)
+    # A configured mount (no estimate) is taken as it is: a pitch error also puts the far
+    # ground under its plane, and lowering the ground would then lift the near ground.
+    assert check_obstacle(depth, CFG, ROUND, box, estimated=False) == (False, 0)
     # Without the ground behind it nothing says the plane is no ground.
     depth = _box_top_frame(with_ground=False)
     assert lowered_mount(depth, CFG, ROUND, box) is None

@@ -336,6 +336,7 @@ def check_obstacle(
     cfg: ObstacleConfig,
     intrinsics: Intrinsics | None = None,
     mount: CameraMount | None = None,
+    estimated: bool = True,
 ) -> tuple[bool, int]:
     """(stop?, number of obstacle pixels) for a uint16 mm frame.
 
@@ -344,7 +345,10 @@ def check_obstacle(
     floor(w / n) floor(h / n) samples), so a frame costs one pass over a quarter of it at
     the default 2. ``intrinsics`` are those of the frame (see
     :func:`vinenav.core.camera.frame_intrinsics`); None means the default camera's aligned
-    (colour) intrinsics; ``mount`` None the default mount.
+    (colour) intrinsics; ``mount`` None the default mount. ``estimated``: the mount comes
+    from the ground estimate, so a ground seen under its plane means it took a level surface
+    for the ground (:func:`lowered_mount`); a configured mount (False) is taken as it is (its
+    pitch may be off, and then the far ground lies under its plane too).
     """
     if not cfg.enabled:
         return False, 0
@@ -356,7 +360,7 @@ def check_obstacle(
     lower, upper, bounds, below = _bounds_for(shape, intrinsics, cfg, mount, step)
     roi = _sampled(depth_mm, bounds, step, lower.shape)
     count = cv2.countNonZero(cv2.inRange(roi, lower, upper)) * step * step
-    if count > threshold or not given:
+    if count > threshold or not given or not estimated:
         return count > threshold, count
     lowered = _lowered(roi, below, threshold, step, mount)
     if lowered is not None:

@@ -205,7 +205,8 @@ class Planner:
     def _decide(self, depth_mm: np.ndarray, rgb: np.ndarray | None, intr: Intrinsics) -> Command:
         cfg = self.config
         mount = self.ground.update(depth_mm, intr)
-        stop, near = check_obstacle(depth_mm, cfg.obstacle, intr, mount)
+        estimated = cfg.camera.mount_estimate.enabled
+        stop, near = check_obstacle(depth_mm, cfg.obstacle, intr, mount, estimated)
         if stop:
             return Command.stop(OBSTACLE, source=Source.OBSTACLE)
         why = "depth layer off"
