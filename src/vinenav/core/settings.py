@@ -49,6 +49,13 @@ class DetectorConfig:
         ge=0.0,
         le=1.0,
     )
+    min_ground_valid_fraction: float = spec(
+        0.55,
+        "a frame under min_valid_fraction still gives a window when this fraction of the part "
+        "below the horizon reads (sky_cut on: the sky reads nothing by nature; 1 = off)",
+        ge=0.0,
+        le=1.0,
+    )
     max_percentile: float = spec(
         99.0,
         "the frame's maximum depth is this percentile of its valid depths (robust to speckle)",
@@ -329,6 +336,13 @@ class ObstacleConfig:
         "only points higher than this above the ground count (ground, mount/pitch errors)",
         ge=0.0,
         le=2.0,
+    )
+    downsample: int = spec(
+        4,
+        "count obstacle pixels on every n-th row and column, scaled by n^2 (speed; the "
+        "detector's grid at 4; 1 = every pixel)",
+        ge=1,
+        le=4,
     )
     roi_x: tuple[float, float] = spec((0.0, 1.0), "outer bound: columns as fractions of the width")
     roi_y: tuple[float, float] = spec((0.0, 1.0), "outer bound: rows as fractions of the height")
