@@ -98,6 +98,18 @@ def test_all_presets_in_turn_with_row_end_figures(
         (["--set", "sim.rows_per_side=9"], "ERROR: --set: sim.rows_per_side: 9 is above the"),
         (["--set", "ros.cmd_type=twist"], "ERROR: --set: ros.cmd_type: the 'ros' section is not"),
         (["--skip", "2"], "ERROR: --skip needs --block ROWS"),
+        (
+            ["--sunlight", "0.5", "--sunlight-burst-frames", "0"],
+            "ERROR: --sunlight-burst-frames must be at least 1 frame, got 0",
+        ),
+        (
+            ["--sunlight-burst-frames", "100"],
+            "ERROR: --sunlight-burst-frames needs sunlight: --sunlight SHARE above 0",
+        ),
+        (
+            ["--sunlight", "0.5", "--sunlight-burst-frames", "200000"],
+            "ERROR: sim.sensor.sunlight_burst_frames: 200000.0 is above the maximum 100000.0",
+        ),
         (["--first", "right"], "ERROR: --first needs --block ROWS"),
         (["--block", "0"], "ERROR: --block must be at least 1 row, got 0"),
         (["--block", "2", "--obstacle"], "ERROR: --obstacle is for single rows: a block run has"),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -59,6 +61,35 @@ def test_sunlight_long_run_share() -> None:
     assert washed.sum() / starts == pytest.approx(8.0, rel=0.1)  # mean burst length
     never = SunlightBursts(SensorConfig(sunlight_share=0.0))
     assert not any(never.step(rng) for _ in range(1000))
+
+
+def _runs(washed: np.ndarray) -> list[int]:
+    """Lengths of the runs of washed frames (one that the sequence's end cuts short left out)."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], washed.astype(np.int8), [0]])))
+    runs = (edges[1::2] - edges[::2]).tolist()
+    return runs[:-1] if washed[-1] else runs
+
+
+def test_fixed_bursts_come_in_runs_of_n_at_the_share() -> None:
+    rng = np.random.default_rng(5)
+    cfg = SensorConfig(sunlight_share=0.5, sunlight_burst_frames=100.0, sunlight_fixed_bursts=True)
+    sun = SunlightBursts(cfg)
+    washed = np.array([sun.step(rng) for _ in range(200000)])
+    assert not washed[0]  # every sequence starts in shade
+    runs = _runs(washed)
+    assert len(runs) > 500 and set(runs) == {100}
+    assert washed.mean() == pytest.approx(0.5, abs=0.03)
+
+
+def test_fixed_bursts_round_the_length_and_keep_one_frame_of_shade() -> None:
+    # Share 0.99 with bursts of 3 would need 0.03 frames of shade: one frame is the least,
+    # so the pattern is exactly shade, 3 washed, shade, 3 washed ... (share 3/4).
+    cfg = SensorConfig(sunlight_share=0.99, sunlight_burst_frames=2.6, sunlight_fixed_bursts=True)
+    sun = SunlightBursts(cfg)
+    rng = np.random.default_rng(6)
+    assert [sun.step(rng) for _ in range(9)] == [False, True, True, True] * 2 + [False]
+    none = SunlightBursts(replace(cfg, sunlight_share=0.0))
+    assert not any(none.step(rng) for _ in range(1000))
 
 
 def test_rgb_exposure_and_white_balance() -> None:

@@ -49,6 +49,14 @@ def register(subparsers: Any) -> None:
         help="share of frames with sunlight-washed depth (0..1)",
     )
     p.add_argument(
+        "--sunlight-burst-frames",
+        type=int,
+        metavar="N",
+        help="with --sunlight: the depth is washed out in bursts of exactly N consecutive "
+        "frames (N / control rate seconds), the shade between them random with the mean that "
+        "keeps the share (default: random bursts of mean length sim.sensor.sunlight_burst_frames)",
+    )
+    p.add_argument(
         "--obstacle",
         nargs="?",
         const="person",
@@ -95,6 +103,8 @@ def load_settings(args: argparse.Namespace) -> Loaded:
         ("sim.obstacle", args.obstacle),
         ("sim.row_length_m", args.row_length),
         ("sim.sensor.sunlight_share", args.sunlight),
+        ("sim.sensor.sunlight_burst_frames", args.sunlight_burst_frames),
+        ("sim.sensor.sunlight_fixed_bursts", None if args.sunlight_burst_frames is None else True),
         ("block.rows", args.block),
         ("block.skip", args.skip),
         ("block.first", args.first),
@@ -130,7 +140,16 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--block must be at least 1 row, got {args.block}")
     elif args.obstacle:
         raise UsageError("--obstacle is for single rows: a block run has none")
+    if args.sunlight_burst_frames is not None and args.sunlight_burst_frames < 1:
+        raise UsageError(
+            f"--sunlight-burst-frames must be at least 1 frame, got {args.sunlight_burst_frames}"
+        )
     settings = load_settings(args)
+    if args.sunlight_burst_frames is not None and settings["sim"].sensor.sunlight_share <= 0:
+        raise UsageError(
+            "--sunlight-burst-frames needs sunlight: --sunlight SHARE above 0 "
+            "(or sim.sensor.sunlight_share in the config)"
+        )
     files = REPORT_FILES if args.block is None else BLOCK_REPORT_FILES
     report = [] if args.report is None else [args.report / n for n in files]
     # Claimed before the episodes run: an existing output needs --overwrite.

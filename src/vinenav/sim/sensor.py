@@ -3,12 +3,17 @@ washout, and RGB exposure / white balance.
 
 Depth noise of a stereo camera grows with the square of the distance: sigma(z) = k z^2 with
 ``k = noise_at_2m / 2`` so that sigma is ``noise_at_2m`` (2 %) of the distance at 2 m.
-Sunlight washout comes in bursts (a two-state Markov chain whose stationary share of washed
-frames is ``sunlight_share``); a washed frame loses its depth entirely or in a large region.
+Sunlight washout comes in bursts whose long-run share of washed frames is ``sunlight_share``:
+by default a two-state Markov chain (burst lengths geometric with mean
+``sunlight_burst_frames``); with ``sunlight_fixed_bursts`` every burst lasts exactly
+``sunlight_burst_frames`` frames and the shade between two bursts is geometric with the mean
+that keeps the share (at least one frame, so bursts never merge). A washed frame loses its
+depth entirely or in a large region.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -30,7 +35,18 @@ class SensorConfig:
     sunlight_share: float = spec(
         0.0, "share of frames whose depth is washed out by sunlight", ge=0.0, lt=1.0
     )
-    sunlight_burst_frames: float = spec(8.0, "mean length of a washout burst in frames", ge=1.0)
+    sunlight_burst_frames: float = spec(
+        8.0,
+        "length of a washout burst in frames: the mean, or exactly this (rounded) with "
+        "sunlight_fixed_bursts",
+        ge=1.0,
+        le=100000.0,
+    )
+    sunlight_fixed_bursts: bool = spec(
+        False,
+        "every washout burst lasts exactly sunlight_burst_frames frames (false: geometric "
+        "lengths with that mean)",
+    )
     sunlight_region_share: float = spec(
         0.5, "share of washed frames that lose a region rather than the whole frame", ge=0.0, le=1.0
     )
@@ -113,7 +129,8 @@ def glare(rgb: np.ndarray, rng: np.random.Generator, strength: float = 0.6) -> n
 
 
 class SunlightBursts:
-    """Bursts of washed-out frames at a long-run share of ``cfg.sunlight_share``."""
+    """Bursts of washed-out frames at a long-run share of ``cfg.sunlight_share``; every
+    sequence starts in shade."""
 
     def __init__(self, cfg: SensorConfig) -> None:
         self.cfg = cfg
@@ -122,11 +139,40 @@ class SunlightBursts:
         self._p_leave = 1.0 / cfg.sunlight_burst_frames
         # Stationary share of the chain: p_enter / (p_enter + p_leave) = share.
         self._p_enter = share * self._p_leave / (1.0 - share) if share > 0 else 0.0
+        self.fixed = cfg.sunlight_fixed_bursts
+        self.length = max(1, round(cfg.sunlight_burst_frames))
+        # Fixed bursts: mean shade N (1 - s) / s between bursts keeps the share s = N / (N + g)
+        # (geometric, at least one frame: where that mean is under 1 the share tops out at
+        # N / (N + 1)).
+        gap = self.length * (1.0 - share) / share if share > 0 else math.inf
+        self._p_gap_end = min(1.0, 1.0 / gap)
+        self._burst_left = 0
+        self._shade_left: int | None = None
 
     def step(self, rng: np.random.Generator) -> bool:
-        u = rng.random()
-        self.active = (u >= self._p_leave) if self.active else (u < self._p_enter)
+        if not self.fixed:
+            u = rng.random()
+            self.active = (u >= self._p_leave) if self.active else (u < self._p_enter)
+            return self.active
+        if self._p_gap_end == 0.0:
+            self.active = False
+            return False
+        if self._shade_left is None:
+            self._shade_left = self._gap(rng)
+        if self._burst_left == 0 and self._shade_left == 0:
+            self._burst_left = self.length
+        if self._burst_left > 0:
+            self._burst_left -= 1
+            if self._burst_left == 0:
+                self._shade_left = self._gap(rng)
+            self.active = True
+        else:
+            self._shade_left -= 1
+            self.active = False
         return self.active
+
+    def _gap(self, rng: np.random.Generator) -> int:
+        return int(rng.geometric(self._p_gap_end))
 
 
 def apply_depth(
