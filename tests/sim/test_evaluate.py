@@ -69,6 +69,10 @@ def test_episode_metrics_by_hand() -> None:
     assert m["lateral_rms_m"] == pytest.approx(math.sqrt(0.25 / 3), abs=1e-4)
     assert m["lateral_max_m"] == pytest.approx(0.4)
     assert m["lateral_rms_settled_m"] == 0.0
+    assert m["lateral_max_settled_m"] == 0.0
+    assert m["lateral_max_cnn_m"] == pytest.approx(0.4)  # the second frame, planned by the CNN
+    only_depth = episode_metrics(_log(0, [0.3, -0.4, 0.0], ["depth", "depth"], "row_end"))
+    assert only_depth["lateral_max_cnn_m"] is None
     assert m["heading_rms_deg"] == pytest.approx(2.0)
     assert m["source_share"] == {
         "depth": 0.5,
@@ -154,6 +158,8 @@ def test_row_end_summary_per_preset() -> None:
     assert sorted(by) == ["dormant", "full_canopy"]
     assert by["dormant"]["episodes"] == 3 and by["dormant"]["rows_completed"] == 1
     assert by["dormant"]["row_end"]["missed"] == 1
+    assert by["dormant"]["lateral_max_settled_m"] == 0.0
+    assert by["dormant"]["lateral_max_cnn_m"] is None and by["dormant"]["cnn_share"] == 0.0
     assert summarize(logs[:1])["by_vineyard"] is None  # one preset: nothing to break down
     assert row_end_line(r) == (
         "row end: one event in 1/4 episodes (missed 1, several 1, end not reached 1); "

@@ -158,12 +158,24 @@ def episode_metrics(
         "lateral_rms_m": round(_rms(lat), 4),
         "lateral_max_m": round(float(np.max(np.abs(lat))), 4),
         "lateral_rms_settled_m": round(_rms(lat[settled]), 4) if settled.any() else None,
+        "lateral_max_settled_m": _max_abs(lat[settled]),
+        "lateral_max_cnn_m": _max_abs(lat[:-1][_is_cnn(log.sources)]),
         "heading_rms_deg": round(math.degrees(_rms(head)), 3),
         "source_share": {s: round(log.sources.count(s) / n, 4) for s in SOURCES},
         "sunlight_frame_share": round(float(log.column("sunlight")[:-1].mean()) if n else 0.0, 4),
         "planner_rate_hz": round(1.0 / float(planned.mean()), 1) if planned.size else None,
         "row_end": row_end_metrics(log, row_end),
     }
+
+
+def _max_abs(v: np.ndarray) -> float | None:
+    """The largest |v|, None for no frames."""
+    return round(float(np.max(np.abs(v))), 4) if v.size else None
+
+
+def _is_cnn(sources: Sequence[str]) -> np.ndarray:
+    """Which frames the CNN backup drove (the lateral offset at the frame it planned)."""
+    return np.asarray([s == Source.CNN.value for s in sources], dtype=bool)
 
 
 def summarize(
@@ -197,6 +209,10 @@ def summarize(
         "lateral_rms_m": round(_rms(lat), 4),
         "lateral_max_m": round(float(np.max(np.abs(lat))), 4) if lat.size else 0.0,
         "lateral_rms_settled_m": round(_rms(settled), 4) if settled.size else None,
+        # The start pose is off by up to sim.start_offset_m: the worst case once settled,
+        # and the worst while the backup drove, say how far the planner itself lets it drift.
+        "lateral_max_settled_m": _max_abs(settled),
+        "lateral_max_cnn_m": _worst([m["lateral_max_cnn_m"] for m in per]),
         "settle_distance_m": settle_m,
         "heading_rms_deg": round(math.degrees(_rms(head)), 3),
         "source_share": {s: round(sources.count(s) / n, 4) for s in SOURCES},
@@ -211,6 +227,11 @@ def summarize(
     }
 
 
+def _worst(values: list[float | None]) -> float | None:
+    known = [v for v in values if v is not None]
+    return max(known) if known else None
+
+
 def _by_vineyard(per: list[dict[str, Any]]) -> dict[str, Any] | None:
     """Rows completed and the row-end figures per preset, when a run drove several."""
     names = sorted({m["vineyard"] for m in per})
@@ -223,6 +244,9 @@ def _by_vineyard(per: list[dict[str, Any]]) -> dict[str, Any] | None:
             "episodes": len(mine),
             "rows_completed": sum(m["row_completed"] for m in mine),
             "collisions": sum(m["collisions"] for m in mine),
+            "lateral_max_settled_m": _worst([m["lateral_max_settled_m"] for m in mine]),
+            "lateral_max_cnn_m": _worst([m["lateral_max_cnn_m"] for m in mine]),
+            "cnn_share": round(float(np.mean([m["source_share"]["cnn"] for m in mine])), 4),
             "row_end": row_end_summary(mine),
         }
     return out
@@ -350,7 +374,11 @@ def format_summary(figures: Mapping[str, Any]) -> str:
     lines.append(
         f"lateral RMS {t['lateral_rms_m']:.3f} m (after {t['settle_distance_m']:.0f} m: "
         + ("-" if settled is None else f"{settled:.3f} m")
-        + f"), max {t['lateral_max_m']:.3f} m, heading RMS {t['heading_rms_deg']:.1f} deg"
+        + f"), max {t['lateral_max_m']:.3f} m ("
+        + _m(t["lateral_max_settled_m"])
+        + " after, "
+        + _m(t["lateral_max_cnn_m"])
+        + f" on CNN frames), heading RMS {t['heading_rms_deg']:.1f} deg"
     )
     lines.append(
         f"frames by source: {share}; planner {t['planner_rate_hz']} Hz; wall {r['wall_s']} s"
@@ -366,6 +394,10 @@ def format_summary(figures: Mapping[str, Any]) -> str:
             f"closest approach {t['min_obstacle_distance_m']} m"
         )
     return "\n".join(lines)
+
+
+def _m(v: float | None) -> str:
+    return "-" if v is None else f"{v:.3f} m"
 
 
 def row_end_line(r: Mapping[str, Any]) -> str:
