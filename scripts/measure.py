@@ -88,6 +88,23 @@ MEASUREMENTS: tuple[Measurement, ...] = (
     ),
     # The CNN backup alone (issue 11's target: >= 90 % rows, 0 collisions, RMS <= 0.20 m).
     Measurement("sim-cnn", (*SIM, "--episodes", "20", "--seed", "100", "--mode", "cnn")),
+    # Issue 11's targets on every preset, 20 episodes each (100 episodes, half resolution
+    # 320 x 240 so that it fits; about 30 min on 2 shared cores for each).
+    Measurement(
+        "sim-cnn-all",
+        (*SIM, "--episodes", "100", "--seed", "100", "--mode", "cnn", "--vineyard", "all")
+        + ("--set", "sim.image_scale=0.5"),
+    ),
+    # Dual mode with the depth washed out for 10 s at a stretch: bursts of exactly 100 frames
+    # at 10 Hz, share 0.5, the whole frame each time (target: 100 % rows, 0 collisions, max
+    # lateral offset <= 0.30 m; the start pose is up to 0.4 m off: read lateral_max_settled_m
+    # and lateral_max_cnn_m).
+    Measurement(
+        "sim-dual-bursts",
+        (*SIM, "--episodes", "100", "--seed", "100", "--vineyard", "all", "--sunlight", "0.5")
+        + ("--sunlight-burst-frames", "100", "--set", "sim.sensor.sunlight_region_share=0")
+        + ("--set", "sim.image_scale=0.5"),
+    ),
     Measurement("sim-sunlight30", (*SIM, "--episodes", "20", "--seed", "100", "--sunlight", "0.3")),
     Measurement("sim-person", (*SIM, "--episodes", "20", "--seed", "200", "--obstacle", "person")),
     Measurement("sim-box", (*SIM, "--episodes", "10", "--seed", "300", "--obstacle", "box")),

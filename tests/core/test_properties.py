@@ -317,3 +317,50 @@ def test_the_spec_strategy_covers_every_field(cls: type, data: st.DataObject) ->
     # A new field without a strategy fails here rather than silently being left out.
     names = {f.name for f in dataclasses.fields(cls)}
     assert set(data.draw(from_specs(cls))) == names
+
+
+class DrawnHeading(Drawn):
+    """A heading model as a test double: drawn probabilities and drawn bearings (any float)."""
+
+    def __init__(self, outputs: list[Any], bearings: list[float]) -> None:
+        super().__init__(outputs)
+        self.bearings = bearings
+
+    def infer(self, rgb: np.ndarray) -> Any:
+        from vinenav.core.types import Prediction
+
+        bearing = self.bearings.pop(0) if self.bearings else 0.0
+        return Prediction.of(self.predict(rgb), bearing)
+
+
+@FAST
+@given(
+    configs(only=("control", "lane", "cnn", "planner")),
+    st.lists(st.floats(), min_size=1, max_size=8),  # bearings: nan, inf, huge included
+    st.lists(st.tuples(st.booleans(), st.floats(0.0, 2.0)), min_size=1, max_size=8),
+    st.integers(0, 2**32 - 1),
+)
+def test_the_backup_with_a_heading_drives_within_the_limits(
+    cfg: VinenavConfig,
+    bearings: list[float],
+    frames: list[tuple[bool, float]],
+    seed: int,
+) -> None:
+    # Depth frames (the lane memory is set) and blind ones (the backup steers on the drawn
+    # bearing, the memory and the decay) in any order, at any frame interval.
+    cfg = dataclasses.replace(
+        cfg,
+        planner=dataclasses.replace(cfg.planner, max_frame_pixels=DEFAULT_MAX_FRAME_PIXELS),
+    )
+    rng = np.random.default_rng(seed)
+    planner = Planner(cfg, DrawnHeading([[0.05, 0.9, 0.05]] * len(frames), bearings))
+    stamp = 0.0
+    for blind, dt in frames:
+        stamp += dt
+        x = int(rng.integers(0, 120))
+        depth = corridor_frame((120, 160), [(x, 40, 40, 30)])
+        if blind:
+            depth[:] = 0
+        rgb = rng.integers(0, 256, (120, 160, 3), dtype=np.uint8)
+        cmd = planner.step(depth, rgb, stamp)
+        within_limits(cmd, cfg)  # the backup's own limit comes before the shaper's smoothing

@@ -79,6 +79,8 @@ def _soak(quick: bool) -> dict[str, Any]:
     from vinenav.bench.soak import bench_soak
 
     return bench_soak(quick=quick)
+
+
 @section("cue", "geometric cue, network and both fused on the held-out proxy family; cue speed")
 def _cue(quick: bool) -> dict[str, Any]:
     from vinenav.bench.cue import bench_cue

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from vinenav.core.backup import LaneMemory
 from vinenav.core.camera import Intrinsics, frame_intrinsics, scaled
 from vinenav.core.control import class_command, control_law
 from vinenav.core.detector import detect_window
@@ -67,6 +68,8 @@ class Planner:
         self.ground = MountTracker(config.camera.mount, config.camera.mount_estimate)
         #: Where the lane walls end ahead, one event per row (vinenav.core.rowend).
         self.row_end = RowEndTracker(config.row_end)
+        #: The backup's heading and lane offset beyond one frame (vinenav.core.backup).
+        self.backup = LaneMemory(config.cnn.depth_filter)
         self._said_intrinsics = False
         #: Why the configured classifier is absent, if it is (set by vinenav.factory).
         self.model_problem: str | None = None
@@ -80,6 +83,7 @@ class Planner:
         self.frozen.reset()
         self.ground.reset()
         self.row_end.reset()
+        self.backup.reset()
 
     def plan_still(self, depth: np.ndarray, intrinsics: Intrinsics | None = None) -> Command:
         """The command for one independent still (a depth PNG, a benchmark scene): no
@@ -132,6 +136,7 @@ class Planner:
         limits (:func:`bounded`)."""
         start = time.perf_counter()
         stamp, depth = self._inputs(depth, rgb, stamp_s)
+        self.backup.advance(stamp)
         frozen = self.frozen.check(depth, rgb, stamp, time.monotonic())
         intr = self.intrinsics_for(intrinsics)
         cmd = Command.stop(frozen) if frozen else self._decide(depth, rgb, intr)
@@ -142,6 +147,7 @@ class Planner:
             cmd = _with(cmd, linear_m_s=lin, angular_rad_s=ang)
         cmd = bounded(cmd, self.config.control)
         cmd = self._telemetry(cmd, depth, intr, measure=not frozen)
+        self.backup.observe(cmd)
         return _with(cmd, elapsed_s=time.perf_counter() - start, mount=self.ground.state)
 
     def _telemetry(
@@ -245,7 +251,11 @@ class Planner:
         if rgb is None:
             return Command.stop(f"{why}; no RGB frame for the classifier")
         net = None if alone or self.classifier is None else self._predict(rgb)
-        pred = row_prediction(net, rgb, intr, self.config.cnn)
+        # The cue measures in the colour frame's pixels: the intrinsics at its size (a frame
+        # pair at another size than the configured camera's, e.g. a scaled-down stream).
+        h, w = rgb.shape[:2]
+        cue_intr = intr if (intr.width, intr.height) == (w, h) else scaled(intr, w, h)
+        pred = row_prediction(net, rgb, cue_intr, self.config.cnn)
         probs = np.asarray(pred.probabilities, np.float64).reshape(-1)
         if probs.shape != (len(LABELS),) or not np.all(np.isfinite(probs)):
             return Command.stop(f"{why}; classifier output invalid: {probs.tolist()}")
@@ -263,11 +273,21 @@ class Planner:
             if not math.isfinite(bearing):
                 cmd = Command.stop(f"{why}; classifier bearing invalid: {bearing}")
                 return _with(cmd, probabilities=ptuple)
-            # REP 103: the row runs left of the axis (bearing > 0) -> turn left (angular > 0).
-            ang = cnn.bearing_gain_rad_s_per_rad * bearing
-            deg = math.degrees(bearing)
+            # REP 103: the row runs left of the axis (bearing > 0) -> turn left (angular > 0);
+            # the bearing is blended with the heading carried on the commands, and the depth
+            # layer's last lane offset steers too while it is fresh (vinenav.core.backup).
+            steer = self.backup.steer(bearing, cnn)
+            deg = math.degrees(-steer.heading_rad)
             reason = f"{why}; {who} {label} {conf:.2f}, row bearing {deg:+.1f} deg"
-            return Command(cnn.bearing_linear_m_s, ang, Source.CNN, reason, probabilities=ptuple)
+            if steer.lateral_m is not None:
+                reason += f", lane offset {steer.lateral_m:+.2f} m x {steer.lateral_weight:.2f}"
+            return Command(
+                cnn.bearing_linear_m_s,
+                steer.angular_rad_s,
+                Source.CNN,
+                reason,
+                probabilities=ptuple,
+            )
         lin, ang = class_command(label, cnn)
         reason = f"{why}; {who} {label} {conf:.2f}"
         return Command(lin, ang, Source.CNN, reason, probabilities=ptuple)

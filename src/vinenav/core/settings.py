@@ -366,6 +366,41 @@ class CnnControlConfig:
     bearing_linear_m_s: float = spec(
         0.4, "proportional controller: forward speed", ge=0.0, le=MAX_LINEAR_M_S
     )
+    bearing_filter: float = spec(
+        0.3,
+        "proportional controller: weight of each frame's bearing against the heading carried "
+        "from the last frames on the planner's own commands (1 = the raw bearing)",
+        gt=0.0,
+        le=1.0,
+    )
+    lateral_gain_rad_s_per_m: float = spec(
+        0.8,
+        "proportional controller: angular rad/s per metre of the lane offset the depth layer "
+        "last measured, carried on the commands since (0 = off)",
+        ge=0.0,
+        le=10.0,
+    )
+    depth_filter: float = spec(
+        0.2,
+        "proportional controller: weight of each depth frame's lane offset and heading against "
+        "the ones carried on the commands (1 = the last frame's; the lane offset of one frame "
+        "is noisy)",
+        gt=0.0,
+        le=1.0,
+    )
+    lateral_memory_s: float = spec(
+        10.0,
+        "proportional controller: the remembered offset's weight decays as exp(-age / this)",
+        gt=0.0,
+        le=600.0,
+    )
+    max_angular_rad_s: float = spec(
+        1.0,
+        "proportional controller: the backup's angular limit (control.max_angular_rad_s "
+        "bounds it too)",
+        ge=0.0,
+        le=MAX_ANGULAR_RAD_S,
+    )
     left: tuple[float, float] = spec(
         (0.3, -0.5),
         "camera points at the left side: turn right [linear, angular] (within control's limits)",

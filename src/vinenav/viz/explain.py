@@ -138,9 +138,10 @@ def plot_feature_maps(maps: dict[str, np.ndarray], path: Path, channels: int) ->
     picture both explain paths write: ONNX here, torch in vinenav.training.explain)."""
     from vinenav.viz.figure import figure
 
-    with figure(
-        path, len(maps), channels, figsize=(1.6 * channels, 1.6 * len(maps)), dpi=100
-    ) as (_, axes):
+    with figure(path, len(maps), channels, figsize=(1.6 * channels, 1.6 * len(maps)), dpi=100) as (
+        _,
+        axes,
+    ):
         for r, (name, fm) in enumerate(maps.items()):
             # The most active channels say the most.
             order = np.argsort(fm.reshape(fm.shape[0], -1).mean(1))[::-1][:channels]
