@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from vinenav.bench.cue import measure, mirror_agreement
-from vinenav.core.types import LABELS
+from vinenav.core.types import LABELS, Prediction
 from vinenav.datasets.proxy import ProxyConfig, write_proxy
 
 
@@ -43,3 +43,23 @@ def test_measure_scores_each_variant(tmp_path: Path) -> None:
         assert 0.0 <= r[key]["accuracy"] <= 1.0
     assert "bearing_error_median_deg" not in r["network"]  # the network gives no bearing
     assert r["cue"]["bearing_n"] + r["cue"]["no_answer"] == 12
+
+
+class AlwaysAhead(Always):
+    """A heading model that says "center" and the row straight ahead (bearing 0) every frame."""
+
+    def infer(self, rgb: np.ndarray) -> Prediction:
+        return Prediction.of(self.predict(rgb), 0.0)
+
+
+def test_a_heading_model_has_its_bearing_scored_and_fused(tmp_path: Path) -> None:
+    from vinenav.bench.cue import _truth
+
+    write_proxy(tmp_path, 6, seed=3, config=ProxyConfig(size=(120, 160)))
+    r = measure(tmp_path, AlwaysAhead(1), 10.0)
+    # Bearing 0 against the truth -yaw: the error is |yaw| of each frame.
+    yaws = [abs(float(row["yaw_deg"])) for row in _truth(tmp_path)]
+    assert r["network"]["bearing_n"] == 12
+    assert r["network"]["bearing_error_median_deg"] == np.median(yaws)
+    # Fused: every frame has the network's bearing, so every frame has a fused one.
+    assert r["fused"]["bearing_n"] == 12

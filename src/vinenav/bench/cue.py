@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from vinenav.core.types import LABELS
+from vinenav.core.types import LABELS, HeadingClassifier
 from vinenav.core.vanishing import RowDirection, estimate, fuse
 
 PAIRS, QUICK_PAIRS, SEED = 300, 30, 1
@@ -53,7 +53,7 @@ def measure(root: Path, classifier: Any | None, boundary_deg: float) -> dict[str
     rows = _truth(root)
     y: list[int] = []
     preds: dict[str, list[int]] = {"network": [], "cue": [], "fused": []}
-    errors: dict[str, list[float]] = {"cue": [], "fused": []}
+    errors: dict[str, list[float]] = {"network": [], "cue": [], "fused": []}
     cue_none = 0
     net_probs: list[np.ndarray] = []
     for row in rows:
@@ -63,10 +63,18 @@ def measure(root: Path, classifier: Any | None, boundary_deg: float) -> dict[str
         y.append(LABELS.index(truth_label(yaw, boundary_deg)))
         fx = (w / 2) / math.tan(math.radians(float(row["hfov_deg"])) / 2)
         cue: RowDirection | None = estimate(rgb, fx, (w - 1) / 2, (h - 1) / 2, config)
-        net = None if classifier is None else np.asarray(classifier.predict(rgb), np.float64)
-        if net is not None:
+        net, net_bearing = None, None
+        if classifier is not None:
+            # A heading model's bearing too (infer), as the planner fuses it.
+            if isinstance(classifier, HeadingClassifier):
+                pred = classifier.infer(rgb)
+                net, net_bearing = np.asarray(pred.probabilities, np.float64), pred.bearing_rad
+            else:
+                net = np.asarray(classifier.predict(rgb), np.float64)
             preds["network"].append(int(np.argmax(net)))
             net_probs.append(net)
+            if net_bearing is not None:
+                errors["network"].append(abs(math.degrees(net_bearing) + yaw))
         alone = fuse(None, cue, config=config)
         if alone is None:
             cue_none += 1
@@ -75,7 +83,7 @@ def measure(root: Path, classifier: Any | None, boundary_deg: float) -> dict[str
             preds["cue"].append(int(np.argmax(alone.probabilities)))
             if alone.bearing_rad is not None:
                 errors["cue"].append(abs(math.degrees(alone.bearing_rad) + yaw))
-        both = fuse(net, cue, config=config)
+        both = fuse(net, cue, net_bearing_rad=net_bearing, config=config)
         if both is not None:
             preds["fused"].append(int(np.argmax(both.probabilities)))
             if both.bearing_rad is not None:
