@@ -104,6 +104,11 @@ cnn:  # The CNN backup's controller: class commands, or steering from the row be
   controller: proportional  # proportional: angular = bearing_gain x the model's row bearing (models with a heading output; others use the class commands); classes: the paper's three commands (one of proportional, classes)
   bearing_gain_rad_s_per_rad: 1.2  # proportional controller: angular rad/s per rad of row bearing (>= 0.0; <= 10.0)
   bearing_linear_m_s: 0.4  # proportional controller: forward speed (>= 0.0; <= 2.0)
+  bearing_filter: 0.3  # proportional controller: weight of each frame's bearing against the heading carried from the last frames on the planner's own commands (1 = the raw bearing) (> 0.0; <= 1.0)
+  lateral_gain_rad_s_per_m: 0.8  # proportional controller: angular rad/s per metre of the lane offset the depth layer last measured, carried on the commands since (0 = off) (>= 0.0; <= 10.0)
+  depth_filter: 0.2  # proportional controller: weight of each depth frame's lane offset and heading against the ones carried on the commands (1 = the last frame's; the lane offset of one frame is noisy) (> 0.0; <= 1.0)
+  lateral_memory_s: 10.0  # proportional controller: the remembered offset's weight decays as exp(-age / this) (> 0.0; <= 600.0)
+  max_angular_rad_s: 1.0  # proportional controller: the backup's angular limit (control.max_angular_rad_s bounds it too) (>= 0.0; <= 4.0)
   left: [0.3, -0.5]  # camera points at the left side: turn right [linear, angular] (within control's limits)
   center: [0.5, 0.0]  # camera points along the row: drive forward [linear, angular]
   right: [0.3, 0.5]  # camera points at the right side: turn left [linear, angular]
