@@ -411,24 +411,31 @@ SIM_RUNS = (
     ("sim-depth", "depth only"),
     ("sim-paper-law", "depth only, paper's law (lane term off)"),
     ("sim-sunlight30", "dual, sunlight on 30 % of frames"),
+    ("sim-dual-bursts", "dual, all presets, 10 s sunlight bursts, share 0.5, 320 x 240"),
+    ("sim-cnn-all", "CNN only, all presets, 320 x 240"),
     ("sim-person", "dual, a person in the lane"),
     ("sim-box", "dual, a box in the lane"),
 )
 
 
+def _opt_m(v: float | None) -> str:
+    """A figure older results JSON lacks (or a run without such frames): '-'."""
+    return "-" if v is None else f"{v:.3f}"
+
+
 def results_sim(results: dict[str, dict[str, Any]]) -> str:
     head = (
         "| run | episodes | rows completed | collisions | lateral RMS (m) | after 5 m | "
-        "lateral max (m) | heading RMS (deg) | frames depth/cnn/obstacle/stop | "
-        "obstacle stops | closest approach (m) | planner Hz |"
+        "lateral max (m) | max after 5 m / on CNN frames (m) | heading RMS (deg) | "
+        "frames depth/cnn/obstacle/stop | obstacle stops | closest approach (m) | planner Hz |"
     )
-    lines = [head, "|---" * 12 + "|"]
+    lines = [head, "|---" * 13 + "|"]
     have, missing = [], []
     for name, label in SIM_RUNS:
         r = results.get(name)
         if r is None:
             missing.append(name)
-            lines.append(f"| {label} | {NOT_MEASURED} |" + " |" * 10)
+            lines.append(f"| {label} | {NOT_MEASURED} |" + " |" * 11)
             continue
         have.append(name)
         t = get({**r, "_name": name}, "total")
@@ -441,6 +448,7 @@ def results_sim(results: dict[str, dict[str, Any]]) -> str:
             f"| [{label}]({name}.json) | {t['episodes']} | {t['rows_completed']}/{t['episodes']} | "
             f"{t['collisions']} | {t['lateral_rms_m']:.3f} | "
             f"{'-' if settled is None else f'{settled:.3f}'} | {t['lateral_max_m']:.3f} | "
+            f"{_opt_m(t.get('lateral_max_settled_m'))} / {_opt_m(t.get('lateral_max_cnn_m'))} | "
             f"{t['heading_rms_deg']:.1f} | {shares} | {obst} | "
             f"{'-' if closest is None else f'{closest:.2f}'} | {t['planner_rate_hz']:.0f} |"
         )
