@@ -67,8 +67,8 @@ def measure(root: Path, classifier: Any | None, boundary_deg: float) -> dict[str
         if classifier is not None:
             # A heading model's bearing too (infer), as the planner fuses it.
             if isinstance(classifier, HeadingClassifier):
-                pred = classifier.infer(rgb)
-                net, net_bearing = np.asarray(pred.probabilities, np.float64), pred.bearing_rad
+                said = classifier.infer(rgb)
+                net, net_bearing = np.asarray(said.probabilities, np.float64), said.bearing_rad
             else:
                 net = np.asarray(classifier.predict(rgb), np.float64)
             preds["network"].append(int(np.argmax(net)))
