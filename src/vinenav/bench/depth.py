@@ -2,7 +2,10 @@
 
 Speed: median and p99 time of :meth:`Planner.step` in depth mode (frame check, obstacle check,
 detector, control law, lane-centring term, command shaping) on 640 x 480 noisy synthetic
-frames, one thread; also without the lane term (the paper's law). Accuracy: over random
+frames, one thread; also without the lane term (the paper's law). Beside the total, a second
+pass with a :class:`vinenav.core.stages.StageClock` gives each stage's median (and mean: the
+mount estimate fits on every ``every_n_frames``-th frame only), against the stage budgets
+(:data:`STAGE_BUDGETS_MS`) that add up to the 2,000 frames/s target. Accuracy: over random
 scenes (offset, yaw, sky, row-end distance, holes, invalid pixels, noise), the share of frames
 whose window column lies in the lane interval (:func:`lane_interval`), for this detector and
 for the paper's plain version.
@@ -23,8 +26,23 @@ from vinenav.bench.timing import measure
 from vinenav.core.camera import Intrinsics, frame_intrinsics
 from vinenav.core.detector import detect_window
 from vinenav.core.settings import DetectorConfig, VinenavConfig
+from vinenav.core.stages import STAGES, StageClock
 from vinenav.factory import create_planner
 from vinenav.synthetic.scenes import RowScene, lane_centre_column, render, vanishing_column
+
+#: The depth path's target (issue 13): frames/s on one core at 640 x 480.
+TARGET_FPS = 2000.0
+#: Per-stage budgets (median ms) that add up to less than the target's 0.5 ms a frame; the
+#: stages of :data:`vinenav.core.stages.STAGES` not named here share ``glue``.
+STAGE_BUDGETS_MS: dict[str, float] = {
+    "detector": 0.18,
+    "obstacle": 0.05,
+    "row_end": 0.05,
+    "glue": 0.15,
+}
+#: The stages the ``glue`` budget covers: frame checks, mount estimate, law + lane term,
+#: shaping and telemetry.
+GLUE_STAGES: tuple[str, ...] = ("frames", "mount", "law_lane", "shaping_telemetry")
 
 
 def paper_detector(cfg: DetectorConfig) -> DetectorConfig:
@@ -120,11 +138,16 @@ def accuracy(
 
 
 def time_depth_path(
-    frames: list[np.ndarray], cfg: VinenavConfig, repeats: int, lane: bool = True
-) -> dict[str, float]:
+    frames: list[np.ndarray],
+    cfg: VinenavConfig,
+    repeats: int,
+    lane: bool = True,
+    stages: bool = False,
+) -> dict[str, Any]:
     """Median / p99 milliseconds and frames/s of the :class:`Planner` itself in depth mode
     (frame check, obstacle check, detector, control law, lane centring unless ``lane`` is
-    False, command shaping) per frame, and the median thread CPU time."""
+    False, command shaping) per frame, and the median thread CPU time; with ``stages``, a
+    second pass of as many frames gives the per-stage times (:func:`stage_times`)."""
     if not lane:
         cfg = dataclasses.replace(cfg, lane=dataclasses.replace(cfg.lane, gain_rad_s_per_m=0.0))
     cfg = dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, mode="depth"))
@@ -133,11 +156,39 @@ def time_depth_path(
     timing = measure(lambda: planner.step(frame()), repeats)
     # The thread's CPU time beside the wall time: on a busy machine the wall time also holds
     # the time other processes had the core.
-    return {
+    out: dict[str, Any] = {
         "median_ms": timing.median_ms,
         "p99_ms": timing.p99_ms,
         "fps": timing.fps,
         "cpu_median_ms": timing.cpu_median_ms,
+    }
+    if stages:
+        # Its own pass: the clock's marks (~0.1 us each) stay out of the total above.
+        planner.reset()
+        planner.stage_clock = StageClock()
+        for _ in range(repeats):
+            planner.step(frame())
+        out["stages"] = stage_times(planner.stage_clock)
+    return out
+
+
+def stage_times(clock: StageClock) -> dict[str, Any]:
+    """Each stage's median and mean ms over the clock's frames, the ``glue`` stages' sum
+    (:data:`GLUE_STAGES`) and whether each budget of :data:`STAGE_BUDGETS_MS` is met by the
+    medians."""
+    if not clock.frames:
+        raise ValueError("no frames timed")
+    per = {s: np.array([f[s] for f in clock.frames]) * 1e3 for s in STAGES}
+    glue = np.sum([per[s] for s in GLUE_STAGES], axis=0)
+    median = {s: float(np.median(v)) for s, v in per.items()}
+    median["glue"] = float(np.median(glue))
+    return {
+        "frames": len(clock.frames),
+        "median_ms": median,
+        "mean_ms": {s: float(v.mean()) for s, v in per.items()} | {"glue": float(glue.mean())},
+        "budget_ms": dict(STAGE_BUDGETS_MS),
+        "within_budget": {s: median[s] <= b for s, b in STAGE_BUDGETS_MS.items()},
+        "glue_stages": list(GLUE_STAGES),
     }
 
 
@@ -173,10 +224,12 @@ def bench_depth(
         "frame": f"{intr.width}x{intr.height} uint16 synthetic rows, noise 0.01 z^2, 0-5 % invalid",
         "threads": 1,
         "downsample": cfg.detector.downsample,
-        **time_depth_path(frames, cfg, repeats),
+        **time_depth_path(frames, cfg, repeats, stages=True),
+        "target_fps": TARGET_FPS,
         "without_lane_centring": time_depth_path(frames, cfg, repeats, lane=False),
         "opencv_threshold_contours": time_plain_opencv(frames, max(200, repeats // 5)),
     }
+    result["meets_target"] = result["fps"] >= TARGET_FPS
     scenes = [random_scene(rng) for _ in range(accuracy_frames)]
     max_mm = cfg.camera.max_depth_mm
     result["accuracy"] = accuracy(cfg.detector, intr, max_mm, scenes, 100, progress=True)

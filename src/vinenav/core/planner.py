@@ -13,6 +13,7 @@ import logging
 import math
 import time
 from dataclasses import replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -34,6 +35,7 @@ from vinenav.core.obstacle import check_obstacle
 from vinenav.core.rowend import RowEndTracker
 from vinenav.core.settings import ControlConfig, VinenavConfig
 from vinenav.core.shaping import CommandShaper
+from vinenav.core.stages import StageClock
 from vinenav.core.types import (
     LABELS,
     Classifier,
@@ -41,6 +43,7 @@ from vinenav.core.types import (
     Detection,
     HeadingClassifier,
     Prediction,
+    RowEnd,
     Source,
 )
 from vinenav.core.vanishing import row_prediction
@@ -68,6 +71,8 @@ class Planner:
         #: Where the lane walls end ahead, one event per row (vinenav.core.rowend).
         self.row_end = RowEndTracker(config.row_end)
         self._said_intrinsics = False
+        #: Per-stage timing for the benchmarks (vinenav.core.stages); None: not timed.
+        self.stage_clock: StageClock | None = None
         #: Why the configured classifier is absent, if it is (set by vinenav.factory).
         self.model_problem: str | None = None
         if classifier is not None and tuple(classifier.labels) != LABELS:
@@ -131,28 +136,61 @@ class Planner:
         the configured ones (:meth:`intrinsics_for`). Every command is within the control
         limits (:func:`bounded`)."""
         start = time.perf_counter()
+        clock = self.stage_clock
+        if clock is not None:
+            clock.start(start)
         stamp, depth = self._inputs(depth, rgb, stamp_s)
         frozen = self.frozen.check(depth, rgb, stamp, time.monotonic())
         intr = self.intrinsics_for(intrinsics)
+        if clock is not None:
+            clock.mark("frames")
         cmd = Command.stop(frozen) if frozen else self._decide(depth, rgb, intr)
+        lin, ang, reason = cmd.linear_m_s, cmd.angular_rad_s, cmd.reason
         if cmd.is_stop:
             self.shaper.stopped(stamp)
         else:
-            lin, ang = self.shaper(cmd.linear_m_s, cmd.angular_rad_s, stamp)
-            cmd = _with(cmd, linear_m_s=lin, angular_rad_s=ang)
-        cmd = bounded(cmd, self.config.control)
-        cmd = self._telemetry(cmd, depth, intr, measure=not frozen)
-        return _with(cmd, elapsed_s=time.perf_counter() - start, mount=self.ground.state)
+            lin, ang = self.shaper(lin, ang, stamp)
+            _check_finite(lin, ang)
+        lin, ang, reason = _clamped(lin, ang, reason, self.config.control)
+        if clock is not None:
+            clock.mark("shaping_telemetry")
+        row_end = self._row_end(depth, intr, measure=not frozen)
+        if clock is not None:
+            clock.mark("row_end")
+        lateral, heading = self._telemetry(cmd, depth, intr)
+        # One Command per frame: dataclasses.replace costs ~3 us a call on this path.
+        out = Command(
+            lin,
+            ang,
+            cmd.source,
+            reason,
+            cmd.d_px,
+            cmd.window,
+            cmd.probabilities,
+            time.perf_counter() - start,
+            self.ground.state,
+            row_end,
+            lateral,
+            heading,
+            cmd.block,
+        )
+        if clock is not None:
+            clock.mark("shaping_telemetry")
+            clock.stop()
+        return out
+
+    def _row_end(self, depth_mm: np.ndarray, intr: Intrinsics, measure: bool) -> RowEnd | None:
+        """The row-end state (a frozen frame is not measured again)."""
+        if not self.config.row_end.enabled:
+            return None
+        if not measure:
+            return self.row_end.state
+        return self.row_end.update(depth_mm, intr, self.ground.mount)
 
     def _telemetry(
-        self, cmd: Command, depth_mm: np.ndarray, intr: Intrinsics, measure: bool
-    ) -> Command:
-        """The row-end state (a frozen frame is not measured again), the lane offset and the
-        heading error towards the row end (REP 103 signs)."""
-        row_end = None
-        if self.config.row_end.enabled:
-            mount = self.ground.mount
-            row_end = self.row_end.update(depth_mm, intr, mount) if measure else self.row_end.state
+        self, cmd: Command, depth_mm: np.ndarray, intr: Intrinsics
+    ) -> tuple[float | None, float | None]:
+        """The lane offset and the heading error towards the row end (REP 103 signs)."""
         lateral = None
         lane = self.last_lane
         if lane is not None and cmd.source == Source.DEPTH:
@@ -161,9 +199,9 @@ class Planner:
             lateral = lane.centre_at(-m.forward_m) - m.lateral_m
         heading = None
         if cmd.d_px is not None:
-            fx = scaled(intr, depth_mm.shape[1], depth_mm.shape[0]).fx
+            fx = _frame_fx(intr, depth_mm.shape[1], depth_mm.shape[0])
             heading = -math.atan(cmd.d_px / fx)  # d > 0: the row end lies right
-        return replace(cmd, row_end=row_end, lateral_m=lateral, heading_rad=heading)
+        return lateral, heading
 
     def step(
         self,
@@ -204,22 +242,34 @@ class Planner:
 
     def _decide(self, depth_mm: np.ndarray, rgb: np.ndarray | None, intr: Intrinsics) -> Command:
         cfg = self.config
+        clock = self.stage_clock
         mount = self.ground.update(depth_mm, intr)
+        if clock is not None:
+            clock.mark("mount")
         stop, near = check_obstacle(depth_mm, cfg.obstacle, intr, mount)
+        if clock is not None:
+            clock.mark("obstacle")
         if stop:
             return Command.stop(OBSTACLE, source=Source.OBSTACLE)
         why = "depth layer off"
         if self.mode in ("dual", "depth"):
             det = detect_window(depth_mm, cfg.detector, cfg.camera.max_depth_mm, intr, mount)
             self.last_detection = det
+            if clock is not None:
+                clock.mark("detector")
             if det.window is not None:
                 lin, ang = control_law(det.window.d_px, depth_mm.shape[1], cfg.control)
                 ang, reason = self._centre(depth_mm, ang, det.reason, intr)
+                if clock is not None:
+                    clock.mark("law_lane")
                 return Command(lin, ang, Source.DEPTH, reason, det.window.d_px, det.window)
             why = det.reason
             if self.mode == "depth":
                 return Command.stop(why)
-        return self._backup(rgb, why, intr)
+        cmd = self._backup(rgb, why, intr)
+        if clock is not None:
+            clock.mark("backup")
+        return cmd
 
     def _centre(
         self, depth_mm: np.ndarray, angular: float, reason: str, intr: Intrinsics
@@ -284,25 +334,44 @@ def bounded(cmd: Command, control: ControlConfig) -> Command:
     """``cmd`` clamped to the control limits: 0 <= linear <= ``max_linear_m_s``, |angular| <=
     ``max_angular_rad_s``. The last thing every command passes, so no layer and no setting can
     command more (a clamp that changed something more than rounding says so in the reason)."""
-    lin = min(max(cmd.linear_m_s, 0.0), control.max_linear_m_s)
-    limit = control.max_angular_rad_s
-    ang = min(max(cmd.angular_rad_s, -limit), limit)
+    lin, ang, reason = _clamped(cmd.linear_m_s, cmd.angular_rad_s, cmd.reason, control)
     if lin == cmd.linear_m_s and ang == cmd.angular_rad_s:
         return cmd
-    moved = max(abs(lin - cmd.linear_m_s), abs(ang - cmd.angular_rad_s))
-    reason = cmd.reason if moved <= 1e-9 else f"{cmd.reason}; clamped to the control limits"
-    if moved > 1e-9:
-        log.warning(
-            "command (%r, %r) clamped to the control limits", cmd.linear_m_s, cmd.angular_rad_s
-        )
     return replace(cmd, linear_m_s=lin, angular_rad_s=ang, reason=reason)
+
+
+def _clamped(
+    linear: float, angular: float, reason: str, control: ControlConfig
+) -> tuple[float, float, str]:
+    """(linear, angular, reason) within the control limits (see :func:`bounded`)."""
+    lin = min(max(linear, 0.0), control.max_linear_m_s)
+    limit = control.max_angular_rad_s
+    ang = min(max(angular, -limit), limit)
+    if lin == linear and ang == angular:
+        return lin, ang, reason
+    moved = max(abs(lin - linear), abs(ang - angular))
+    if moved > 1e-9:
+        log.warning("command (%r, %r) clamped to the control limits", linear, angular)
+        reason = f"{reason}; clamped to the control limits"
+    return lin, ang, reason
+
+
+def _check_finite(linear: float, angular: float) -> None:
+    if not (math.isfinite(linear) and math.isfinite(angular)):
+        raise ValueError("non-finite command")
 
 
 def _with(cmd: Command, **changes: object) -> Command:
     out = replace(cmd, **changes)  # type: ignore[arg-type]
-    if not (math.isfinite(out.linear_m_s) and math.isfinite(out.angular_rad_s)):
-        raise ValueError("non-finite command")
+    _check_finite(out.linear_m_s, out.angular_rad_s)
     return out
+
+
+@lru_cache(maxsize=8)
+def _frame_fx(intr: Intrinsics, width_px: int, height_px: int) -> float:
+    """The focal length of ``intr`` scaled to a frame's size (cached: it depends on the
+    intrinsics and the size only)."""
+    return scaled(intr, width_px, height_px).fx
 
 
 def window_record(file: str, cmd: Command) -> dict[str, Any]:
