@@ -14,7 +14,7 @@ import math
 import time
 from dataclasses import replace
 from functools import lru_cache
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -71,6 +71,8 @@ class Planner:
         #: Where the lane walls end ahead, one event per row (vinenav.core.rowend).
         self.row_end = RowEndTracker(config.row_end)
         self._said_intrinsics = False
+        self._typed_classifier: object = None
+        self._has_infer = False
         #: Per-stage timing for the benchmarks (vinenav.core.stages); None: not timed.
         self.stage_clock: StageClock | None = None
         #: Why the configured classifier is absent, if it is (set by vinenav.factory).
@@ -324,10 +326,15 @@ class Planner:
 
     def _predict(self, rgb: np.ndarray) -> Prediction:
         """The classifier's :class:`Prediction` (``infer`` where it has one: the heading)."""
-        assert self.classifier is not None
-        if isinstance(self.classifier, HeadingClassifier):
-            return self.classifier.infer(rgb)
-        return Prediction.of(np.asarray(self.classifier.predict(rgb), dtype=np.float64))
+        clf = self.classifier
+        assert clf is not None
+        if clf is not self._typed_classifier:
+            # A runtime Protocol check costs ~10 us: once per classifier, not per frame.
+            self._typed_classifier = clf
+            self._has_infer = isinstance(clf, HeadingClassifier)
+        if self._has_infer:
+            return cast(HeadingClassifier, clf).infer(rgb)
+        return Prediction.of(np.asarray(clf.predict(rgb), dtype=np.float64))
 
 
 def bounded(cmd: Command, control: ControlConfig) -> Command:

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -68,7 +69,7 @@ def segments(gray: np.ndarray, config: VanishingConfig) -> np.ndarray:
     h, w = gray.shape
     # A light blur first: leaf and soil texture would otherwise flood Canny (and Hough's time).
     smooth = cv2.GaussianBlur(gray, (3, 3), 0)
-    med = float(np.median(smooth))  # thresholds follow the exposure
+    med = _median_u8(smooth)  # thresholds follow the exposure
     edges = cv2.Canny(smooth, max(10.0, 0.66 * med), max(30.0, 1.33 * med))
     min_len = max(8, int(config.min_length_share * w))
     found = cv2.HoughLinesP(
@@ -90,6 +91,16 @@ def segments(gray: np.ndarray, config: VanishingConfig) -> np.ndarray:
     return seg[np.argsort(-length)[: config.max_segments]]
 
 
+def _median_u8(image: np.ndarray) -> float:
+    """``np.median`` of an 8-bit image from its histogram (one pass instead of a partition):
+    the mean of the two middle order statistics for an even count, as numpy gives."""
+    hist = cv2.calcHist([image], [0], None, [256], [0, 256]).reshape(-1)
+    cum = np.cumsum(hist)
+    n = int(cum[-1])
+    lo, hi = np.searchsorted(cum, ((n - 1) // 2 + 1, n // 2 + 1))
+    return (float(lo) + float(hi)) / 2.0
+
+
 def vanishing_point(
     seg: np.ndarray, fx: float, cx: float, cy: float, config: VanishingConfig
 ) -> tuple[float, float, float, int, float] | None:
@@ -97,46 +108,78 @@ def vanishing_point(
     n = len(seg)
     if n < 2:
         return None
-    p1, p2 = seg[:, :2], seg[:, 2:]
-    d = p2 - p1
-    length = np.hypot(d[:, 0], d[:, 1])
-    u = d / length[:, None]
-    mid = (p1 + p2) / 2
-    # Homogeneous lines; candidates = pairwise intersections of the longest segments.
-    lines = np.cross(np.c_[p1, np.ones(n)], np.c_[p2, np.ones(n)])
+    x1, y1, x2, y2 = seg[:, 0], seg[:, 1], seg[:, 2], seg[:, 3]
+    dx, dy = x2 - x1, y2 - y1
+    length = np.hypot(dx, dy)
+    ux, uy = dx / length, dy / length
+    mx, my = (x1 + x2) / 2, (y1 + y2) / 2
+    # Homogeneous lines (x1, y1, 1) x (x2, y2, 1); candidates = pairwise intersections of the
+    # longest segments. The cross products written out: np.cross costs more than the rest.
+    la, lb, lc = y1 - y2, x2 - x1, x1 * y2 - y1 * x2
     k = min(n, int(math.sqrt(2 * config.max_candidates)) + 1)
-    i, j = np.triu_indices(k, 1)
-    pts = np.cross(lines[i], lines[j])
-    ok = np.abs(pts[:, 2]) > 1e-9
-    cand = pts[ok, :2] / pts[ok, 2:3]
+    i, j = _pairs(k)
+    px = lb[i] * lc[j] - lc[i] * lb[j]
+    py = lc[i] * la[j] - la[i] * lc[j]
+    pw = la[i] * lb[j] - lb[i] * la[j]
+    ok = np.abs(pw) > 1e-9
+    cand_x, cand_y = px[ok] / pw[ok], py[ok] / pw[ok]
     # A row's vanishing point lies near the camera's horizon (the ground is level within
     # max_pitch_deg) and at most ~72 deg off the axis.
-    inside = (np.abs(cand[:, 0] - cx) < 3.0 * fx) & (
-        np.abs(cand[:, 1] - cy) < fx * math.tan(math.radians(config.max_pitch_deg))
+    inside = (np.abs(cand_x - cx) < 3.0 * fx) & (
+        np.abs(cand_y - cy) < fx * math.tan(math.radians(config.max_pitch_deg))
     )
-    cand = cand[inside][: config.max_candidates]
-    if len(cand) == 0:
+    cand_x = cand_x[inside][: config.max_candidates]
+    cand_y = cand_y[inside][: config.max_candidates]
+    if len(cand_x) == 0:
         return None
-    to = cand[:, None, :] - mid[None, :, :]  # (C, N, 2)
-    dist = np.hypot(to[..., 0], to[..., 1]) + 1e-9
-    cos = np.abs(to[..., 0] * u[None, :, 0] + to[..., 1] * u[None, :, 1]) / dist
-    votes = cos > math.cos(math.radians(config.angle_tol_deg))
+    # Votes: |cos| of the angle between a segment and the line from its middle to the
+    # candidate above cos(angle_tol), compared squared (no square root, no division).
+    tx = cand_x[:, None] - mx[None, :]  # (C, N)
+    ty = cand_y[:, None] - my[None, :]
+    dot = tx * ux + ty * uy
+    cos_tol = math.cos(math.radians(config.angle_tol_deg))
+    votes = dot * dot > (cos_tol * cos_tol) * (tx * tx + ty * ty)
     score = votes @ length
     best = int(np.argmax(score))
-    vx, vy = (float(c) for c in cand[best])
+    vx, vy = float(cand_x[best]), float(cand_y[best])
     voters = votes[best]
-    # Refine: the point nearest (least squares, length-weighted) to all the voting lines.
-    normal = np.c_[-u[voters, 1], u[voters, 0]]
-    offset = np.einsum("ij,ij->i", normal, mid[voters])
+    # Refine: the point nearest (least squares, length-weighted) to all the voting lines:
+    # a 2 x 2 system with normals (-uy, ux), solved in closed form.
+    nx, ny = -uy[voters], ux[voters]
     wts = length[voters]
-    a = (normal * wts[:, None]).T @ normal
-    if np.linalg.cond(a) < 1e8:
-        vx, vy = (float(v) for v in np.linalg.solve(a, (normal * wts[:, None]).T @ offset))
+    offset = nx * mx[voters] + ny * my[voters]
+    a11, a12, a22 = float(wts @ (nx * nx)), float(wts @ (nx * ny)), float(wts @ (ny * ny))
+    b1, b2 = float(wts @ (nx * offset)), float(wts @ (ny * offset))
+    if _well_conditioned(a11, a12, a22):
+        det = a11 * a22 - a12 * a12
+        vx, vy = (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
     share = float(score[best] / length.sum())
-    left = float(length[voters & (mid[:, 0] < vx)].sum())
-    right = float(length[voters & (mid[:, 0] >= vx)].sum())
+    left = float(length[voters & (mx < vx)].sum())
+    right = float(length[voters & (mx >= vx)].sum())
     balance = min(left, right) / max(left + right, 1e-9) * 2.0  # 1: even, 0: one side only
     return vx, vy, share, int(voters.sum()), balance
+
+
+@lru_cache(maxsize=64)
+def _pairs(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(k, 1)``, cached (read-only): it costs more than the candidates."""
+    i, j = np.triu_indices(k, 1)
+    i.setflags(write=False)
+    j.setflags(write=False)
+    return i, j
+
+
+#: The refinement's limit on the 2 x 2 system's condition number (np.linalg.cond's 2-norm).
+MAX_CONDITION = 1e8
+
+
+def _well_conditioned(a11: float, a12: float, a22: float) -> bool:
+    """Whether the symmetric positive semi-definite [[a11, a12], [a12, a22]] has a condition
+    number below :data:`MAX_CONDITION`: its eigenvalues' ratio, in closed form."""
+    mean = (a11 + a22) / 2.0
+    spread = math.hypot((a11 - a22) / 2.0, a12)
+    big, small = mean + spread, mean - spread
+    return small > 0.0 and big < MAX_CONDITION * small
 
 
 def estimate(
