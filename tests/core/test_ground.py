@@ -192,3 +192,34 @@ def test_the_command_says_which_mount_it_used() -> None:
 def test_bad_range_is_named() -> None:
     with pytest.raises(ConfigError, match="min_range_m: 4.0 must be below max_range_m"):
         MountEstimateConfig(min_range_m=4.0, max_range_m=4.0)
+
+
+def test_a_changed_mount_is_followed_within_a_second_at_10_hz() -> None:
+    # The camera drops from 0.45 m to 0.35 m after the tracker has settled on 0.45 m. At
+    # 10 Hz the default every_n_frames (5) fits twice within ten frames; each fit moves the
+    # filtered height alpha = 0.3 of the way: 0.45 - 0.1 (1 - 0.7^2) = 0.399 m, and the
+    # mount in use follows (each move beyond update_height_m, 2 cm).
+    assert EST.every_n_frames * 2 <= 10
+    tracker = MountTracker(CameraMount(), EST)
+    for _ in range(3 * EST.every_n_frames):
+        tracker.update(frame(), INTR)
+    assert tracker.mount == CameraMount()
+    low = frame(camera_height_m=0.35)
+    heights = [tracker.update(low, INTR).height_m for _ in range(10)]
+    assert heights[-1] == pytest.approx(0.399, abs=0.012)
+    assert tracker.state.estimated
+    # Within half a second (the first fit) it has moved 3 cm already.
+    assert heights[4] == pytest.approx(0.42, abs=0.012)
+
+
+def test_every_n_frames_is_bounded() -> None:
+    from vinenav.config import parse
+
+    for value, message in ((0, "is below the minimum 1"), (1001, "is above the maximum 1000")):
+        tree = {"camera": {"mount_estimate": {"every_n_frames": value}}}
+        with pytest.raises(
+            ConfigError,
+            match=rf"^camera\.mount_estimate\.every_n_frames: "
+            rf"{value} {message}$",
+        ):
+            parse(tree, ["planner"])

@@ -117,7 +117,13 @@ class MountEstimateConfig:
     enabled: bool = spec(
         True, "estimate height, pitch and roll from the ground (off: the configured mount)"
     )
-    every_n_frames: int = spec(15, "fit the ground on every n-th frame (speed)", ge=1, le=1000)
+    every_n_frames: int = spec(
+        5,
+        "fit the ground on every n-th frame (speed; 5: twice a second at 10 Hz, so a changed "
+        "mount is followed within a second)",
+        ge=1,
+        le=1000,
+    )
     grid_px: int = spec(16, "ground points from every n-th row and column", ge=1, le=64)
     top_row_fraction: float = spec(
         0.5, "ground points from this fraction of the image height down", ge=0.0, lt=1.0

@@ -25,7 +25,7 @@
         lateral_m: 0.0  # left of the base footprint centre line (>= -0.5; <= 0.5)
       mount_estimate:  # The camera mount estimated from the ground plane (``camera.mount_estimate``).
         enabled: true  # estimate height, pitch and roll from the ground (off: the configured mount)
-        every_n_frames: 15  # fit the ground on every n-th frame (speed) (>= 1; <= 1000)
+        every_n_frames: 5  # fit the ground on every n-th frame (speed; 5: twice a second at 10 Hz, so a changed mount is followed within a second) (>= 1; <= 1000)
         grid_px: 16  # ground points from every n-th row and column (>= 1; <= 64)
         top_row_fraction: 0.5  # ground points from this fraction of the image height down (>= 0.0; < 1.0)
         min_range_m: 0.3  # ground points from this depth ... (> 0.0)
