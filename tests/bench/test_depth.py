@@ -60,3 +60,42 @@ def test_accuracy_counts_hits_and_no_windows() -> None:
     assert out["in_lane_fraction_sky_far"] == 1.0
     assert out["in_lane_fraction_sky_invalid"] == 0.5
     assert out["outside_max_px"] == 0.0
+
+
+def test_the_depth_path_timing_has_a_stage_breakdown_against_the_budgets() -> None:
+    from vinenav.bench.depth import GLUE_STAGES, STAGE_BUDGETS_MS, TARGET_FPS, time_depth_path
+    from vinenav.core.settings import VinenavConfig
+    from vinenav.core.stages import STAGES
+
+    cfg = VinenavConfig()
+    frames = [
+        render(random_scene(np.random.default_rng(s)), cfg.camera.color, s)[0] for s in (1, 2)
+    ]
+    out = time_depth_path(frames, cfg, repeats=6, stages=True)
+    # The keys the docs tables read stay; the breakdown sits beside them.
+    assert {"median_ms", "p99_ms", "fps", "cpu_median_ms"} <= set(out)
+    st = out["stages"]
+    assert st["frames"] == 6
+    assert set(st["median_ms"]) == set(STAGES) | {"glue"}
+    assert st["median_ms"]["backup"] == 0.0  # depth mode: no CNN fallback
+    assert st["median_ms"]["detector"] > 0.0 and st["median_ms"]["obstacle"] > 0.0
+    assert (
+        st["glue_stages"]
+        == list(GLUE_STAGES)
+        == ["frames", "mount", "law_lane", "shaping_telemetry"]
+    )
+    assert st["budget_ms"] == STAGE_BUDGETS_MS
+    # The budgets fit the target's 0.5 ms a frame.
+    assert sum(STAGE_BUDGETS_MS.values()) < 1e3 / TARGET_FPS
+    assert set(st["within_budget"]) == set(STAGE_BUDGETS_MS)
+    for name, ok in st["within_budget"].items():
+        assert ok == (st["median_ms"][name] <= STAGE_BUDGETS_MS[name])
+    assert "stages" not in time_depth_path(frames, cfg, repeats=3)
+
+
+def test_stage_times_refuse_an_empty_clock() -> None:
+    from vinenav.bench.depth import stage_times
+    from vinenav.core.stages import StageClock
+
+    with pytest.raises(ValueError, match="^no frames timed$"):
+        stage_times(StageClock())

@@ -9,6 +9,7 @@ clock (the default) the planner only tests ``stage_clock is None`` at each mark.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -28,7 +29,9 @@ STAGES: tuple[str, ...] = (
 class StageClock:
     """Per frame and stage, the wall seconds spent (0 for a stage the frame skipped)."""
 
-    def __init__(self) -> None:
+    def __init__(self, now: Callable[[], float] = time.perf_counter) -> None:
+        #: The time source (seconds; the planner's own start stamp is perf_counter's).
+        self.now = now
         self.frames: list[dict[str, float]] = []
         self._current: dict[str, float] = {}
         self._last = 0.0
@@ -36,13 +39,13 @@ class StageClock:
     def start(self, now: float | None = None) -> None:
         """A frame begins (``now``: its ``time.perf_counter()``, if the caller took it)."""
         self._current = {}
-        self._last = time.perf_counter() if now is None else now
+        self._last = self.now() if now is None else now
 
     def mark(self, stage: str) -> None:
         """``stage`` ends now: it gets the time since the previous mark."""
         if stage not in STAGES:
             raise ValueError(f"unknown stage {stage!r} (expected one of {', '.join(STAGES)})")
-        now = time.perf_counter()
+        now = self.now()
         self._current[stage] = self._current.get(stage, 0.0) + now - self._last
         self._last = now
 
