@@ -605,6 +605,31 @@ def _ms(t: dict[str, Any]) -> str:
     return f"{t['median_ms']:.3f} ms / {t['p99_ms']:.3f} ms"
 
 
+#: The depth bench's stages as the docs name them.
+STAGE_NAMES = (
+    ("frames", "frame checks"),
+    ("mount", "mount estimate"),
+    ("obstacle", "obstacle"),
+    ("detector", "detector"),
+    ("law_lane", "law + lane"),
+    ("row_end", "row end"),
+    ("shaping_telemetry", "shaping + telemetry"),
+    ("glue", "all but detector, obstacle, row end"),
+)
+
+
+def _stages_text(stages: dict[str, Any]) -> str:
+    """The depth path's per-stage medians, each with its budget where it has one."""
+    median, budget = stages["median_ms"], stages.get("budget_ms", {})
+    parts = []
+    for key, name in STAGE_NAMES:
+        text = f"{name} {median[key]:.3f}"
+        if key in budget:
+            text += f" ({'<=' if median[key] <= budget[key] else 'over'} {budget[key]:g})"
+        parts.append(text)
+    return "; ".join(parts)
+
+
 def results_bench(results: dict[str, dict[str, Any]]) -> str:
     out: list[str] = []
     names = ("bench-depth", "bench-render", "bench-cnn", "bench-pipeline")
@@ -621,6 +646,9 @@ def results_bench(results: dict[str, dict[str, Any]]) -> str:
             "| depth | yardstick: bare OpenCV threshold + findContours | "
             f"{_ms(get(r, 'opencv_threshold_contours'))} |",
         ]
+        if "stages" in res:  # results from before the stage breakdown have none
+            stages = _stages_text(res["stages"])
+            lines.append(f"| depth | per stage, median ms (budget) | {stages} |")
     if "bench-render" in results:
         r = {**results["bench-render"], "_name": "bench-render"}
         lines += [

@@ -196,3 +196,25 @@ def test_every_page_names_known_generated_blocks(docsgen: ModuleType) -> None:
     for page in DOCS.rglob("*.md"):
         for name in re.findall(r"^<!-- generated: ([a-z0-9-]+) -->$", page.read_text(), re.M):
             assert name in docsgen.GENERATORS, f"{page}: {name}"
+
+
+def test_the_depth_stages_line_names_each_stage_and_its_budget(docsgen: ModuleType) -> None:
+    stages = {
+        "median_ms": {
+            "frames": 0.03,
+            "mount": 0.001,
+            "obstacle": 0.06,
+            "detector": 0.3,
+            "law_lane": 0.08,
+            "backup": 0.0,
+            "row_end": 0.05,
+            "shaping_telemetry": 0.01,
+            "glue": 0.121,
+        },
+        "budget_ms": {"detector": 0.18, "obstacle": 0.05, "row_end": 0.05, "glue": 0.15},
+    }
+    text = docsgen._stages_text(stages)
+    assert text.startswith("frame checks 0.030; mount estimate 0.001; obstacle 0.060 (over 0.05)")
+    assert "detector 0.300 (over 0.18); law + lane 0.080; row end 0.050 (<= 0.05)" in text
+    assert text.endswith("all but detector, obstacle, row end 0.121 (<= 0.15)")
+    assert "backup" not in text  # the depth bench has no CNN fallback
