@@ -1,8 +1,10 @@
 """The ``vinenav bench`` section "pipeline": the planner's worst case on one thread.
 
 A 640 x 480 frame pair whose depth layer fails (sunlight wash-out), so the INT8 CNN decides,
-timed through :meth:`Planner.step`; the CNN alone; and the resident memory of a fresh
-torch-free runtime process (:mod:`vinenav.bench.memory`).
+timed through :meth:`Planner.step`, with the geometric cue fused (the default ``cnn.cue``)
+and without it; the CNN alone, the cue alone and the planner's stages on that frame
+(:func:`worst_case_stages`); and the resident memory of a fresh torch-free runtime process
+(:mod:`vinenav.bench.memory`).
 """
 
 from __future__ import annotations
@@ -21,7 +23,9 @@ from vinenav.bench.memory import runtime_memory
 from vinenav.bench.timing import measure, time_ms
 from vinenav.core.planner import Planner
 from vinenav.core.settings import VinenavConfig
+from vinenav.core.stages import StageClock
 from vinenav.core.types import Source
+from vinenav.core.vanishing import estimate
 from vinenav.factory import create_planner
 from vinenav.synthetic.scenes import RowScene, render
 
@@ -70,6 +74,24 @@ def worst_case_frames(planner: Planner, seed: int = 0) -> tuple[np.ndarray, np.n
     return best[1], best[2], best[3]
 
 
+#: The worst case's target (issue 11): frames/s on one core.
+TARGET_FPS = 200.0
+
+
+def worst_case_stages(
+    planner: Planner, depth: np.ndarray, rgb: np.ndarray, repeats: int
+) -> dict[str, float]:
+    """Median ms per stage of :meth:`Planner.step` on the pair (:mod:`vinenav.core.stages`;
+    ``backup`` is the CNN with its preprocessing and the cue), from a pass of its own."""
+    planner.stage_clock = StageClock()
+    try:
+        for _ in range(repeats):
+            planner.step(depth, rgb)
+        return planner.stage_clock.median_ms()
+    finally:
+        planner.stage_clock = None
+
+
 def bench_pipeline(
     repeats: int = 500,
     memory_frames: int = 200,
@@ -94,6 +116,9 @@ def bench_pipeline(
         off_cfg = dataclasses.replace(base, cnn=dataclasses.replace(base.cnn, cue="off"))
         planner_off = create_planner(off_cfg, clf, on_missing_model="raise")
         timing_off = measure(lambda: planner_off.step(depth, rgb), repeats)
+        stages = worst_case_stages(planner, depth, rgb, repeats)
+        intr = planner.intrinsics_for(None)
+        cue_only = time_ms(lambda: estimate(rgb, intr.fx, intr.cx, intr.cy), repeats)
         memory = runtime_memory(path, memory_frames)
         bundled = path.name == "default.onnx"
     return {
@@ -113,6 +138,10 @@ def bench_pipeline(
             "fps_cpu": 1e3 / timing.cpu_median_ms,
         },
         "cue": VinenavConfig().cnn.cue,
+        "target_fps": TARGET_FPS,
+        "meets_target": timing.fps >= TARGET_FPS,
+        "stages_median_ms": stages,
+        "cue_640x480": cue_only,
         "worst_case_cue_off": {
             **timing_off.as_dict(),
             "fps": timing_off.fps,
