@@ -14,16 +14,17 @@ from vinenav.errors import UsageError
 
 #: Fields of a record that are measured times (they differ from run to run).
 TIMED = ("_ms", "fps")
+#: Verdicts on timings (a budget or target met).
+JUDGED = ("within_budget", "meets_target")
 
 
 def deterministic(record: dict[str, Any]) -> dict[str, Any]:
     """``record`` without its timings, through JSON like a record from another process."""
     out: dict[str, Any] = {}
     for key, value in json.loads(json.dumps(record, default=str)).items():
-        if isinstance(value, dict):
-            out[key] = deterministic(value)
-        elif not key.endswith(TIMED):
-            out[key] = value
+        if key.endswith(TIMED) or key in JUDGED:
+            continue  # a timing (or a table of them, as the stage breakdown) or its verdict
+        out[key] = deterministic(value) if isinstance(value, dict) else value
     return out
 
 
