@@ -116,47 +116,20 @@ def estimate_lane(
     keep = (sample - lo_mm) < count_mm
     zk = sample[keep] * 1e-3  # row-major, as np.nonzero would order them
     x = zk * kx[keep]
-    w = cfg.min_wall_offset_m
-    wall = np.abs(x) >= w  # w > 0: left x <= -w, right x >= w; w = 0: every point
-    if w > 0.0:
-        right = x[wall] > 0.0
-    else:  # x = 0 counts for both walls (x <= -0 and x >= 0)
-        return _lane_both_sides(zk, x, cfg)
-    zw, xw = zk[wall], x[wall]
-    n_right = int(np.count_nonzero(right))
-    n_left = zw.size - n_right
-    if n_left < cfg.min_points or n_right < cfg.min_points:
-        return None
-    return _fit_walls(zk, zw, xw, right, cfg)
-
-
-def _lane_both_sides(zk: np.ndarray, x: np.ndarray, cfg: LaneConfig) -> LaneEstimate | None:
-    """``min_wall_offset_m`` 0: a point on the axis belongs to both walls."""
-    left, right = x <= 0.0, x >= 0.0
+    left, right = x <= -cfg.min_wall_offset_m, x >= cfg.min_wall_offset_m
     n_left, n_right = int(np.count_nonzero(left)), int(np.count_nonzero(right))
     if n_left < cfg.min_points or n_right < cfg.min_points:
         return None
-    zw = np.concatenate((zk[left], zk[right]))
-    xw = np.concatenate((x[left], x[right]))
-    side = np.zeros(zw.size, bool)
-    side[n_left:] = True
-    return _fit_walls(zk, zw, xw, side, cfg)
-
-
-def _fit_walls(
-    zk: np.ndarray, zw: np.ndarray, xw: np.ndarray, right: np.ndarray, cfg: LaneConfig
-) -> LaneEstimate:
-    """The estimate from all kept depths ``zk`` and the walls' points (``right``: of the
-    right wall), each wall's points in row-major order."""
     p = cfg.inner_percentile
     z_ref = _percentile(zk, 50.0)
-    left_slope, right_slope = _edge_slopes(zw, xw, right, p, cfg)
-    slope = _common_slope(left_slope, right_slope, cfg.max_slope_disagreement)
+    zl, xl, zr, xr = zk[left], x[left], zk[right], x[right]
+    slope = _common_slope(*_edge_slopes(zl, xl, zr, xr, p, cfg), cfg.max_slope_disagreement)
     if slope is not None:
         # Points moved along the walls' direction to z_ref, so the percentile is the edge there.
-        xw = xw - slope * (zw - z_ref)
+        xl = xl - slope * (zl - z_ref)
+        xr = xr - slope * (zr - z_ref)
     # Inner edge = nearest the middle: the high end of the left points, the low end of the right.
-    return LaneEstimate(_percentile(xw[~right], p), _percentile(xw[right], 100.0 - p), z_ref, slope)
+    return LaneEstimate(_percentile(xl, p), _percentile(xr, 100.0 - p), z_ref, slope)
 
 
 def _percentile(a: np.ndarray, q: float) -> float:
@@ -179,7 +152,7 @@ _BIN_KEY_M = 1000.0
 
 
 def _edge_slopes(
-    z: np.ndarray, x: np.ndarray, right: np.ndarray, p: float, cfg: LaneConfig
+    zl: np.ndarray, xl: np.ndarray, zr: np.ndarray, xr: np.ndarray, p: float, cfg: LaneConfig
 ) -> tuple[float | None, float | None]:
     """Slopes dx/dz of the left wall's inner edge (the ``p``-th percentile of its points' x
     per depth bin) and of the right wall's (the ``100 - p``-th): least-squares lines through
@@ -190,25 +163,26 @@ def _edge_slopes(
     worked out in Python: a numpy call per bin or wall would cost more than the rest of
     the planner.
     """
+    n_left = zl.size
+    z = np.concatenate((zl, zr))
     bins = ((z - cfg.min_range_m) / cfg.bin_m).astype(np.int64)  # z >= min_range_m: floor
-    groups = 2 * bins + right  # (bin, wall): 2 bin + 0 left, 2 bin + 1 right
+    groups = 2 * bins  # (bin, wall): 2 bin + 0 left, 2 bin + 1 right
+    groups[n_left:] += 1
     counts = np.bincount(groups).tolist()
     sums = np.bincount(groups, weights=z).tolist()
-    order = np.sort(bins * _BIN_KEY_M + x)
+    order = np.sort(bins * _BIN_KEY_M + np.concatenate((xl, xr)))
     picks: list[int] = []
     fracs: list[float] = []
     found: list[tuple[int, int, float]] = []  # (wall, bin, mean depth) of each full group
     first = 0
-    q_left, q_right = p / 100.0, (100.0 - p) / 100.0
-    min_n = cfg.min_bin_points
     for group, n in enumerate(counts):
-        if n >= min_n:
-            wall = group & 1
-            pos = (n - 1) * (q_right if wall else q_left)
+        if n >= cfg.min_bin_points:
+            wall, b = group & 1, group >> 1
+            pos = (n - 1) * ((p if wall == 0 else 100.0 - p) / 100.0)
             lo = int(pos)
             picks += [first + lo, first + min(lo + 1, n - 1)]
             fracs.append(pos - lo)
-            found.append((wall, group >> 1, sums[group] / n))
+            found.append((wall, b, sums[group] / n))
         first += n
     if len(found) < 3:
         return None, None
