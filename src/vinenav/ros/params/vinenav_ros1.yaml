@@ -23,7 +23,7 @@ camera:  # The RGB-D camera: Intel RealSense D435i at 640x480, and its mount.
     lateral_m: 0.0  # left of the base footprint centre line (>= -0.5; <= 0.5)
   mount_estimate:  # The camera mount estimated from the ground plane (``camera.mount_estimate``).
     enabled: true  # estimate height, pitch and roll from the ground (off: the configured mount)
-    every_n_frames: 15  # fit the ground on every n-th frame (speed) (>= 1; <= 1000)
+    every_n_frames: 5  # fit the ground on every n-th frame (speed; 5: twice a second at 10 Hz, so a changed mount is followed within a second) (>= 1; <= 1000)
     grid_px: 16  # ground points from every n-th row and column (>= 1; <= 64)
     top_row_fraction: 0.5  # ground points from this fraction of the image height down (>= 0.0; < 1.0)
     min_range_m: 0.3  # ground points from this depth ... (> 0.0)
@@ -41,6 +41,7 @@ detector:  # Depth-window detector (paper, Algorithm 1).
   far_ratio: 0.5  # far field = depth above this fraction of the frame's maximum valid depth (> 0.0; < 1.0)
   min_area_fraction: 0.01  # windows smaller than this fraction of the frame are rejected (>= 0.0; <= 1.0)
   min_valid_fraction: 0.3  # frames with fewer valid depth pixels than this fraction give no window (>= 0.0; <= 1.0)
+  min_ground_valid_fraction: 0.55  # a frame under min_valid_fraction still gives a window when this fraction of the part below the horizon reads (sky_cut on: the sky reads nothing by nature; 1 = off) (>= 0.0; <= 1.0)
   max_percentile: 99.0  # the frame's maximum depth is this percentile of its valid depths (robust to speckle) (> 0.0; <= 100.0)
   downsample: 4  # the mask is built on every n-th row and column (speed) (>= 1; <= 16)
   sky_cut: true  # ignore far field well above the horizon, where the sky joins the row end (off = paper)
@@ -81,6 +82,7 @@ obstacle:  # Obstacle stop: enough near pixels inside the robot's corridor, abov
   min_pixels: 400  # stop when more obstacle pixels than this (given at 640x480, scaled by frame area; at most a quarter of that frame) (>= 0; <= 76800)
   corridor_half_width_m: 0.315  # obstacle pixels lie within this of the camera's centre line (Jackal 0.215 + 0.10 m) (> 0.0; <= 5.0)
   ground_clearance_m: 0.15  # only points higher than this above the ground count (ground, mount/pitch errors) (>= 0.0; <= 2.0)
+  downsample: 4  # count obstacle pixels on every n-th row and column, scaled by n^2 (speed; the detector's grid at 4; 1 = every pixel) (>= 1; <= 4)
   roi_x: [0.0, 1.0]  # outer bound: columns as fractions of the width
   roi_y: [0.0, 1.0]  # outer bound: rows as fractions of the height
 row_end:  # Row-end detection (:mod:`vinenav.core.rowend`): where the lane's canopy walls end ahead.
