@@ -35,7 +35,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         default="classic",
         help="classic: the paper's frames (centre 0+-7 deg, sides 45+-10); randomized: "
         "continuous yaw -60..60 deg (classes at +-10), field of view 40-100 deg, mount height "
-        "0.3-1.5 m, pitch +-15, roll +-5, blur, noise, JPEG",
+        "0.3-1.5 m, pitch +-15, roll +-5, blur, noise, JPEG, procedural textures and colours "
+        "of every part, leaf density, weeds, stones, tyre tracks, row-end objects",
+    )
+    y.add_argument(
+        "--ood-share",
+        type=float,
+        default=0.0,
+        help="randomized: add this share of frames with no row in view (headland, wall, sky, "
+        "a person, noise; source 'ood', trained to a uniform target)",
     )
     y.add_argument(
         "--frames-per-vineyard", type=int, default=60, help="frames from each vineyard built"
@@ -116,8 +124,9 @@ def run_synth(args: argparse.Namespace) -> int:
         size=tuple(args.size),
         style=args.style,
         frames_per_vineyard=args.frames_per_vineyard,
+        ood_share=args.ood_share,
     )
-    counts = Counter(s.label for s in samples)
+    counts = Counter("ood" if s.source == "ood" else s.label for s in samples)
     print(f"[dataset] wrote {len(samples)} frames to {args.out}: {dict(counts)}")
     return 0
 

@@ -31,6 +31,11 @@ from vinenav.io.outputs import atomic_output
 
 MANIFEST = "manifest.csv"
 SPLITS = ("train", "val", "test")
+#: Frames with no vineyard row in view (headland, a wall, the sky, a person filling the view):
+#: ``source`` ood, kept in ``ood/``; their label column is a placeholder (``center``), training
+#: gives them a uniform target over the classes and evaluation reports them apart.
+OOD_SOURCE = "ood"
+OOD_DIR = "ood"
 
 
 @dataclass(frozen=True)
@@ -50,6 +55,11 @@ class Sample:
             raise DatasetError(f"label {self.label!r} is not one of {', '.join(LABELS)}")
         if self.split not in ("", *SPLITS):
             raise DatasetError(f"split {self.split!r} is not one of {', '.join(SPLITS)}")
+
+
+def is_ood(sample: Sample) -> bool:
+    """Whether ``sample`` is an out-of-distribution frame (no row to classify)."""
+    return sample.source == OOD_SOURCE
 
 
 MANIFEST_COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(Sample))
