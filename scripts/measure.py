@@ -38,6 +38,7 @@ RESULTS_DIR = ROOT / "docs" / "results"
 CNN_DATA = "data/measure/cnn-seed1"  # under /data/, which git ignores
 PROXY_DATA = "data/measure/proxy-seed1"  # the held-out proxy family: nobody trains on it
 CNN_RAND_DATA = "data/measure/cnn-rand-seed2"
+CNN_OOD_DATA = "data/measure/cnn-ood-seed3"
 
 
 def _bench(section: str) -> Callable[[dict[str, Any]], dict[str, Any]]:
@@ -146,6 +147,19 @@ MEASUREMENTS: tuple[Measurement, ...] = (
             ("dataset", "split", CNN_RAND_DATA, "--fractions", "0", "0", "1"),
         ),
         clean=(CNN_RAND_DATA,),
+    ),
+    Measurement(
+        "cnn-ood",
+        ("evaluate", "default", "--data", CNN_OOD_DATA),
+        setup=(
+            # As many frames with no row in view (headland, wall, sky, a person, noise) as
+            # randomised row frames: the report's `ood` has the share the robot would drive on.
+            ("dataset", "synth", "--out", CNN_OOD_DATA, "--n", "150", "--size", "180", "240")
+            + ("--seed", "3", "--style", "randomized", "--frames-per-vineyard", "30")
+            + ("--ood-share", "1.0"),
+            ("dataset", "split", CNN_OOD_DATA, "--fractions", "0", "0", "1"),
+        ),
+        clean=(CNN_OOD_DATA,),
     ),
 )
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from vinenav.errors import ConfigError
 from vinenav.training.data import Augment, shift_colour
 
 pytestmark = pytest.mark.train
@@ -57,3 +58,58 @@ def test_pruning_fine_tune_reuses_the_checkpoints_augmentation() -> None:
     aug = Augment.from_training({"zoom": 0.1, "mirror": True, "colour": 0.5, "epochs": 3})
     assert aug == Augment(zoom=0.1, brightness=0.2, mirror=True, colour=0.5)
     assert Augment.from_training({}) == Augment()
+
+
+def halves(left: int, right: int) -> np.ndarray:
+    img = np.zeros((12, 16, 3), np.uint8)
+    img[:, :8] = left
+    img[:, 8:] = right
+    return img
+
+
+def test_trivial_augment_leaves_out_the_geometric_operations() -> None:
+    from vinenav.training.data import GEOMETRIC_OPS, _photometric_trivial
+
+    space = _photometric_trivial()._augmentation_space(31)
+    assert not set(space) & set(GEOMETRIC_OPS)
+    assert {"Brightness", "Color", "Contrast", "Solarize", "Equalize"} <= set(space)
+
+
+def test_trivial_augment_moves_no_pixel_and_is_seeded() -> None:
+    from vinenav.training.data import trivial_augment
+
+    img = halves(60, 200)
+    changed = 0
+    for seed in range(40):
+        out = trivial_augment(img, seed)
+        assert out.shape == img.shape and out.dtype == np.uint8
+        # Each half stays uniform away from the edge (sharpness filters the two columns
+        # beside it): no shift, shear or rotation moved the edge.
+        assert (out[:, :7] == out[0, 0]).all() and (out[:, 9:] == out[0, 15]).all()
+        changed += int(not np.array_equal(out, img))
+        assert np.array_equal(out, trivial_augment(img, seed))
+    assert changed > 10
+
+
+def test_random_erasing_replaces_one_rectangle() -> None:
+    from vinenav.training.data import random_erase
+
+    img = np.full((40, 50, 3), 128, np.uint8)
+    for seed in range(20):
+        out = random_erase(img, np.random.default_rng(seed))
+        ys, xs = np.nonzero((out != 128).any(axis=2))
+        box = (ys.max() - ys.min() + 1) * (xs.max() - xs.min() + 1)
+        # 2-20 % of the 2000 pixels (rounding of the sides), nearly all of it noise.
+        assert 30 <= box <= 440 and ys.size >= 0.95 * box
+
+
+def test_augment_options_read_from_training_and_checked() -> None:
+    aug = Augment.from_training({"trivial_augment": True, "erase": 0.25})
+    assert aug.trivial and aug.erase == 0.25
+    assert not Augment.from_training({}).trivial
+    with pytest.raises(ConfigError, match=r"erase probability must be in \[0, 1\], got 1.5"):
+        Augment(erase=1.5)
+    img = halves(30, 220)
+    plain = Augment(zoom=0.0, brightness=0.0, erase=1.0)
+    out, mirrored = plain(img, np.random.default_rng(0))
+    assert not mirrored and out.shape == img.shape and not np.array_equal(out, img)

@@ -52,6 +52,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         default=None,
         help="the model averages each frame with its mirror image at inference",
     )
+    p.add_argument(
+        "--trivial-augment",
+        action="store_true",
+        default=None,
+        help="TrivialAugmentWide's photometric operations (no shear, shift, rotation)",
+    )
+    p.add_argument("--erase", type=float, help="random-erasing probability (0..1)")
     p.add_argument("--input-size", type=int, nargs=2, metavar=("H", "W"))
     p.add_argument("--freeze-blocks", type=int, help="freeze stem + N stages (-1: whole trunk)")
     p.add_argument("--seed", type=int)
@@ -107,6 +114,8 @@ FLAGS = [
     "mirror",
     "colour",
     "mirror_average",
+    "trivial_augment",
+    "erase",
     "input_size",
     "freeze_blocks",
     "seed",

@@ -13,6 +13,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from vinenav.core.types import LABELS
+from vinenav.datasets.layout import is_ood
 from vinenav.errors import DatasetError, ModelError
 from vinenav.io.outputs import write_text
 from vinenav.training.calibration import expected_calibration_error
@@ -55,7 +56,13 @@ class TorchPredictor:
         x = np.concatenate([preprocess(r, ck.input_size, ck.mean, ck.std) for r in rgbs])
         t = torch.from_numpy(x).contiguous(memory_format=torch.channels_last)
         with torch.inference_mode():
-            return torch.softmax(ck.model(t), dim=1).numpy()
+            p = torch.softmax(ck.model(t), dim=1).numpy()
+        if ck.model.heading_bins:  # yaw bins: a class's probability is the sum over its bins
+            from vinenav.training.heading import HeadingBins
+
+            groups = HeadingBins.from_training(ck.training).groups()
+            p = np.stack([p[:, g].sum(axis=1) for g in groups], axis=1)
+        return p
 
 
 class OnnxPredictor:
@@ -92,10 +99,11 @@ def load_predictor(
 def predict_split(
     predictor: Predictor, data: str | Path, split: str, batch: int = 32, seed: int = 0
 ) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """True labels, predicted probabilities and domains of one split."""
+    """True labels, predicted probabilities and domains of one split's row frames (its
+    out-of-distribution frames are measured by :func:`ood_report`)."""
     from tqdm import tqdm
 
-    samples = load_split(data, split, seed)
+    samples = [s for s in load_split(data, split, seed) if not is_ood(s)]
     if not samples:
         raise DatasetError(f"{data}: no samples in split {split!r}")
     y = np.array([LABELS.index(s.label) for s in samples])
@@ -106,6 +114,43 @@ def predict_split(
     return y, np.concatenate(probs), [s.domain for s in samples]
 
 
+def ood_report(
+    predictor: Predictor,
+    data: str | Path,
+    split: str,
+    min_confidence: float,
+    batch: int = 32,
+    seed: int = 0,
+) -> dict[str, Any] | None:
+    """On the split's out-of-distribution frames (no row in view): the share whose top class
+    probability reaches ``min_confidence`` (the robot would drive on them; the lower the
+    better), the mean and largest top probability, per OOD domain too. None without any."""
+    samples = [s for s in load_split(data, split, seed) if is_ood(s)]
+    if not samples:
+        return None
+    top = []
+    for i in range(0, len(samples), batch):
+        chunk = samples[i : i + batch]
+        p = predictor.predict_batch([read_rgb(Path(data) / s.path) for s in chunk])
+        top.append(p.max(axis=1))
+    conf = np.concatenate(top)
+    domains = np.array([s.domain or "-" for s in samples])
+
+    def row(c: np.ndarray) -> dict[str, Any]:
+        return {
+            "n": int(c.size),
+            "share_above_min_confidence": float(np.mean(c >= min_confidence)),
+            "mean_confidence": float(c.mean()),
+            "max_confidence": float(c.max()),
+        }
+
+    return {
+        "min_confidence": float(min_confidence),
+        **row(conf),
+        "per_domain": {d: row(conf[domains == d]) for d in sorted(set(domains.tolist()))},
+    }
+
+
 def evaluate(
     model: str | Path,
     data: str | Path,
@@ -113,9 +158,12 @@ def evaluate(
     out: str | Path | None = None,
     threads: int = 0,
     mirror_average: bool | None = None,
+    min_confidence: float | None = None,
 ) -> dict[str, Any]:
     """Table 2 for ``model`` on ``data``'s ``split``; writes report.json/.md and
-    confusion.png into ``out`` when given."""
+    confusion.png into ``out`` when given. Out-of-distribution frames in the split are left
+    out of the table and reported under ``ood`` (:func:`ood_report`, at ``min_confidence``,
+    by default the settings' ``cnn.min_confidence``)."""
     predictor = load_predictor(model, threads, mirror_average)
     y, probs, domains = predict_split(predictor, data, split)
     pred = probs.argmax(axis=1)
@@ -132,12 +180,19 @@ def evaluate(
         "per_domain": per_domain_accuracy(y, pred, domains),
         "calibration": expected_calibration_error(probs, y),
     }
+    if min_confidence is None:
+        from vinenav.core.settings import CnnControlConfig
+
+        min_confidence = CnnControlConfig().min_confidence
+    ood = ood_report(predictor, data, split, min_confidence)
+    if ood is not None:
+        result["ood"] = ood
     if isinstance(predictor, OnnxPredictor):
         # Mirror symmetry and the single pass's left/right bias on the same frames.
         from vinenav.training.symmetry import symmetry_report
 
         clf = predictor.clf
-        samples = load_split(data, split, 0)
+        samples = [s for s in load_split(data, split, 0) if not is_ood(s)]
         x = np.concatenate([clf.preprocess(read_rgb(Path(data) / s.path)) for s in samples])
         result["symmetry"] = symmetry_report(clf.path, x)
         if clf.has_heading:
@@ -183,6 +238,13 @@ def markdown(result: dict[str, Any]) -> str:
         md += "\n| domain | accuracy | n |\n|---|---:|---:|\n"
         for d, row in result["per_domain"].items():
             md += f"| {d} | {row['accuracy']:.4f} | {row['n']} |\n"
+    if "ood" in result:
+        o = result["ood"]
+        md += (
+            f"\nOut-of-distribution frames: {o['n']}, top probability >= "
+            f"{o['min_confidence']:g} on {o['share_above_min_confidence']:.1%} "
+            f"(mean {o['mean_confidence']:.3f})\n"
+        )
     return md
 
 

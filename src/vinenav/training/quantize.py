@@ -21,7 +21,7 @@ from vinenav.cnn.preprocess import preprocess
 from vinenav.cnn.runtime import onnx_logits
 from vinenav.cnn.sidecar import Parity, Quantization, Sidecar, read_sidecar, write_sidecar
 from vinenav.core.types import LABELS
-from vinenav.datasets.layout import random_split, read_manifest
+from vinenav.datasets.layout import is_ood, random_split, read_manifest
 from vinenav.errors import QuantizeError
 from vinenav.io.outputs import atomic_output
 
@@ -47,7 +47,8 @@ def load_images(
     samples = read_manifest(root)
     if samples and all(s.split == "" for s in samples):
         samples = random_split(samples, seed)
-    chosen = [s for s in samples if s.split == split]
+    # Out-of-distribution frames have no class: calibration and temperature use row frames.
+    chosen = [s for s in samples if s.split == split and not is_ood(s)]
     if not chosen:
         raise QuantizeError(f"{root}: no '{split}' images in the manifest")
     rng = np.random.default_rng(seed)

@@ -33,9 +33,11 @@ from vinenav.errors import ConfigError, DatasetError
 from vinenav.io.outputs import write_text
 from vinenav.training import distributed
 from vinenav.training.data import (
+    OOD_LABEL,
     Augment,
     ImageDataset,
     Item,
+    OutlierLoss,
     class_counts,
     items_of,
     load_split,
@@ -84,6 +86,17 @@ class TrainConfig:
         0.0,
         "colour augmentation: hue turned by up to +-90 deg x c, saturation gain in [1 - c, 1 + c]"
         " (0 = off = paper)",
+        ge=0.0,
+        le=1.0,
+    )
+    trivial_augment: bool = spec(
+        False,
+        "TrivialAugmentWide's photometric operations (torchvision; no shear, shift or rotation: "
+        "they would change the yaw a frame shows)",
+    )
+    erase: float = spec(
+        0.0,
+        "random erasing: probability of a noise rectangle (2-20 % of the frame)",
         ge=0.0,
         le=1.0,
     )
@@ -201,24 +214,31 @@ def _labels(cfg: TrainConfig) -> list[str]:
     return list(LABELS) if bins is None else bins.names()
 
 
+def _groups(cfg: TrainConfig) -> list[list[int]]:
+    """The outputs of each class (heading bins, or one output per class)."""
+    bins = _bins(cfg)
+    return [[k] for k in range(len(LABELS))] if bins is None else bins.groups()
+
+
 def _evaluate(
-    model: nn.Module, loader: DataLoader[Any], world: distributed.World
+    model: nn.Module, loader: DataLoader[Any], world: distributed.World, loss_fn: OutlierLoss
 ) -> tuple[float, float]:
-    """Mean loss and accuracy over every process's shard."""
+    """Mean loss (outliers included) and accuracy (over the known targets) over every
+    process's shard."""
     model.eval()
-    loss_sum = correct = total = 0.0
-    loss_fn = nn.CrossEntropyLoss(reduction="sum")
+    loss_sum = correct = total = known = 0.0
     with torch.no_grad():
         for x, y in loader:
             x, y = x.to(world.device), y.to(world.device)
             logits = model(x)
-            loss_sum += float(loss_fn(logits, y))
+            loss_sum += float(loss_fn(logits, y)) * y.numel()
             correct += float((logits.argmax(1) == y).sum())
             total += float(y.numel())
-    loss_sum, correct, total = distributed.all_sum(world, [loss_sum, correct, total])
+            known += float((y != OOD_LABEL).sum())
+    loss_sum, correct, total, known = distributed.all_sum(world, [loss_sum, correct, total, known])
     if total == 0:
         return math.nan, math.nan
-    return loss_sum / total, correct / total
+    return loss_sum / total, correct / known if known else math.nan
 
 
 def train(cfg: TrainConfig) -> dict[str, Any]:
@@ -255,7 +275,9 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
             world.size,
             world.device,
         )
-    augment = Augment(cfg.zoom, cfg.brightness, cfg.mirror, cfg.colour)
+    augment = Augment(
+        cfg.zoom, cfg.brightness, cfg.mirror, cfg.colour, cfg.trivial_augment, cfg.erase
+    )
     train_ds: ImageDataset | CachedFeatures
     val_ds: ImageDataset | CachedFeatures
     n_out = model.num_classes
@@ -303,7 +325,7 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
     sched = torch.optim.lr_scheduler.OneCycleLR(
         opt, max_lr=[g["lr"] for g in opt.param_groups], total_steps=steps, pct_start=0.15
     )
-    loss_fn = nn.CrossEntropyLoss()
+    loss_fn = OutlierLoss(_groups(cfg))
     history: list[dict[str, float]] = []
     out = Path(cfg.out)
     best_acc, best_epoch = -1.0, 0
@@ -312,7 +334,7 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
         train_ds.set_epoch(epoch)
         if sampler is not None:
             sampler.set_epoch(epoch)
-        loss_sum = correct = total = 0.0
+        loss_sum = correct = total = known = 0.0
         bar = tqdm(train_dl, desc=f"epoch {epoch + 1}/{cfg.epochs}", disable=not world.main)
         for x, y in bar:
             x, y = x.to(world.device, memory_format=fmt), y.to(world.device)
@@ -325,13 +347,16 @@ def _train(cfg: TrainConfig, world: distributed.World, tqdm: Any) -> dict[str, A
             loss_sum += float(loss.detach()) * y.numel()
             correct += float((logits.argmax(1) == y).sum())
             total += float(y.numel())
-            bar.set_postfix(loss=f"{loss_sum / total:.3f}", acc=f"{correct / total:.3f}")
-        loss_sum, correct, total = distributed.all_sum(world, [loss_sum, correct, total])
-        val_loss, val_acc = _evaluate(trained, val_dl, world)
+            known += float((y != OOD_LABEL).sum())
+            bar.set_postfix(loss=f"{loss_sum / total:.3f}", acc=f"{correct / max(known, 1.0):.3f}")
+        loss_sum, correct, total, known = distributed.all_sum(
+            world, [loss_sum, correct, total, known]
+        )
+        val_loss, val_acc = _evaluate(trained, val_dl, world, loss_fn)
         row = {
             "epoch": epoch + 1,
             "train_loss": loss_sum / max(total, 1.0),
-            "train_accuracy": correct / max(total, 1.0),
+            "train_accuracy": correct / max(known, 1.0),
             "val_loss": val_loss,
             "val_accuracy": val_acc,
             "seconds": time.monotonic() - start,
