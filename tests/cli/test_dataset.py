@@ -142,6 +142,24 @@ def test_synth_small(tmp_path: Path) -> None:
     assert cv2.imread(str(tmp_path / "s" / rows[0].path)).shape == (48, 64, 3)
 
 
+@pytest.mark.sim
+def test_synth_randomized_with_out_of_distribution_frames(tmp_path: Path) -> None:
+    pytest.importorskip("mujoco")
+    out = tmp_path / "r"
+    args = ["dataset", "synth", "--out", str(out), "--n", "6", "--size", "30", "40"]
+    proc = vinenav(*args, "--style", "randomized", "--ood-share", "0.5", "--vineyard", "dormant")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    # 6 row frames and round(0.5 x 6) = 3 with no row.
+    assert "wrote 9 frames" in proc.stdout and "'ood': 3" in proc.stdout
+    rows = read_manifest(out)
+    assert Counter(s.source for s in rows) == {"sim": 6, "ood": 3}
+    proc = vinenav(
+        *[a if a != str(out) else str(tmp_path / "c") for a in args], "--ood-share", "0.2"
+    )
+    assert proc.returncode == 1
+    assert "out-of-distribution frames need --style randomized" in proc.stderr
+
+
 def test_synth_errors(tmp_path: Path) -> None:
     pytest.importorskip("mujoco")
     proc = vinenav("dataset", "synth", "--out", str(tmp_path), "--n", "3", "--vineyard", "moon")
