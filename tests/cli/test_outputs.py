@@ -183,6 +183,24 @@ def test_dataset_synth_refuses_an_existing_data_set_first(
     (tmp_path / "manifest.csv").write_text("mine")
     assert main(["dataset", "synth", "--out", str(tmp_path), "--n", "3"]) == 1
     assert capsys.readouterr().err == (
-        f"ERROR: {tmp_path / 'manifest.csv'} exists: give 'dataset synth' a new or empty folder\n"
+        f"ERROR: {tmp_path / 'manifest.csv'} exists: "
+        "give 'dataset synth' a new or empty folder, or --overwrite\n"
     )
     assert (tmp_path / "manifest.csv").read_text() == "mine"
+
+
+@pytest.mark.sim
+def test_dataset_synth_overwrite_replaces_the_data_set(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("mujoco")
+    (tmp_path / "manifest.csv").write_text("mine")
+    (tmp_path / "notes.txt").write_text("kept")
+    args = ["dataset", "synth", "--out", str(tmp_path), "--n", "3", "--size", "24", "32"]
+    assert main([*args, "--vineyard", "dormant", "--overwrite"]) == 0
+    out = capsys.readouterr().out
+    assert f"--overwrite: removed {tmp_path / 'manifest.csv'}" in out
+    assert "wrote 3 frames" in out
+    rows = (tmp_path / "manifest.csv").read_text().splitlines()
+    assert rows[0].startswith("path,label") and len(rows) == 4
+    assert (tmp_path / "notes.txt").read_text() == "kept"  # only what it writes is replaced

@@ -48,6 +48,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     y.add_argument(
         "--frames-per-vineyard", type=int, default=60, help="frames from each vineyard built"
     )
+    y.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the data set in --out: its manifest goes first (so that an interrupted run "
+        "leaves no manifest naming replaced images), images of the same name are replaced",
+    )
     y.set_defaults(func=run_synth)
 
     x = s.add_parser(
@@ -110,12 +116,19 @@ def run_synth(args: argparse.Namespace) -> int:
     from vinenav.errors import OutputError
 
     manifest = Path(args.out) / "manifest.csv"
-    if manifest.exists():  # checked before the simulator starts; nothing is added or replaced
-        raise OutputError(f"{manifest} exists: give 'dataset synth' a new or empty folder")
+    if manifest.exists() and not args.overwrite:  # before the simulator starts: nothing changes
+        raise OutputError(
+            f"{manifest} exists: give 'dataset synth' a new or empty folder, or --overwrite"
+        )
     presets = list(args.vineyard or PRESETS)
     unknown = [p for p in presets if p not in PRESETS]
     if unknown:
         raise UsageError(f"unknown vineyard preset {unknown[0]!r} (known: {', '.join(PRESETS)})")
+    if manifest.exists():
+        # Asked for. Images are rewritten under the same names: a manifest left in place by an
+        # interrupted run would give them the old labels.
+        manifest.unlink()
+        print(f"[dataset] --overwrite: removed {manifest}; images not rewritten stay in the folder")
     samples = generate_dataset(
         args.out,
         args.n,
