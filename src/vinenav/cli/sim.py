@@ -201,10 +201,10 @@ def _run_block(
 
     from vinenav.core.block import BlockFollower
     from vinenav.sim.block import format_block_summary, simulate_block
-    from vinenav.sim.config import SimBlockConfig
-
     b = vin.block
-    sim = replace(sim, block=SimBlockConfig(b.rows, b.skip, b.first, b.headland_m))
+    # the world's other block keys (sim.block.end) stay the sim: section's
+    block = replace(sim.block, rows=b.rows, skip=b.skip, first=b.first, headland_m=b.headland_m)
+    sim = replace(sim, block=block)
     result = simulate_block(
         BlockFollower(planner),
         sim,

@@ -136,18 +136,22 @@ class NodeIO:
             durability=qos_profile_sensor_data.durability,
         )
         sub = node.create_subscription
-        self._subs = [
-            sub(Image, ros.depth_topic, self._on_depth, qos),
-            sub(Image, ros.color_topic, self._on_color, qos),
-        ]
-        if ros.use_camera_info:
-            # camera_info is published reliable by realsense-ros: best effort matches both.
-            self._subs.append(sub(CameraInfo, ros.camera_info_topic, self._on_camera_info, qos))
+        self._subs = []
         if ros.block_follow:
             from nav_msgs.msg import Odometry
 
+            # Made first: rclpy runs a wake's ready callbacks in creation order, so odometry
+            # that came with a frame pair is taken before the pair is planned on it.
             self._subs.append(sub(Odometry, ros.odom_topic, self._on_odometry, 10))
             self._block_pub = pub(String, "~/block_state", 10)
+        if ros.use_camera_info:
+            # camera_info is published reliable by realsense-ros: best effort matches both.
+            # Before the images, for the same reason as the odometry.
+            self._subs.append(sub(CameraInfo, ros.camera_info_topic, self._on_camera_info, qos))
+        self._subs += [
+            sub(Image, ros.depth_topic, self._on_depth, qos),
+            sub(Image, ros.color_topic, self._on_color, qos),
+        ]
         self._enable = node.create_service(SetBool, "~/enable", self._on_enable)
         # Steady clock: with use_sim_time and a paused bag, a ROS-time timer would never fire.
         steady = Clock(clock_type=ClockType.STEADY_TIME)

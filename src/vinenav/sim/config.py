@@ -55,6 +55,13 @@ class SimBlockConfig:
     skip: int = spec(1, "each headland turn goes this many lanes over", ge=1, le=10)
     first: str = spec("left", "the first turn's side", choices=("left", "right"))
     headland_m: float = spec(5.0, "headland depth beyond the row ends (fenced)", ge=2.0, le=50.0)
+    end: str = spec(
+        "last_row",
+        "a block episode ends as the last row is left ('last_row'), or once the robot has "
+        "also come to a stop after it ('stop': the driver's own end, e.g. the block "
+        "follower's done)",
+        choices=("last_row", "stop"),
+    )
 
     @property
     def lanes(self) -> int:

@@ -249,7 +249,11 @@ class VineyardEnv(gymnasium.Env[Observation, Any]):
         terminated = False
         if hit:
             outcome, terminated = COLLISION, True
-        elif self.block and len(self.rows_done) >= cfg.block.rows:
+        elif (
+            self.block
+            and len(self.rows_done) >= cfg.block.rows
+            and (cfg.block.end == "last_row" or still)
+        ):
             outcome, terminated = BLOCK_DONE, True
         elif not self.block and vy.length_m - pose.x <= cfg.row_end_margin_m:
             outcome, terminated = ROW_END, True
