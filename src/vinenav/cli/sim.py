@@ -74,6 +74,13 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--headland-m", type=float, metavar="M", help="with --block: headland depth, 4-8 m (5)"
     )
+    p.add_argument(
+        "--through-ros2",
+        action="store_true",
+        help="with --block: drive the block through a real vinenav ROS 2 node process "
+        "(vinenav.sim.ros_bridge: frames, camera_info and odometry out, cmd_vel back, in "
+        "lockstep); each episode runs to the node's done (sim.block.end: stop)",
+    )
     p.add_argument("--model", help="CNN model: 'default', a path to NAME.onnx, or 'none'")
     add_runtime_options(p)
     p.add_argument("--json", type=Path, metavar="OUT", help="write the figures as JSON here")
@@ -102,6 +109,8 @@ def load_settings(args: argparse.Namespace) -> Loaded:
     ):
         if value is not None:
             flags.append((key, value))
+    if getattr(args, "through_ros2", False):  # --set sim.block.end=last_row still wins
+        flags.append(("sim.block.end", "stop"))
     return load_sections(args, ["planner", "sim"], flags + runtime_flags(args))
 
 
@@ -130,6 +139,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--block must be at least 1 row, got {args.block}")
     elif args.obstacle:
         raise UsageError("--obstacle is for single rows: a block run has none")
+    if args.through_ros2 and args.block is None:
+        raise UsageError("--through-ros2 needs --block ROWS")
+    if args.through_ros2 and args.report is not None:
+        raise UsageError("--report is for the in-process block run, not --through-ros2")
     settings = load_settings(args)
     files = REPORT_FILES if args.block is None else BLOCK_REPORT_FILES
     report = [] if args.report is None else [args.report / n for n in files]
@@ -201,10 +214,13 @@ def _run_block(
 
     from vinenav.core.block import BlockFollower
     from vinenav.sim.block import format_block_summary, simulate_block
+
     b = vin.block
     # the world's other block keys (sim.block.end) stay the sim: section's
     block = replace(sim.block, rows=b.rows, skip=b.skip, first=b.first, headland_m=b.headland_m)
     sim = replace(sim, block=block)
+    if args.through_ros2:
+        return _run_block_ros2(args, vin, sim, command)
     result = simulate_block(
         BlockFollower(planner),
         sim,
@@ -226,4 +242,31 @@ def _run_block(
         print(f"figures: {args.json}")
     if args.report:
         print(f"report: {args.report}/ (block.png, overlay.gif, summary.json)")
+    return 0
+
+
+def _run_block_ros2(args: argparse.Namespace, vin: Any, sim: Any, command: str) -> int:
+    """``vinenav sim --block ROWS --through-ros2``: the node process's parameter file and
+    log go to a new temporary folder (kept, and printed)."""
+    import tempfile
+
+    from vinenav.sim.block import format_block_summary
+    from vinenav.sim.ros_bridge import format_ros2_summary, simulate_block_ros2
+
+    workdir = Path(tempfile.mkdtemp(prefix="vinenav-ros2-"))
+    result = simulate_block_ros2(
+        vin,
+        sim,
+        args.episodes,
+        args.seed,
+        workdir,
+        command=command,
+        json_path=args.json,
+        progress=not args.quiet,
+    )
+    print(format_block_summary(result.figures))
+    print(format_ros2_summary(result.figures))
+    print(f"node log: {result.figures['ros2']['node_log']}")
+    if args.json:
+        print(f"figures: {args.json}")
     return 0

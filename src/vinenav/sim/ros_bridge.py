@@ -17,12 +17,14 @@ its odometry subscription's callbacks before the images' in a wake
 (:class:`vinenav.ros.ros2_node.NodeIO` makes it first), so the colour image that completes
 a pair is planned on the odometry sent with it. (Waiting for the reliable odometry's
 acknowledgement instead costs up to Fast DDS's heartbeat period per frame.) The
-comparison with the in-process run (tests/sim/test_ros_bridge.py) checks it. The node's settings for the bridge
-(:data:`BRIDGE_ROS`): disabled at start-up (the bridge switches it on per episode, after
-giving it the block's row spacing as ``block.row_spacing_m``), ``ros.block_follow``,
-reliable image subscriptions (a lost frame would be a missed step), and a watchdog timeout
-of 10 s: the watchdog runs on receive times, and a loaded machine may take longer than
-the default 0.5 s between two simulated frames, which would reset the planner.
+comparison with the in-process run (tests/sim/test_ros_bridge.py) checks it.
+
+The node's settings for the bridge (:data:`BRIDGE_ROS`): disabled at start-up (the bridge
+switches it on per episode, after giving it the block's row spacing as
+``block.row_spacing_m``), ``ros.block_follow``, reliable image subscriptions (a lost frame
+would be a missed step), no telemetry topics, and a watchdog timeout of 10 s: the watchdog
+runs on receive times, and a loaded machine may take longer than the default 0.5 s between
+two simulated frames, which would stop the robot and reset the planner.
 
 Only the bridge imports MuJoCo and rclpy together; the node and :mod:`vinenav.core` never
 import MuJoCo. ``vinenav sim --block ROWS --through-ros2`` runs it.
@@ -221,12 +223,7 @@ class Ros2Bridge:
         sub = self.node.create_subscription
         self.cmd_sub = sub(TwistStamped, ros.cmd_topic, self._on_cmd, 50)
         self.state_sub = sub(String, _private(ros.state_topic, node), self._on_state, 50)
-        self.block_sub = sub(
-            String,
-            f"{node}/block_state",
-            lambda m: self.block_states.append(json.loads(m.data)),
-            50,
-        )
+        self.block_sub = sub(String, f"{node}/block_state", self._on_block, 50)
         self.enable = self.node.create_client(SetBool, f"{node}/enable")
         self._SetBool = SetBool
         self.params = AsyncParameterClient(self.node, node)
@@ -238,6 +235,9 @@ class Ros2Bridge:
         value = (float(msg.twist.linear.x), float(msg.twist.angular.z))
         self.commands.append((stamp, *value))
         self._cmds[stamp] = value
+
+    def _on_block(self, msg: Any) -> None:
+        self.block_states.append(json.loads(msg.data))
 
     def _on_state(self, msg: Any) -> None:
         state = json.loads(msg.data)
@@ -406,12 +406,17 @@ class Ros2Bridge:
 
     @property
     def phases(self) -> list[str]:
-        """The phases ~/block_state reported, each run of one phase once."""
-        out: list[str] = []
-        for b in self.block_states:
-            if not out or out[-1] != b["phase"]:
-                out.append(b["phase"])
-        return out
+        """The phases ~/block_state reported so far, each run of one phase once."""
+        return phase_runs(self.block_states)
+
+
+def phase_runs(block_states: list[dict[str, Any]]) -> list[str]:
+    """The phases of ~/block_state messages, each run of one phase once."""
+    out: list[str] = []
+    for b in block_states:
+        if not out or out[-1] != b["phase"]:
+            out.append(str(b["phase"]))
+    return out
 
 
 def _block_state(state: Mapping[str, Any] | None) -> BlockState | None:
@@ -547,11 +552,7 @@ def simulate_block_ros2(
                     base = episode.stamp_s + 1.0
                     logs.append(episode.log)
                     per.append(block_metrics(episode.log, sim.block.rows, sim.block.skip))
-                    runs: list[str] = []
-                    for b in bridge.block_states[seen:]:
-                        if not runs or runs[-1] != b["phase"]:
-                            runs.append(b["phase"])
-                    phases.append(runs)
+                    phases.append(phase_runs(bridge.block_states[seen:]))
                     bar.set_postfix_str(f"{per[-1]['outcome']}, rows {per[-1]['rows_done']}")
                     bar.update(1)
             finally:
