@@ -101,6 +101,15 @@ def test_all_presets_in_turn_with_row_end_figures(
         (["--first", "right"], "ERROR: --first needs --block ROWS"),
         (["--block", "0"], "ERROR: --block must be at least 1 row, got 0"),
         (["--block", "2", "--obstacle"], "ERROR: --obstacle is for single rows: a block run has"),
+        (["--through-ros2"], "ERROR: --through-ros2 needs --block ROWS"),
+        (
+            ["--block", "2", "--through-ros2", "--report", "r"],
+            "ERROR: --report is for the in-process block run, not --through-ros2",
+        ),
+        (
+            ["--block", "2", "--set", "sim.block.end=never"],
+            "ERROR: --set: sim.block.end: 'never' is not one of 'last_row', 'stop'",
+        ),
         (["--block", "2", "--skip", "0"], "ERROR: block.skip: 0 is below the minimum 1"),
         (
             ["--block", "2", "--headland-m", "3"],

@@ -134,3 +134,32 @@ def test_the_camera_sits_where_the_config_mounts_it() -> None:
     assert pose.z == pytest.approx(ground + 0.6)
     assert pose.pitch == pytest.approx(math.radians(-5.0))  # cos(yaw) = 0: the slope adds nothing
     assert pose.roll == pytest.approx(math.radians(10.0))
+
+
+@pytest.mark.parametrize("end", ["last_row", "stop"])
+def test_a_block_ends_as_its_last_row_is_left_or_once_the_robot_stands(end: str) -> None:
+    """sim.block.end: 'last_row' ends a 1-row block on the step the robot leaves the row
+    (8 m); 'stop' runs on past it (the follower's exit and done) until the robot stands."""
+    from vinenav.config import replace_paths
+    from vinenav.sim.env import BLOCK_DONE
+
+    cfg = replace_paths(
+        SMALL, {"image_scale": 0.1, "block.rows": 1, "block.end": end, "robot.latency_s": 0.0}
+    )
+    with make_env(cfg) as env:
+        env.reset(seed=2)
+        vy = env.unwrapped.vineyard  # type: ignore[attr-defined]
+        # the same seed, the same vineyard: now from the lane centre 0.5 m into the row
+        env.reset(seed=2, options={"pose": (0.5, float(vy.centerline_y(0.5)), 0.0)})
+        ahead = Command(1.0, 0.0, Source.STOP, "test")
+        terminated, x = False, []
+        while not terminated and len(x) < 100:
+            _, _, terminated, _, info = env.step(ahead)
+            x.append(info["pose"][0])
+        if end == "last_row":
+            assert (terminated, info["outcome"], info["rows_done"]) == (True, BLOCK_DONE, [0])
+            assert x[-2] <= 8.0 < x[-1]  # the step that left the row
+            return
+        assert not terminated and info["rows_done"] == [0] and x[-1] > 9.0
+        _, _, terminated, _, info = env.step(Command.stop("done"))
+        assert (terminated, info["outcome"]) == (True, BLOCK_DONE)
