@@ -203,3 +203,20 @@ def test_a_node_that_is_not_there_is_named(loop: Loop) -> None:
             other.wait_ready(timeout_s=1.0)
     finally:
         other.close()
+
+
+def test_commands_outside_the_limits_are_named() -> None:
+    """check_limits: 0 <= linear <= control.max_linear_m_s (1.0), |angular| <= 1.0, finite."""
+    commands = [
+        ((1, 0), 1.0, -1.0),  # at the limits: within
+        ((2, 0), 1.01, 0.0),
+        ((3, 5), -0.1, 0.0),  # no reversing
+        ((4, 0), 0.5, 1.5),
+        ((5, 0), float("nan"), 0.0),
+    ]
+    assert check_limits(commands, VIN) == [
+        "(2, 0): linear 1.01, angular 0.0",
+        "(3, 5): linear -0.1, angular 0.0",
+        "(4, 0): linear 0.5, angular 1.5",
+        "(5, 0): linear nan, angular 0.0",
+    ]

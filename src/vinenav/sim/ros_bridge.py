@@ -535,7 +535,7 @@ def simulate_block_ros2(
     bridge: Ros2Bridge | None = None
     try:
         bridge = Ros2Bridge(config.ros, proc.fqn, timeout_s, sim.camera.aligned)
-        bridge.wait_ready(proc, 20.0)
+        bridge.wait_ready(proc)
         base = 0.0
         with make_env(sim) as env:
             recorder = EpisodeRecorder(env)
