@@ -248,8 +248,11 @@ def _run_block(
 def _run_block_ros2(args: argparse.Namespace, vin: Any, sim: Any, command: str) -> int:
     """``vinenav sim --block ROWS --through-ros2``: the node process's parameter file and
     log go to a new temporary folder (kept, and printed)."""
+    import importlib.util
     import tempfile
 
+    if importlib.util.find_spec("rclpy") is None:
+        raise UsageError("--through-ros2 needs rclpy (ROS 2): install the [ros] extra")
     from vinenav.sim.block import format_block_summary
     from vinenav.sim.ros_bridge import format_ros2_summary, simulate_block_ros2
 

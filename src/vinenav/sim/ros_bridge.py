@@ -548,6 +548,11 @@ def simulate_block_ros2(
                     episode = BlockEpisode(bridge, recorder, sim, seed + i, base)
                     while not episode.done:
                         episode.step()
+                        if proc.proc.poll() is not None:  # else every frame would time out
+                            raise RuntimeError(
+                                f"the node exited with {proc.proc.returncode} in episode {i}; "
+                                f"its log: {proc.log_path}"
+                            )
                     episode.finish()
                     base = episode.stamp_s + 1.0
                     logs.append(episode.log)
@@ -575,7 +580,7 @@ def simulate_block_ros2(
         "total": block_summary(per),
         "per_episode": per,
         "ros2": {
-            "node": proc.command[:3] + ["..."],
+            "node_command": proc.command,
             "node_exit_code": code,
             "node_log": str(proc.log_path),
             "bridge_ros": dict(BRIDGE_ROS),
