@@ -12,7 +12,8 @@ velocity and counted; so is a frame the node only reports on (switched off by
 ``~/enable``). Nothing here depends on the machine's speed: the simulation waits.
 
 What keeps the odometry with its frame: camera_info and odometry are published before the
-images, from one participant to one (DDS keeps that order on the way), and the node takes
+images, from one participant to one (on one host they arrive in that order, though DDS does
+not promise it across topics), and the node takes
 its odometry subscription's callbacks before the images' in a wake
 (:class:`vinenav.ros.ros2_node.NodeIO` makes it first), so the colour image that completes
 a pair is planned on the odometry sent with it. (Waiting for the reliable odometry's
