@@ -9,16 +9,17 @@ then waits for the node's ``TwistStamped`` on ``cmd_vel`` whose header stamp is 
 frame's, and the ``~/state`` of that frame, applies the command to the simulated robot and
 steps. A frame without an answer within ``timeout_s`` (wall clock) is driven with zero
 velocity and counted; so is a frame the node only reports on (switched off by
-``~/enable``). Nothing here depends on the machine's speed: the simulation waits.
+``~/enable``). The simulation waits for the node, so the frames' timing does not depend
+on the machine's speed.
 
-What keeps the odometry with its frame: camera_info and odometry are published before the
-images, from one participant to one (on one host they arrive in that order, though DDS does
-not promise it across topics), and the node takes
-its odometry subscription's callbacks before the images' in a wake
-(:class:`vinenav.ros.ros2_node.NodeIO` makes it first), so the colour image that completes
-a pair is planned on the odometry sent with it. (Waiting for the reliable odometry's
-acknowledgement instead costs up to Fast DDS's heartbeat period per frame.) The
-comparison with the in-process run (tests/sim/test_ros_bridge.py) checks it.
+The odometry and its frame: camera_info and odometry are published before the images, and
+the node takes its odometry subscription's callbacks before the images' in a wake
+(:class:`vinenav.ros.ros2_node.NodeIO` makes it first), so a pair is usually planned on the
+odometry sent with it. DDS does not order messages across topics, though: now and then the
+node plans on the previous frame's odometry (as a robot whose odometry lags by a message),
+and long runs drift apart by millimetres in the odometry-driven manoeuvres (docs/guide/ros.md).
+Waiting for the reliable odometry's acknowledgement costs up to Fast DDS's heartbeat period
+per frame, so the bridge does not.
 
 The node's settings for the bridge (:data:`BRIDGE_ROS`): disabled at start-up (the bridge
 switches it on per episode, after giving it the block's row spacing as
