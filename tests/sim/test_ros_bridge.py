@@ -153,8 +153,8 @@ def test_a_block_driven_through_the_node_is_the_block_driven_in_process(loop: Lo
     assert phase_runs([{"phase": p} for p in ref.phases]) == WHOLE_BLOCK
     # Step by step over the first row (up to its row end): the same command and pose to
     # 1e-9 (stamps pass through integer nanoseconds, the rest of the conversion is exact).
-    # Not over the whole block: long runs through the node drift apart from the in-process
-    # one by ~1e-6 after some thousand frames (docs/guide/ros.md).
+    # Not over the whole block: in the odometry-driven manoeuvres the yaw's trip through a
+    # quaternion (1e-16) can tip a later frame (docs/guide/ros.md).
     first = ref.phases.index("row_end") + 1
     assert log.phases[:first] == ref.phases[:first]
     got, want = np.array(log.rows[:first]), np.array(ref.rows[:first])

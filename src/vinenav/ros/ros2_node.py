@@ -137,12 +137,14 @@ class NodeIO:
         )
         sub = node.create_subscription
         self._subs = []
+        self._odom_sub: Any = None
         if ros.block_follow:
             from nav_msgs.msg import Odometry
 
             # Made first: rclpy runs a wake's ready callbacks in creation order, so odometry
             # that came with a frame pair is taken before the pair is planned on it.
-            self._subs.append(sub(Odometry, ros.odom_topic, self._on_odometry, 10))
+            self._odom_sub = sub(Odometry, ros.odom_topic, self._on_odometry, 10)
+            self._subs.append(self._odom_sub)
             self._block_pub = pub(String, "~/block_state", 10)
         if ros.use_camera_info:
             # camera_info is published reliable by realsense-ros: best effort matches both.
@@ -186,11 +188,23 @@ class NodeIO:
         if self.active:
             if self._tf is not None:
                 self._tf.update(self.session, msg.header.frame_id)
+            self._take_odometry()
             self.publish(self.session.on_image("depth", _fields(msg), time.monotonic()))
 
     def _on_color(self, msg: Image) -> None:
         if self.active:
+            self._take_odometry()
             self.publish(self.session.on_image("color", _fields(msg), time.monotonic()))
+
+    def _take_odometry(self) -> None:
+        """Odometry that has arrived but whose callback has not run yet (the executor's wake
+        may have begun before it came): taken now, so a pair is planned on the newest."""
+        s = self._odom_sub
+        if s is None:
+            return
+        with s.handle:
+            while (got := s.handle.take_message(s.msg_type, s.raw)) is not None:
+                self._on_odometry(got[0])
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
         self.session.on_camera_info(msg)

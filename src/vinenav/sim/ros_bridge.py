@@ -12,14 +12,13 @@ velocity and counted; so is a frame the node only reports on (switched off by
 ``~/enable``). The simulation waits for the node, so the frames' timing does not depend
 on the machine's speed.
 
-The odometry and its frame: camera_info and odometry are published before the images, and
-the node takes its odometry subscription's callbacks before the images' in a wake
-(:class:`vinenav.ros.ros2_node.NodeIO` makes it first), so a pair is usually planned on the
-odometry sent with it. DDS does not order messages across topics, though: now and then the
-node plans on the previous frame's odometry (as a robot whose odometry lags by a message),
-and long runs drift apart by millimetres in the odometry-driven manoeuvres (docs/guide/ros.md).
-Waiting for the reliable odometry's acknowledgement costs up to Fast DDS's heartbeat period
-per frame, so the bridge does not.
+The odometry and its frame: camera_info and odometry are published before the images; the
+node takes its odometry subscription's callbacks before the images' in a wake (made first)
+and, on each image, any odometry that arrived since the wake began
+(:meth:`vinenav.ros.ros2_node.NodeIO._take_odometry`), so a pair is planned on the odometry
+sent with it (DDS does not promise the order across topics: tested on one host's loopback).
+Waiting for the reliable odometry's acknowledgement instead costs up to Fast DDS's heartbeat
+period per frame.
 
 The node's settings for the bridge (:data:`BRIDGE_ROS`): disabled at start-up (the bridge
 switches it on per episode, after giving it the block's row spacing as
