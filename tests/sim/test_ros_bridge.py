@@ -153,8 +153,8 @@ def test_a_block_driven_through_the_node_is_the_block_driven_in_process(loop: Lo
     assert phase_runs([{"phase": p} for p in ref.phases]) == WHOLE_BLOCK
     # Step by step over the first row (up to its row end): the same command and pose to
     # 1e-9 (stamps pass through integer nanoseconds, the rest of the conversion is exact).
-    # Not over the whole block: in the odometry-driven manoeuvres the yaw's trip through a
-    # quaternion (1e-16) can tip a later frame (docs/guide/ros.md).
+    # Not over the whole block: the in-process run has the unrounded stamps, and a 1e-10 s
+    # difference may tip a threshold on a later frame.
     first = ref.phases.index("row_end") + 1
     assert log.phases[:first] == ref.phases[:first]
     got, want = np.array(log.rows[:first]), np.array(ref.rows[:first])
