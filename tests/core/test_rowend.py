@@ -267,3 +267,86 @@ def test_lateral_offset_and_heading_error_follow_rep_103() -> None:
 def test_bad_row_end_config_names_the_key(data: dict[str, float], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         from_mapping(VinenavConfig, {"row_end": data})
+
+
+# --- evidence that is no evidence: washout and objects in the lane -------------------------
+def _washed(depth: np.ndarray) -> np.ndarray:
+    """The simulator's region washout: depth lost over the upper 80 % of the rows and the
+    central columns (20-85 % of the width): the walls' far parts vanish, the near remain."""
+    out = depth.copy()
+    h, w = out.shape
+    out[: int(0.8 * h), int(0.2 * w) : int(0.85 * w)] = 0
+    return out
+
+
+def test_a_washed_out_frame_is_no_evidence_of_the_row_end() -> None:
+    clear, _ = render(RowScene(row_end_m=20.0), INTR)
+    washed = _washed(clear)
+    # Alone, the washed frame looks like walls ending within the trigger distance: the
+    # near walls survive at the image sides, the far ones (near the centre) are gone.
+    alone = measure_walls(washed, CFG, INTR, MOUNT)
+    assert alone.end_m is not None and alone.end_m <= CFG.trigger_m and not alone.hidden
+    assert measure_walls(clear, CFG, INTR, MOUNT) == CONTINUES
+    # ... but it reads far less often than the frames before it.
+    clear_share = measure_walls(clear, CFG, INTR, MOUNT).valid_share
+    assert alone.valid_share < clear_share - CFG.washout_drop
+    tracker = RowEndTracker(CFG)
+    frames = [clear] * 5 + [washed] * 10 + [clear] * 3
+    states = [tracker.update(f, INTR, MOUNT) for f in frames]
+    assert not any(s.event or s.ending for s in states)
+    assert tracker.hidden_frames == 10
+    assert all(s.distance_m is None for s in states[5:15])
+    # Without the washout test the same frames declare a row end 16 m too early.
+    off = RowEndTracker(RowEndConfig(washout_drop=1.0))
+    assert [off.update(f, INTR, MOUNT).event for f in frames].index(True) == 7
+
+
+def test_hidden_frames_hold_the_run_not_break_it() -> None:
+    tracker = RowEndTracker(CFG)  # 3 frames in a row within 4 m
+    near, hidden = WallSight(3.5, False), WallSight(None, False, "an object")
+    states = _states(tracker, [near, near, hidden, hidden, near])
+    assert [s.event for s in states] == [False, False, False, False, True]
+    assert states[2] == RowEnd(None, False, False, 0)
+    # A frame that sees no walls at all is a view (the open headland), and breaks the run.
+    tracker.reset()
+    assert not any(s.event for s in _states(tracker, [near, near, NOT_SEEN, near, near]))
+    # Once declared, hidden frames do not re-arm it either.
+    tracker.reset()
+    states = _states(tracker, [near] * 3 + [CONTINUES, CONTINUES, hidden, CONTINUES])
+    assert [s.ending for s in states] == [False, False, True, True, True, True, False]
+
+
+def test_the_washout_baseline_restarts_when_the_scene_itself_changed() -> None:
+    tracker = RowEndTracker(CFG)  # history 15: low for 60 frames in a row is the scene
+    for _ in range(5):
+        assert not tracker.washed_out(0.6)
+    assert all(tracker.washed_out(0.1) for _ in range(59))
+    assert not tracker.washed_out(0.1)  # the 60th: the baseline starts again from it
+    # Judged again from three trusted frames on: median 0.3, so 0.09 is washed, 0.11 not.
+    assert not tracker.washed_out(0.3) and not tracker.washed_out(0.3)
+    assert tracker.washed_out(0.09) and not tracker.washed_out(0.11)
+    # Too few trusted frames to judge by: trusted.
+    tracker.reset()
+    assert not tracker.washed_out(0.6) and not tracker.washed_out(0.6)
+    assert not tracker.washed_out(0.0)
+
+
+@pytest.mark.parametrize("distance_m", [0.9, 1.2])
+def test_a_person_close_ahead_hides_the_walls(distance_m: float) -> None:
+    # A 0.5 m wide, 1.7 m tall box in the lane centre hides the walls beyond about 4 times
+    # its distance (0.95 m walls / its 0.25 m half width): they seem to end within 4-5 m.
+    depth, _ = render(RowScene(row_end_m=20.0, obstacle_m=(0.0, distance_m, 0.5, 1.7)), INTR)
+    blind = measure_walls(depth, RowEndConfig(occluder_range_m=0.0), INTR, MOUNT)
+    assert blind.end_m is not None and blind.end_m < 5.0
+    got = measure_walls(depth, CFG, INTR, MOUNT)
+    assert got == WallSight(None, False, "an object in the lane hides the walls")
+    assert not got.seen
+
+
+def test_a_person_farther_ahead_leaves_the_walls_in_view() -> None:
+    # At 2.5 m it hides the walls beyond ~10 m only: they are seen running on.
+    depth, _ = render(RowScene(row_end_m=20.0, obstacle_m=(0.0, 2.5, 0.5, 1.7)), INTR)
+    assert measure_walls(depth, CFG, INTR, MOUNT) == CONTINUES
+    # Walls really ending 3 m ahead with nothing in the lane: an end, not hidden.
+    depth, _ = render(RowScene(row_end_m=3.0), INTR)
+    assert measure_walls(depth, CFG, INTR, MOUNT).end_m == pytest.approx(3.2, abs=0.1)

@@ -67,6 +67,9 @@ class BlockFollower:
 
     def __init__(self, planner: Planner) -> None:
         self.planner = planner
+        # The follower drives the rest of the row and the headland on odometry itself: the
+        # single-row run-out (a stop at the row end) would hold it there.
+        planner.run_out.enabled = False
         self.config = planner.config.block
         self.control = planner.config.control
         self.spacing_m = self.config.row_spacing_m

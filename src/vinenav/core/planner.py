@@ -31,7 +31,7 @@ from vinenav.core.frozen import FrozenCamera
 from vinenav.core.ground import MountTracker
 from vinenav.core.lane import LaneEstimate, centring_rad_s, estimate_lane
 from vinenav.core.obstacle import check_obstacle
-from vinenav.core.rowend import RowEndTracker
+from vinenav.core.rowend import RowEndTracker, RunOut
 from vinenav.core.settings import ControlConfig, VinenavConfig
 from vinenav.core.shaping import CommandShaper
 from vinenav.core.types import (
@@ -67,6 +67,8 @@ class Planner:
         self.ground = MountTracker(config.camera.mount, config.camera.mount_estimate)
         #: Where the lane walls end ahead, one event per row (vinenav.core.rowend).
         self.row_end = RowEndTracker(config.row_end)
+        #: Single-row mode past the row-end event (vinenav.core.rowend.RunOut).
+        self.run_out = RunOut(config.row_end)
         self._said_intrinsics = False
         #: Why the configured classifier is absent, if it is (set by vinenav.factory).
         self.model_problem: str | None = None
@@ -80,6 +82,7 @@ class Planner:
         self.frozen.reset()
         self.ground.reset()
         self.row_end.reset()
+        self.run_out.reset()
 
     def plan_still(self, depth: np.ndarray, intrinsics: Intrinsics | None = None) -> Command:
         """The command for one independent still (a depth PNG, a benchmark scene): no
@@ -134,15 +137,24 @@ class Planner:
         stamp, depth = self._inputs(depth, rgb, stamp_s)
         frozen = self.frozen.check(depth, rgb, stamp, time.monotonic())
         intr = self.intrinsics_for(intrinsics)
-        cmd = Command.stop(frozen) if frozen else self._decide(depth, rgb, intr)
+        cmd = (
+            Command.stop(frozen) if frozen else self._run_out(self._decide(depth, rgb, intr), stamp)
+        )
         if cmd.is_stop:
             self.shaper.stopped(stamp)
         else:
             lin, ang = self.shaper(cmd.linear_m_s, cmd.angular_rad_s, stamp)
             cmd = _with(cmd, linear_m_s=lin, angular_rad_s=ang)
         cmd = bounded(cmd, self.config.control)
+        self.run_out.sent(cmd.linear_m_s, stamp)
         cmd = self._telemetry(cmd, depth, intr, measure=not frozen)
         return _with(cmd, elapsed_s=time.perf_counter() - start, mount=self.ground.state)
+
+    def _run_out(self, cmd: Command, stamp: float) -> Command:
+        """Past the row-end event, the run-out to the row end and the stop there."""
+        if not self.config.row_end.enabled:
+            return cmd
+        return self.run_out.apply(cmd, self.row_end.state, stamp)
 
     def _telemetry(
         self, cmd: Command, depth_mm: np.ndarray, intr: Intrinsics, measure: bool

@@ -22,23 +22,44 @@ end is the farther of the two sides' ends, each the ``end_percentile`` of the fo
 distances of its last metre of canopy (the depth noise spreads the last leaves forward and
 back; the maximum would follow the noise).
 
+Walls that end in view are evidence only when the view beyond them is open: an object in the
+lane within ``occluder_range_m`` (at least ``min_bin_points`` points within
+``occluder_half_width_m`` of the centre line; a person the robot stopped for) hides the walls
+behind it, so the frame is ``hidden`` and says nothing. So is a frame washed out by sunlight:
+:class:`RowEndTracker` keeps the median share of sampled pixels that read over the last
+``washout_history`` trusted frames, and a frame that reads ``washout_drop`` less than that has
+lost its depth (the far walls first: they would seem to end early).
+
 :class:`RowEndTracker` turns the per-frame estimate into a state with hysteresis: the row end
 is declared (``event``, once) when the walls end within ``trigger_m`` on ``min_frames``
 frames in a row, and re-armed only when they are seen continuing beyond ``release_m`` on as
-many frames: the next row.
+many frames: the next row. A hidden or washed-out frame neither adds to nor breaks a run.
+
+:class:`RunOut` is the single-row planner's behaviour past the event: where the depth window
+is lost (the open headland ahead), it drives straight on, at ``run_out_speed_m_s``, the
+estimated distance that remains (the latest estimate, less the distance commanded since), then
+stops with the reason :data:`ROW_END_STOP` until the walls are seen continuing again.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
 
 from vinenav.core.camera import CameraMount, Intrinsics, level_rays, scaled
 from vinenav.core.settings import RowEndConfig
-from vinenav.core.types import RowEnd
+from vinenav.core.types import Command, RowEnd, Source
+
+#: Why a frame says nothing about the walls (``WallSight.hidden``).
+OCCLUDED = "an object in the lane hides the walls"
+WASHED_OUT = "depth washed out"
+#: The reason of the single-row planner's stop at the row end (:class:`RunOut`); the
+#: simulator scores a stop with it near the canopy end as the row reached.
+ROW_END_STOP = "row end"
 
 
 @dataclass(frozen=True)
@@ -49,6 +70,10 @@ class WallSight:
     end_m: float | None
     #: The walls reach the far end of the range: they continue beyond what the depth sees.
     continues: bool
+    #: Why this frame is no evidence either way ("" when it is).
+    hidden: str = ""
+    #: Share of the sampled pixels with a reading (the tracker's washout test).
+    valid_share: float = field(default=1.0, compare=False)
 
     @property
     def seen(self) -> bool:
@@ -58,22 +83,28 @@ class WallSight:
 NOT_SEEN = WallSight(None, False)
 CONTINUES = WallSight(None, True)
 
-#: Per-size samplings kept (~20 bytes per sampled pixel).
+#: Per-size samplings kept (~30 bytes per sampled pixel).
 CACHE_SIZES = 4
+#: A share that stays low this many times ``washout_history`` frames in a row is the scene
+#: (open field), not a burst of sunlight: the baseline starts again from it.
+_RESTART_FACTOR = 4
 
 
 @dataclass(frozen=True)
 class _Sampling:
     """The sampled pixels whose rays can meet the bands, flat in the frame, with per pixel
-    the depths (mm) that put its point in every band, its forward metres per metre of depth
-    and whether it looks left; ``below`` is the offset of the pixel one row down."""
+    the depths (mm) that put its point in every band, its forward and rightward metres per
+    mm of depth and its bin offset (``nbins`` for the left side, 0 for the right);
+    ``below`` is the offset of the pixel one row down."""
 
     index: np.ndarray
     lo_mm: np.ndarray
     hi_mm: np.ndarray
     forward: np.ndarray
-    left: np.ndarray
+    right: np.ndarray
+    side: np.ndarray
     below: int
+    nbins: int
 
 
 @lru_cache(maxsize=CACHE_SIZES)
@@ -84,8 +115,11 @@ def _sampling(
     rows_px, cols_px = shape
     frame = scaled(intr, cols_px, rows_px)
     step = cfg.downsample
+    # Rows are sampled sparser than columns: along a wall depth changes from column to
+    # column (the bins need them), while rows only repeat a column's depth at other heights.
+    row_step = step * cfg.row_step_factor
     # The rows stop one short of the bottom: each sample is checked against the pixel below.
-    row_ix = np.arange(step // 2, rows_px - 1, step)
+    row_ix = np.arange(row_step // 2, rows_px - 1, row_step)
     col_ix = np.arange(step // 2, cols_px, step)
     kx, ky = level_rays(frame, row_ix, col_ix, mount.roll_deg)
     pitch = math.radians(mount.pitch_deg)
@@ -113,15 +147,18 @@ def _sampling(
     hi_mm = np.clip(np.floor(np.minimum(hi, 70.0) * 1000.0), 0, 65535).astype(np.uint16)
     # Rays that meet no band (most of those looking down at the ground) are never read.
     r, c = np.nonzero(lo_mm <= hi_mm)
+    nbins = max(1, math.ceil((cfg.max_range_m - cfg.min_range_m) / cfg.bin_m))
     out = _Sampling(
         index=row_ix[r] * cols_px + col_ix[c],
         lo_mm=lo_mm[r, c],
         hi_mm=hi_mm[r, c],
-        forward=forward[r, c],
-        left=kx[r, c] < 0,
+        forward=forward[r, c] * 1e-3,
+        right=kx[r, c] * 1e-3,
+        side=np.where(kx[r, c] < 0, nbins, 0).astype(np.int64),
         below=cols_px,
+        nbins=nbins,
     )
-    for a in (out.index, out.lo_mm, out.hi_mm, out.forward, out.left):
+    for a in (out.index, out.lo_mm, out.hi_mm, out.forward, out.right, out.side):
         a.setflags(write=False)
     return out
 
@@ -134,6 +171,7 @@ def measure_walls(
     s = _sampling(shape, intrinsics, cfg, mount)
     flat = depth_mm.reshape(-1)
     z = flat[s.index]
+    share = float(np.count_nonzero(z)) / max(1, z.size)
     keep = np.flatnonzero((z >= s.lo_mm) & (z <= s.hi_mm))
     z_mm = z[keep].astype(np.int32)
     below = flat[s.index[keep] + s.below].astype(np.int32)
@@ -141,24 +179,44 @@ def measure_walls(
     same = np.abs(z_mm - below) * 1000 <= z_mm * round(cfg.agree_fraction * 1000)
     keep, z_mm = keep[same], z_mm[same]
     if keep.size == 0:
-        return NOT_SEEN
-    ahead_m = z_mm * (s.forward[keep] * 1e-3) + mount.forward_m
-    is_left = s.left[keep]
-    nbins = max(1, math.ceil((cfg.max_range_m - cfg.min_range_m) / cfg.bin_m))
-    bins = np.minimum(((ahead_m - cfg.min_range_m) / cfg.bin_m).astype(np.int64), nbins - 1)
+        return WallSight(None, False, valid_share=share)
+    ahead_m = z_mm * s.forward[keep] + mount.forward_m
+    nbins = s.nbins
+    # Each point's step, the left side's numbered after the right's: one count for both.
+    code = np.minimum(((ahead_m - cfg.min_range_m) / cfg.bin_m).astype(np.int64), nbins - 1)
+    code += s.side[keep]
+    counts = np.bincount(code, minlength=2 * nbins).tolist()
     # Empty runs of this many steps or fewer are holes (a run of max_gap_m ends the wall).
     hole_bins = max(0, math.ceil(cfg.max_gap_m / cfg.bin_m - 1e-9) - 1)
-    ends: list[float] = []
-    for side in (is_left, ~is_left):
-        last = _last_canopy_bin(bins[side], nbins, cfg.min_bin_points, hole_bins)
+    lasts: list[tuple[int, int]] = []
+    for base in (nbins, 0):  # left, right
+        last = _last_canopy_bin(counts[base : base + nbins], cfg.min_bin_points, hole_bins)
         if last is None:
             continue
         if nbins - 1 - last <= hole_bins:
-            return CONTINUES  # this wall may go on just beyond the range: not an end
+            return WallSight(None, True, valid_share=share)  # may go on beyond the range
+        lasts.append((base, last))
+    if cfg.occluder_range_m > 0 and _occluded(z_mm, ahead_m, s.right[keep], cfg):
+        return WallSight(None, False, OCCLUDED, share)
+    if not lasts:
+        return WallSight(None, False, valid_share=share)
+    ends = []
+    for base, last in lasts:
         far_m = cfg.min_range_m + (last + 1) * cfg.bin_m
-        tail = ahead_m[side & (ahead_m < far_m) & (ahead_m >= far_m - 1.0)]
+        first = base + max(0, last + 1 - math.ceil(1.0 / cfg.bin_m - 1e-9))
+        tail = ahead_m[(code >= first) & (code <= base + last)]
+        tail = tail[tail >= far_m - 1.0]
         ends.append(_nearest_rank(tail, cfg.end_percentile) if tail.size else far_m)
-    return WallSight(max(ends), False) if ends else NOT_SEEN
+    return WallSight(max(ends), False, valid_share=share)
+
+
+def _occluded(z_mm: np.ndarray, ahead_m: np.ndarray, right: np.ndarray, cfg: RowEndConfig) -> bool:
+    """Something stands in the lane near enough to hide the walls behind it."""
+    near = ahead_m <= cfg.occluder_range_m
+    if np.count_nonzero(near) < cfg.min_bin_points:
+        return False
+    inside = np.abs(z_mm[near] * right[near]) <= cfg.occluder_half_width_m
+    return int(np.count_nonzero(inside)) >= cfg.min_bin_points
 
 
 def _nearest_rank(a: np.ndarray, q: float) -> float:
@@ -168,13 +226,16 @@ def _nearest_rank(a: np.ndarray, q: float) -> float:
     return float(np.partition(a, k)[k])
 
 
-def _last_canopy_bin(bins: np.ndarray, nbins: int, min_points: int, hole_bins: int) -> int | None:
+def _last_canopy_bin(counts: list[int], min_points: int, hole_bins: int) -> int | None:
     """The last step of the canopy run that starts at the nearest step holding canopy."""
-    full = np.flatnonzero(np.bincount(bins, minlength=nbins) >= min_points)
-    if full.size == 0:
-        return None
-    breaks = np.flatnonzero(np.diff(full) - 1 > hole_bins)
-    return int(full[breaks[0]] if breaks.size else full[-1])
+    last = None
+    for i, n in enumerate(counts):
+        if n < min_points:
+            continue
+        if last is not None and i - last - 1 > hole_bins:
+            break
+        last = i
+    return last
 
 
 class RowEndTracker:
@@ -190,7 +251,11 @@ class RowEndTracker:
         self._agree = 0
         self._rows = 0
         self._state = RowEnd(None, False, False, 0)
+        self._shares: deque[float] = deque(maxlen=self.cfg.washout_history)
+        self._low = 0
         self.last_sight: WallSight = NOT_SEEN
+        #: Frames since the reset that said nothing (hidden or washed out).
+        self.hidden_frames = 0
 
     @property
     def state(self) -> RowEnd:
@@ -202,10 +267,32 @@ class RowEndTracker:
         """Measure one frame and advance the state."""
         return self.observe(measure_walls(depth_mm, self.cfg, intrinsics, mount))
 
+    def washed_out(self, share: float) -> bool:
+        """``share`` (of sampled pixels that read) is ``washout_drop`` below the median of
+        the last trusted frames; a trusted share joins them."""
+        cfg = self.cfg
+        shares = self._shares
+        judged = cfg.washout_drop < 1.0 and len(shares) >= min(3, cfg.washout_history)
+        if judged and share < sorted(shares)[len(shares) // 2] - cfg.washout_drop:
+            self._low += 1
+            if self._low < _RESTART_FACTOR * cfg.washout_history:
+                return True
+            shares.clear()  # low for long: the scene changed, not the sunlight
+        self._low = 0
+        shares.append(share)
+        return False
+
     def observe(self, sight: WallSight) -> RowEnd:
         """Advance the state with one frame's view of the walls."""
         cfg = self.cfg
+        if not sight.hidden and self.washed_out(sight.valid_share):
+            sight = replace(sight, end_m=None, continues=False, hidden=WASHED_OUT)
         self.last_sight = sight
+        if sight.hidden:
+            # No evidence either way: the run of agreeing frames is held, not broken.
+            self.hidden_frames += 1
+            self._state = RowEnd(None, self._ending, False, self._rows)
+            return self._state
         if not self._ending:
             near = sight.end_m is not None and sight.end_m <= cfg.trigger_m
             self._agree = self._agree + 1 if near else 0
@@ -221,3 +308,61 @@ class RowEndTracker:
                 self._rows += 1
         self._state = RowEnd(sight.end_m, self._ending, event, self._rows)
         return self._state
+
+
+class RunOut:
+    """The single-row planner past the row-end event (see the module docstring).
+
+    Per frame, :meth:`apply` takes the planner's decision and the row-end state of the frame
+    before, and :meth:`sent` the command that went out (its speed is what moved the robot
+    since). ``enabled`` False (the block follower, which drives the headland on odometry
+    itself): commands pass unchanged."""
+
+    def __init__(self, cfg: RowEndConfig) -> None:
+        self.cfg = cfg
+        self.enabled = cfg.run_out
+        self.reset()
+
+    def reset(self) -> None:
+        self._left_m: float | None = None
+        self._stamp: float | None = None
+        self._linear = 0.0
+        self._done = False
+
+    @property
+    def left_m(self) -> float | None:
+        """The distance still to drive to the row end (None: no row end declared)."""
+        return self._left_m
+
+    def sent(self, linear_m_s: float, stamp_s: float) -> None:
+        self._linear, self._stamp = linear_m_s, stamp_s
+
+    def apply(self, cmd: Command, state: RowEnd, stamp_s: float) -> Command:
+        """``cmd``, or the run-out's straight drive, or its stop at the row end."""
+        moved = 0.0
+        if self._stamp is not None:
+            moved = max(0.0, self._linear) * max(0.0, stamp_s - self._stamp)
+        if not (self.enabled and state.ending):
+            self._left_m, self._done = None, False
+            return cmd
+        if state.distance_m is not None:
+            # The newest estimate, of the frame before: the robot has moved on since.
+            self._left_m = state.distance_m - moved
+        elif self._left_m is not None:
+            self._left_m -= moved
+        if self._left_m is None or cmd.source is Source.OBSTACLE:
+            return cmd
+        if self._left_m <= 0.0:
+            self._done = True
+        if self._done:
+            return Command.stop(f"{ROW_END_STOP}: the walls ended here (stopped after the run-out)")
+        if not (cmd.is_stop and cmd.source is Source.STOP):
+            return cmd
+        speed = self.cfg.run_out_speed_m_s
+        return Command(
+            speed,
+            0.0,
+            Source.ODOMETRY,
+            f"{ROW_END_STOP} {self._left_m:.1f} m ahead: straight on at {speed:.2f} m/s "
+            f"({cmd.reason})",
+        )

@@ -285,7 +285,41 @@ class RowEndConfig:
         gt=0.0,
         le=100.0,
     )
-    downsample: int = spec(6, "wall points come from every n-th row and column", ge=1, le=16)
+    downsample: int = spec(6, "wall points come from every n-th column ...", ge=1, le=16)
+    row_step_factor: int = spec(
+        2,
+        "... and every (downsample x this)-th row (along a wall depth changes from column to "
+        "column; rows repeat a column's depth at other heights)",
+        ge=1,
+        le=8,
+    )
+    occluder_range_m: float = spec(
+        2.0,
+        "an object in the lane this close ahead hides the walls behind it: the frame is no "
+        "row-end evidence (0 = off)",
+        ge=0.0,
+        le=20.0,
+    )
+    occluder_half_width_m: float = spec(
+        0.35, "... when its points lie within this of the camera's centre line", gt=0.0, le=5.0
+    )
+    washout_drop: float = spec(
+        0.2,
+        "a frame whose sampled pixels read this share less often than the median of the last "
+        "trusted frames is washed out (sunlight): no row-end evidence (1 = off)",
+        gt=0.0,
+        le=1.0,
+    )
+    washout_history: int = spec(15, "trusted frames in that median", ge=1, le=1000)
+    run_out: bool = spec(
+        True,
+        "single-row mode: past the row-end event, where the depth window is lost (the open "
+        "headland), drive straight on to the estimated row end, then stop with the reason "
+        "'row end' (the block follower drives the headland itself)",
+    )
+    run_out_speed_m_s: float = spec(
+        0.3, "the run-out's speed (capped at control.max_linear_m_s)", gt=0.0, le=2.0
+    )
 
     def __post_init__(self) -> None:
         for low, high in (
