@@ -264,3 +264,36 @@ def test_an_entrance_blocked_too_long_stops_with_the_reason() -> None:
     )
     # the waits before it were obstacle stops in the enter phase
     assert all(p is BlockPhase.ENTER and "obstacle" in r for p, r, _, _ in log[:-1])
+
+
+class FalseEnd(World):
+    """The first row's walls seem to end 3 m ahead while the robot drives from x = 4 to 5 m
+    (sunlight or a person hiding them, as the row-end tracker might still be fooled)."""
+
+    def frame(self) -> tuple[np.ndarray, np.ndarray]:
+        if 4.0 <= self.x < 5.0 and math.cos(self.yaw) > 0:
+            self.i += 1
+            return render(self.scene.with_(row_end_m=3.0), self.intr, self.i)
+        return super().frame()
+
+
+def test_walls_seen_continuing_withdraw_a_false_row_end() -> None:
+    cfg = config(rows=1)
+    # The abrupt end reads far less often than the frames before: the washout test would
+    # hide it. Off, the tracker is fooled, and the follower must recover.
+    cfg = replace(cfg, row_end=replace(cfg.row_end, washout_drop=1.0))
+    world = FalseEnd(cfg)
+    follower = BlockFollower(Planner(cfg))
+    log = run(follower, world, 600)
+    assert phases(log) == [
+        BlockPhase.FOLLOW_ROW,
+        BlockPhase.ROW_END,  # the false end, ~3 m ahead of x = 4.x
+        BlockPhase.FOLLOW_ROW,  # withdrawn once the walls are seen running on
+        BlockPhase.ROW_END,
+        BlockPhase.EXIT,
+        BlockPhase.DONE,
+    ]
+    back = next(r for p, r, *_ in log if r.startswith("block follow_row row 1/1; the walls"))
+    assert "row end withdrawn" in back
+    # It drove the whole row: past the real end (12 m) by the exit, not stopped at 7 m.
+    assert world.x > ROW_END_X + 0.5

@@ -12,9 +12,18 @@ from hypothesis import strategies as st
 from vinenav.config import ConfigError, from_mapping
 from vinenav.core.camera import CameraConfig, CameraMount, Intrinsics
 from vinenav.core.planner import Planner, window_record
-from vinenav.core.rowend import CONTINUES, NOT_SEEN, RowEndTracker, WallSight, measure_walls
+from vinenav.core.rowend import (
+    CONTINUES,
+    NOT_SEEN,
+    RESTART_FRAMES,
+    ROW_END_STOP,
+    RowEndTracker,
+    RunOut,
+    WallSight,
+    measure_walls,
+)
 from vinenav.core.settings import RowEndConfig, VinenavConfig
-from vinenav.core.types import RowEnd
+from vinenav.core.types import Command, RowEnd, Source
 from vinenav.synthetic.scenes import RowScene, render
 
 INTR = CameraConfig().color
@@ -317,12 +326,13 @@ def test_hidden_frames_hold_the_run_not_break_it() -> None:
 
 
 def test_the_washout_baseline_restarts_when_the_scene_itself_changed() -> None:
-    tracker = RowEndTracker(CFG)  # history 15: low for 60 frames in a row is the scene
+    tracker = RowEndTracker(CFG)  # low for 60 frames in a row is the scene
     for _ in range(5):
         assert not tracker.washed_out(0.6)
     assert all(tracker.washed_out(0.1) for _ in range(59))
     assert not tracker.washed_out(0.1)  # the 60th: the baseline starts again from it
     # Judged again from three trusted frames on: median 0.3, so 0.09 is washed, 0.11 not.
+    assert RESTART_FRAMES == 60
     assert not tracker.washed_out(0.3) and not tracker.washed_out(0.3)
     assert tracker.washed_out(0.09) and not tracker.washed_out(0.11)
     # Too few trusted frames to judge by: trusted.
@@ -350,3 +360,82 @@ def test_a_person_farther_ahead_leaves_the_walls_in_view() -> None:
     # Walls really ending 3 m ahead with nothing in the lane: an end, not hidden.
     depth, _ = render(RowScene(row_end_m=3.0), INTR)
     assert measure_walls(depth, CFG, INTR, MOUNT).end_m == pytest.approx(3.2, abs=0.1)
+
+
+# --- the run-out past the row end (single-row mode) ------------------------------------------
+def test_the_planner_drives_on_to_the_row_end_and_stops_there() -> None:
+    planner = _planner()  # depth mode: no window = a stop, which the run-out replaces
+    end_m = 8.0  # the walls' end ahead of the camera (the base centre is 0.2 m behind it)
+    cmds = []
+    for i in range(150):
+        depth, _ = render(RowScene(row_end_m=end_m, noise_k=0.005), INTR, i)
+        cmd = planner.plan(depth, stamp_s=0.1 * i)
+        cmds.append(cmd)
+        end_m -= cmd.linear_m_s * 0.1  # the robot drives what it is told
+    run = [c for c in cmds if c.source is Source.ODOMETRY]
+    assert run, "the window is lost ~2 m before the end: the run-out takes over"
+    assert all(c.linear_m_s == 0.3 and c.angular_rad_s == 0.0 for c in run)
+    assert all(c.reason.startswith("row end ") and "window too large" in c.reason for c in run)
+    # It stopped with the row-end reason where the base centre meets the walls' end (the
+    # estimate is within a grid step), and stays stopped.
+    stops = [i for i, c in enumerate(cmds) if c.reason.startswith(ROW_END_STOP + ":")]
+    assert stops and stops == list(range(stops[0], len(cmds)))
+    assert end_m + FORWARD_M == pytest.approx(0.0, abs=0.25)
+
+
+def _cmd(source: Source, linear: float = 0.5) -> Command:
+    if source is Source.STOP:
+        return Command.stop("window too large")
+    if source is Source.OBSTACLE:
+        return Command.stop("obstacle", source=Source.OBSTACLE)
+    return Command(linear, 0.1, source, "window found")
+
+
+def test_the_run_out_counts_down_what_was_sent_and_stops_for_good() -> None:
+    run = RunOut(CFG)  # 0.3 m/s
+    armed = RowEnd(None, False, False, 0)
+    assert run.apply(_cmd(Source.STOP), armed, 0.0) == _cmd(Source.STOP)  # no row end yet
+    run.sent(0.0, 0.0)
+    # The event 1.0 m ahead (the frame before's estimate); the window still drives.
+    depth = _cmd(Source.DEPTH)
+    assert run.apply(depth, RowEnd(1.0, True, True, 1), 0.1) == depth
+    assert run.left_m == pytest.approx(1.0)
+    run.sent(0.5, 0.1)
+    # 0.2 s at 0.5 m/s later the estimate says 0.95 m: the robot moved 0.1 m since.
+    assert run.apply(depth, RowEnd(0.95, True, False, 1), 0.3) == depth
+    assert run.left_m == pytest.approx(0.85)
+    run.sent(0.5, 0.3)
+    # Window lost and no estimate: dead reckoning, straight on at 0.3 m/s.
+    got = run.apply(_cmd(Source.STOP), RowEnd(None, True, False, 1), 0.5)
+    assert run.left_m == pytest.approx(0.75)
+    assert (got.linear_m_s, got.angular_rad_s, got.source) == (0.3, 0.0, Source.ODOMETRY)
+    assert got.reason == "row end 0.8 m ahead: straight on at 0.30 m/s (window too large)"
+    run.sent(0.3, 0.5)
+    # The obstacle stop is the obstacle stop.
+    obstacle = _cmd(Source.OBSTACLE)
+    assert run.apply(obstacle, RowEnd(None, True, False, 1), 1.5) is obstacle
+    run.sent(0.0, 1.5)
+    assert run.left_m == pytest.approx(0.45)
+    run.apply(_cmd(Source.STOP), RowEnd(None, True, False, 1), 2.5)  # stood still since
+    assert run.left_m == pytest.approx(0.45)
+    run.sent(0.3, 2.5)
+    # 2 s at 0.3 m/s: 0.15 m past the end.
+    got = run.apply(_cmd(Source.STOP), RowEnd(None, True, False, 1), 4.5)
+    assert run.left_m == pytest.approx(-0.15)
+    assert got.is_stop and got.reason == "row end: the walls ended here (stopped after the run-out)"
+    run.sent(0.0, 4.5)
+    # Arrived: stopped with the reason, whatever the layers say, until the walls continue.
+    for source in (Source.STOP, Source.DEPTH, Source.CNN):
+        got = run.apply(_cmd(source), RowEnd(None, True, False, 1), 4.6)
+        assert got.is_stop and got.reason.startswith(ROW_END_STOP + ": the walls ended")
+    assert run.apply(depth, RowEnd(None, False, False, 1), 4.7) == depth
+    assert run.left_m is None
+
+
+def test_the_run_out_off_passes_every_command() -> None:
+    run = RunOut(RowEndConfig(run_out=False))
+    stop = _cmd(Source.STOP)
+    assert run.apply(stop, RowEnd(0.0, True, True, 1), 0.0) == stop
+    run = RunOut(CFG)
+    run.enabled = False  # what the block follower does
+    assert run.apply(stop, RowEnd(0.0, True, True, 1), 0.0) == stop

@@ -169,3 +169,29 @@ def test_row_end_summary_per_preset() -> None:
         "wall_s": 1.0,
     }
     assert row_end_line(r) in format_summary(figures).splitlines()
+
+
+def test_a_stop_for_the_row_end_at_the_row_end_reaches_it() -> None:
+    # The row is 10 m long; the stall limit ended each episode with the robot stopped.
+    def stalled(x_end: float, reason: str) -> EpisodeLog:
+        log = _log(0, [0.0, 0.0, 0.0], ["depth", "stop"], "stalled", x=[1.0, 5.0, x_end])
+        log.reasons = ["window found", reason]
+        return log
+
+    at_end = "row end: the walls ended here (stopped after the run-out)"
+    m = episode_metrics(stalled(9.2, at_end))  # 0.8 m short of the canopy end: within 1 m
+    assert (m["outcome"], m["row_completed"]) == ("row_end_stop", True)
+    m = episode_metrics(stalled(10.4, at_end))  # 0.4 m past it
+    assert (m["outcome"], m["row_completed"]) == ("row_end_stop", True)
+    # The same stop 3 m short (an early row-end event) is a stall, and so is any other stop
+    # at the end.
+    m = episode_metrics(stalled(7.0, at_end))
+    assert (m["outcome"], m["row_completed"]) == ("stalled", False)
+    m = episode_metrics(stalled(9.8, "window too large; cnn center 0.50 below 0.60"))
+    assert (m["outcome"], m["row_completed"]) == ("stalled", False)
+    # A run-out still under way ("row end 0.4 m ahead: straight on") is not the stop.
+    m = episode_metrics(stalled(9.8, "row end 0.4 m ahead: straight on at 0.30 m/s (x)"))
+    assert m["row_completed"] is False
+    totals = summarize([stalled(9.2, at_end), stalled(7.0, at_end)])
+    assert totals["rows_completed"] == 1
+    assert totals["outcomes"] == {"row_end_stop": 1, "stalled": 1}

@@ -58,6 +58,11 @@ HEADING_WINDOW_M = 3.0
 MAX_YAW_JUMP_RAD = 0.5
 
 
+def _walls_continue(cmd: Command) -> bool:
+    """The planner's row-end tracker has re-armed: the walls are seen running on."""
+    return cmd.row_end is not None and not cmd.row_end.ending
+
+
 def _wrap(a: float) -> float:
     return math.atan2(math.sin(a), math.cos(a))
 
@@ -151,6 +156,8 @@ class BlockFollower:
                     )
             return self._out(cmd)
         self._blocked_since = None
+        if self.phase in (BlockPhase.ROW_END, BlockPhase.EXIT) and _walls_continue(cmd):
+            return self._withdraw(cmd, pose)
         if self.phase is BlockPhase.ROW_END:
             return self._row_end(cmd, pose)
         if self.phase is BlockPhase.EXIT:
@@ -183,6 +190,18 @@ class BlockFollower:
             self._set(BlockPhase.ROW_END)
             log.info("row %d ends %.1f m ahead", self.row, d)
         return self._out(cmd)
+
+    def _withdraw(self, cmd: Command, pose: Pose) -> Command:
+        """The walls are seen continuing after all (the row-end event was false: sunlight,
+        something that hid them): back to following this row."""
+        log.warning("row %d: the walls continue, the row end is withdrawn", self.row)
+        self._end_point, self._path, self._turn_began_s = None, None, None
+        self._armed = True
+        self._set(BlockPhase.FOLLOW_ROW)
+        self._remember(pose)
+        return self._out(
+            replace(cmd, reason=f"the walls continue: row end withdrawn; {cmd.reason}")
+        )
 
     def _row_end(self, cmd: Command, pose: Pose) -> Command:
         assert self._end_point is not None

@@ -85,9 +85,9 @@ CONTINUES = WallSight(None, True)
 
 #: Per-size samplings kept (~30 bytes per sampled pixel).
 CACHE_SIZES = 4
-#: A share that stays low this many times ``washout_history`` frames in a row is the scene
-#: (open field), not a burst of sunlight: the baseline starts again from it.
-_RESTART_FACTOR = 4
+#: A share that stays low this many frames in a row is the scene (open field), not a burst of
+#: sunlight (8 frames long on average in the simulator): the baseline starts again from it.
+RESTART_FRAMES = 60
 
 
 @dataclass(frozen=True)
@@ -275,7 +275,7 @@ class RowEndTracker:
         judged = cfg.washout_drop < 1.0 and len(shares) >= min(3, cfg.washout_history)
         if judged and share < sorted(shares)[len(shares) // 2] - cfg.washout_drop:
             self._low += 1
-            if self._low < _RESTART_FACTOR * cfg.washout_history:
+            if self._low < RESTART_FRAMES:
                 return True
             shares.clear()  # low for long: the scene changed, not the sunlight
         self._low = 0

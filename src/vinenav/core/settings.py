@@ -310,7 +310,13 @@ class RowEndConfig:
         gt=0.0,
         le=1.0,
     )
-    washout_history: int = spec(15, "trusted frames in that median", ge=1, le=1000)
+    washout_history: int = spec(
+        5,
+        "trusted frames in that median (few: at the row end the share falls steadily, and a "
+        "long median would lag behind it)",
+        ge=1,
+        le=1000,
+    )
     run_out: bool = spec(
         True,
         "single-row mode: past the row-end event, where the depth window is lost (the open "

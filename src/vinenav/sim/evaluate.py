@@ -25,6 +25,7 @@ import numpy as np
 from vinenav.config import to_mapping
 from vinenav.core.camera import CameraConfig
 from vinenav.core.planner import Planner
+from vinenav.core.rowend import ROW_END_STOP
 from vinenav.core.settings import RowEndConfig
 from vinenav.core.types import Source
 from vinenav.errors import ConfigError
@@ -53,6 +54,23 @@ def run_episode(
 
 def _rms(v: np.ndarray) -> float:
     return float(np.sqrt(np.mean(v * v))) if v.size else 0.0
+
+
+#: A stop with the planner's row-end reason (:class:`vinenav.core.rowend.RunOut`) this close
+#: to the canopy end, either side, reaches the row end ...
+ROW_END_STOP_TOLERANCE_M = 1.0
+#: ... and is scored with this outcome (the stall limit or the timeout ended the episode).
+ROW_END_STOPPED = "row_end_stop"
+
+
+def stopped_at_row_end(log: EpisodeLog) -> bool:
+    """The episode ended with the planner stopped for the row end, at the row end. A stop
+    with that reason elsewhere (an early row-end event) is not: it stays a stall."""
+    if log.outcome in (ROW_END, COLLISION) or not log.reasons or not log.rows:
+        return False
+    if not log.reasons[-1].startswith(ROW_END_STOP + ":"):
+        return False
+    return abs(log.length_m - float(log.column("x")[-1])) <= ROW_END_STOP_TOLERANCE_M
 
 
 #: The planner's default row-end settings (what the figures are judged by unless given).
@@ -137,13 +155,14 @@ def episode_metrics(
     n = max(1, len(log.sources))
     settled = x >= x[0] + settle_m
     planned = elapsed[elapsed > 0]
+    at_end = stopped_at_row_end(log)
     return {
         "episode": log.index,
         "seed": log.seed,
         "vineyard": log.vineyard,
         "row_length_m": round(log.length_m, 3),
-        "outcome": log.outcome,
-        "row_completed": log.outcome == ROW_END,
+        "outcome": ROW_END_STOPPED if at_end else log.outcome,
+        "row_completed": log.outcome == ROW_END or at_end,
         "collisions": int(log.outcome == COLLISION),
         "collision_with": log.collision,
         "obstacle": log.obstacle or None,
