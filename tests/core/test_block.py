@@ -297,3 +297,23 @@ def test_walls_seen_continuing_withdraw_a_false_row_end() -> None:
     assert "row end withdrawn" in back
     # It drove the whole row: past the real end (12 m) by the exit, not stopped at 7 m.
     assert world.x > ROW_END_X + 0.5
+
+
+def test_the_manoeuvre_keeps_the_acceleration_limits() -> None:
+    cfg = config()
+    control = replace(cfg.control, max_linear_accel_m_s2=0.5, max_angular_accel_rad_s2=1.0)
+    cfg = replace(cfg, control=control)
+    world = World(cfg)
+    follower = BlockFollower(Planner(cfg))
+    log = run(follower, world, 1200)
+    assert phases(log)[-1] is BlockPhase.DONE and follower.turns == 1
+    # Frame to frame (0.1 s): at most 0.05 m/s and 0.1 rad/s apart, stops excepted (a stop
+    # is never shaped; the command after it ramps up from zero).
+    steps = 0
+    for (_, _, v0, w0), (phase, reason, v1, w1) in zip(log, log[1:], strict=False):
+        if v1 == 0.0 and w1 == 0.0:
+            continue
+        assert abs(v1 - v0) <= 0.05 + 1e-9, (phase, reason)
+        assert abs(w1 - w0) <= 0.1 + 1e-9, (phase, reason)
+        steps += phase is not BlockPhase.FOLLOW_ROW
+    assert steps > 100  # the manoeuvre's own commands were checked

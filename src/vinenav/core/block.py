@@ -45,6 +45,7 @@ import numpy as np
 from vinenav.core.frames import stamp_seconds
 from vinenav.core.headland import PathFollower, Pose, plan_turn, straight
 from vinenav.core.planner import Planner, bounded
+from vinenav.core.shaping import CommandShaper
 from vinenav.core.types import BlockPhase, BlockState, Command, Source
 from vinenav.errors import FrameError
 
@@ -78,6 +79,9 @@ class BlockFollower:
         self.config = planner.config.block
         self.control = planner.config.control
         self.spacing_m = self.config.row_spacing_m
+        #: The control section's acceleration limits (and smoothing) on what the follower
+        #: sends while it manoeuvres; the planner shapes its own commands in the row.
+        self.shaper = CommandShaper(self.control)
         self.reset()
 
     # --- state ----------------------------------------------------------------------------
@@ -89,11 +93,13 @@ class BlockFollower:
                 raise ValueError(f"row spacing must be 1-6 m, got {row_spacing_m}")
             self.spacing_m = float(row_spacing_m)
         self.planner.reset()
+        self.shaper.reset()
         self.phase = BlockPhase.FOLLOW_ROW
         self.row = 1
         self.turns = 0
         self.why = ""
         self._last: tuple[Pose, float] | None = None
+        self._stamp = 0.0
         self._history: deque[tuple[float, float, float, float]] = deque()  # x, y, yaw, along
         self._along = 0.0
         self._row_start_along = 0.0
@@ -133,6 +139,7 @@ class BlockFollower:
             stamp = time.monotonic() if stamp_s is None else stamp_seconds(stamp_s)
         except FrameError:
             stamp = self._last[1] if self._last is not None else 0.0
+        self._stamp = stamp
         if self.phase in (BlockPhase.DONE, BlockPhase.STOPPED):
             return self._out(Command.stop(self.why))
         problem, pose = self._odometry(odom, stamp)
@@ -318,7 +325,25 @@ class BlockFollower:
             if not cmd.reason or cmd.reason == state.why
             else (f"{state.text()}; {cmd.reason}")
         )
-        return bounded(replace(cmd, reason=reason, block=state), self.control)
+        out = bounded(self._shaped(cmd), self.control)
+        return replace(out, reason=reason, block=state)
+
+    def _shaped(self, cmd: Command) -> Command:
+        """Within the acceleration limits from what went out before. Stops are never shaped
+        (the next command ramps up from zero); in the row the planner has shaped its own."""
+        stamp = self._stamp
+        if cmd.is_stop:
+            self.shaper.stopped(stamp)
+            self.planner.shaper.stopped(stamp)
+            return cmd
+        if self.phase is not BlockPhase.FOLLOW_ROW or cmd.source is Source.ODOMETRY:
+            lin, ang = self.shaper(cmd.linear_m_s, cmd.angular_rad_s, stamp)
+            cmd = replace(cmd, linear_m_s=lin, angular_rad_s=ang)
+        # Both shapers start the next command from what really went out (the follower caps
+        # and replaces the planner's commands outside the row).
+        self.shaper.went_out(cmd.linear_m_s, cmd.angular_rad_s, stamp)
+        self.planner.shaper.went_out(cmd.linear_m_s, cmd.angular_rad_s, stamp)
+        return cmd
 
     def _odometry(self, odom: object, stamp: float) -> tuple[str, Pose | None]:
         """(problem, pose): no odometry, a non-finite one, or a jump beyond the limits."""

@@ -34,6 +34,10 @@ class CommandShaper:
         if stamp_s is not None:
             self._stamp = stamp_s
 
+    def went_out(self, linear: float, angular: float, stamp_s: float) -> None:
+        """A command shaped elsewhere went out: the next one is limited relative to it."""
+        self._last, self._stamp = (linear, angular), stamp_s
+
     def __call__(self, linear: float, angular: float, stamp_s: float) -> tuple[float, float]:
         if not self.active:
             return linear, angular
