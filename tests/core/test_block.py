@@ -317,3 +317,46 @@ def test_the_manoeuvre_keeps_the_acceleration_limits() -> None:
         assert abs(w1 - w0) <= 0.1 + 1e-9, (phase, reason)
         steps += phase is not BlockPhase.FOLLOW_ROW
     assert steps > 100  # the manoeuvre's own commands were checked
+
+
+def _drive_second_row(follower: BlockFollower, world: World, drift_m: float) -> list:
+    """Drive until done or stopped; in the second row's first metres the odometry slides
+    ``drift_m`` to the robot's right (heading back: -y in the world), 0.1 m per frame."""
+    out = []
+    slid = 0.0
+    for _ in range(1200):
+        depth, rgb = world.frame()
+        cmd = follower.step(depth, rgb, world.t, world.intr, (world.x, world.y + slid, world.yaw))
+        assert cmd.block is not None
+        out.append((cmd.block.phase, cmd.reason, cmd.linear_m_s, cmd.angular_rad_s))
+        world.move(cmd.linear_m_s, cmd.angular_rad_s)
+        if follower.row == 2 and cmd.block.phase is BlockPhase.FOLLOW_ROW:
+            slid = max(slid - 0.1, -drift_m) if drift_m > 0 else slid
+        if cmd.block.phase in (BlockPhase.DONE, BlockPhase.STOPPED):
+            break
+    return out
+
+
+def test_a_lane_centre_far_from_the_planned_one_stops_as_the_wrong_row() -> None:
+    cfg = config()
+    # The lane estimates placed by odometry put the second lane 2 m right of where the turn
+    # meant to go (more than half the 2.5 m spacing): the wrong row.
+    follower = BlockFollower(Planner(cfg))
+    log = _drive_second_row(follower, World(cfg), drift_m=2.0)
+    assert log[-1][0] is BlockPhase.STOPPED
+    why = follower.why
+    # Part of the slide came while the lane estimates were being taken: -1.25 to -2 m.
+    assert why.startswith("wrong row: the lane entered lies -")
+    assert -2.05 <= float(why.split()[6]) < -1.25
+    assert why.endswith(
+        "m across from the planned one (1 x 2.50 m over), more than half a row "
+        "spacing (or the odometry drifted in the turn)"
+    )
+    assert log[-1][1] == f"block stopped row 2/2: {why}"
+    assert (log[-1][2], log[-1][3]) == (0.0, 0.0)
+    # 1 m is within half a spacing: the same row, driven to the end; 0 = off.
+    follower = BlockFollower(Planner(cfg))
+    assert _drive_second_row(follower, World(cfg), drift_m=1.0)[-1][0] is BlockPhase.DONE
+    off = config(wrong_row_check_m=0.0)
+    follower = BlockFollower(Planner(off))
+    assert _drive_second_row(follower, World(off), drift_m=2.0)[-1][0] is BlockPhase.DONE

@@ -21,7 +21,14 @@ spacing). The phases (:class:`~vinenav.core.types.BlockPhase`):
 - ``turn``: the headland turn of :mod:`vinenav.core.headland` into the lane ``skip`` rows
   over (``first`` side first, then alternating), by pure pursuit on the odometry;
 - ``enter``: on towards the next row until the planner sees its window and both lane walls
-  in ``enter_frames`` frames in a row; then ``follow_row`` again.
+  in ``enter_frames`` frames in a row; then ``follow_row`` again, and ``wrong_row_check_m``
+  into it the lane's centre (its lane estimates placed by odometry) must lie within half a
+  row spacing of the one planned at the turn, else it stops: the wrong row.
+
+A row end the planner withdraws (its tracker sees the walls continuing again, in ``row_end``
+or ``exit``: a false event) sends the follower back to ``follow_row``. Outside the row, the
+follower's commands keep the control section's acceleration limits (its own
+:class:`~vinenav.core.shaping.CommandShaper`; the planner's starts from what went out too).
 
 The planner runs on every frame, so the obstacle stop holds in every phase (a stop, the
 phase kept), and a frame the planner cannot use stops the manoeuvre too. When unsure it
@@ -57,6 +64,8 @@ CAMERA_PROBLEMS = ("bad frame", "planner error", "frozen camera")
 HEADING_WINDOW_M = 3.0
 #: Odometry may turn this much (rad) beyond what the angular limit allows between frames.
 MAX_YAW_JUMP_RAD = 0.5
+#: Lane estimates needed in a new row before its centre is checked against the plan.
+WRONG_ROW_SAMPLES = 5
 
 
 def _walls_continue(cmd: Command) -> bool:
@@ -105,6 +114,8 @@ class BlockFollower:
         self._row_start_along = 0.0
         self._offsets: deque[tuple[float, float, float]] = deque(maxlen=15)
         self._end_point: tuple[float, float] | None = None
+        #: After a turn: the planned lane centre across the last lane (normal x, y, offset).
+        self._expect: tuple[float, float, float] | None = None
         self._lane_yaw = 0.0
         self._path: PathFollower | None = None
         self._phase_start: tuple[Pose, float] | None = None
@@ -180,6 +191,9 @@ class BlockFollower:
             # Where the lane centre lies in the odometry frame: the robot, less its offset
             # left of the centre (kept as a point; the lane's direction is known later).
             self._offsets.append((pose[0], pose[1], cmd.lateral_m))
+        wrong = self._wrong_row()
+        if wrong:
+            return self._halt(wrong)
         end = cmd.row_end
         if end is not None and not end.ending:
             self._armed = True  # the walls seen running on: this row's end is still to come
@@ -197,6 +211,30 @@ class BlockFollower:
             self._set(BlockPhase.ROW_END)
             log.info("row %d ends %.1f m ahead", self.row, d)
         return self._out(cmd)
+
+    def _wrong_row(self) -> str:
+        """Why the lane entered is not the planned one ("" when it is, or not yet known):
+        ``wrong_row_check_m`` into it, its centre from the lane estimates and odometry, across
+        the last lane's direction, against the centre planned at the turn."""
+        check_m = self.config.wrong_row_check_m
+        if self._expect is None or check_m <= 0.0 or len(self._offsets) < WRONG_ROW_SAMPLES:
+            return ""
+        if self._along - self._row_start_along < check_m:
+            return ""
+        nx, ny, planned = self._expect
+        self._expect = None  # once per row: over a long row odometry drifts by itself
+        # Heading back, the robot's left is the last lane's right: the centre lies at the
+        # robot's position plus its offset left of it.
+        centre = float(np.median([x * nx + y * ny + off for x, y, off in self._offsets]))
+        error = centre - planned
+        if abs(error) <= 0.5 * self.spacing_m:
+            log.info("row %d: the lane centre lies %+.2f m from the planned one", self.row, error)
+            return ""
+        return (
+            f"wrong row: the lane entered lies {error:+.2f} m across from the planned one "
+            f"({self.config.skip} x {self.spacing_m:.2f} m over), more than half a row "
+            "spacing (or the odometry drifted in the turn)"
+        )
 
     def _withdraw(self, cmd: Command, pose: Pose) -> Command:
         """The walls are seen continuing after all (the row-end event was false: sunlight,
@@ -235,10 +273,14 @@ class BlockFollower:
             self.phase, self.why = BlockPhase.DONE, f"block done: {self.row} rows"
             log.info("%s", self.why)
             return self._out(Command.stop(self.why))
-        lateral = self.side() * self.config.skip * self.spacing_m - self._offset(pose)
+        over = self.side() * self.config.skip * self.spacing_m
+        lateral = over - self._offset(pose)
         plan = plan_turn((pose[0], pose[1], self._lane_yaw), lateral, self.config)
         if isinstance(plan, str):
             return self._halt(plan)
+        # Where the next lane's centre line should lie, across the lane (checked in it).
+        nx, ny = -math.sin(self._lane_yaw), math.cos(self._lane_yaw)
+        self._expect = (nx, ny, pose[0] * nx + pose[1] * ny + lateral)
         log.info(
             "headland turn: %s, radius %.2f m, %.1f m into the headland, %+.2f m over",
             plan.kind,

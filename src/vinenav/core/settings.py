@@ -539,6 +539,14 @@ class BlockConfig:
         gt=0.0,
         le=10.0,
     )
+    wrong_row_check_m: float = spec(
+        3.0,
+        "this far into a row entered after a turn, its lane centre (the lane estimates placed "
+        "by odometry) must lie within half a row spacing of the planned one, else stop: the "
+        "wrong row, or odometry that drifted in the turn (0 = off)",
+        ge=0.0,
+        le=50.0,
+    )
 
 
 @dataclass(frozen=True)
