@@ -268,6 +268,10 @@ def test_lateral_offset_and_heading_error_follow_rep_103() -> None:
             {"min_height_m": 2.5, "max_height_m": 2.0},
             r"^row_end\.min_height_m: 2\.5 must be below max_height_m \(2\.0\)$",
         ),
+        (
+            {"max_wall_start_m": 0.8},
+            r"^row_end\.min_range_m: 1\.0 must be below max_wall_start_m \(0\.8\)$",
+        ),
         ({"min_frames": 0}, r"^row_end\.min_frames: 0 is below the minimum"),
         ({"max_range_m": 25.0}, r"^row_end\.max_range_m: 25\.0 is above the maximum"),
         ({"agree_fraction": 0.0}, r"^row_end\.agree_fraction: 0\.0 "),
@@ -439,3 +443,13 @@ def test_the_run_out_off_passes_every_command() -> None:
     run = RunOut(CFG)
     run.enabled = False  # what the block follower does
     assert run.apply(stop, RowEnd(0.0, True, True, 1), 0.0) == stop
+
+
+def test_canopy_that_starts_far_ahead_is_no_lane_wall() -> None:
+    # Both walls missing up to 4.5 m (past the row end: what is seen is the headland's far
+    # edge or the next block), then running on: no lane wall, so neither an end nor walls
+    # that continue (which would re-arm the row end in the headland).
+    holes = tuple((side, 0.0, 4.5, 0.0, 2.0) for side in (-1.0, 1.0))
+    depth, _ = render(RowScene(row_end_m=20.0, hole_boxes=holes), INTR)
+    assert measure_walls(depth, CFG, INTR, MOUNT) == NOT_SEEN
+    assert measure_walls(depth, RowEndConfig(max_wall_start_m=7.0), INTR, MOUNT) == CONTINUES

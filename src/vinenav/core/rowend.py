@@ -15,6 +15,8 @@ intervals are computed once per frame size, config and mount).
 Each side (left and right of the optical axis) is followed from its nearest canopy outwards
 in steps of ``bin_m``: a step with at least ``min_bin_points`` points holds canopy, and an
 empty stretch of ``max_gap_m`` or more ends the wall (shorter ones are holes in the canopy).
+A side whose nearest canopy lies beyond ``max_wall_start_m`` has no lane wall (past the row
+end, the headland's far edge or the next block is not the lane running on).
 A side whose canopy reaches within ``max_gap_m`` of ``max_range_m`` continues beyond what
 the depth sees. The lane continues while either side does (turned towards one wall, the
 robot sees that wall end where it leaves the view; the other one runs on); otherwise its
@@ -188,9 +190,11 @@ def measure_walls(
     counts = np.bincount(code, minlength=2 * nbins).tolist()
     # Empty runs of this many steps or fewer are holes (a run of max_gap_m ends the wall).
     hole_bins = max(0, math.ceil(cfg.max_gap_m / cfg.bin_m - 1e-9) - 1)
+    start_bins = math.ceil((cfg.max_wall_start_m - cfg.min_range_m) / cfg.bin_m - 1e-9)
     lasts: list[tuple[int, int]] = []
     for base in (nbins, 0):  # left, right
-        last = _last_canopy_bin(counts[base : base + nbins], cfg.min_bin_points, hole_bins)
+        side = counts[base : base + nbins]
+        last = _last_canopy_bin(side, cfg.min_bin_points, hole_bins, start_bins)
         if last is None:
             continue
         if nbins - 1 - last <= hole_bins:
@@ -226,12 +230,17 @@ def _nearest_rank(a: np.ndarray, q: float) -> float:
     return float(np.partition(a, k)[k])
 
 
-def _last_canopy_bin(counts: list[int], min_points: int, hole_bins: int) -> int | None:
-    """The last step of the canopy run that starts at the nearest step holding canopy."""
+def _last_canopy_bin(
+    counts: list[int], min_points: int, hole_bins: int, start_bins: int
+) -> int | None:
+    """The last step of the canopy run that starts at the nearest step holding canopy, if
+    that is within ``start_bins`` steps (canopy seen only farther off is not a lane wall)."""
     last = None
     for i, n in enumerate(counts):
         if n < min_points:
             continue
+        if last is None and i >= start_bins:
+            return None
         if last is not None and i - last - 1 > hole_bins:
             break
         last = i

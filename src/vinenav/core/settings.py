@@ -278,6 +278,13 @@ class RowEndConfig:
         ge=0.0,
         le=10.0,
     )
+    max_wall_start_m: float = spec(
+        4.0,
+        "a side's canopy is a lane wall only if it starts this close ahead (canopy seen only "
+        "farther off, past the row end, is the headland's edge or the next block)",
+        gt=0.0,
+        le=20.0,
+    )
     end_percentile: float = spec(
         95.0,
         "the walls' end: this percentile of the forward distances of the last metre of canopy "
@@ -332,6 +339,7 @@ class RowEndConfig:
             ("min_range_m", "max_range_m"),
             ("min_height_m", "max_height_m"),
             ("trigger_m", "release_m"),
+            ("min_range_m", "max_wall_start_m"),
         ):
             if getattr(self, low) >= getattr(self, high):
                 raise ConfigError(
