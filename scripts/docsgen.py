@@ -451,18 +451,10 @@ def results_sim(results: dict[str, dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
+BLOCK_PRESETS = ("full_canopy", "young_leaves", "dormant", "tall_trellis_red_soil", "sparse_gravel")
 BLOCK_RUNS = (
-    *(
-        (f"sim-block-{p}", p)
-        for p in (
-            "full_canopy",
-            "young_leaves",
-            "dormant",
-            "tall_trellis_red_soil",
-            "sparse_gravel",
-        )
-    ),
-    ("sim-block-sunlight30", "full_canopy, sunlight on 30 % of frames"),
+    *((f"sim-block-{p}", p) for p in BLOCK_PRESETS),
+    *((f"sim-block-sunlight30-{p}", f"{p}, sunlight on 30 % of frames") for p in BLOCK_PRESETS),
 )
 
 
