@@ -123,6 +123,7 @@ def configs(draw: st.DrawFn, only: tuple[str, ...] | None = None) -> VinenavConf
     if only is None or "row_end" in only:
         row_end = dict(tree["row_end"])
         row_end["min_range_m"], row_end["max_range_m"] = draw(_sorted_pair(0.05, 20.0))
+        row_end["max_wall_start_m"] = draw(st.floats(row_end["min_range_m"] + 1e-3, 20.0))
         row_end["min_height_m"], row_end["max_height_m"] = draw(_sorted_pair(0.0, 5.0))
         row_end["trigger_m"], row_end["release_m"] = draw(
             _sorted_pair(1e-3, row_end["max_range_m"], min(1e-3, row_end["max_range_m"] / 4))
