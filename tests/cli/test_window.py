@@ -59,9 +59,10 @@ def test_json_lines(
                 "source": "depth",
                 "reason": "window found",
             },
-            # The wall 1.5 m ahead of the camera, 0.2 m ahead of the base: the walls end at
-            # 1.7 m (the ring at 3.4 m lies beyond a 1.9 m gap); one frame declares nothing.
-            "row_end": {"distance_m": 1.7, "ending": False, "event": False, "rows": 0},
+            # The wall 1.5 m ahead of the camera (1.7 m of the base) stands in the lane,
+            # within row_end.occluder_range_m (2 m): it hides what lies beyond, so the frame
+            # is no row-end evidence (no distance).
+            "row_end": {"distance_m": None, "ending": False, "event": False, "rows": 0},
             "lateral_m": None,  # the paper's law: no lane estimate
             "heading_rad": -0.3004,  # -atan(120 / 387.3425): the row end lies right
         },
