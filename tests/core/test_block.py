@@ -360,3 +360,26 @@ def test_a_lane_centre_far_from_the_planned_one_stops_as_the_wrong_row() -> None
     off = config(wrong_row_check_m=0.0)
     follower = BlockFollower(Planner(off))
     assert _drive_second_row(follower, World(off), drift_m=2.0)[-1][0] is BlockPhase.DONE
+
+
+class EarlyEnd(World):
+    """From x = 8 to 8.5 m the first row's walls seem to end 2.5 m ahead of the camera (a
+    long hole in a sparse canopy); from there on the real end, 12 m, is seen."""
+
+    def frame(self) -> tuple[np.ndarray, np.ndarray]:
+        if 8.0 <= self.x < 8.5 and math.cos(self.yaw) > 0:
+            self.i += 1
+            return render(self.scene.with_(row_end_m=2.5), self.intr, self.i)
+        return super().frame()
+
+
+def test_a_row_end_seen_farther_out_moves_the_end_point_out() -> None:
+    cfg = config(rows=1)
+    cfg = replace(cfg, row_end=replace(cfg.row_end, washout_drop=1.0))  # fooled, as above
+    world = EarlyEnd(cfg)
+    follower = BlockFollower(Planner(cfg))
+    log = run(follower, world, 400, until=BlockPhase.EXIT)
+    assert phases(log) == [BlockPhase.FOLLOW_ROW, BlockPhase.ROW_END, BlockPhase.EXIT]
+    # The event put the end ~2.7 m ahead of x = 8.x (about 11 m); the walls then seen ending
+    # at 12 m moved it out: the exit starts at the real end, not a metre inside the row.
+    assert world.x == pytest.approx(ROW_END_X, abs=0.3)

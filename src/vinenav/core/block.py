@@ -15,7 +15,8 @@ spacing). The phases (:class:`~vinenav.core.types.BlockPhase`):
 - ``follow_row``: the planner drives; its row-end estimate (``Command.row_end``, believed
   after ``min_row_m`` of the row) fixes the row end's point in the odometry frame;
 - ``row_end``: the planner drives on to that point (straight on the lane's odometry heading
-  where it sees no window: the open headland);
+  where it sees no window: the open headland); an estimate that puts the walls' end farther
+  out moves the point out (never in);
 - ``exit``: straight on for ``exit_m``, so the footprint clears the canopy (after the last
   row: ``done``, a stop);
 - ``turn``: the headland turn of :mod:`vinenav.core.headland` into the lane ``skip`` rows
@@ -64,6 +65,8 @@ CAMERA_PROBLEMS = ("bad frame", "planner error", "frozen camera")
 HEADING_WINDOW_M = 3.0
 #: Odometry may turn this much (rad) beyond what the angular limit allows between frames.
 MAX_YAW_JUMP_RAD = 0.5
+#: A row-end estimate this much beyond the row end's point moves the point out.
+END_MOVE_M = 0.5
 #: Lane estimates needed in a new row before its centre is checked against the plan.
 WRONG_ROW_SAMPLES = 5
 
@@ -251,6 +254,17 @@ class BlockFollower:
     def _row_end(self, cmd: Command, pose: Pose) -> Command:
         assert self._end_point is not None
         yaw = self._lane_yaw
+        seen = cmd.row_end.distance_m if cmd.row_end is not None else None
+        if seen is not None:
+            # The walls seen ending farther on than first thought (a sparse canopy's long
+            # hole fired the event early): the end moves out, never in (turning inside the
+            # row is the danger).
+            c, s = math.cos(yaw), math.sin(yaw)
+            x, y = pose[0] + seen * c, pose[1] + seen * s
+            beyond = (x - self._end_point[0]) * c + (y - self._end_point[1]) * s
+            if beyond > END_MOVE_M:
+                log.info("row %d: the row end moves %.1f m farther out", self.row, beyond)
+                self._end_point, self._path = (x, y), None
         along = (pose[0] - self._end_point[0]) * math.cos(yaw) + (
             pose[1] - self._end_point[1]
         ) * math.sin(yaw)
