@@ -99,8 +99,16 @@
       bin_m: 0.25  # the walls are followed in steps this long (> 0.0; <= 5.0)
       min_bin_points: 2  # a step holds canopy with this many points (on the downsampled grid) (>= 1; <= 100000)
       max_gap_m: 1.0  # a gap in the walls shorter than this is a hole in the canopy, not the row end (>= 0.0; <= 10.0)
+      max_wall_start_m: 4.0  # a side's canopy is a lane wall only if it starts this close ahead (canopy seen only farther off, past the row end, is the headland's edge or the next block) (> 0.0; <= 20.0)
       end_percentile: 95.0  # the walls' end: this percentile of the forward distances of the last metre of canopy (robust to depth noise) (> 0.0; <= 100.0)
-      downsample: 6  # wall points come from every n-th row and column (>= 1; <= 16)
+      downsample: 6  # wall points come from every n-th column ... (>= 1; <= 16)
+      row_step_factor: 2  # ... and every (downsample x this)-th row (along a wall depth changes from column to column; rows repeat a column's depth at other heights) (>= 1; <= 8)
+      occluder_range_m: 2.0  # an object in the lane this close ahead hides the walls behind it: the frame is no row-end evidence (0 = off) (>= 0.0; <= 20.0)
+      occluder_half_width_m: 0.35  # ... when its points lie within this of the camera's centre line (> 0.0; <= 5.0)
+      washout_drop: 0.2  # a frame whose sampled pixels read this share less often than the median of the last trusted frames is washed out (sunlight): no row-end evidence (1 = off) (> 0.0; <= 1.0)
+      washout_history: 5  # trusted frames in that median (few: at the row end the share falls steadily, and a long median would lag behind it) (>= 1; <= 1000)
+      run_out: true  # single-row mode: past the row-end event, where the depth window is lost (the open headland), drive straight on to the estimated row end, then stop with the reason 'row end' (the block follower drives the headland itself)
+      run_out_speed_m_s: 0.3  # the run-out's speed (capped at control.max_linear_m_s) (> 0.0; <= 2.0)
     cnn:  # The CNN backup's controller: class commands, or steering from the row bearing.
       min_confidence: 0.6  # below this top probability the robot stops (a calibrated probability for models whose sidecar has a temperature) (>= 0.0; <= 1.0)
       controller: proportional  # proportional: angular = bearing_gain x the model's row bearing (models with a heading output; others use the class commands); classes: the paper's three commands (one of proportional, classes)
@@ -137,6 +145,7 @@
       turn_timeout_s: 90.0  # stop (and say why) when a turn takes longer than this (> 0.0; <= 600.0)
       lookahead_m: 0.6  # the turn's pure-pursuit look-ahead (shortened on tight arcs) (> 0.0; <= 5.0)
       max_odom_jump_m: 0.5  # odometry that moves more than this beyond what the speed limit allows between two frames (or turns 0.5 rad beyond it) is implausible: stop (> 0.0; <= 10.0)
+      wrong_row_check_m: 3.0  # this far into a row entered after a turn, its lane centre (the lane estimates placed by odometry) must lie within half a row spacing of the planned one, else stop: the wrong row, or odometry that drifted in the turn (0 = off) (>= 0.0; <= 50.0)
     ros:
       start_enabled: true  # drive from start-up; false: publish nothing on cmd_topic until ~/enable (SetBool) says so (a global planner hands the row over) [start-up only]
       depth_topic: camera/camera/aligned_depth_to_color/image_raw  # depth image topic (16UC1 millimetres; 32FC1 metres also accepted) [start-up only]
