@@ -264,3 +264,122 @@ def test_an_entrance_blocked_too_long_stops_with_the_reason() -> None:
     )
     # the waits before it were obstacle stops in the enter phase
     assert all(p is BlockPhase.ENTER and "obstacle" in r for p, r, _, _ in log[:-1])
+
+
+class FalseEnd(World):
+    """The first row's walls seem to end 3 m ahead while the robot drives from x = 4 to 5 m
+    (sunlight or a person hiding them, as the row-end tracker might still be fooled)."""
+
+    def frame(self) -> tuple[np.ndarray, np.ndarray]:
+        if 4.0 <= self.x < 5.0 and math.cos(self.yaw) > 0:
+            self.i += 1
+            return render(self.scene.with_(row_end_m=3.0), self.intr, self.i)
+        return super().frame()
+
+
+def test_walls_seen_continuing_withdraw_a_false_row_end() -> None:
+    cfg = config(rows=1)
+    # The abrupt end reads far less often than the frames before: the washout test would
+    # hide it. Off, the tracker is fooled, and the follower must recover.
+    cfg = replace(cfg, row_end=replace(cfg.row_end, washout_drop=1.0))
+    world = FalseEnd(cfg)
+    follower = BlockFollower(Planner(cfg))
+    log = run(follower, world, 600)
+    assert phases(log) == [
+        BlockPhase.FOLLOW_ROW,
+        BlockPhase.ROW_END,  # the false end, ~3 m ahead of x = 4.x
+        BlockPhase.FOLLOW_ROW,  # withdrawn once the walls are seen running on
+        BlockPhase.ROW_END,
+        BlockPhase.EXIT,
+        BlockPhase.DONE,
+    ]
+    back = next(r for p, r, *_ in log if r.startswith("block follow_row row 1/1; the walls"))
+    assert "row end withdrawn" in back
+    # It drove the whole row: past the real end (12 m) by the exit, not stopped at 7 m.
+    assert world.x > ROW_END_X + 0.5
+
+
+def test_the_manoeuvre_keeps_the_acceleration_limits() -> None:
+    cfg = config()
+    control = replace(cfg.control, max_linear_accel_m_s2=0.5, max_angular_accel_rad_s2=1.0)
+    cfg = replace(cfg, control=control)
+    world = World(cfg)
+    follower = BlockFollower(Planner(cfg))
+    log = run(follower, world, 1200)
+    assert phases(log)[-1] is BlockPhase.DONE and follower.turns == 1
+    # Frame to frame (0.1 s): at most 0.05 m/s and 0.1 rad/s apart, stops excepted (a stop
+    # is never shaped; the command after it ramps up from zero).
+    steps = 0
+    for (_, _, v0, w0), (phase, reason, v1, w1) in zip(log, log[1:], strict=False):
+        if v1 == 0.0 and w1 == 0.0:
+            continue
+        assert abs(v1 - v0) <= 0.05 + 1e-9, (phase, reason)
+        assert abs(w1 - w0) <= 0.1 + 1e-9, (phase, reason)
+        steps += phase is not BlockPhase.FOLLOW_ROW
+    assert steps > 100  # the manoeuvre's own commands were checked
+
+
+def _drive_second_row(follower: BlockFollower, world: World, drift_m: float) -> list:
+    """Drive until done or stopped; in the second row's first metres the odometry slides
+    ``drift_m`` to the robot's right (heading back: -y in the world), 0.1 m per frame."""
+    out = []
+    slid = 0.0
+    for _ in range(1200):
+        depth, rgb = world.frame()
+        cmd = follower.step(depth, rgb, world.t, world.intr, (world.x, world.y + slid, world.yaw))
+        assert cmd.block is not None
+        out.append((cmd.block.phase, cmd.reason, cmd.linear_m_s, cmd.angular_rad_s))
+        world.move(cmd.linear_m_s, cmd.angular_rad_s)
+        if follower.row == 2 and cmd.block.phase is BlockPhase.FOLLOW_ROW:
+            slid = max(slid - 0.1, -drift_m) if drift_m > 0 else slid
+        if cmd.block.phase in (BlockPhase.DONE, BlockPhase.STOPPED):
+            break
+    return out
+
+
+def test_a_lane_centre_far_from_the_planned_one_stops_as_the_wrong_row() -> None:
+    cfg = config()
+    # The lane estimates placed by odometry put the second lane 2 m right of where the turn
+    # meant to go (more than half the 2.5 m spacing): the wrong row.
+    follower = BlockFollower(Planner(cfg))
+    log = _drive_second_row(follower, World(cfg), drift_m=2.0)
+    assert log[-1][0] is BlockPhase.STOPPED
+    why = follower.why
+    # Part of the slide came while the lane estimates were being taken: -1.25 to -2 m.
+    assert why.startswith("wrong row: the lane entered lies -")
+    assert -2.05 <= float(why.split()[6]) < -1.25
+    assert why.endswith(
+        "m across from the planned one (1 x 2.50 m over), more than half a row "
+        "spacing (or the odometry drifted in the turn)"
+    )
+    assert log[-1][1] == f"block stopped row 2/2: {why}"
+    assert (log[-1][2], log[-1][3]) == (0.0, 0.0)
+    # 1 m is within half a spacing: the same row, driven to the end; 0 = off.
+    follower = BlockFollower(Planner(cfg))
+    assert _drive_second_row(follower, World(cfg), drift_m=1.0)[-1][0] is BlockPhase.DONE
+    off = config(wrong_row_check_m=0.0)
+    follower = BlockFollower(Planner(off))
+    assert _drive_second_row(follower, World(off), drift_m=2.0)[-1][0] is BlockPhase.DONE
+
+
+class EarlyEnd(World):
+    """From x = 8 to 8.5 m the first row's walls seem to end 2.5 m ahead of the camera (a
+    long hole in a sparse canopy); from there on the real end, 12 m, is seen."""
+
+    def frame(self) -> tuple[np.ndarray, np.ndarray]:
+        if 8.0 <= self.x < 8.5 and math.cos(self.yaw) > 0:
+            self.i += 1
+            return render(self.scene.with_(row_end_m=2.5), self.intr, self.i)
+        return super().frame()
+
+
+def test_a_row_end_seen_farther_out_moves_the_end_point_out() -> None:
+    cfg = config(rows=1)
+    cfg = replace(cfg, row_end=replace(cfg.row_end, washout_drop=1.0))  # fooled, as above
+    world = EarlyEnd(cfg)
+    follower = BlockFollower(Planner(cfg))
+    log = run(follower, world, 400, until=BlockPhase.EXIT)
+    assert phases(log) == [BlockPhase.FOLLOW_ROW, BlockPhase.ROW_END, BlockPhase.EXIT]
+    # The event put the end ~2.7 m ahead of x = 8.x (about 11 m); the walls then seen ending
+    # at 12 m moved it out: the exit starts at the real end, not a metre inside the row.
+    assert world.x == pytest.approx(ROW_END_X, abs=0.3)

@@ -12,9 +12,18 @@ from hypothesis import strategies as st
 from vinenav.config import ConfigError, from_mapping
 from vinenav.core.camera import CameraConfig, CameraMount, Intrinsics
 from vinenav.core.planner import Planner, window_record
-from vinenav.core.rowend import CONTINUES, NOT_SEEN, RowEndTracker, WallSight, measure_walls
+from vinenav.core.rowend import (
+    CONTINUES,
+    NOT_SEEN,
+    RESTART_FRAMES,
+    ROW_END_STOP,
+    RowEndTracker,
+    RunOut,
+    WallSight,
+    measure_walls,
+)
 from vinenav.core.settings import RowEndConfig, VinenavConfig
-from vinenav.core.types import RowEnd
+from vinenav.core.types import Command, RowEnd, Source
 from vinenav.synthetic.scenes import RowScene, render
 
 INTR = CameraConfig().color
@@ -259,6 +268,10 @@ def test_lateral_offset_and_heading_error_follow_rep_103() -> None:
             {"min_height_m": 2.5, "max_height_m": 2.0},
             r"^row_end\.min_height_m: 2\.5 must be below max_height_m \(2\.0\)$",
         ),
+        (
+            {"max_wall_start_m": 0.8},
+            r"^row_end\.min_range_m: 1\.0 must be below max_wall_start_m \(0\.8\)$",
+        ),
         ({"min_frames": 0}, r"^row_end\.min_frames: 0 is below the minimum"),
         ({"max_range_m": 25.0}, r"^row_end\.max_range_m: 25\.0 is above the maximum"),
         ({"agree_fraction": 0.0}, r"^row_end\.agree_fraction: 0\.0 "),
@@ -267,3 +280,176 @@ def test_lateral_offset_and_heading_error_follow_rep_103() -> None:
 def test_bad_row_end_config_names_the_key(data: dict[str, float], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         from_mapping(VinenavConfig, {"row_end": data})
+
+
+# --- evidence that is no evidence: washout and objects in the lane -------------------------
+def _washed(depth: np.ndarray) -> np.ndarray:
+    """The simulator's region washout: depth lost over the upper 80 % of the rows and the
+    central columns (20-85 % of the width): the walls' far parts vanish, the near remain."""
+    out = depth.copy()
+    h, w = out.shape
+    out[: int(0.8 * h), int(0.2 * w) : int(0.85 * w)] = 0
+    return out
+
+
+def test_a_washed_out_frame_is_no_evidence_of_the_row_end() -> None:
+    clear, _ = render(RowScene(row_end_m=20.0), INTR)
+    washed = _washed(clear)
+    # Alone, the washed frame looks like walls ending within the trigger distance: the
+    # near walls survive at the image sides, the far ones (near the centre) are gone.
+    alone = measure_walls(washed, CFG, INTR, MOUNT)
+    assert alone.end_m is not None and alone.end_m <= CFG.trigger_m and not alone.hidden
+    assert measure_walls(clear, CFG, INTR, MOUNT) == CONTINUES
+    # ... but it reads far less often than the frames before it.
+    clear_share = measure_walls(clear, CFG, INTR, MOUNT).valid_share
+    assert alone.valid_share < clear_share - CFG.washout_drop
+    tracker = RowEndTracker(CFG)
+    frames = [clear] * 5 + [washed] * 10 + [clear] * 3
+    states = [tracker.update(f, INTR, MOUNT) for f in frames]
+    assert not any(s.event or s.ending for s in states)
+    assert tracker.hidden_frames == 10
+    assert all(s.distance_m is None for s in states[5:15])
+    # Without the washout test the same frames declare a row end 16 m too early.
+    off = RowEndTracker(RowEndConfig(washout_drop=1.0))
+    assert [off.update(f, INTR, MOUNT).event for f in frames].index(True) == 7
+
+
+def test_hidden_frames_hold_the_run_not_break_it() -> None:
+    tracker = RowEndTracker(CFG)  # 3 frames in a row within 4 m
+    near, hidden = WallSight(3.5, False), WallSight(None, False, "an object")
+    states = _states(tracker, [near, near, hidden, hidden, near])
+    assert [s.event for s in states] == [False, False, False, False, True]
+    assert states[2] == RowEnd(None, False, False, 0)
+    # A frame that sees no walls at all is a view (the open headland), and breaks the run.
+    tracker.reset()
+    assert not any(s.event for s in _states(tracker, [near, near, NOT_SEEN, near, near]))
+    # Once declared, hidden frames do not re-arm it either.
+    tracker.reset()
+    states = _states(tracker, [near] * 3 + [CONTINUES, CONTINUES, hidden, CONTINUES])
+    assert [s.ending for s in states] == [False, False, True, True, True, True, False]
+
+
+def test_the_washout_baseline_restarts_when_the_scene_itself_changed() -> None:
+    tracker = RowEndTracker(CFG)  # low for 60 frames in a row is the scene
+    for _ in range(5):
+        assert not tracker.washed_out(0.6)
+    assert all(tracker.washed_out(0.1) for _ in range(59))
+    assert not tracker.washed_out(0.1)  # the 60th: the baseline starts again from it
+    # Judged again from three trusted frames on: median 0.3, so 0.09 is washed, 0.11 not.
+    assert RESTART_FRAMES == 60
+    assert not tracker.washed_out(0.3) and not tracker.washed_out(0.3)
+    assert tracker.washed_out(0.09) and not tracker.washed_out(0.11)
+    # Too few trusted frames to judge by: trusted.
+    tracker.reset()
+    assert not tracker.washed_out(0.6) and not tracker.washed_out(0.6)
+    assert not tracker.washed_out(0.0)
+
+
+@pytest.mark.parametrize("distance_m", [0.9, 1.2])
+def test_a_person_close_ahead_hides_the_walls(distance_m: float) -> None:
+    # A 0.5 m wide, 1.7 m tall box in the lane centre hides the walls beyond about 4 times
+    # its distance (0.95 m walls / its 0.25 m half width): they seem to end within 4-5 m.
+    depth, _ = render(RowScene(row_end_m=20.0, obstacle_m=(0.0, distance_m, 0.5, 1.7)), INTR)
+    blind = measure_walls(depth, RowEndConfig(occluder_range_m=0.0), INTR, MOUNT)
+    assert blind.end_m is not None and blind.end_m < 5.0
+    got = measure_walls(depth, CFG, INTR, MOUNT)
+    assert got == WallSight(None, False, "an object in the lane hides the walls")
+    assert not got.seen
+
+
+def test_a_person_farther_ahead_leaves_the_walls_in_view() -> None:
+    # At 2.5 m it hides the walls beyond ~10 m only: they are seen running on.
+    depth, _ = render(RowScene(row_end_m=20.0, obstacle_m=(0.0, 2.5, 0.5, 1.7)), INTR)
+    assert measure_walls(depth, CFG, INTR, MOUNT) == CONTINUES
+    # Walls really ending 3 m ahead with nothing in the lane: an end, not hidden.
+    depth, _ = render(RowScene(row_end_m=3.0), INTR)
+    assert measure_walls(depth, CFG, INTR, MOUNT).end_m == pytest.approx(3.2, abs=0.1)
+
+
+# --- the run-out past the row end (single-row mode) ------------------------------------------
+def test_the_planner_drives_on_to_the_row_end_and_stops_there() -> None:
+    planner = _planner()  # depth mode: no window = a stop, which the run-out replaces
+    end_m = 8.0  # the walls' end ahead of the camera (the base centre is 0.2 m behind it)
+    cmds = []
+    for i in range(150):
+        depth, _ = render(RowScene(row_end_m=end_m, noise_k=0.005), INTR, i)
+        cmd = planner.plan(depth, stamp_s=0.1 * i)
+        cmds.append(cmd)
+        end_m -= cmd.linear_m_s * 0.1  # the robot drives what it is told
+    run = [c for c in cmds if c.source is Source.ODOMETRY]
+    assert run, "the window is lost ~2 m before the end: the run-out takes over"
+    assert all(c.linear_m_s == 0.3 and c.angular_rad_s == 0.0 for c in run)
+    assert all(c.reason.startswith("row end ") and "window too large" in c.reason for c in run)
+    # It stopped with the row-end reason where the base centre meets the walls' end (the
+    # estimate is within a grid step), and stays stopped.
+    stops = [i for i, c in enumerate(cmds) if c.reason.startswith(ROW_END_STOP + ":")]
+    assert stops and stops == list(range(stops[0], len(cmds)))
+    assert end_m + FORWARD_M == pytest.approx(0.0, abs=0.25)
+
+
+def _cmd(source: Source, linear: float = 0.5) -> Command:
+    if source is Source.STOP:
+        return Command.stop("window too large")
+    if source is Source.OBSTACLE:
+        return Command.stop("obstacle", source=Source.OBSTACLE)
+    return Command(linear, 0.1, source, "window found")
+
+
+def test_the_run_out_counts_down_what_was_sent_and_stops_for_good() -> None:
+    run = RunOut(CFG)  # 0.3 m/s
+    armed = RowEnd(None, False, False, 0)
+    assert run.apply(_cmd(Source.STOP), armed, 0.0) == _cmd(Source.STOP)  # no row end yet
+    run.sent(0.0, 0.0)
+    # The event 1.0 m ahead (the frame before's estimate); the window still drives.
+    depth = _cmd(Source.DEPTH)
+    assert run.apply(depth, RowEnd(1.0, True, True, 1), 0.1) == depth
+    assert run.left_m == pytest.approx(1.0)
+    run.sent(0.5, 0.1)
+    # 0.2 s at 0.5 m/s later the estimate says 0.95 m: the robot moved 0.1 m since.
+    assert run.apply(depth, RowEnd(0.95, True, False, 1), 0.3) == depth
+    assert run.left_m == pytest.approx(0.85)
+    run.sent(0.5, 0.3)
+    # Window lost and no estimate: dead reckoning, straight on at 0.3 m/s.
+    got = run.apply(_cmd(Source.STOP), RowEnd(None, True, False, 1), 0.5)
+    assert run.left_m == pytest.approx(0.75)
+    assert (got.linear_m_s, got.angular_rad_s, got.source) == (0.3, 0.0, Source.ODOMETRY)
+    assert got.reason == "row end 0.8 m ahead: straight on at 0.30 m/s (window too large)"
+    run.sent(0.3, 0.5)
+    # The obstacle stop is the obstacle stop.
+    obstacle = _cmd(Source.OBSTACLE)
+    assert run.apply(obstacle, RowEnd(None, True, False, 1), 1.5) is obstacle
+    run.sent(0.0, 1.5)
+    assert run.left_m == pytest.approx(0.45)
+    run.apply(_cmd(Source.STOP), RowEnd(None, True, False, 1), 2.5)  # stood still since
+    assert run.left_m == pytest.approx(0.45)
+    run.sent(0.3, 2.5)
+    # 2 s at 0.3 m/s: 0.15 m past the end.
+    got = run.apply(_cmd(Source.STOP), RowEnd(None, True, False, 1), 4.5)
+    assert run.left_m == pytest.approx(-0.15)
+    assert got.is_stop and got.reason == "row end: the walls ended here (stopped after the run-out)"
+    run.sent(0.0, 4.5)
+    # Arrived: stopped with the reason, whatever the layers say, until the walls continue.
+    for source in (Source.STOP, Source.DEPTH, Source.CNN):
+        got = run.apply(_cmd(source), RowEnd(None, True, False, 1), 4.6)
+        assert got.is_stop and got.reason.startswith(ROW_END_STOP + ": the walls ended")
+    assert run.apply(depth, RowEnd(None, False, False, 1), 4.7) == depth
+    assert run.left_m is None
+
+
+def test_the_run_out_off_passes_every_command() -> None:
+    run = RunOut(RowEndConfig(run_out=False))
+    stop = _cmd(Source.STOP)
+    assert run.apply(stop, RowEnd(0.0, True, True, 1), 0.0) == stop
+    run = RunOut(CFG)
+    run.enabled = False  # what the block follower does
+    assert run.apply(stop, RowEnd(0.0, True, True, 1), 0.0) == stop
+
+
+def test_canopy_that_starts_far_ahead_is_no_lane_wall() -> None:
+    # Both walls missing up to 4.5 m (past the row end: what is seen is the headland's far
+    # edge or the next block), then running on: no lane wall, so neither an end nor walls
+    # that continue (which would re-arm the row end in the headland).
+    holes = tuple((side, 0.0, 4.5, 0.0, 2.0) for side in (-1.0, 1.0))
+    depth, _ = render(RowScene(row_end_m=20.0, hole_boxes=holes), INTR)
+    assert measure_walls(depth, CFG, INTR, MOUNT) == NOT_SEEN
+    assert measure_walls(depth, RowEndConfig(max_wall_start_m=7.0), INTR, MOUNT) == CONTINUES

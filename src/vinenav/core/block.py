@@ -15,13 +15,21 @@ spacing). The phases (:class:`~vinenav.core.types.BlockPhase`):
 - ``follow_row``: the planner drives; its row-end estimate (``Command.row_end``, believed
   after ``min_row_m`` of the row) fixes the row end's point in the odometry frame;
 - ``row_end``: the planner drives on to that point (straight on the lane's odometry heading
-  where it sees no window: the open headland);
+  where it sees no window: the open headland); an estimate that puts the walls' end farther
+  out moves the point out (never in);
 - ``exit``: straight on for ``exit_m``, so the footprint clears the canopy (after the last
   row: ``done``, a stop);
 - ``turn``: the headland turn of :mod:`vinenav.core.headland` into the lane ``skip`` rows
   over (``first`` side first, then alternating), by pure pursuit on the odometry;
 - ``enter``: on towards the next row until the planner sees its window and both lane walls
-  in ``enter_frames`` frames in a row; then ``follow_row`` again.
+  in ``enter_frames`` frames in a row; then ``follow_row`` again, and ``wrong_row_check_m``
+  into it the lane's centre (its lane estimates placed by odometry) must lie within half a
+  row spacing of the one planned at the turn, else it stops: the wrong row.
+
+A row end the planner withdraws (its tracker sees the walls continuing again, in ``row_end``
+or ``exit``: a false event) sends the follower back to ``follow_row``. Outside the row, the
+follower's commands keep the control section's acceleration limits (its own
+:class:`~vinenav.core.shaping.CommandShaper`; the planner's starts from what went out too).
 
 The planner runs on every frame, so the obstacle stop holds in every phase (a stop, the
 phase kept), and a frame the planner cannot use stops the manoeuvre too. When unsure it
@@ -45,6 +53,7 @@ import numpy as np
 from vinenav.core.frames import stamp_seconds
 from vinenav.core.headland import PathFollower, Pose, plan_turn, straight
 from vinenav.core.planner import Planner, bounded
+from vinenav.core.shaping import CommandShaper
 from vinenav.core.types import BlockPhase, BlockState, Command, Source
 from vinenav.errors import FrameError
 
@@ -56,6 +65,15 @@ CAMERA_PROBLEMS = ("bad frame", "planner error", "frozen camera")
 HEADING_WINDOW_M = 3.0
 #: Odometry may turn this much (rad) beyond what the angular limit allows between frames.
 MAX_YAW_JUMP_RAD = 0.5
+#: A row-end estimate this much beyond the row end's point moves the point out.
+END_MOVE_M = 0.5
+#: Lane estimates needed in a new row before its centre is checked against the plan.
+WRONG_ROW_SAMPLES = 5
+
+
+def _walls_continue(cmd: Command) -> bool:
+    """The planner's row-end tracker has re-armed: the walls are seen running on."""
+    return cmd.row_end is not None and not cmd.row_end.ending
 
 
 def _wrap(a: float) -> float:
@@ -67,9 +85,15 @@ class BlockFollower:
 
     def __init__(self, planner: Planner) -> None:
         self.planner = planner
+        # The follower drives the rest of the row and the headland on odometry itself: the
+        # single-row run-out (a stop at the row end) would hold it there.
+        planner.run_out.enabled = False
         self.config = planner.config.block
         self.control = planner.config.control
         self.spacing_m = self.config.row_spacing_m
+        #: The control section's acceleration limits (and smoothing) on what the follower
+        #: sends while it manoeuvres; the planner shapes its own commands in the row.
+        self.shaper = CommandShaper(self.control)
         self.reset()
 
     # --- state ----------------------------------------------------------------------------
@@ -81,16 +105,20 @@ class BlockFollower:
                 raise ValueError(f"row spacing must be 1-6 m, got {row_spacing_m}")
             self.spacing_m = float(row_spacing_m)
         self.planner.reset()
+        self.shaper.reset()
         self.phase = BlockPhase.FOLLOW_ROW
         self.row = 1
         self.turns = 0
         self.why = ""
         self._last: tuple[Pose, float] | None = None
+        self._stamp = 0.0
         self._history: deque[tuple[float, float, float, float]] = deque()  # x, y, yaw, along
         self._along = 0.0
         self._row_start_along = 0.0
         self._offsets: deque[tuple[float, float, float]] = deque(maxlen=15)
         self._end_point: tuple[float, float] | None = None
+        #: After a turn: the planned lane centre across the last lane (normal x, y, offset).
+        self._expect: tuple[float, float, float] | None = None
         self._lane_yaw = 0.0
         self._path: PathFollower | None = None
         self._phase_start: tuple[Pose, float] | None = None
@@ -125,6 +153,7 @@ class BlockFollower:
             stamp = time.monotonic() if stamp_s is None else stamp_seconds(stamp_s)
         except FrameError:
             stamp = self._last[1] if self._last is not None else 0.0
+        self._stamp = stamp
         if self.phase in (BlockPhase.DONE, BlockPhase.STOPPED):
             return self._out(Command.stop(self.why))
         problem, pose = self._odometry(odom, stamp)
@@ -148,6 +177,8 @@ class BlockFollower:
                     )
             return self._out(cmd)
         self._blocked_since = None
+        if self.phase in (BlockPhase.ROW_END, BlockPhase.EXIT) and _walls_continue(cmd):
+            return self._withdraw(cmd, pose)
         if self.phase is BlockPhase.ROW_END:
             return self._row_end(cmd, pose)
         if self.phase is BlockPhase.EXIT:
@@ -163,6 +194,9 @@ class BlockFollower:
             # Where the lane centre lies in the odometry frame: the robot, less its offset
             # left of the centre (kept as a point; the lane's direction is known later).
             self._offsets.append((pose[0], pose[1], cmd.lateral_m))
+        wrong = self._wrong_row()
+        if wrong:
+            return self._halt(wrong)
         end = cmd.row_end
         if end is not None and not end.ending:
             self._armed = True  # the walls seen running on: this row's end is still to come
@@ -181,9 +215,56 @@ class BlockFollower:
             log.info("row %d ends %.1f m ahead", self.row, d)
         return self._out(cmd)
 
+    def _wrong_row(self) -> str:
+        """Why the lane entered is not the planned one ("" when it is, or not yet known):
+        ``wrong_row_check_m`` into it, its centre from the lane estimates and odometry, across
+        the last lane's direction, against the centre planned at the turn."""
+        check_m = self.config.wrong_row_check_m
+        if self._expect is None or check_m <= 0.0 or len(self._offsets) < WRONG_ROW_SAMPLES:
+            return ""
+        if self._along - self._row_start_along < check_m:
+            return ""
+        nx, ny, planned = self._expect
+        self._expect = None  # once per row: over a long row odometry drifts by itself
+        # Heading back, the robot's left is the last lane's right: the centre lies at the
+        # robot's position plus its offset left of it.
+        centre = float(np.median([x * nx + y * ny + off for x, y, off in self._offsets]))
+        error = centre - planned
+        if abs(error) <= 0.5 * self.spacing_m:
+            log.info("row %d: the lane centre lies %+.2f m from the planned one", self.row, error)
+            return ""
+        return (
+            f"wrong row: the lane entered lies {error:+.2f} m across from the planned one "
+            f"({self.config.skip} x {self.spacing_m:.2f} m over), more than half a row "
+            "spacing (or the odometry drifted in the turn)"
+        )
+
+    def _withdraw(self, cmd: Command, pose: Pose) -> Command:
+        """The walls are seen continuing after all (the row-end event was false: sunlight,
+        something that hid them): back to following this row."""
+        log.warning("row %d: the walls continue, the row end is withdrawn", self.row)
+        self._end_point, self._path, self._turn_began_s = None, None, None
+        self._armed = True
+        self._set(BlockPhase.FOLLOW_ROW)
+        self._remember(pose)
+        return self._out(
+            replace(cmd, reason=f"the walls continue: row end withdrawn; {cmd.reason}")
+        )
+
     def _row_end(self, cmd: Command, pose: Pose) -> Command:
         assert self._end_point is not None
         yaw = self._lane_yaw
+        seen = cmd.row_end.distance_m if cmd.row_end is not None else None
+        if seen is not None:
+            # The walls seen ending farther on than first thought (a sparse canopy's long
+            # hole fired the event early): the end moves out, never in (turning inside the
+            # row is the danger).
+            c, s = math.cos(yaw), math.sin(yaw)
+            x, y = pose[0] + seen * c, pose[1] + seen * s
+            beyond = (x - self._end_point[0]) * c + (y - self._end_point[1]) * s
+            if beyond > END_MOVE_M:
+                log.info("row %d: the row end moves %.1f m farther out", self.row, beyond)
+                self._end_point, self._path = (x, y), None
         along = (pose[0] - self._end_point[0]) * math.cos(yaw) + (
             pose[1] - self._end_point[1]
         ) * math.sin(yaw)
@@ -206,10 +287,14 @@ class BlockFollower:
             self.phase, self.why = BlockPhase.DONE, f"block done: {self.row} rows"
             log.info("%s", self.why)
             return self._out(Command.stop(self.why))
-        lateral = self.side() * self.config.skip * self.spacing_m - self._offset(pose)
+        over = self.side() * self.config.skip * self.spacing_m
+        lateral = over - self._offset(pose)
         plan = plan_turn((pose[0], pose[1], self._lane_yaw), lateral, self.config)
         if isinstance(plan, str):
             return self._halt(plan)
+        # Where the next lane's centre line should lie, across the lane (checked in it).
+        nx, ny = -math.sin(self._lane_yaw), math.cos(self._lane_yaw)
+        self._expect = (nx, ny, pose[0] * nx + pose[1] * ny + lateral)
         log.info(
             "headland turn: %s, radius %.2f m, %.1f m into the headland, %+.2f m over",
             plan.kind,
@@ -296,7 +381,25 @@ class BlockFollower:
             if not cmd.reason or cmd.reason == state.why
             else (f"{state.text()}; {cmd.reason}")
         )
-        return bounded(replace(cmd, reason=reason, block=state), self.control)
+        out = bounded(self._shaped(cmd), self.control)
+        return replace(out, reason=reason, block=state)
+
+    def _shaped(self, cmd: Command) -> Command:
+        """Within the acceleration limits from what went out before. Stops are never shaped
+        (the next command ramps up from zero); in the row the planner has shaped its own."""
+        stamp = self._stamp
+        if cmd.is_stop:
+            self.shaper.stopped(stamp)
+            self.planner.shaper.stopped(stamp)
+            return cmd
+        if self.phase is not BlockPhase.FOLLOW_ROW or cmd.source is Source.ODOMETRY:
+            lin, ang = self.shaper(cmd.linear_m_s, cmd.angular_rad_s, stamp)
+            cmd = replace(cmd, linear_m_s=lin, angular_rad_s=ang)
+        # Both shapers start the next command from what really went out (the follower caps
+        # and replaces the planner's commands outside the row).
+        self.shaper.went_out(cmd.linear_m_s, cmd.angular_rad_s, stamp)
+        self.planner.shaper.went_out(cmd.linear_m_s, cmd.angular_rad_s, stamp)
+        return cmd
 
     def _odometry(self, odom: object, stamp: float) -> tuple[str, Pose | None]:
         """(problem, pose): no odometry, a non-finite one, or a jump beyond the limits."""

@@ -33,7 +33,7 @@ from vinenav.core.frozen import FrozenCamera
 from vinenav.core.ground import MountTracker
 from vinenav.core.lane import LaneEstimate, centring_rad_s, estimate_lane
 from vinenav.core.obstacle import check_obstacle
-from vinenav.core.rowend import RowEndTracker
+from vinenav.core.rowend import RowEndTracker, RunOut
 from vinenav.core.settings import ControlConfig, VinenavConfig
 from vinenav.core.shaping import CommandShaper
 from vinenav.core.stages import StageClock
@@ -73,6 +73,8 @@ class Planner:
         self.row_end = RowEndTracker(config.row_end)
         #: The backup's heading and lane offset beyond one frame (vinenav.core.backup).
         self.backup = LaneMemory(config.cnn.depth_filter)
+        #: Single-row mode past the row-end event (vinenav.core.rowend.RunOut).
+        self.run_out = RunOut(config.row_end)
         self._said_intrinsics = False
         self._typed_classifier: object = None
         self._has_infer = False
@@ -91,6 +93,7 @@ class Planner:
         self.ground.reset()
         self.row_end.reset()
         self.backup.reset()
+        self.run_out.reset()
 
     def plan_still(self, depth: np.ndarray, intrinsics: Intrinsics | None = None) -> Command:
         """The command for one independent still (a depth PNG, a benchmark scene): no
@@ -151,7 +154,9 @@ class Planner:
         intr = self.intrinsics_for(intrinsics)
         if clock is not None:
             clock.mark("frames")
-        cmd = Command.stop(frozen) if frozen else self._decide(depth, rgb, intr)
+        cmd = (
+            Command.stop(frozen) if frozen else self._run_out(self._decide(depth, rgb, intr), stamp)
+        )
         lin, ang, reason = cmd.linear_m_s, cmd.angular_rad_s, cmd.reason
         if cmd.is_stop:
             self.shaper.stopped(stamp)
@@ -159,6 +164,7 @@ class Planner:
             lin, ang = self.shaper(lin, ang, stamp)
             _check_finite(lin, ang)
         lin, ang, reason = _clamped(lin, ang, reason, self.config.control)
+        self.run_out.sent(lin, stamp)
         if clock is not None:
             clock.mark("shaping_telemetry")
         row_end = self._row_end(depth, intr, measure=not frozen)
@@ -194,6 +200,12 @@ class Planner:
         if not measure:
             return self.row_end.state
         return self.row_end.update(depth_mm, intr, self.ground.mount)
+
+    def _run_out(self, cmd: Command, stamp: float) -> Command:
+        """Past the row-end event, the run-out to the row end and the stop there."""
+        if not self.config.row_end.enabled:
+            return cmd
+        return self.run_out.apply(cmd, self.row_end.state, stamp)
 
     def _telemetry(
         self, cmd: Command, depth_mm: np.ndarray, intr: Intrinsics

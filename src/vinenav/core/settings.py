@@ -285,6 +285,13 @@ class RowEndConfig:
         ge=0.0,
         le=10.0,
     )
+    max_wall_start_m: float = spec(
+        4.0,
+        "a side's canopy is a lane wall only if it starts this close ahead (canopy seen only "
+        "farther off, past the row end, is the headland's edge or the next block)",
+        gt=0.0,
+        le=20.0,
+    )
     end_percentile: float = spec(
         95.0,
         "the walls' end: this percentile of the forward distances of the last metre of canopy "
@@ -292,13 +299,54 @@ class RowEndConfig:
         gt=0.0,
         le=100.0,
     )
-    downsample: int = spec(6, "wall points come from every n-th row and column", ge=1, le=16)
+    downsample: int = spec(6, "wall points come from every n-th column ...", ge=1, le=16)
+    row_step_factor: int = spec(
+        2,
+        "... and every (downsample x this)-th row (along a wall depth changes from column to "
+        "column; rows repeat a column's depth at other heights)",
+        ge=1,
+        le=8,
+    )
+    occluder_range_m: float = spec(
+        2.0,
+        "an object in the lane this close ahead hides the walls behind it: the frame is no "
+        "row-end evidence (0 = off)",
+        ge=0.0,
+        le=20.0,
+    )
+    occluder_half_width_m: float = spec(
+        0.35, "... when its points lie within this of the camera's centre line", gt=0.0, le=5.0
+    )
+    washout_drop: float = spec(
+        0.2,
+        "a frame whose sampled pixels read this share less often than the median of the last "
+        "trusted frames is washed out (sunlight): no row-end evidence (1 = off)",
+        gt=0.0,
+        le=1.0,
+    )
+    washout_history: int = spec(
+        5,
+        "trusted frames in that median (few: at the row end the share falls steadily, and a "
+        "long median would lag behind it)",
+        ge=1,
+        le=1000,
+    )
+    run_out: bool = spec(
+        True,
+        "single-row mode: past the row-end event, where the depth window is lost (the open "
+        "headland), drive straight on to the estimated row end, then stop with the reason "
+        "'row end' (the block follower drives the headland itself)",
+    )
+    run_out_speed_m_s: float = spec(
+        0.3, "the run-out's speed (capped at control.max_linear_m_s)", gt=0.0, le=2.0
+    )
 
     def __post_init__(self) -> None:
         for low, high in (
             ("min_range_m", "max_range_m"),
             ("min_height_m", "max_height_m"),
             ("trigger_m", "release_m"),
+            ("min_range_m", "max_wall_start_m"),
         ):
             if getattr(self, low) >= getattr(self, high):
                 raise ConfigError(
@@ -547,6 +595,14 @@ class BlockConfig:
         "frames (or turns 0.5 rad beyond it) is implausible: stop",
         gt=0.0,
         le=10.0,
+    )
+    wrong_row_check_m: float = spec(
+        3.0,
+        "this far into a row entered after a turn, its lane centre (the lane estimates placed "
+        "by odometry) must lie within half a row spacing of the planned one, else stop: the "
+        "wrong row, or odometry that drifted in the turn (0 = off)",
+        ge=0.0,
+        le=50.0,
     )
 
 
