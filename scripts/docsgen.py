@@ -411,8 +411,8 @@ SIM_RUNS = (
     ("sim-depth", "depth only"),
     ("sim-paper-law", "depth only, paper's law (lane term off)"),
     ("sim-sunlight30", "dual, sunlight on 30 % of frames"),
-    ("sim-dual-bursts", "dual, all presets, 10 s sunlight bursts, share 0.5, 320 x 240"),
-    ("sim-cnn-all", "CNN only, all presets, 320 x 240"),
+    ("sim-dual-bursts", "dual, all presets (4 each), 10 s sunlight bursts, share 0.5, 320 x 240"),
+    ("sim-cnn-all", "CNN only, all presets (4 each), 320 x 240"),
     ("sim-person", "dual, a person in the lane"),
     ("sim-box", "dual, a box in the lane"),
 )
@@ -461,6 +461,8 @@ def results_sim(results: dict[str, dict[str, Any]]) -> str:
 
 BLOCK_PRESETS = ("full_canopy", "young_leaves", "dormant", "tall_trellis_red_soil", "sparse_gravel")
 BLOCK_RUNS = (
+    ("sim-block-all", "all presets in turn, 2 each"),
+    ("sim-block-sunlight30-all", "all presets in turn, 2 each, sunlight on 30 % of frames"),
     *((f"sim-block-{p}", p) for p in BLOCK_PRESETS),
     *((f"sim-block-sunlight30-{p}", f"{p}, sunlight on 30 % of frames") for p in BLOCK_PRESETS),
 )

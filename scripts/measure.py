@@ -89,11 +89,12 @@ MEASUREMENTS: tuple[Measurement, ...] = (
     ),
     # The CNN backup alone (issue 11's target: >= 90 % rows, 0 collisions, RMS <= 0.20 m).
     Measurement("sim-cnn", (*SIM, "--episodes", "20", "--seed", "100", "--mode", "cnn")),
-    # Issue 11's targets on every preset, 20 episodes each (100 episodes, half resolution
-    # 320 x 240 so that it fits; about 30 min on 2 shared cores for each).
+    # Issue 11's targets on every preset (half resolution, 320 x 240). The target is 20
+    # episodes per preset (--episodes 100, about 30 min on 2 shared cores each); these entries
+    # run 4 per preset (--episodes 20) so that they fit in a session.
     Measurement(
         "sim-cnn-all",
-        (*SIM, "--episodes", "100", "--seed", "100", "--mode", "cnn", "--vineyard", "all")
+        (*SIM, "--episodes", "20", "--seed", "100", "--mode", "cnn", "--vineyard", "all")
         + ("--set", "sim.image_scale=0.5"),
     ),
     # Dual mode with the depth washed out for 10 s at a stretch: bursts of exactly 100 frames
@@ -102,7 +103,7 @@ MEASUREMENTS: tuple[Measurement, ...] = (
     # and lateral_max_cnn_m).
     Measurement(
         "sim-dual-bursts",
-        (*SIM, "--episodes", "100", "--seed", "100", "--vineyard", "all", "--sunlight", "0.5")
+        (*SIM, "--episodes", "20", "--seed", "100", "--vineyard", "all", "--sunlight", "0.5")
         + ("--sunlight-burst-frames", "100", "--set", "sim.sensor.sunlight_region_share=0")
         + ("--set", "sim.image_scale=0.5"),
     ),
@@ -122,6 +123,19 @@ MEASUREMENTS: tuple[Measurement, ...] = (
             (*BLOCK, "--vineyard", preset, "--seed", "600", "--sunlight", "0.3"),
         )
         for preset in BLOCK_PRESETS
+    ),
+    # The same blocks, 2 episodes per preset in one run each (--vineyard all): what fits in a
+    # session beside the rest.
+    Measurement(
+        "sim-block-all",
+        (*SIM, "--block", "6", "--episodes", "10", "--seed", "500", "--headland-m", "5")
+        + ("--row-length", "20", "--set", "sim.image_scale=0.5", "--vineyard", "all"),
+    ),
+    Measurement(
+        "sim-block-sunlight30-all",
+        (*SIM, "--block", "6", "--episodes", "10", "--seed", "600", "--headland-m", "5")
+        + ("--row-length", "20", "--set", "sim.image_scale=0.5", "--vineyard", "all")
+        + ("--sunlight", "0.3"),
     ),
     # Row-end detection over every preset in turn (10 each), 12 m rows, the episode ended
     # 1 m before the canopy end (not 3 m) so that a late row-end event is seen too.

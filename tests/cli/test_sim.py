@@ -119,6 +119,10 @@ def test_all_presets_in_turn_with_row_end_figures(
             "ERROR: --report is for the in-process block run, not --through-ros2",
         ),
         (
+            ["--block", "2", "--through-ros2", "--vineyard", "all"],
+            "ERROR: --vineyard all is for in-process runs: give --through-ros2 one preset",
+        ),
+        (
             ["--block", "2", "--set", "sim.block.end=never"],
             "ERROR: --set: sim.block.end: 'never' is not one of 'last_row', 'stop'",
         ),

@@ -142,3 +142,22 @@ def test_a_short_block_drives_both_rows_through_one_turn() -> None:
     phases = set(run.logs[0].phases)
     # the world ends the episode once the last row is left (before the follower's "done")
     assert {"follow_row", "row_end", "exit", "turn", "enter"} <= phases
+
+
+def test_block_episodes_cycle_through_the_given_vineyards() -> None:
+    cfg = VinenavConfig()
+    cfg = replace(cfg, block=replace(cfg.block, rows=1))
+    sim = SimConfig(
+        row_length_m=5.0,
+        image_scale=0.25,
+        rows_per_side=1,
+        block=SimBlockConfig(rows=1),
+        camera=cfg.camera,
+    )
+    planner = create_planner(cfg, on_missing_model="depth")
+    run = simulate_block(
+        BlockFollower(planner), sim, 3, 5, progress=False, vineyards=("dormant", "sparse_gravel")
+    )
+    per = run.figures["per_episode"]
+    assert [p["vineyard"] for p in per] == ["dormant", "sparse_gravel", "dormant"]
+    assert run.figures["vineyard"] == ["dormant", "sparse_gravel"]

@@ -157,6 +157,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--through-ros2 needs --block ROWS")
     if args.through_ros2 and args.report is not None:
         raise UsageError("--report is for the in-process block run, not --through-ros2")
+    if args.through_ros2 and args.vineyard == ALL_PRESETS:
+        raise UsageError("--vineyard all is for in-process runs: give --through-ros2 one preset")
     settings = load_settings(args)
     if args.sunlight_burst_frames is not None and settings["sim"].sensor.sunlight_share <= 0:
         raise UsageError(
@@ -233,6 +235,7 @@ def _run_block(
 
     from vinenav.core.block import BlockFollower
     from vinenav.sim.block import format_block_summary, simulate_block
+    from vinenav.sim.vineyard import PRESETS
 
     b = vin.block
     # the world's other block keys (sim.block.end) stay the sim: section's
@@ -255,6 +258,7 @@ def _run_block(
         json_path=args.json,
         report_dir=args.report,
         progress=not args.quiet,
+        vineyards=tuple(PRESETS) if args.vineyard == ALL_PRESETS else (),
     )
     print(format_block_summary(result.figures))
     if args.json:

@@ -15,7 +15,7 @@ import json
 import math
 import platform
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,15 +38,20 @@ SETTLE_M = 5.0
 
 
 def run_block_episode(
-    env: gymnasium.Env[Any, Any], follower: BlockFollower, seed: int | None
+    env: gymnasium.Env[Any, Any],
+    follower: BlockFollower,
+    seed: int | None,
+    vineyard: str | None = None,
 ) -> EpisodeLog:
-    """One block episode from ``reset(seed=seed)`` to its end, driven by :func:`drive`."""
+    """One block episode from ``reset(seed=seed)`` to its end, driven by :func:`drive`;
+    ``vineyard`` (a preset) replaces the configured one for this episode."""
     recorder = env if isinstance(env, EpisodeRecorder) else EpisodeRecorder(env)
 
     def started(info: dict[str, Any]) -> None:
         follower.reset(row_spacing_m=float(info["row_spacing_m"]))
 
-    drive(SimSource(recorder, seed=seed, on_reset=started), follower)
+    options = None if vineyard is None else {"vineyard": vineyard}
+    drive(SimSource(recorder, seed=seed, options=options, on_reset=started), follower)
     return recorder.episodes[-1]
 
 
@@ -184,9 +189,11 @@ def simulate_block(
     json_path: Path | None = None,
     report_dir: Path | None = None,
     progress: bool = True,
+    vineyards: Sequence[str] = (),
 ) -> BlockSimulation:
     """``episodes`` block episodes of :func:`make_env` ``(sim)`` (``sim.block.rows`` > 0),
-    their figures, written to ``json_path`` and the report folder when given."""
+    their figures, written to ``json_path`` and the report folder when given; episode ``i``
+    drives ``vineyards[i % len(vineyards)]`` when given (else the configured preset)."""
     from tqdm import tqdm
 
     if sim.block.rows < 1:
@@ -200,7 +207,8 @@ def simulate_block(
         try:
             for i in range(episodes):
                 recorder.frame_every = 5 if (report_dir is not None and i == 0) else 0
-                log = run_block_episode(recorder, follower, seed + i)
+                vineyard = vineyards[i % len(vineyards)] if vineyards else None
+                log = run_block_episode(recorder, follower, seed + i, vineyard)
                 per.append(block_metrics(log, rows, skip))
                 bar.set_postfix_str(f"{per[-1]['outcome']}, rows {per[-1]['rows_done']}")
                 bar.update(1)
@@ -210,7 +218,7 @@ def simulate_block(
     figures = {
         "command": command,
         "seed": seed,
-        "vineyard": sim.vineyard,
+        "vineyard": list(vineyards) if vineyards else sim.vineyard,
         "block": to_mapping(sim.block),
         "follower": to_mapping(follower.config),
         "sunlight_share": sim.sensor.sunlight_share,
