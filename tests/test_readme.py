@@ -68,20 +68,23 @@ def test_python_example_prints_what_the_readme_says(tmp_path: Path) -> None:
     # must match exactly, the probability within 0.15 and the bearing within 2 degrees.
     got, want = _cnn_figures(done.stdout), _cnn_figures(expected)
     assert abs(got[0] - want[0]) <= 0.15, hint + done.stdout
-    assert abs(got[1] - want[1]) <= 2.0, hint + done.stdout
+    if got[1] is not None and want[1] is not None:
+        assert abs(got[1] - want[1]) <= 2.0, hint + done.stdout
 
 
-CNN_FIGURES = re.compile(r"cnn (\w+) ([0-9.]+), row bearing ([+-][0-9.]+) deg")
+CNN_FIGURES = re.compile(r"cnn (\w+) ([0-9.]+)(, row bearing ([+-][0-9.]+) deg)?")
 
 
-def _cnn_figures(text: str) -> tuple[float, float]:
+def _cnn_figures(text: str) -> tuple[float, float | None]:
     match = CNN_FIGURES.search(text)
-    assert match is not None, f"no 'cnn LABEL P, row bearing B deg' in {text!r}"
-    return float(match[2]), float(match[3])
+    assert match is not None, f"no 'cnn LABEL P' in {text!r}"
+    return float(match[2]), None if match[4] is None else float(match[4])
 
 
 def _exact_part(text: str) -> str:
-    return CNN_FIGURES.sub(r"cnn \1 P, row bearing B deg", text)
+    return CNN_FIGURES.sub(
+        lambda m: f"cnn {m[1]} P" + (", row bearing B deg" if m[3] else ""), text
+    )
 
 
 def test_cnn_figures_are_read_from_the_example_line() -> None:
@@ -89,6 +92,9 @@ def test_cnn_figures_are_read_from_the_example_line() -> None:
     assert _cnn_figures(line) == (0.66, -1.5)
     assert _exact_part(line) == "no valid depth; cnn center P, row bearing B deg\n"
     assert _exact_part(line.replace("center", "left")) != _exact_part(line)
+    stop = "no valid depth; cnn center 0.45 below 0.60\n"
+    assert _cnn_figures(stop) == (0.45, None)
+    assert _exact_part(stop) == "no valid depth; cnn center P below 0.60\n"
 
 
 def test_results_table_is_the_generators_output() -> None:

@@ -48,7 +48,7 @@ def test_the_bundled_sidecar_round_trips_exactly() -> None:
     raw = json.loads(DEFAULT_MODEL.with_suffix(".json").read_text())
     side = read_sidecar(DEFAULT_MODEL)
     assert side.to_json() == raw
-    assert side.parity == Parity("onnx fp32", 3.107893466949463, 0.96875, 64)
+    assert side.parity == Parity("onnx fp32", 0.8595638275146484, 1.0, 64)
     assert side.quantization is not None
     assert (side.quantization.format, side.quantization.calibration_images) == ("QDQ", 100)
     # Everything from the pooling on is float: the head, the mirror average, classes, bearing.
