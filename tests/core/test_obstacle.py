@@ -21,6 +21,7 @@ from vinenav.core.obstacle import (
     min_pixels_for,
     obstacle_mask,
     roi_bounds,
+    sample_step,
 )
 from vinenav.core.planner import Planner
 from vinenav.core.settings import ObstacleConfig, VinenavConfig
@@ -100,8 +101,26 @@ def test_min_pixels_scales_with_the_frame_area() -> None:
     assert check_obstacle(depth, EVERY, INTR) == (False, 100)
     depth[55, 100] = 700
     assert check_obstacle(depth, EVERY, INTR) == (True, 101)
-    # Sampled: row 53 only, columns 101 .. 117 (5): 5 x 16 = 80, no stop.
-    assert check_obstacle(depth, CFG, INTR) == (False, 80)
+    # Sampled: downsample 4 is given at 640 x 480, so at 320 x 240 every 2nd row and column
+    # from 0: rows 50, 52, 54 x columns 100 .. 118 (10) = 30 samples x 4 = 120, a stop.
+    assert check_obstacle(depth, CFG, INTR) == (True, 120)
+
+
+def test_a_smaller_frame_is_sampled_finer() -> None:
+    """downsample is given at 640 x 480: the step scales with the frame's side (never above
+    downsample, at least 1), so the threshold is as many samples at any size."""
+    sizes = ((480, 640), (720, 1280), (360, 480), (240, 424), (240, 320), (120, 160), (30, 40))
+    assert [sample_step(s, CFG) for s in sizes] == [4, 4, 3, 2, 2, 1, 1]
+    assert sample_step((480, 640), ObstacleConfig(downsample=2)) == 2
+    assert sample_step((120, 160), ObstacleConfig(downsample=2)) == 1  # round(0.5) is 0
+    # 160 x 120 (intrinsics quartered: fx 154.36, cx 79.18): two near pixels in the corridor
+    # are 2 of 25 (min_pixels 400 / 16), not 2 samples x 16 = 32 > 25 (a stop at step 4).
+    depth = np.full((120, 160), 3000, np.uint16)
+    depth[40, 80] = depth[44, 84] = 700
+    assert min_pixels_for((120, 160), CFG) == 25
+    assert check_obstacle(depth, CFG, INTR) == (False, 2)
+    depth[40:45, 76:81] = 700  # 25 pixels, and the other one: 26 > 25
+    assert check_obstacle(depth, CFG, INTR) == (True, 26)
 
 
 def test_disabled() -> None:

@@ -20,7 +20,9 @@ The robot stops when there are more such pixels than ``min_pixels``, which is gi
 The pixels are counted on every ``downsample``-th row and column (the detector's grid at 4)
 and the count scaled by ``downsample``^2: a w x h obstacle holds at least floor(w / n)
 floor(h / n) samples, so the smallest square that always stops is 24 x 24 pixels at n = 4
-(5 cm at 0.8 m), against 21 x 21 counting every pixel.
+(5 cm at 0.8 m), against 21 x 21 counting every pixel. Like ``min_pixels``, ``downsample`` is
+given for a 640 x 480 frame: a smaller frame is sampled finer (:func:`sample_step`), so a stop
+takes as many samples at any size.
 
 Two things the plain rule misses:
 
@@ -107,6 +109,16 @@ _Bounds = tuple[np.ndarray, np.ndarray, tuple[int, int, int, int], _Below]
 #: Per-size depth limits kept: a robot sees one frame size; at the largest frame the
 #: planner takes (``planner.max_frame_pixels``, 2 bytes a pixel) this is at most ~100 MB.
 CACHE_SIZES = 4
+
+
+def sample_step(shape: tuple[int, int], cfg: ObstacleConfig) -> int:
+    """The grid step on a frame of ``shape``: ``downsample`` scaled by the frame's side
+    against 640 x 480 (never above ``downsample``, at least 1): 4 at 640 x 480, 2 at
+    320 x 240, 1 at 160 x 120. At a fixed step 4 a 160 x 120 frame's threshold (25 pixels)
+    was two samples of 16: a few stray near pixels stopped the robot on one frame in nine
+    of a simulated 2-row block without obstacles (full_canopy, seed 3, image_scale 0.25)."""
+    scale = math.sqrt(shape[0] * shape[1] / REFERENCE_PIXELS)
+    return max(1, min(cfg.downsample, int(round(cfg.downsample * scale))))
 
 
 def sample_offset(step: int) -> int:
@@ -227,8 +239,8 @@ def lowered_mount(
     that a box's top took over leaves the real ground visible behind and beside the box, more
     than :data:`BELOW_GROUND_M` below its plane, and with that mount the box would be
     ground. The height is rounded to :data:`LOWERED_STEP_M` and never below the mount's."""
-    step = cfg.downsample
     shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
+    step = sample_step(shape, cfg)
     lo, hi, drop = below_ground_bounds(shape, intr, cfg, mount, step)
     roi = _sampled(depth_mm, roi_bounds(shape, cfg), step, lo.shape)
     return _lowered(roi, (lo, hi, drop), min_pixels_for(shape, cfg), step, mount)
@@ -340,10 +352,10 @@ def check_obstacle(
 ) -> tuple[bool, int]:
     """(stop?, number of obstacle pixels) for a uint16 mm frame.
 
-    The pixels are counted on every ``cfg.downsample``-th row and column and the count is
-    scaled by ``downsample``^2 (a compact obstacle of w x h pixels holds at least
-    floor(w / n) floor(h / n) samples), so a frame costs one pass over a quarter of it at
-    the default 2. ``intrinsics`` are those of the frame (see
+    The pixels are counted on every n-th row and column (n = :func:`sample_step`:
+    ``cfg.downsample`` at 640 x 480, finer on smaller frames) and the count is scaled by
+    n^2 (a compact obstacle of w x h pixels holds at least floor(w / n) floor(h / n)
+    samples), so a frame costs one pass over 1 / n^2 of it. ``intrinsics`` are those of the frame (see
     :func:`vinenav.core.camera.frame_intrinsics`); None means the default camera's aligned
     (colour) intrinsics; ``mount`` None the default mount. ``estimated``: the mount comes
     from the ground estimate, so a ground seen under its plane means it took a level surface
@@ -352,8 +364,8 @@ def check_obstacle(
     """
     if not cfg.enabled:
         return False, 0
-    step = cfg.downsample
     shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
+    step = sample_step(shape, cfg)
     threshold = min_pixels_for(shape, cfg)
     given = intrinsics is not None and mount is not None
     intrinsics, mount = _resolved(intrinsics, mount)

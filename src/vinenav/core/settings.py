@@ -388,7 +388,8 @@ class ObstacleConfig:
     downsample: int = spec(
         4,
         "count obstacle pixels on every n-th row and column, scaled by n^2 (speed; the "
-        "detector's grid at 4; 1 = every pixel)",
+        "detector's grid at 4; 1 = every pixel); given at 640x480, a smaller frame is "
+        "sampled finer (n scaled by its side)",
         ge=1,
         le=4,
     )
