@@ -17,7 +17,7 @@ from vinenav.core.block import BlockFollower
 from vinenav.core.settings import VinenavConfig
 from vinenav.errors import ConfigError
 from vinenav.factory import create_planner
-from vinenav.sim.block import block_summary, expected_rows, simulate_block
+from vinenav.sim.block import block_summary, expected_rows, format_block_summary, simulate_block
 from vinenav.sim.config import OdometryConfig, SimBlockConfig, SimConfig
 from vinenav.sim.odometry import WheelOdometry
 from vinenav.sim.robot import Pose2D
@@ -118,6 +118,30 @@ def test_expected_order_and_the_summary_of_nothing() -> None:
     assert expected_rows(4, 2) == [0, 2, 4, 6]
     total = block_summary([])
     assert total["episodes"] == 0 and total["turn_time_median_s"] is None
+
+
+def test_the_summary_lines_without_and_with_settled_rows() -> None:
+    """Rows too short to settle have no lateral RMS: '-' (not 'max None'); else both."""
+    figures = {
+        "total": block_summary([]),
+        "block": {"rows": 2, "skip": 1, "first": "left", "headland_m": 5.0},
+        "vineyard": "full_canopy",
+        "sunlight_share": 0.0,
+        "wall_s": 1.5,
+    }
+    line = format_block_summary(figures).splitlines()[2]
+    assert line == "turn time median -, row lateral RMS median -, outcomes {}; wall 1.5 s"
+    figures["total"] = {
+        **figures["total"],
+        "turn_time_median_s": 17.84,
+        "row_lateral_rms_median_m": 0.0512,
+        "row_lateral_rms_max_m": 0.1,
+    }
+    line = format_block_summary(figures).splitlines()[2]
+    assert line == (
+        "turn time median 17.8 s, row lateral RMS median 0.051 m (max 0.100 m), outcomes {}; "
+        "wall 1.5 s"
+    )
 
 
 def test_a_short_block_drives_both_rows_through_one_turn() -> None:

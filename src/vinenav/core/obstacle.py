@@ -115,7 +115,7 @@ def sample_step(shape: tuple[int, int], cfg: ObstacleConfig) -> int:
     """The grid step on a frame of ``shape``: ``downsample`` scaled by the frame's side
     against 640 x 480 (never above ``downsample``, at least 1): 4 at 640 x 480, 2 at
     320 x 240, 1 at 160 x 120. At a fixed step 4 a 160 x 120 frame's threshold (25 pixels)
-    was two samples of 16: a few stray near pixels stopped the robot on one frame in nine
+    was two samples of 16: a few stray near pixels stopped the robot on about one frame in nine
     of a simulated 2-row block without obstacles (full_canopy, seed 3, image_scale 0.25)."""
     scale = math.sqrt(shape[0] * shape[1] / REFERENCE_PIXELS)
     return max(1, min(cfg.downsample, int(round(cfg.downsample * scale))))
@@ -355,7 +355,8 @@ def check_obstacle(
     The pixels are counted on every n-th row and column (n = :func:`sample_step`:
     ``cfg.downsample`` at 640 x 480, finer on smaller frames) and the count is scaled by
     n^2 (a compact obstacle of w x h pixels holds at least floor(w / n) floor(h / n)
-    samples), so a frame costs one pass over 1 / n^2 of it. ``intrinsics`` are those of the frame (see
+    samples), so a frame costs one pass over 1 / n^2 of it. ``intrinsics`` are those of
+    the frame (see
     :func:`vinenav.core.camera.frame_intrinsics`); None means the default camera's aligned
     (colour) intrinsics; ``mount`` None the default mount. ``estimated``: the mount comes
     from the ground estimate, so a ground seen under its plane means it took a level surface

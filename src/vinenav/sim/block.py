@@ -255,8 +255,8 @@ def format_block_summary(figures: Mapping[str, Any]) -> str:
         "turn time median "
         + ("-" if med is None else f"{med:.1f} s")
         + ", row lateral RMS median "
-        + ("-" if lat is None else f"{lat:.3f} m")
-        + f" (max {t['row_lateral_rms_max_m']}), outcomes {t['outcomes']}; wall "
+        + ("-" if lat is None else f"{lat:.3f} m (max {t['row_lateral_rms_max_m']:.3f} m)")
+        + f", outcomes {t['outcomes']}; wall "
         f"{figures['wall_s']} s",
     ]
     for why in t["stop_reasons"][:5]:
