@@ -82,7 +82,7 @@ obstacle:  # Obstacle stop: enough near pixels inside the robot's corridor, abov
   min_pixels: 400  # stop when more obstacle pixels than this (given at 640x480, scaled by frame area; at most a quarter of that frame) (>= 0; <= 76800)
   corridor_half_width_m: 0.315  # obstacle pixels lie within this of the camera's centre line (Jackal 0.215 + 0.10 m) (> 0.0; <= 5.0)
   ground_clearance_m: 0.15  # only points higher than this above the ground count (ground, mount/pitch errors) (>= 0.0; <= 2.0)
-  downsample: 4  # count obstacle pixels on every n-th row and column, scaled by n^2 (speed; the detector's grid at 4; 1 = every pixel) (>= 1; <= 4)
+  downsample: 4  # count obstacle pixels on every n-th row and column, scaled by n^2 (speed; the detector's grid at 4; 1 = every pixel); given at 640x480, a smaller frame is sampled finer (n scaled by its side) (>= 1; <= 4)
   roi_x: [0.0, 1.0]  # outer bound: columns as fractions of the width
   roi_y: [0.0, 1.0]  # outer bound: rows as fractions of the height
 row_end:  # Row-end detection (:mod:`vinenav.core.rowend`): where the lane's canopy walls end ahead.
