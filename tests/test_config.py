@@ -111,6 +111,10 @@ def test_empty_file_gives_the_defaults(tmp_path: Path) -> None:
         ),
         ("planner:\n  mode: fast\n", r"planner\.mode: 'fast' is not one of 'dual', 'depth', 'cnn'"),
         ("planner:\n  model: 3\n", r"planner\.model: expected a string, got 3"),
+        (
+            "row_end:\n  bin_m: 1.0e-300\n",
+            r"row_end\.bin_m: 1e-300 is below the minimum 0\.01",
+        ),
         ("control: 5\n", r"control: expected a mapping, got 5"),
         ("control:\n  max_linear_m_s: .nan\n", r"control\.max_linear_m_s: nan is not a number"),
     ],

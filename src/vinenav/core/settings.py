@@ -193,7 +193,7 @@ class LaneConfig:
         le=100_000,
     )
     bin_m: float = spec(
-        0.5, "the walls' direction: edges measured per depth bin this deep", gt=0.0, le=20.0
+        0.5, "the walls' direction: edges measured per depth bin this deep", ge=0.01, le=20.0
     )
     min_bin_points: int = spec(
         3, "a depth bin needs this many points of its wall", ge=1, le=100_000
@@ -275,7 +275,9 @@ class RowEndConfig:
         gt=0.0,
         le=1.0,
     )
-    bin_m: float = spec(0.25, "the walls are followed in steps this long", gt=0.0, le=5.0)
+    # At least 1 cm: finer steps would only make bins with nothing in them (and a range of
+    # tiny steps overflows the bin count).
+    bin_m: float = spec(0.25, "the walls are followed in steps this long", ge=0.01, le=5.0)
     min_bin_points: int = spec(
         2, "a step holds canopy with this many points (on the downsampled grid)", ge=1, le=100_000
     )
