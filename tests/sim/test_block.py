@@ -185,3 +185,10 @@ def test_block_episodes_cycle_through_the_given_vineyards() -> None:
     per = run.figures["per_episode"]
     assert [p["vineyard"] for p in per] == ["dormant", "sparse_gravel", "dormant"]
     assert run.figures["vineyard"] == ["dormant", "sparse_gravel"]
+    by = run.figures["total"]["by_vineyard"]
+    assert sorted(by) == ["dormant", "sparse_gravel"]
+    assert (by["dormant"]["episodes"], by["sparse_gravel"]["episodes"]) == (2, 1)
+    assert by["dormant"]["rows_expected"] == 2 and by["sparse_gravel"]["rows_expected"] == 1
+    lines = format_block_summary(run.figures).splitlines()
+    assert any(line.startswith("  dormant: blocks ") for line in lines)
+    assert block_summary(per[:1])["by_vineyard"] is None  # one preset: nothing to break down

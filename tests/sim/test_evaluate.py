@@ -175,6 +175,20 @@ def test_row_end_summary_per_preset() -> None:
         "wall_s": 1.0,
     }
     assert row_end_line(r) in format_summary(figures).splitlines()
+    assert "washed out" not in format_summary(figures)  # no sunlight asked: nothing to say
+
+
+def test_the_summary_says_how_much_was_washed_out() -> None:
+    from vinenav.sim.evaluate import _washed_text
+
+    # 100 frames at 0.5 and 300 at 0.1: (50 + 30) / 400 = 20 %.
+    per = [
+        {"frames": 100, "sunlight_frame_share": 0.5},
+        {"frames": 300, "sunlight_frame_share": 0.1},
+    ]
+    assert _washed_text(per, 0.5) == " (washed out: 20% of frames)"
+    assert _washed_text(per, 0.0) == ""
+    assert _washed_text([], 0.5) == ""
 
 
 def test_a_stop_for_the_row_end_at_the_row_end_reaches_it() -> None:

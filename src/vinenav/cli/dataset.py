@@ -25,7 +25,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
     y = s.add_parser("synth", help="labelled frames from the MuJoCo vineyard simulator")
     y.add_argument("--out", required=True)
-    y.add_argument("--n", type=int, required=True, help="number of frames")
+    y.add_argument(
+        "--n", type=int, required=True, help="number of row frames (--ood-share adds more)"
+    )
     y.add_argument("--vineyard", nargs="+", metavar="PRESET", help="presets (default: all)")
     y.add_argument("--size", type=int, nargs=2, metavar=("H", "W"), default=(240, 320))
     y.add_argument("--seed", type=int, default=0)
@@ -42,8 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--ood-share",
         type=float,
         default=0.0,
-        help="randomized: add this share of frames with no row in view (headland, wall, sky, "
-        "a person, noise; source 'ood', trained to a uniform target)",
+        help="randomized: add SHARE x N frames with no row in view on top of the N row frames "
+        "(headland, wall, sky, a person, noise; source 'ood', trained to a uniform target)",
     )
     y.add_argument(
         "--frames-per-vineyard", type=int, default=60, help="frames from each vineyard built"

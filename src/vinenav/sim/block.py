@@ -169,7 +169,28 @@ def block_summary(per: list[dict[str, Any]]) -> dict[str, Any]:
         "outcomes": {
             o: sum(m["outcome"] == o for m in per) for o in sorted({m["outcome"] for m in per})
         },
+        "by_vineyard": _block_by_vineyard(per),
     }
+
+
+def _block_by_vineyard(per: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """Blocks, rows in order, turns and collisions per preset, when a run drove several."""
+    names = sorted({m["vineyard"] for m in per})
+    if len(names) < 2:
+        return None
+    out = {}
+    for name in names:
+        mine = [m for m in per if m["vineyard"] == name]
+        out[name] = {
+            "episodes": len(mine),
+            "blocks_done": sum(m["block_done"] for m in mine),
+            "rows_in_order": sum(m["rows_in_order"] for m in mine),
+            "rows_expected": sum(len(m["rows_expected"]) for m in mine),
+            "turns_succeeded": sum(m["turns_succeeded"] for m in mine),
+            "turns_needed": sum(m["turns_needed"] for m in mine),
+            "collisions": sum(m["collisions"] for m in mine),
+        }
+    return out
 
 
 @dataclass(frozen=True)
@@ -259,6 +280,12 @@ def format_block_summary(figures: Mapping[str, Any]) -> str:
         + f", outcomes {t['outcomes']}; wall "
         f"{figures['wall_s']} s",
     ]
+    for name, v in (t.get("by_vineyard") or {}).items():
+        lines.append(
+            f"  {name}: blocks {v['blocks_done']}/{v['episodes']}, rows in order "
+            f"{v['rows_in_order']}/{v['rows_expected']}, turns {v['turns_succeeded']}/"
+            f"{v['turns_needed']}, collisions {v['collisions']}"
+        )
     for why in t["stop_reasons"][:5]:
         lines.append(f"stopped: {why}")
     return "\n".join(lines)

@@ -378,6 +378,16 @@ def simulate(
     return Simulation(figures, logs, json_path, report_dir)
 
 
+def _washed_text(per: list[dict[str, Any]], asked: float) -> str:
+    """The share of frames that were washed out, where sunlight was asked for: bursts longer
+    than a short row reach less than the share asked (a row may end before its first burst)."""
+    frames = sum(m["frames"] for m in per)
+    if asked <= 0 or frames == 0:
+        return ""
+    washed = sum(m["sunlight_frame_share"] * m["frames"] for m in per) / frames
+    return f" (washed out: {washed:.0%} of frames)"
+
+
 def format_summary(figures: Mapping[str, Any]) -> str:
     """The few lines ``vinenav sim`` prints about a run."""
     r, t = figures, figures["total"]
@@ -385,7 +395,8 @@ def format_summary(figures: Mapping[str, Any]) -> str:
     lines = [
         f"{t['episodes']} episodes, mode {r['mode_effective']}"
         + (f" (asked: {r['mode']})" if r["mode"] != r["mode_effective"] else "")
-        + f", vineyard {r['vineyard']}, sunlight {r['sunlight_share']:.0%}",
+        + f", vineyard {r['vineyard']}, sunlight {r['sunlight_share']:.0%}"
+        + _washed_text(r.get("per_episode") or t.get("per_episode") or [], r["sunlight_share"]),
         f"rows completed {t['rows_completed']}/{t['episodes']}, collisions {t['collisions']}, "
         f"outcomes {t['outcomes']}",
     ]
