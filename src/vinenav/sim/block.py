@@ -28,7 +28,7 @@ from vinenav.core.block import BlockFollower
 from vinenav.io.drive import drive
 from vinenav.sim.config import SimConfig
 from vinenav.sim.env import BLOCK_DONE, COLLISION
-from vinenav.sim.evaluate import SOURCES
+from vinenav.sim.evaluate import SOURCES, per_vineyard
 from vinenav.sim.source import SimSource
 from vinenav.sim.wrappers import EpisodeLog, EpisodeRecorder, make_env
 
@@ -175,13 +175,9 @@ def block_summary(per: list[dict[str, Any]]) -> dict[str, Any]:
 
 def _block_by_vineyard(per: list[dict[str, Any]]) -> dict[str, Any] | None:
     """Blocks, rows in order, turns and collisions per preset, when a run drove several."""
-    names = sorted({m["vineyard"] for m in per})
-    if len(names) < 2:
-        return None
-    out = {}
-    for name in names:
-        mine = [m for m in per if m["vineyard"] == name]
-        out[name] = {
+
+    def figures(mine: list[dict[str, Any]]) -> dict[str, Any]:
+        return {
             "episodes": len(mine),
             "blocks_done": sum(m["block_done"] for m in mine),
             "rows_in_order": sum(m["rows_in_order"] for m in mine),
@@ -190,7 +186,8 @@ def _block_by_vineyard(per: list[dict[str, Any]]) -> dict[str, Any] | None:
             "turns_needed": sum(m["turns_needed"] for m in mine),
             "collisions": sum(m["collisions"] for m in mine),
         }
-    return out
+
+    return per_vineyard(per, figures)
 
 
 @dataclass(frozen=True)

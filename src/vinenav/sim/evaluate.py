@@ -251,15 +251,21 @@ def _worst(values: list[float | None]) -> float | None:
     return max(known) if known else None
 
 
-def _by_vineyard(per: list[dict[str, Any]]) -> dict[str, Any] | None:
-    """Rows completed and the row-end figures per preset, when a run drove several."""
+def per_vineyard(
+    per: list[dict[str, Any]], figures: Callable[[list[dict[str, Any]]], dict[str, Any]]
+) -> dict[str, Any] | None:
+    """``figures`` of each preset's episodes, when a run drove several (None: one preset)."""
     names = sorted({m["vineyard"] for m in per})
     if len(names) < 2:
         return None
-    out = {}
-    for name in names:
-        mine = [m for m in per if m["vineyard"] == name]
-        out[name] = {
+    return {name: figures([m for m in per if m["vineyard"] == name]) for name in names}
+
+
+def _by_vineyard(per: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """Rows completed and the row-end figures per preset, when a run drove several."""
+
+    def figures(mine: list[dict[str, Any]]) -> dict[str, Any]:
+        return {
             "episodes": len(mine),
             "rows_completed": sum(m["row_completed"] for m in mine),
             "collisions": sum(m["collisions"] for m in mine),
@@ -268,7 +274,8 @@ def _by_vineyard(per: list[dict[str, Any]]) -> dict[str, Any] | None:
             "cnn_share": round(float(np.mean([m["source_share"]["cnn"] for m in mine])), 4),
             "row_end": row_end_summary(mine),
         }
-    return out
+
+    return per_vineyard(per, figures)
 
 
 def evaluate(
