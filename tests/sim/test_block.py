@@ -144,18 +144,25 @@ def test_the_summary_lines_without_and_with_settled_rows() -> None:
     )
 
 
-def test_a_short_block_drives_both_rows_through_one_turn() -> None:
+def _short_block(
+    rows: int, row_length_m: float, image_scale: float
+) -> tuple[BlockFollower, SimConfig]:
+    """A depth-only follower and a world of ``rows`` short rows, the block keys agreeing."""
     cfg = VinenavConfig()
-    cfg = replace(cfg, block=replace(cfg.block, rows=2))
+    cfg = replace(cfg, block=replace(cfg.block, rows=rows))
     sim = SimConfig(
-        row_length_m=10.0,
-        image_scale=0.5,
+        row_length_m=row_length_m,
+        image_scale=image_scale,
         rows_per_side=1,
-        block=SimBlockConfig(rows=2),
+        block=SimBlockConfig(rows=rows),
         camera=cfg.camera,
     )
-    planner = create_planner(cfg, on_missing_model="depth")
-    run = simulate_block(BlockFollower(planner), sim, 1, 3, progress=False)
+    return BlockFollower(create_planner(cfg, on_missing_model="depth")), sim
+
+
+def test_a_short_block_drives_both_rows_through_one_turn() -> None:
+    follower, sim = _short_block(2, 10.0, 0.5)
+    run = simulate_block(follower, sim, 1, 3, progress=False)
     t, per = run.figures["total"], run.figures["per_episode"][0]
     assert per["outcome"] == "block_done"
     assert per["rows_done"] == [0, 1] and per["rows_in_order"] == 2
@@ -169,18 +176,9 @@ def test_a_short_block_drives_both_rows_through_one_turn() -> None:
 
 
 def test_block_episodes_cycle_through_the_given_vineyards() -> None:
-    cfg = VinenavConfig()
-    cfg = replace(cfg, block=replace(cfg.block, rows=1))
-    sim = SimConfig(
-        row_length_m=5.0,
-        image_scale=0.25,
-        rows_per_side=1,
-        block=SimBlockConfig(rows=1),
-        camera=cfg.camera,
-    )
-    planner = create_planner(cfg, on_missing_model="depth")
+    follower, sim = _short_block(1, 5.0, 0.25)
     run = simulate_block(
-        BlockFollower(planner), sim, 3, 5, progress=False, vineyards=("dormant", "sparse_gravel")
+        follower, sim, 3, 5, progress=False, vineyards=("dormant", "sparse_gravel")
     )
     per = run.figures["per_episode"]
     assert [p["vineyard"] for p in per] == ["dormant", "sparse_gravel", "dormant"]
