@@ -89,7 +89,11 @@ def test_all_presets_in_turn_with_row_end_figures(
         (["--episodes", "0"], "ERROR: --episodes must be at least 1, got 0"),
         # the flags are dotted keys of the config: its dataclasses' limits speak
         (["--sunlight", "1.5"], "ERROR: sim.sensor.sunlight_share: 1.5 must be less than 1.0"),
-        (["--vineyard", "mars"], "ERROR: sim.vineyard: 'mars' is not one of 'full_canopy'"),
+        (
+            ["--vineyard", "mars"],
+            "ERROR: --vineyard 'mars' is not one of 'full_canopy', 'young_leaves', 'dormant', "
+            "'tall_trellis_red_soil', 'sparse_gravel', 'all'",
+        ),
         (
             ["--mode", "cnn", "--model", "none"],
             "ERROR: mode cnn needs a CNN model, and the model is 'none'",

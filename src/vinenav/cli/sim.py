@@ -102,6 +102,11 @@ def register(subparsers: Any) -> None:
 def load_settings(args: argparse.Namespace) -> Loaded:
     """The planner's and the simulator's sections from ``--config``, this command's flags
     on top (as dotted keys, so the dataclasses' limits apply), then ``--set``."""
+    from vinenav.sim.vineyard import PRESETS
+
+    if args.vineyard is not None and args.vineyard not in (*PRESETS, ALL_PRESETS):
+        names = ", ".join(repr(name) for name in (*PRESETS, ALL_PRESETS))
+        raise UsageError(f"--vineyard {args.vineyard!r} is not one of {names}")
     flags: list[tuple[str, Any]] = []
     for key, value in (
         ("planner.mode", args.mode),
