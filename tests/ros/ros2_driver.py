@@ -23,6 +23,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Log
+from rclpy.node import NodeNameNonExistentError
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
@@ -205,9 +206,14 @@ class Driver(DriverBase):
         return (cmd.header.stamp.sec, cmd.header.stamp.nanosec)
 
     def node_topics(self) -> tuple[set[str], set[str]]:
-        """(published, subscribed) topic names of the node, from the ROS graph."""
-        pubs = self.node.get_publisher_names_and_types_by_node(self.name, self.namespace)
-        subs = self.node.get_subscriber_names_and_types_by_node(self.name, self.namespace)
+        """(published, subscribed) topic names of the node, from the ROS graph; none while
+        discovery has not seen the node yet (it is asynchronous: how soon depends on what ran
+        before in the process)."""
+        try:
+            pubs = self.node.get_publisher_names_and_types_by_node(self.name, self.namespace)
+            subs = self.node.get_subscriber_names_and_types_by_node(self.name, self.namespace)
+        except NodeNameNonExistentError:
+            return set(), set()
         return {t for t, _ in pubs}, {t for t, _ in subs}
 
     def set_param(self, name: str, value: Any) -> str | None:
