@@ -94,23 +94,53 @@ RESTART_FRAMES = 60
 
 @dataclass(frozen=True)
 class _Sampling:
-    """The sampled pixels whose rays can meet the bands, flat in the frame, with per pixel
-    the depths (mm) that put its point in every band, its forward and rightward metres per
-    mm of depth and its bin offset (``nbins`` for the left side, 0 for the right);
-    ``below`` is the offset of the pixel one row down."""
+    """The sampled pixels whose rays can meet the bands, flat in the frame (``index``) and
+    the pixel one row down of each (``index_below``), with per pixel the depths (mm) that put
+    its point in every band, as the lowest one and their number (``lo_mm``, ``count_mm``), its
+    forward and rightward metres per mm of depth and its bin offset (``nbins`` for the left
+    side, 0 for the right)."""
 
     index: np.ndarray
+    index_below: np.ndarray
     lo_mm: np.ndarray
-    hi_mm: np.ndarray
+    count_mm: np.ndarray
     forward: np.ndarray
     right: np.ndarray
     side: np.ndarray
-    below: int
     nbins: int
 
 
-@lru_cache(maxsize=CACHE_SIZES)
 def _sampling(
+    shape: tuple[int, int], intr: Intrinsics, cfg: RowEndConfig, mount: CameraMount
+) -> _Sampling:
+    """The sampling of one frame size, config and mount; the last one found by identity (the
+    planner passes the same objects frame after frame, and hashing four dataclasses costs
+    more than a tenth of the measurement)."""
+    last = _LAST.entry
+    if (
+        last is not None
+        and last[0] == shape
+        and last[1] is intr
+        and last[2] is cfg
+        and last[3] is mount
+    ):
+        return last[4]
+    value = _make_sampling(shape, intr, cfg, mount)
+    _LAST.entry = (shape, intr, cfg, mount, value)  # one assignment: safe across threads
+    return value
+
+
+class _LastSampling:
+    """The sampling of the last call and what it was for."""
+
+    entry: tuple[tuple[int, int], Intrinsics, RowEndConfig, CameraMount, _Sampling] | None = None
+
+
+_LAST = _LastSampling()
+
+
+@lru_cache(maxsize=CACHE_SIZES)
+def _make_sampling(
     shape: tuple[int, int], intr: Intrinsics, cfg: RowEndConfig, mount: CameraMount
 ) -> _Sampling:
     """The sampling of one frame size, config and mount (each band an interval of depth)."""
@@ -145,23 +175,26 @@ def _sampling(
             flat_ok = mount.height_m >= target if is_min else mount.height_m <= target
             if not flat_ok:
                 hi = np.where(rise == 0, -1.0, hi)
-    lo_mm = np.clip(np.ceil(lo * 1000.0), 1, 65535).astype(np.uint16)
-    hi_mm = np.clip(np.floor(np.minimum(hi, 70.0) * 1000.0), 0, 65535).astype(np.uint16)
+    lo_mm = np.clip(np.ceil(lo * 1000.0), 1, 65535).astype(np.int64)
+    hi_mm = np.clip(np.floor(np.minimum(hi, 70.0) * 1000.0), 0, 65535).astype(np.int64)
     # Rays that meet no band (most of those looking down at the ground) are never read.
     r, c = np.nonzero(lo_mm <= hi_mm)
     nbins = max(1, math.ceil((cfg.max_range_m - cfg.min_range_m) / cfg.bin_m))
+    index = (row_ix[r] * cols_px + col_ix[c]).astype(np.intp)
     out = _Sampling(
-        index=row_ix[r] * cols_px + col_ix[c],
-        lo_mm=lo_mm[r, c],
-        hi_mm=hi_mm[r, c],
+        index=index,
+        index_below=index + cols_px,
+        lo_mm=lo_mm[r, c].astype(np.uint16),
+        # lo <= z <= hi as (z - lo) mod 2^16 < hi - lo + 1: lo >= 1, so the count fits.
+        count_mm=(hi_mm[r, c] - lo_mm[r, c] + 1).astype(np.uint16),
         forward=forward[r, c] * 1e-3,
         right=kx[r, c] * 1e-3,
         side=np.where(kx[r, c] < 0, nbins, 0).astype(np.int64),
-        below=cols_px,
         nbins=nbins,
     )
-    for a in (out.index, out.lo_mm, out.hi_mm, out.forward, out.right, out.side):
+    for a in (out.index, out.index_below, out.lo_mm, out.count_mm, out.forward, out.right):
         a.setflags(write=False)
+    out.side.setflags(write=False)
     return out
 
 
@@ -174,14 +207,15 @@ def measure_walls(
     flat = depth_mm.reshape(-1)
     z = flat[s.index]
     share = float(np.count_nonzero(z)) / max(1, z.size)
-    keep = np.flatnonzero((z >= s.lo_mm) & (z <= s.hi_mm))
-    z_mm = z[keep].astype(np.int32)
-    below = flat[s.index[keep] + s.below].astype(np.int32)
-    # A surface reads about the same in the next pixel; a lone noisy reading does not.
-    same = np.abs(z_mm - below) * 1000 <= z_mm * round(cfg.agree_fraction * 1000)
-    keep, z_mm = keep[same], z_mm[same]
+    # A surface reads about the same in the next pixel; a lone noisy reading does not. Tested
+    # on every sample at once: cheaper than picking the band's samples out first.
+    z32 = z.astype(np.int32)
+    same = np.abs(z32 - flat[s.index_below]) * 1000 <= z32 * round(cfg.agree_fraction * 1000)
+    # In the bands (lo <= z <= hi in one comparison: below lo wraps round) and agreeing.
+    keep = np.flatnonzero(((z - s.lo_mm) < s.count_mm) & same)
     if keep.size == 0:
         return WallSight(None, False, valid_share=share)
+    z_mm = z32[keep]
     ahead_m = z_mm * s.forward[keep] + mount.forward_m
     nbins = s.nbins
     # Each point's step, the left side's numbered after the right's: one count for both.
