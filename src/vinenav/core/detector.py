@@ -132,24 +132,23 @@ def robust_max_of(sub: np.ndarray, valid: np.ndarray, cfg: DetectorConfig) -> in
     plenty for a percentile, it halves the cost, and (whole rows) it keeps the detector exactly
     mirror-symmetric."""
     rows, mask = sub[::2], valid[::2]
-    if not mask.any():
+    n = int(np.count_nonzero(mask))
+    if n == 0:
         rows, mask = sub, valid
-    # OpenCV's masked histogram (no gather of the valid values first) in the same 32 mm bins
-    # as robust_max; float32 counts are exact below 2^24 samples.
-    hist = cv2.calcHist([rows], [0], mask.view(np.uint8), [_BINS], [0, 65536]).reshape(-1)
-    top = int(cv2.minMaxLoc(rows, mask.view(np.uint8))[1])
-    return _percentile_of_hist(hist, percentile=cfg.max_percentile, top=top)
-
-
-_BINS = 65536 >> _BIN_SHIFT
-
-
-def _percentile_of_hist(hist: np.ndarray, percentile: float, top: int) -> int:
-    """:func:`robust_max` from its histogram (``hist``, 32 mm bins) and the maximum ``top``."""
-    cum = np.cumsum(hist[: (top >> _BIN_SHIFT) + 1], dtype=np.int64)
-    rank = percentile / 100.0 * (cum[-1] - 1)
-    idx = int(np.searchsorted(cum, rank, side="right"))
-    if idx < cum.size - 1:  # below the top bin, whose upper edge may lie above the maximum
+        n = int(np.count_nonzero(mask))
+        if n == 0:
+            return 0
+    # robust_max's histogram answer without the histogram (a fifth of the time): the
+    # cumulative count first exceeds the rank p (n - 1) in the 32 mm bin of the order
+    # statistic at floor(p (n - 1)), so one partition finds that bin, and the maximum lies in
+    # the part above it. The invalid readings become 0, below (or equal to) every valid one:
+    # the valid order statistics follow them (cheaper than picking the valid ones out).
+    values = (rows * mask).reshape(-1)
+    k = values.size - n + int(cfg.max_percentile / 100.0 * (n - 1))
+    part = np.partition(values, k)
+    idx = int(part[k]) >> _BIN_SHIFT
+    top = int(part[k:].max())
+    if idx < top >> _BIN_SHIFT:  # below the top bin, whose upper edge may lie above the maximum
         return (idx + 1) << _BIN_SHIFT
     return min((idx + 1) << _BIN_SHIFT, top)
 
