@@ -9,9 +9,10 @@ So the planner stops, with the reason, when for longer than ``planner.max_frozen
 - the stamp is the same (measured on the monotonic clock: stamp time does not move then).
 
 "The same" is a sampled comparison: 16 whole rows, evenly spaced, of the depth frame (and of
-the RGB frame when given) equal the previous frame's. For a frozen stream that is exact (the
-frames are identical, so every sample is); a live one differs in thousands of pixels, so the
-samples see it at once. Whole rows are a memory copy each: about 10 us a 640 x 480 pair.
+the RGB frame when given) equal the previous frame's (integer rows compared as bytes). For a
+frozen stream that is exact (the frames are identical, so every sample is); a live one
+differs in thousands of pixels, so the samples see it at once. Whole rows are a memory copy
+each: a few microseconds a 640 x 480 pair.
 The RGB frame takes part because a depth frame can legitimately repeat: a covered lens or
 full sunlight gives all-zero depth, frame after frame, while the colour image still moves
 (and the CNN backup drives on it).
@@ -37,7 +38,7 @@ class FrozenCamera:
         self.reset()
 
     def reset(self) -> None:
-        self._samples: tuple[np.ndarray, np.ndarray | None] | None = None
+        self._samples: tuple[_Sample, _Sample | None] | None = None
         self._same_since_s = 0.0  # stamp of the first frame of the current picture
         self._stamp: float | None = None
         self._stamp_since_wall_s = 0.0  # monotonic time the current stamp was first seen
@@ -49,6 +50,8 @@ class FrozenCamera:
         if not self.max_frozen_s > 0:
             return None
         samples = (_sample(depth), None if rgb is None else _sample(rgb))
+        # Integer samples are (shape, dtype, bytes): one tuple comparison, a memcmp that
+        # stops at the first difference (a live frame differs in its first row).
         same = self._samples is not None and _equal(samples, self._samples)
         self._samples = samples
         if not same or stamp_s < self._same_since_s:
@@ -70,18 +73,28 @@ class FrozenCamera:
         return None
 
 
-def _sample(image: np.ndarray) -> np.ndarray:
+#: One frame's sample: (shape, dtype, bytes) of integer rows (the planner's uint16 depth and
+#: uint8 colour), a copy of other rows (float rows compare by value: NaN never equals).
+_Sample = tuple[tuple[int, ...], str, bytes] | np.ndarray
+
+
+def _sample(image: np.ndarray) -> _Sample:
     step = max(1, math.ceil(image.shape[0] / SAMPLE_ROWS))
-    return image[step // 2 :: step].copy()
+    rows = image[step // 2 :: step]
+    if rows.dtype.kind in "biu":
+        return rows.shape, rows.dtype.str, rows.tobytes()
+    return rows.copy()
 
 
-def _equal(
-    a: tuple[np.ndarray, np.ndarray | None], b: tuple[np.ndarray, np.ndarray | None]
-) -> bool:
+def _equal(a: tuple[_Sample, _Sample | None], b: tuple[_Sample, _Sample | None]) -> bool:
     for x, y in zip(a, b, strict=True):
-        if (x is None) != (y is None):
-            return False
-        if x is not None and y is not None and (x.shape != y.shape or not np.array_equal(x, y)):
+        if x is None or y is None:
+            if x is not y:
+                return False
+        elif isinstance(x, tuple) or isinstance(y, tuple):
+            if not (isinstance(x, tuple) and isinstance(y, tuple) and x == y):
+                return False
+        elif x.shape != y.shape or not np.array_equal(x, y):
             return False
     return True
 

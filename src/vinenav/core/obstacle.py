@@ -103,7 +103,9 @@ BELOW_RANGE_MM = 3000
 #: per frame.
 LOWERED_STEP_M = 0.02
 
-_Below = tuple[np.ndarray, np.ndarray, np.ndarray]
+#: The below-ground bounds on the window of samples where they are not empty: (row0, row1,
+#: col0, col1) in the sampled grid, and lo, hi and drop there.
+_Below = tuple[tuple[int, int, int, int], np.ndarray, np.ndarray, np.ndarray]
 _Bounds = tuple[np.ndarray, np.ndarray, tuple[int, int, int, int], _Below]
 
 #: Per-size depth limits kept: a robot sees one frame size; at the largest frame the
@@ -190,7 +192,28 @@ def _range_bounds(
     lower = np.ones_like(limit)
     for a in (lower, upper):
         a.setflags(write=False)
-    return lower, upper, bounds, below_ground_bounds(shape, intr, cfg, mount, step)
+    return lower, upper, bounds, _below_window(shape, intr, cfg, mount, step)
+
+
+@lru_cache(maxsize=CACHE_SIZES)
+def _below_window(
+    shape: tuple[int, int], intr: Intrinsics, cfg: ObstacleConfig, mount: CameraMount, step: int
+) -> _Below:
+    """:func:`below_ground_bounds` cut to the smallest window of samples that holds every
+    non-empty range (rays into the ground nearby, in the corridor: a few percent of the
+    frame), so :func:`_lowered` reads only that (empty ranges count nothing anyway)."""
+    lo, hi, drop = below_ground_bounds(shape, intr, cfg, mount, step)
+    some = lo <= hi
+    rows, cols = np.flatnonzero(some.any(axis=1)), np.flatnonzero(some.any(axis=0))
+    if rows.size == 0:
+        window = (0, 0, 0, 0)
+    else:
+        window = (int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1)
+    r0, r1, c0, c1 = window
+    out = tuple(np.ascontiguousarray(a[r0:r1, c0:c1]) for a in (lo, hi, drop))
+    for a in out:
+        a.setflags(write=False)
+    return window, out[0], out[1], out[2]
 
 
 @lru_cache(maxsize=CACHE_SIZES)
@@ -241,9 +264,10 @@ def lowered_mount(
     ground. The height is rounded to :data:`LOWERED_STEP_M` and never below the mount's."""
     shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
     step = sample_step(shape, cfg)
-    lo, hi, drop = below_ground_bounds(shape, intr, cfg, mount, step)
+    lo, _, _ = below_ground_bounds(shape, intr, cfg, mount, step)
     roi = _sampled(depth_mm, roi_bounds(shape, cfg), step, lo.shape)
-    return _lowered(roi, (lo, hi, drop), min_pixels_for(shape, cfg), step, mount)
+    below = _below_window(shape, intr, cfg, mount, step)
+    return _lowered(roi, below, min_pixels_for(shape, cfg), step, mount)
 
 
 def _lowered(
@@ -253,7 +277,10 @@ def _lowered(
     step: int,
     mount: CameraMount,
 ) -> CameraMount | None:
-    lo, hi, drop = below
+    (r0, r1, c0, c1), lo, hi, drop = below
+    if r1 == r0:
+        return None  # no sample's ray meets the ground below the plane nearby
+    roi = roi[r0:r1, c0:c1]
     mask = cv2.inRange(roi, lo, hi)
     if cv2.countNonZero(mask) * step * step <= threshold:
         return None
