@@ -235,8 +235,9 @@ def estimate_lane(
     s = _sampling(shape, intrinsics, cfg, mount)
     z = depth_mm.reshape(-1)[s.index]
     # lo <= z <= hi in one comparison: below lo wraps round to a large number.
-    at = np.flatnonzero((z[: s.wall_lo.size] - s.wall_lo) < s.wall_count)
-    n_left = int(np.searchsorted(at, s.n_left))  # the left wall's candidates come first
+    wall = (z[: s.wall_lo.size] - s.wall_lo) < s.wall_count
+    n_left = int(np.count_nonzero(wall[: s.n_left]))  # the left wall's candidates come first
+    at = np.flatnonzero(wall)
     n_right = at.size - n_left
     if n_left < cfg.min_points or n_right < cfg.min_points:
         return None
@@ -312,15 +313,16 @@ def _edge_slopes(
     share = (p / 100.0, (100.0 - p) / 100.0)
     least = cfg.min_bin_points
     first = 0
+    pick, frac, find = picks.append, fracs.append, found.append
     for group, n in enumerate(counts):
         if n >= least:
             wall = group & 1
             pos = (n - 1) * share[wall]
             lo = int(pos)
-            picks.append(first + lo)
-            picks.append(first + (lo + 1 if lo + 1 < n else n - 1))
-            fracs.append(pos - lo)
-            found.append((wall, group >> 1, sums[group] / n))
+            pick(first + lo)
+            pick(first + (lo + 1 if lo + 1 < n else n - 1))
+            frac(pos - lo)
+            find((wall, group >> 1, sums[group] / n))
         first += n
     if len(found) < 3:
         return None, None

@@ -76,6 +76,7 @@ class Planner:
         #: Single-row mode past the row-end event (vinenav.core.rowend.RunOut).
         self.run_out = RunOut(config.row_end)
         self._said_intrinsics = False
+        self._fx_last: tuple[Intrinsics, int, int, float] | None = None
         self._typed_classifier: object = None
         self._has_infer = False
         #: Per-stage timing for the benchmarks (vinenav.core.stages); None: not timed.
@@ -219,9 +220,19 @@ class Planner:
             lateral = lane.centre_at(-m.forward_m) - m.lateral_m
         heading = None
         if cmd.d_px is not None:
-            fx = _frame_fx(intr, depth_mm.shape[1], depth_mm.shape[0])
+            fx = self._frame_fx(intr, depth_mm.shape[1], depth_mm.shape[0])
             heading = -math.atan(cmd.d_px / fx)  # d > 0: the row end lies right
         return lateral, heading
+
+    def _frame_fx(self, intr: Intrinsics, width_px: int, height_px: int) -> float:
+        """The focal length of ``intr`` scaled to a frame's size, kept for the last
+        intrinsics object and size (hashing the intrinsics per frame costs more)."""
+        last = self._fx_last
+        if last is not None and last[0] is intr and last[1] == width_px and last[2] == height_px:
+            return last[3]
+        fx = _frame_fx(intr, width_px, height_px)
+        self._fx_last = (intr, width_px, height_px, fx)
+        return fx
 
     def step(
         self,

@@ -14,14 +14,17 @@ class CommandShaper:
 
     def __init__(self, cfg: ControlConfig) -> None:
         self.cfg = cfg
+        # Once: the config is frozen, and the planner asks on every frame.
+        self._active = (
+            cfg.smoothing_alpha < 1.0
+            or cfg.max_linear_accel_m_s2 > 0
+            or cfg.max_angular_accel_rad_s2 > 0
+        )
         self.reset()
 
     @property
     def active(self) -> bool:
-        c = self.cfg
-        return (
-            c.smoothing_alpha < 1.0 or c.max_linear_accel_m_s2 > 0 or c.max_angular_accel_rad_s2 > 0
-        )
+        return self._active
 
     def reset(self) -> None:
         self._last: tuple[float, float] | None = None
@@ -39,7 +42,7 @@ class CommandShaper:
         self._last, self._stamp = (linear, angular), stamp_s
 
     def __call__(self, linear: float, angular: float, stamp_s: float) -> tuple[float, float]:
-        if not self.active:
+        if not self._active:
             return linear, angular
         last, prev_stamp = self._last, self._stamp
         self._stamp = stamp_s
