@@ -57,6 +57,7 @@ def paper_detector(cfg: DetectorConfig) -> DetectorConfig:
         washout_invalid_fraction=1.0,
         washout_fragments=False,
         open_above_horizon=False,
+        drop_capped=False,
         max_width_fraction=1.0,
     )
 

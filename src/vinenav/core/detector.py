@@ -248,12 +248,22 @@ def detect_window(
         grown = labels[y0 : by + bh + 1, x0 : bx + bw + 1] == label
         inner = grown[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw]
         full_x = bx
+        cols = _count_down(inner)
+        if cfg.drop_capped and cfg.min_border_ratio > 0:
+            # Columns framed straight by a near surface above are seen under or through it.
+            cols[_capped_columns(sub, inner, bx, by, int(cfg.min_border_ratio * thr))] = 0
+            if int(cols.sum()) * (s * s) < min_area:
+                reason = HOLES_ONLY if reason == TOO_SMALL else reason
+                continue
         if cfg.column_profile > 0:
-            bx, bw = _column_span(inner, bx, cfg.column_profile)
+            bx, bw = _column_span(cols, bx, cfg.column_profile)
+        elif cfg.drop_capped and cfg.min_border_ratio > 0:
+            keep = np.flatnonzero(cols)
+            bx, bw = full_x + int(keep[0]), int(keep[-1] - keep[0] + 1)
         if bw * s > cfg.max_width_fraction * width:
             reason = TOO_LARGE
             continue
-        if cfg.min_border_ratio > 0 and _is_hole(
+        if cfg.min_border_ratio > 0 and not cfg.drop_capped and _is_hole(
             sub, valid, grown, (full_x, by, inner.shape[1], bh), thr, cfg
         ):
             reason = HOLES_ONLY if reason == TOO_SMALL else reason
@@ -365,14 +375,38 @@ def _open_band(valid: np.ndarray, sky: _Sky) -> np.ndarray:
     return gap
 
 
-def _column_span(region: np.ndarray, x: int, fraction: float) -> tuple[int, int]:
-    """(x, w) of the region's columns (``region``: its cells in its box, which starts at
-    column ``x``) that hold at least ``fraction`` of its tallest column.
+def _capped_columns(
+    sub: np.ndarray, region: np.ndarray, x: int, y: int, near_mm: int
+) -> np.ndarray:
+    """Per column of a region (``region``: its cells in its box at ``x``, ``y``), True when one
+    of the two cells just above the column's top cell reads nearer than ``near_mm``.
+
+    The row end is open above: no wall ever stands over the lane's far end in its own column
+    (the walls' bearings bracket it at every distance), and where something stands above it
+    (a building, a hand-made frame) the depth grows towards it, as along the lane. Far field
+    framed straight by a near surface above is seen under or through it: the next lanes
+    between the trunks under a canopy a low camera looks under, a hole in the near wall. Such
+    views join the row end's region along the horizon and would widen or move its window.
+    The first reading of the two cells above counts: a lone cell without a reading (speckle)
+    above does not open a column."""
+    tops = region.argmax(axis=0) + y
+    cols = np.arange(x, x + region.shape[1])
+    above = np.zeros(region.shape[1], np.uint16)  # the first reading of the two, 0: none
+    for k in (2, 1):
+        r = tops - k
+        ok = r >= 0
+        d = sub[r[ok], cols[ok]]
+        above[ok] = np.where(d > 0, d, above[ok])
+    return (above - np.uint16(1)) < near_mm - 1  # type: ignore[no-any-return]
+
+
+def _column_span(cols: np.ndarray, x: int, fraction: float) -> tuple[int, int]:
+    """(x, w) of a region's columns (``cols``: its cell count per column of its box, which
+    starts at column ``x``) that hold at least ``fraction`` of its tallest column.
 
     Far field seen low through the trunks, or through a gap merged with the region, adds short
     columns at the sides; the row end is the tall part between the canopies."""
-    cols = _count_down(region)
-    keep = np.flatnonzero(cols >= fraction * cols.max())
+    keep = np.flatnonzero(cols >= max(1.0, fraction * cols.max()))
     return x + int(keep[0]), int(keep[-1] - keep[0] + 1)
 
 
@@ -480,3 +514,4 @@ def _is_hole(
 
 
 _KERNEL = np.ones((3, 3), np.uint8)
+

@@ -112,6 +112,12 @@ class DetectorConfig:
         "no reading between the horizon and the sky cut counts as far field: beyond range or "
         "sky, seen over the lane (off = paper: only readings count)",
     )
+    drop_capped: bool = spec(
+        True,
+        "far field with a reading nearer than min_border_ratio x the threshold above it in its "
+        "column is seen under or through a nearer surface (trunks under the canopy, canopy "
+        "holes), not the row end, which is open above (off = paper)",
+    )
     washout_fragments: bool = spec(
         True,
         "a frame whose far field lies mostly in pieces smaller than the area threshold is "
