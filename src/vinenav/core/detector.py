@@ -263,8 +263,10 @@ def detect_window(
         if bw * s > cfg.max_width_fraction * width:
             reason = TOO_LARGE
             continue
-        if cfg.min_border_ratio > 0 and not cfg.drop_capped and _is_hole(
-            sub, valid, grown, (full_x, by, inner.shape[1], bh), thr, cfg
+        if (
+            cfg.min_border_ratio > 0
+            and not cfg.drop_capped
+            and _is_hole(sub, valid, grown, (full_x, by, inner.shape[1], bh), thr, cfg)
         ):
             reason = HOLES_ONLY if reason == TOO_SMALL else reason
             continue
@@ -514,4 +516,3 @@ def _is_hole(
 
 
 _KERNEL = np.ones((3, 3), np.uint8)
-
