@@ -11,7 +11,14 @@ from hypothesis import strategies as st
 
 from vinenav.core.camera import CameraMount, Intrinsics
 from vinenav.core.control import control_law
-from vinenav.core.detector import _capped_columns, detect_window, horizon_rows, robust_max
+from vinenav.core.detector import (
+    _capped_columns,
+    _row_weights,
+    _topmost_pairs,
+    detect_window,
+    horizon_rows,
+    robust_max,
+)
 from vinenav.core.frames import FrameError
 from vinenav.core.settings import ControlConfig, DetectorConfig
 from vinenav.synthetic.scenes import corridor_frame
@@ -367,41 +374,50 @@ def test_far_field_under_a_near_surface_leaves_the_window() -> None:
     # trunks (columns 340..499, rows 160..279, 7 m) under the canopy's underside (1.5 m
     # everywhere else). Sky cut off, so the frame's own rows decide. Mask grid (4, offset 1):
     # row end = mask columns 75..84, 20 cells tall (mask rows 50..69); trunk view = columns
-    # 85..124, 30 cells tall (rows 40..69), one region. Robust maximum 7000, threshold 3500,
-    # near = 0.7 x 3500 = 2450 mm.
+    # 85..124, 30 cells tall (rows 40..69), one region. Robust maximum 7000, threshold 3500.
     depth = np.full(SHAPE, 1500, dtype=np.uint16)
     depth[:200, 300:340] = 0
     depth[200:280, 300:340] = 7000
     depth[160:280, 340:500] = 7000
     no_sky = dataclasses.replace(CFG, sky_cut=False)
     # The region hole test instead (drop_capped off) takes the whole region for a hole (40
-    # of its 50 columns capped, its border mostly 1500): the row end is lost.
+    # of its 50 columns capped, its border mostly 1500 < 0.7 x 3500): the row end is lost.
     region_test = dataclasses.replace(no_sky, drop_capped=False)
     assert detect_window(depth, region_test, 8000).reason == "far field only in canopy holes"
     # Without either: the profile keeps columns >= 0.5 x 30 = 15 cells tall, all 50, so the
     # window spans 300..499 (core = box), centre 400, d = +80.
-    plain = detect_window(depth, dataclasses.replace(no_sky, min_border_ratio=0.0), 8000)
-    assert plain.window is not None
-    assert (plain.window.x, plain.window.w, plain.window.d_px) == (300, 200, 80.0)
-    # With it: over the trunk view's top (mask row 39, image row 157) reads 1500 < 2450, so
-    # its columns are dropped; the row end's 10 x 20 cells (3200 px >= 3072) remain: x 300,
-    # w 40, d = 300 + 20 - 320 = 0; the rows stay the region's (mask 40..69: y 160, h 120).
+    plain = dataclasses.replace(region_test, min_border_ratio=0.0)
+    det = detect_window(depth, plain, 8000)
+    assert det.window is not None
+    assert (det.window.x, det.window.w, det.window.d_px) == (300, 200, 80.0)
+    # With it: above the trunk view's columns read 1500 (< 3500) in every mask row 0..39, so
+    # they are dropped; the row end's 10 x 20 cells (3200 px >= 3072) remain: x 300, w 40,
+    # d = 300 + 20 - 320 = 0; the rows stay the region's (mask 40..69: y 160, h 120).
     det = detect_window(depth, no_sky, 8000)
     assert det.reason == "window found" and det.window is not None
     w = det.window
     assert (w.x, w.y, w.w, w.h, w.d_px) == (300, 160, 40, 120, 0.0)
 
 
-def test_capped_columns_take_the_first_reading_above() -> None:
-    # A region in rows 3..5 of columns 0..4; what lies above each column's top (rows 1, 2):
-    # col 0: 1500 right above -> capped; col 1: a speckle gap, then 1500 -> capped;
-    # col 2: 3000 (between near and the threshold: depth growing) -> open; col 3: nothing
-    # at all (sky) -> open; col 4: 3000 right above, 1500 over it -> open (the first counts).
-    sub = np.full((6, 5), 7000, dtype=np.uint16)
-    sub[1:3] = [[0, 1500, 0, 0, 1500], [1500, 0, 3000, 0, 3000]]
-    region = np.zeros((3, 5), bool)
-    region[:] = True
-    capped = _capped_columns(sub, region, 0, 3, 2450)
-    assert capped.tolist() == [True, True, False, False, False]
+def test_capped_columns_need_two_readings_under_the_threshold_above() -> None:
+    # A region in rows 4..5 of columns 0..5 (threshold 3500); above each column (rows 0..3):
+    # col 0: 1500 in rows 0, 1 (a pair) -> capped; col 1: 1500 in rows 2, 3 (the pair just
+    # above the top) -> capped; col 2: one 1500 (a flying pixel) -> open; col 3: nothing
+    # (sky) -> open; col 4: 1500, gap, 1500 (no two adjacent) -> open; col 5: 1500 in rows
+    # 0, 1 over far readings (an underside that reads far, seen obliquely) -> capped.
+    sub = np.full((6, 6), 7000, dtype=np.uint16)
+    sub[:4, 0] = [1500, 1500, 7000, 7000]
+    sub[:4, 1] = [7000, 7000, 1500, 1500]
+    sub[:4, 2] = [7000, 1500, 7000, 7000]
+    sub[:4, 3] = 0
+    sub[:4, 4] = [7000, 1500, 0, 1500]
+    sub[:4, 5] = [1500, 1500, 7000, 7000]
+    # Topmost pairs as rows - r (6 - r): col 0 pair at row 0 -> 6, col 1 at row 2 -> 4,
+    # col 5 at row 0 -> 6; the region's top row 4 has weight 2, so capped needs >= 4.
+    weight = _row_weights(sub.shape)
+    cap = _topmost_pairs(sub, 3500, weight, 4)
+    assert cap.tolist() == [6, 4, 0, 0, 0, 6]
+    capped = _capped_columns(cap, weight, np.ones((2, 6), bool), 0, 4)
+    assert capped.tolist() == [True, True, False, False, False, True]
     # A region whose top is the image's first row has nothing above: open.
-    assert not _capped_columns(sub, region, 0, 0, 2450).any()
+    assert not _capped_columns(cap, weight, np.ones((6, 6), bool), 0, 0).any()

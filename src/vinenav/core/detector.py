@@ -236,28 +236,58 @@ def detect_window(
     # more likely a gap in the near canopy, so interior regions come first, largest first.
     x0, x1 = stats[big, cv2.CC_STAT_LEFT], stats[big, cv2.CC_STAT_LEFT] + stats[big, 2]
     side = (x0 == 0) | (x1 >= sub.shape[1])
-    order = big[np.lexsort((-areas[big - 1], side))]
+    # Per region: its cells in its box grown by one cell (the hole test's border ring), and
+    # which of its columns lie under a nearer surface (drop_capped). A region open above in
+    # some column comes before one framed from above in all (a view under or through a wall).
+    cells: dict[int, tuple[np.ndarray, np.ndarray | None, bool]] = {}
+    # Per column, the topmost pair of readings under the threshold, as rows - r (0: none).
+    weight = _row_weights(sub.shape)
+    cap = None
+    if cfg.drop_capped:
+        # Only pairs above some region cell count: rows down to the lowest region bottom.
+        bottom = int((stats[big, cv2.CC_STAT_TOP] + stats[big, cv2.CC_STAT_HEIGHT]).max())
+        cap = _topmost_pairs(sub, thr, weight, bottom)
+
+    def region_cells(label: int) -> tuple[np.ndarray, np.ndarray | None, bool]:
+        if label not in cells:
+            bx, by, bw, bh = (int(v) for v in stats[label, :4])
+            y0, x0 = max(0, by - 1), max(0, bx - 1)
+            grown = labels[y0 : by + bh + 1, x0 : bx + bw + 1] == label
+            capped, framed = None, False
+            if cap is not None:
+                inner = grown[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw]
+                capped = _capped_columns(cap, weight, inner, bx, by)
+                # A region of no readings only (the open band) shows no range: last too.
+                framed = bool(capped.all()) or not (inner & valid[by : by + bh, bx : bx + bw]).any()
+            cells[label] = (grown, capped, framed)
+        return cells[label]
+
+    if big.size == 1 or cap is None:
+        order = big[np.lexsort((-areas[big - 1], side))]
+    else:
+        framed = np.array([region_cells(int(label))[2] for label in big])
+        order = big[np.lexsort((-areas[big - 1], side, framed))]
     mid2 = width / s  # twice the image centre column on the mask grid
     reason = TOO_SMALL
     for label in order:
         area = int(areas[label - 1])
         bx, by, bw, bh = (int(v) for v in stats[label, :4])
-        # The region's cells in its box grown by one cell (the hole test's border ring), once
-        # for the three tests below.
         y0, x0 = max(0, by - 1), max(0, bx - 1)
-        grown = labels[y0 : by + bh + 1, x0 : bx + bw + 1] == label
+        grown, capped, is_framed = region_cells(int(label))
         inner = grown[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw]
         full_x = bx
         cols = _count_down(inner)
-        if cfg.drop_capped and cfg.min_border_ratio > 0:
-            # Columns framed straight by a near surface above are seen under or through it.
-            cols[_capped_columns(sub, inner, bx, by, int(cfg.min_border_ratio * thr))] = 0
+        # Every column under a nearer reading (is_framed): the region hole test decides.
+        # Columns under a nearer surface are seen under or through it; where the region also
+        # holds columns open above (the row end), they are dropped.
+        if capped is not None and not is_framed and capped.any():
+            cols[capped] = 0
             if int(cols.sum()) * (s * s) < min_area:
                 reason = HOLES_ONLY if reason == TOO_SMALL else reason
                 continue
         if cfg.column_profile > 0:
             bx, bw = _column_span(cols, bx, cfg.column_profile)
-        elif cfg.drop_capped and cfg.min_border_ratio > 0:
+        elif capped is not None and not is_framed:
             keep = np.flatnonzero(cols)
             bx, bw = full_x + int(keep[0]), int(keep[-1] - keep[0] + 1)
         if bw * s > cfg.max_width_fraction * width:
@@ -265,7 +295,7 @@ def detect_window(
             continue
         if (
             cfg.min_border_ratio > 0
-            and not cfg.drop_capped
+            and (is_framed or not cfg.drop_capped)
             and _is_hole(sub, valid, grown, (full_x, by, inner.shape[1], bh), thr, cfg)
         ):
             reason = HOLES_ONLY if reason == TOO_SMALL else reason
@@ -377,29 +407,49 @@ def _open_band(valid: np.ndarray, sky: _Sky) -> np.ndarray:
     return gap
 
 
+def _topmost_pairs(sub: np.ndarray, thr: int, weight: np.ndarray, rows: int) -> np.ndarray:
+    """Per column of the mask grid, the topmost pair of vertically adjacent readings not
+    above ``thr`` (rows r and r + 1, r + 1 < ``rows``: only those above a region cell), as
+    the grid's rows - r (``weight``: :func:`_row_weights`); 0 where there is none."""
+    if rows < 2:
+        return np.zeros(sub.shape[1], weight.dtype)
+    below = (sub[:rows] - np.uint16(1)) < thr  # a reading not above the threshold: 0 wraps
+    pairs = below[:-1] & below[1:]
+    weight = weight[: rows - 1]
+    if weight.dtype == np.uint8:
+        return (weight * pairs.view(np.uint8)).max(axis=0)  # type: ignore[no-any-return]
+    return (weight * pairs).max(axis=0)  # type: ignore[no-any-return]
+
+
 def _capped_columns(
-    sub: np.ndarray, region: np.ndarray, x: int, y: int, near_mm: int
+    cap: np.ndarray, weight: np.ndarray, region: np.ndarray, x: int, y: int
 ) -> np.ndarray:
-    """Per column of a region (``region``: its cells in its box at ``x``, ``y``), True when one
-    of the two cells just above the column's top cell reads nearer than ``near_mm``.
+    """Per column of a region (``region``: its cells in its box at ``x``, ``y``), True when a
+    nearer surface lies above it: two vertically adjacent readings under the far threshold
+    somewhere above the column's top cell (``cap``: :func:`_topmost_pairs`, the topmost pair
+    lies above the top when any does; ``weight``: :func:`_row_weights` of the grid).
 
     The row end is open above: no wall ever stands over the lane's far end in its own column
-    (the walls' bearings bracket it at every distance), and where something stands above it
-    (a building, a hand-made frame) the depth grows towards it, as along the lane. Far field
-    framed straight by a near surface above is seen under or through it: the next lanes
-    between the trunks under a canopy a low camera looks under, a hole in the near wall. Such
-    views join the row end's region along the horizon and would widen or move its window.
-    The first reading of the two cells above counts: a lone cell without a reading (speckle)
-    above does not open a column."""
-    tops = region.argmax(axis=0) + y
-    cols = np.arange(x, x + region.shape[1])
-    above = np.zeros(region.shape[1], np.uint16)  # the first reading of the two, 0: none
-    for k in (2, 1):
-        r = tops - k
-        ok = r >= 0
-        d = sub[r[ok], cols[ok]]
-        above[ok] = np.where(d > 0, d, above[ok])
-    return (above - np.uint16(1)) < near_mm - 1  # type: ignore[no-any-return]
+    (the walls' bearings bracket it at every distance); above it lie the sky, range's end, or
+    what stands at the row end, farther still. Far field under a nearer surface is seen under
+    or through it: the next lanes between the trunks under a canopy a low camera looks under
+    (up past the canopy's underside, which seen obliquely reads far too, and the sky cut), a
+    hole in the near wall. Such views join the row end's region along the horizon and widen
+    or move its window. Two readings: a lone flying pixel in the sky is no surface."""
+    bh, bw = region.shape
+    w = weight[y : y + bh, x : x + bw]  # rows - r
+    top = (w * region.view(np.uint8) if w.dtype == np.uint8 else w * region).max(axis=0)
+    # The top row t has weight rows - t; the pair at r lies above it when r <= t - 2.
+    # No overflow: the weights fit their dtype with 2 to spare (_row_weights).
+    return cap[x : x + bw] >= top + 2  # type: ignore[no-any-return]
+
+
+@lru_cache(maxsize=4)
+def _row_weights(shape: tuple[int, int]) -> np.ndarray:
+    """rows - r per cell of a ``shape`` grid (uint8 where it fits, for speed)."""
+    rows, cols = shape
+    dtype = np.uint8 if rows <= 253 else np.uint32
+    return np.ascontiguousarray(np.broadcast_to((rows - np.arange(rows))[:, None], shape), dtype)
 
 
 def _column_span(cols: np.ndarray, x: int, fraction: float) -> tuple[int, int]:
