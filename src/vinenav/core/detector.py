@@ -24,11 +24,20 @@ Steps (paper in brackets, our changes after the dash):
    by default, since a sunlit patch on the ground leaves the row end readable.
 4. [contours, largest region, area threshold] - connected regions with their pixel counts
    (the area is the region's, not its rectangle's, so a thin diagonal streak stays small).
-   Regions whose border is largely much nearer than the threshold (``min_border_ratio``) are
-   holes in the canopy seen through a near wall: the real row end is reached by depth growing
-   smoothly along the row, so its border lies just under the threshold all round. Regions cut
-   by the left or right image edge (gaps in the near canopy open the view into the next lane)
-   are taken only when no interior region qualifies.
+   - open above (``drop_capped``): the row end is open above in its columns (no wall stands
+   over the lane's far end in its own column; above it lie the sky, range's end or what stands
+   at the row end, farther still). A region's column with two readings under the threshold
+   anywhere above its top cell is seen under or through a nearer surface (the next lanes
+   between the trunks under the canopy a low camera looks under, a canopy hole): such columns
+   are dropped from the region where it also holds open columns (they joined the row end along
+   the horizon), and regions framed from above in every column (or without any reading) come
+   after regions open above.
+   - framed regions (and all regions with ``drop_capped`` off) whose border is largely much
+   nearer than the threshold (``min_border_ratio``) are holes in the canopy seen through a
+   near wall: the real row end is reached by depth growing smoothly along the row, so its
+   border lies just under the threshold all round. Regions cut by the left or right image
+   edge (gaps in the near canopy open the view into the next lane) are taken only when no
+   interior region qualifies.
 5. - column profile: the window spans only the region's columns that are at least
    ``column_profile`` of its tallest column. Far field seen low through the trunks (or through a
    gap that merged with the row end) adds short columns at the sides; the row end is the tall
