@@ -415,7 +415,7 @@ def test_capped_columns_need_two_readings_under_the_threshold_above() -> None:
     # Topmost pairs as rows - r (6 - r): col 0 pair at row 0 -> 6, col 1 at row 2 -> 4,
     # col 5 at row 0 -> 6; the region's top row 4 has weight 2, so capped needs >= 4.
     weight = _row_weights(sub.shape)
-    cap = _topmost_pairs(sub, 3500, weight, 4)
+    cap = _topmost_pairs((sub[:4] > 0) & (sub[:4] <= 3500), weight)
     assert cap.tolist() == [6, 4, 0, 0, 0, 6]
     capped = _capped_columns(cap, weight, np.ones((2, 6), bool), 0, 4)
     assert capped.tolist() == [True, True, False, False, False, True]

@@ -52,6 +52,7 @@ Steps (paper in brackets, our changes after the dash):
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -217,7 +218,8 @@ def detect_window(
 
     top = robust_max_of(sub, valid, cfg)
     thr = int(cfg.far_ratio * top)
-    far = (sub > thr) & valid
+    above_thr = sub > thr
+    far = above_thr & valid
     if sky is not None:
         if sky.keep is None:  # a level horizon: one slice
             far[: sky.top] = False
@@ -255,7 +257,9 @@ def detect_window(
     if cfg.drop_capped:
         # Only pairs above some region cell count: rows down to the lowest region bottom.
         bottom = int((stats[big, cv2.CC_STAT_TOP] + stats[big, cv2.CC_STAT_HEIGHT]).max())
-        cap = _topmost_pairs(sub, thr, weight, bottom)
+        # A reading not above the threshold: valid and not above it (True > False).
+        below = np.greater(valid[:bottom], above_thr[:bottom])
+        cap = _topmost_pairs(below, weight)
 
     def region_cells(label: int) -> tuple[np.ndarray, np.ndarray | None, bool]:
         if label not in cells:
@@ -271,14 +275,22 @@ def detect_window(
             cells[label] = (grown, capped, framed)
         return cells[label]
 
-    if big.size == 1 or cap is None:
-        order = big[np.lexsort((-areas[big - 1], side))]
-    else:
-        framed = np.array([region_cells(int(label))[2] for label in big])
-        order = big[np.lexsort((-areas[big - 1], side, framed))]
+    order = big[np.lexsort((-areas[big - 1], side))]
+
+    def candidates() -> Iterator[int]:
+        # Regions open above in that order, then the framed ones (found lazily: the first
+        # region is usually taken, and the others' cells are never needed).
+        framed = []
+        for label in order:
+            if cap is not None and region_cells(int(label))[2]:
+                framed.append(int(label))
+            else:
+                yield int(label)
+        yield from framed
+
     mid2 = width / s  # twice the image centre column on the mask grid
     reason = TOO_SMALL
-    for label in order:
+    for label in candidates():
         area = int(areas[label - 1])
         bx, by, bw, bh = (int(v) for v in stats[label, :4])
         y0, x0 = max(0, by - 1), max(0, bx - 1)
@@ -416,13 +428,13 @@ def _open_band(valid: np.ndarray, sky: _Sky) -> np.ndarray:
     return gap
 
 
-def _topmost_pairs(sub: np.ndarray, thr: int, weight: np.ndarray, rows: int) -> np.ndarray:
-    """Per column of the mask grid, the topmost pair of vertically adjacent readings not
-    above ``thr`` (rows r and r + 1, r + 1 < ``rows``: only those above a region cell), as
-    the grid's rows - r (``weight``: :func:`_row_weights`); 0 where there is none."""
+def _topmost_pairs(below: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """Per column, the topmost pair of vertically adjacent cells of ``below`` (readings not
+    above the threshold, in the mask grid's top rows), rows r and r + 1, as the grid's
+    rows - r (``weight``: :func:`_row_weights`); 0 where there is none."""
+    rows = below.shape[0]
     if rows < 2:
-        return np.zeros(sub.shape[1], weight.dtype)
-    below = (sub[:rows] - np.uint16(1)) < thr  # a reading not above the threshold: 0 wraps
+        return np.zeros(below.shape[1], weight.dtype)
     pairs = below[:-1] & below[1:]
     weight = weight[: rows - 1]
     if weight.dtype == np.uint8:
