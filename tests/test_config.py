@@ -79,7 +79,7 @@ def test_empty_file_gives_the_defaults(tmp_path: Path) -> None:
         (
             "detector:\n  far_ratoi: 0.5\n",
             r"detector\.far_ratoi: unknown key \(known keys: column_profile, core_ratio, "
-            r"downsample, far_ratio,",
+            r"downsample, drop_capped, far_ratio,",
         ),
         (
             "colour: {}\n",

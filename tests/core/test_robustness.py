@@ -211,7 +211,12 @@ def test_gap_beside_the_row_end(sky: str) -> None:
     # core is open above (the lane between the canopy tops), the gap's is capped by canopy.
     scene = NOISY.with_(hole_boxes=((-1, 2.0, 5.0, 0.0, 1.5),), sky=sky, lateral_offset_m=0.4)
     assert row_end_error(scene) <= ROW_END_PX
-    assert row_end_error(scene, cfg=NO_CORE) > 80.0  # the merged box centres on the gap
+    # Without the core step nor the open-above rule the merged box centres on the gap; the
+    # open-above rule alone drops the gap's columns capped by the canopy over it, which
+    # moves the box towards the row end (57-65 px off here) but not onto it: the core does.
+    plain_box = dataclasses.replace(NO_CORE, drop_capped=False)
+    assert row_end_error(scene, cfg=plain_box) > 80.0
+    assert row_end_error(scene, cfg=NO_CORE) < row_end_error(scene, cfg=plain_box)
 
 
 @pytest.mark.parametrize("seed", range(4))

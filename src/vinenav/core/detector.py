@@ -26,8 +26,9 @@ Steps (paper in brackets, our changes after the dash):
    (the area is the region's, not its rectangle's, so a thin diagonal streak stays small).
    - open above (``drop_capped``): the row end is open above in its columns (no wall stands
    over the lane's far end in its own column; above it lie the sky, range's end or what stands
-   at the row end, farther still). A region's column with two readings under the threshold
-   anywhere above its top cell is seen under or through a nearer surface (the next lanes
+   at the row end, farther still). A region's column with two readings under
+   ``min_border_ratio`` x the threshold anywhere above its top cell is seen under or through
+   a nearer surface (the next lanes
    between the trunks under the canopy a low camera looks under, a canopy hole): such columns
    are dropped from the region where it also holds open columns (they joined the row end along
    the horizon), and regions framed from above in every column (or without any reading) come
@@ -218,8 +219,7 @@ def detect_window(
 
     top = robust_max_of(sub, valid, cfg)
     thr = int(cfg.far_ratio * top)
-    above_thr = sub > thr
-    far = above_thr & valid
+    far = (sub > thr) & valid
     if sky is not None:
         if sky.keep is None:  # a level horizon: one slice
             far[: sky.top] = False
@@ -251,15 +251,16 @@ def detect_window(
     # which of its columns lie under a nearer surface (drop_capped). A region open above in
     # some column comes before one framed from above in all (a view under or through a wall).
     cells: dict[int, tuple[np.ndarray, np.ndarray | None, bool]] = {}
-    # Per column, the topmost pair of readings under the threshold, as rows - r (0: none).
+    # Per column, the topmost pair of near readings, as rows - r (0: none).
     weight = _row_weights(sub.shape)
     cap = None
-    if cfg.drop_capped:
+    if cfg.drop_capped and cfg.min_border_ratio > 0:
         # Only pairs above some region cell count: rows down to the lowest region bottom.
         bottom = int((stats[big, cv2.CC_STAT_TOP] + stats[big, cv2.CC_STAT_HEIGHT]).max())
-        # A reading not above the threshold: valid and not above it (True > False).
-        below = np.greater(valid[:bottom], above_thr[:bottom])
-        cap = _topmost_pairs(below, weight)
+        # A surface clearly in front: readings under min_border_ratio x the threshold (a
+        # wall at about the threshold's distance reads either side of it in noise).
+        near_mm = int(cfg.min_border_ratio * thr)
+        cap = _topmost_pairs((sub[:bottom] - np.uint16(1)) < near_mm - 1, weight)
 
     def region_cells(label: int) -> tuple[np.ndarray, np.ndarray | None, bool]:
         if label not in cells:
@@ -429,8 +430,8 @@ def _open_band(valid: np.ndarray, sky: _Sky) -> np.ndarray:
 
 
 def _topmost_pairs(below: np.ndarray, weight: np.ndarray) -> np.ndarray:
-    """Per column, the topmost pair of vertically adjacent cells of ``below`` (readings not
-    above the threshold, in the mask grid's top rows), rows r and r + 1, as the grid's
+    """Per column, the topmost pair of vertically adjacent cells of ``below`` (near readings,
+    in the mask grid's top rows), rows r and r + 1, as the grid's
     rows - r (``weight``: :func:`_row_weights`); 0 where there is none."""
     rows = below.shape[0]
     if rows < 2:
@@ -446,8 +447,9 @@ def _capped_columns(
     cap: np.ndarray, weight: np.ndarray, region: np.ndarray, x: int, y: int
 ) -> np.ndarray:
     """Per column of a region (``region``: its cells in its box at ``x``, ``y``), True when a
-    nearer surface lies above it: two vertically adjacent readings under the far threshold
-    somewhere above the column's top cell (``cap``: :func:`_topmost_pairs`, the topmost pair
+    nearer surface lies above it: two vertically adjacent readings clearly nearer than the far
+    threshold (under ``min_border_ratio`` x it) somewhere above the column's top cell
+    (``cap``: :func:`_topmost_pairs`, the topmost pair
     lies above the top when any does; ``weight``: :func:`_row_weights` of the grid).
 
     The row end is open above: no wall ever stands over the lane's far end in its own column
