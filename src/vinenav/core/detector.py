@@ -255,12 +255,16 @@ def detect_window(
     weight = _row_weights(sub.shape)
     cap = None
     if cfg.drop_capped and cfg.min_border_ratio > 0:
-        # Only pairs above some region cell count: rows down to the lowest region bottom.
+        # Only pairs above some region cell count: rows down to the lowest region bottom,
+        # the columns the regions span.
         bottom = int((stats[big, cv2.CC_STAT_TOP] + stats[big, cv2.CC_STAT_HEIGHT]).max())
+        c0, c1 = int(x0.min()), int(x1.max())
         # A surface clearly in front: readings under min_border_ratio x the threshold (a
         # wall at about the threshold's distance reads either side of it in noise).
         near_mm = int(cfg.min_border_ratio * thr)
-        cap = _topmost_pairs((sub[:bottom] - np.uint16(1)) < near_mm - 1, weight)
+        cap = np.zeros(sub.shape[1], weight.dtype)
+        part = sub[:bottom, c0:c1]
+        cap[c0:c1] = _topmost_pairs((part - np.uint16(1)) < near_mm - 1, weight[:, c0:c1])
 
     def region_cells(label: int) -> tuple[np.ndarray, np.ndarray | None, bool]:
         if label not in cells:
