@@ -24,11 +24,21 @@ Steps (paper in brackets, our changes after the dash):
    by default, since a sunlit patch on the ground leaves the row end readable.
 4. [contours, largest region, area threshold] - connected regions with their pixel counts
    (the area is the region's, not its rectangle's, so a thin diagonal streak stays small).
-   Regions whose border is largely much nearer than the threshold (``min_border_ratio``) are
-   holes in the canopy seen through a near wall: the real row end is reached by depth growing
-   smoothly along the row, so its border lies just under the threshold all round. Regions cut
-   by the left or right image edge (gaps in the near canopy open the view into the next lane)
-   are taken only when no interior region qualifies.
+   - open above (``drop_capped``): the row end is open above in its columns (no wall stands
+   over the lane's far end in its own column; above it lie the sky, range's end or what stands
+   at the row end, farther still). A region's column with two readings under
+   ``min_border_ratio`` x the threshold anywhere above its top cell is seen under or through
+   a nearer surface (the next lanes
+   between the trunks under the canopy a low camera looks under, a canopy hole): such columns
+   are dropped from the region where it also holds open columns (they joined the row end along
+   the horizon), and regions framed from above in every column (or without any reading) come
+   after regions open above.
+   - framed regions (and all regions with ``drop_capped`` off) whose border is largely much
+   nearer than the threshold (``min_border_ratio``) are holes in the canopy seen through a
+   near wall: the real row end is reached by depth growing smoothly along the row, so its
+   border lies just under the threshold all round. Regions cut by the left or right image
+   edge (gaps in the near canopy open the view into the next lane) are taken only when no
+   interior region qualifies.
 5. - column profile: the window spans only the region's columns that are at least
    ``column_profile`` of its tallest column. Far field seen low through the trunks (or through a
    gap that merged with the row end) adds short columns at the sides; the row end is the tall
@@ -43,6 +53,7 @@ Steps (paper in brackets, our changes after the dash):
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -235,25 +246,82 @@ def detect_window(
     # more likely a gap in the near canopy, so interior regions come first, largest first.
     x0, x1 = stats[big, cv2.CC_STAT_LEFT], stats[big, cv2.CC_STAT_LEFT] + stats[big, 2]
     side = (x0 == 0) | (x1 >= sub.shape[1])
+    # Per region: its cells in its box grown by one cell (the hole test's border ring), and
+    # which of its columns lie under a nearer surface (drop_capped). A region open above in
+    # some column comes before one framed from above in all (a view under or through a wall).
+    cells: dict[int, tuple[np.ndarray, np.ndarray | None, bool]] = {}
+    # Per column, the topmost pair of near readings, as rows - r (0: none).
+    weight = _row_weights(sub.shape)
+    cap = None
+    if cfg.drop_capped and cfg.min_border_ratio > 0:
+        # Only pairs above some region cell count: rows down to the lowest region bottom,
+        # the columns the regions span.
+        bottom = int((stats[big, cv2.CC_STAT_TOP] + stats[big, cv2.CC_STAT_HEIGHT]).max())
+        c0, c1 = int(x0.min()), int(x1.max())
+        # A surface clearly in front: readings under min_border_ratio x the threshold (a
+        # wall at about the threshold's distance reads either side of it in noise).
+        near_mm = int(cfg.min_border_ratio * thr)
+        cap = np.zeros(sub.shape[1], weight.dtype)
+        part = sub[:bottom, c0:c1]
+        cap[c0:c1] = _topmost_pairs((part - np.uint16(1)) < near_mm - 1, weight[:, c0:c1])
+
+    def region_cells(label: int) -> tuple[np.ndarray, np.ndarray | None, bool]:
+        if label not in cells:
+            bx, by, bw, bh = (int(v) for v in stats[label, :4])
+            y0, x0 = max(0, by - 1), max(0, bx - 1)
+            grown = labels[y0 : by + bh + 1, x0 : bx + bw + 1] == label
+            capped, framed = None, False
+            if cap is not None:
+                inner = grown[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw]
+                capped = _capped_columns(cap, weight, inner, bx, by)
+                # A region of no readings only (the open band) shows no range: last too.
+                framed = bool(capped.all()) or not (inner & valid[by : by + bh, bx : bx + bw]).any()
+            cells[label] = (grown, capped, framed)
+        return cells[label]
+
     order = big[np.lexsort((-areas[big - 1], side))]
+
+    def candidates() -> Iterator[int]:
+        # Regions open above in that order, then the framed ones (found lazily: the first
+        # region is usually taken, and the others' cells are never needed).
+        framed = []
+        for label in order:
+            if cap is not None and region_cells(int(label))[2]:
+                framed.append(int(label))
+            else:
+                yield int(label)
+        yield from framed
+
     mid2 = width / s  # twice the image centre column on the mask grid
     reason = TOO_SMALL
-    for label in order:
+    for label in candidates():
         area = int(areas[label - 1])
         bx, by, bw, bh = (int(v) for v in stats[label, :4])
-        # The region's cells in its box grown by one cell (the hole test's border ring), once
-        # for the three tests below.
         y0, x0 = max(0, by - 1), max(0, bx - 1)
-        grown = labels[y0 : by + bh + 1, x0 : bx + bw + 1] == label
+        grown, capped, is_framed = region_cells(int(label))
         inner = grown[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw]
         full_x = bx
+        cols = _count_down(inner)
+        # Every column under a nearer reading (is_framed): the region hole test decides.
+        # Columns under a nearer surface are seen under or through it; where the region also
+        # holds columns open above (the row end), they are dropped.
+        if capped is not None and not is_framed and capped.any():
+            cols[capped] = 0
+            if int(cols.sum()) * (s * s) < min_area:
+                reason = HOLES_ONLY if reason == TOO_SMALL else reason
+                continue
         if cfg.column_profile > 0:
-            bx, bw = _column_span(inner, bx, cfg.column_profile)
+            bx, bw = _column_span(cols, bx, cfg.column_profile)
+        elif capped is not None and not is_framed:
+            keep = np.flatnonzero(cols)
+            bx, bw = full_x + int(keep[0]), int(keep[-1] - keep[0] + 1)
         if bw * s > cfg.max_width_fraction * width:
             reason = TOO_LARGE
             continue
-        if cfg.min_border_ratio > 0 and _is_hole(
-            sub, valid, grown, (full_x, by, inner.shape[1], bh), thr, cfg
+        if (
+            cfg.min_border_ratio > 0
+            and (is_framed or not cfg.drop_capped)
+            and _is_hole(sub, valid, grown, (full_x, by, inner.shape[1], bh), thr, cfg)
         ):
             reason = HOLES_ONLY if reason == TOO_SMALL else reason
             continue
@@ -364,14 +432,59 @@ def _open_band(valid: np.ndarray, sky: _Sky) -> np.ndarray:
     return gap
 
 
-def _column_span(region: np.ndarray, x: int, fraction: float) -> tuple[int, int]:
-    """(x, w) of the region's columns (``region``: its cells in its box, which starts at
-    column ``x``) that hold at least ``fraction`` of its tallest column.
+def _topmost_pairs(below: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """Per column, the topmost pair of vertically adjacent cells of ``below`` (near readings,
+    in the mask grid's top rows), rows r and r + 1, as the grid's
+    rows - r (``weight``: :func:`_row_weights`); 0 where there is none."""
+    rows = below.shape[0]
+    if rows < 2:
+        return np.zeros(below.shape[1], weight.dtype)
+    pairs = below[:-1] & below[1:]
+    weight = weight[: rows - 1]
+    if weight.dtype == np.uint8:
+        return (weight * pairs.view(np.uint8)).max(axis=0)  # type: ignore[no-any-return]
+    return (weight * pairs).max(axis=0)  # type: ignore[no-any-return]
+
+
+def _capped_columns(
+    cap: np.ndarray, weight: np.ndarray, region: np.ndarray, x: int, y: int
+) -> np.ndarray:
+    """Per column of a region (``region``: its cells in its box at ``x``, ``y``), True when a
+    nearer surface lies above it: two vertically adjacent readings clearly nearer than the far
+    threshold (under ``min_border_ratio`` x it) somewhere above the column's top cell
+    (``cap``: :func:`_topmost_pairs`, the topmost pair
+    lies above the top when any does; ``weight``: :func:`_row_weights` of the grid).
+
+    The row end is open above: no wall ever stands over the lane's far end in its own column
+    (the walls' bearings bracket it at every distance); above it lie the sky, range's end, or
+    what stands at the row end, farther still. Far field under a nearer surface is seen under
+    or through it: the next lanes between the trunks under a canopy a low camera looks under
+    (up past the canopy's underside, which seen obliquely reads far too, and the sky cut), a
+    hole in the near wall. Such views join the row end's region along the horizon and widen
+    or move its window. Two readings: a lone flying pixel in the sky is no surface."""
+    bh, bw = region.shape
+    w = weight[y : y + bh, x : x + bw]  # rows - r
+    top = (w * region.view(np.uint8) if w.dtype == np.uint8 else w * region).max(axis=0)
+    # The top row t has weight rows - t; the pair at r lies above it when r <= t - 2.
+    # No overflow: the weights fit their dtype with 2 to spare (_row_weights).
+    return cap[x : x + bw] >= top + 2  # type: ignore[no-any-return]
+
+
+@lru_cache(maxsize=4)
+def _row_weights(shape: tuple[int, int]) -> np.ndarray:
+    """rows - r per cell of a ``shape`` grid (uint8 where it fits, for speed)."""
+    rows, cols = shape
+    dtype = np.uint8 if rows <= 253 else np.uint32
+    return np.ascontiguousarray(np.broadcast_to((rows - np.arange(rows))[:, None], shape), dtype)
+
+
+def _column_span(cols: np.ndarray, x: int, fraction: float) -> tuple[int, int]:
+    """(x, w) of a region's columns (``cols``: its cell count per column of its box, which
+    starts at column ``x``) that hold at least ``fraction`` of its tallest column.
 
     Far field seen low through the trunks, or through a gap merged with the region, adds short
     columns at the sides; the row end is the tall part between the canopies."""
-    cols = _count_down(region)
-    keep = np.flatnonzero(cols >= fraction * cols.max())
+    keep = np.flatnonzero(cols >= max(1.0, fraction * cols.max()))
     return x + int(keep[0]), int(keep[-1] - keep[0] + 1)
 
 
