@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vinenav.core.backup import MAX_GAP_S, LaneMemory
+from vinenav.core.backup import MAX_GAP_S, LaneMemory, adjacent_mass, row_gate
 from vinenav.core.settings import CnnControlConfig
 from vinenav.core.types import Command, Source
 
@@ -173,3 +173,78 @@ def test_the_cue_reads_the_colour_frame_at_its_own_size() -> None:
     assert at_size.source is Source.CNN and given_large.source is Source.CNN
     assert given_large.reason == at_size.reason
     assert given_large.angular_rad_s == pytest.approx(at_size.angular_rad_s, abs=1e-9)
+
+
+# --- the row gate: is this a row at all, apart from which class --------------------------
+def test_the_adjacent_mass_by_hand() -> None:
+    # A view at the centre/left boundary (seen in the simulator at a start 7.8 deg off).
+    assert adjacent_mass([0.39, 0.54, 0.07]) == pytest.approx(0.93)
+    assert adjacent_mass([1 / 3, 1 / 3, 1 / 3]) == pytest.approx(2 / 3)  # no row: uniform
+    assert adjacent_mass([0.5, 0.0, 0.5]) == pytest.approx(0.5)  # both sides: the least
+    assert adjacent_mass([0.0, 0.0, 1.0]) == 1.0
+
+
+def test_the_gate_by_hand() -> None:
+    adjacent = dataclasses.replace(CNN, gate="adjacent", min_adjacent_mass=0.85)
+    boundary = [0.39, 0.54, 0.07]
+    gate = row_gate(boundary, adjacent, proportional=True)
+    assert gate.passed and gate.kind == "row"
+    assert (gate.value, gate.threshold) == (pytest.approx(0.93), 0.85)
+    # The row end in view: centre 0.55, the sides alike: 0.55 + 0.25 = 0.80 < 0.85.
+    end = row_gate([0.2, 0.55, 0.25], adjacent, proportional=True)
+    assert not end.passed and end.value == pytest.approx(0.80)
+    # The class commands need the class itself: the top class against min_confidence.
+    classes = row_gate(boundary, adjacent, proportional=False)
+    assert not classes.passed and classes.kind == "top"
+    assert (classes.value, classes.threshold) == (0.54, 0.6)
+    top = dataclasses.replace(CNN, gate="top")
+    assert row_gate(boundary, top, proportional=True) == classes
+    assert row_gate([0.1, 0.6, 0.3], top, proportional=True).passed  # 0.6 reaches 0.6
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3).filter(lambda v: sum(v) > 1e-6))
+def test_the_adjacent_mass_is_bounded_and_mirror_symmetric(raw: list[float]) -> None:
+    p = [v / sum(raw) for v in raw]
+    mass = adjacent_mass(p)
+    assert 0.5 - 1e-12 <= mass <= 1.0 + 1e-12
+    assert mass >= max(p) - 1e-12  # a frame the top gate passes at t passes this one at t
+    assert adjacent_mass(p[::-1]) == pytest.approx(mass)
+
+
+# --- the hold: a row followed a moment ago does not vanish in one frame -------------------
+HOLD = dataclasses.replace(CNN, hold_s=3.0, lateral_gain_rad_s_per_m=0.0)
+
+
+def test_the_hold_steers_on_the_carried_heading_for_hold_s() -> None:
+    mem = LaneMemory()
+    mem.advance(0.0)
+    assert mem.hold(HOLD) is None  # no row frame yet
+    mem.steer(0.1, HOLD)  # the row 0.1 rad left: heading -0.1 (raw, no state before)
+    mem.observe(Command(0.4, 0.12, Source.CNN, "cnn"))
+    mem.advance(0.5)  # turned 0.12 x 0.5 = 0.06 rad: heading -0.04
+    held = mem.hold(HOLD)
+    assert held is not None and mem.held_s() == pytest.approx(0.5)
+    assert held.heading_rad == pytest.approx(-0.04)
+    assert held.angular_rad_s == pytest.approx(1.2 * 0.04)  # the law, no new bearing
+    assert mem.heading_rad == pytest.approx(-0.04)  # holding blends nothing in
+    for stamp in (1.0, 1.5, 2.0, 2.5, 3.0):  # frames at 2 Hz, each one held
+        mem.observe(Command(0.4, 0.0, Source.CNN, "held"))
+        mem.advance(stamp)
+    assert mem.hold(HOLD) is not None  # 3.0 s: still within
+    mem.advance(3.1)
+    assert mem.hold(HOLD) is None  # 3.1 s after the last row frame: a stop
+    assert mem.hold(dataclasses.replace(HOLD, hold_s=0.0)) is None
+
+
+def test_a_depth_command_is_a_row_frame_and_a_gap_ends_the_hold() -> None:
+    mem = remembered(stamp_s=10.0)  # a depth command at 10 s
+    mem.advance(11.0)
+    assert mem.held_s() == pytest.approx(1.0)
+    held = mem.hold(dataclasses.replace(CNN, hold_s=3.0))
+    assert held is not None and held.lateral_m is not None  # the offset steers too
+    mem.advance(11.0 + MAX_GAP_S + 0.1)  # a pause: nothing carried over it
+    assert mem.held_s() is None and mem.hold(HOLD) is None
+    mem = remembered()
+    mem.reset()
+    assert mem.row_stamp_s is None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -420,6 +421,9 @@ def test_the_class_controller_stays_selectable_and_is_the_fallback() -> None:
 
 def test_low_confidence_or_a_bad_bearing_stops_the_proportional_controller() -> None:
     cmd = Planner(cnn_config(), BearingClassifier([0.3, 0.4, 0.3], 0.1)).plan(BLANK, RGB)
+    assert cmd.is_stop and cmd.reason == "depth layer off; cnn center 0.40, row 0.70 below 0.85"
+    top = cnn_config(gate="top")
+    cmd = Planner(top, BearingClassifier([0.3, 0.4, 0.3], 0.1)).plan(BLANK, RGB)
     assert cmd.is_stop and cmd.reason == "depth layer off; cnn center 0.40 below 0.60"
     cmd = Planner(cnn_config(), BearingClassifier([0.1, 0.8, 0.1], float("nan"))).plan(BLANK, RGB)
     assert cmd.is_stop and cmd.reason == "depth layer off; classifier bearing invalid: nan"
@@ -433,3 +437,41 @@ def test_the_controller_setting_is_checked() -> None:
         ConfigError, match=r"controller: 'pid' is not one of 'proportional', 'classes'"
     ):
         from_mapping(VinenavConfig, {"cnn": {"controller": "pid"}})
+
+
+def test_a_view_between_centre_and_a_side_is_a_row_for_the_adjacent_gate() -> None:
+    # The bundled model at a start 7.8 deg off in the simulator: [0.39, 0.54, 0.07].
+    clf = BearingClassifier([0.39, 0.54, 0.07], -0.12)
+    cmd = Planner(cnn_config(), clf).plan(BLANK, RGB)
+    assert cmd.source is Source.CNN and cmd.linear_m_s == 0.4
+    assert cmd.angular_rad_s == pytest.approx(-1.2 * 0.12)
+    assert cmd.reason == "depth layer off; cnn center 0.54, row bearing -6.9 deg"
+    # The top gate stops it (0.54 < 0.6); so do the class commands, whatever the gate.
+    for cfg in (cnn_config(gate="top"), cnn_config("classes")):
+        cmd = Planner(cfg, clf).plan(BLANK, RGB)
+        assert cmd.is_stop and cmd.reason == "depth layer off; cnn center 0.54 below 0.60"
+
+
+def test_the_hold_carries_the_heading_over_frames_that_fail_the_gate() -> None:
+    clf = BearingClassifier([0.1, 0.8, 0.1], 0.1)
+    # The same blank frames at advancing stamps: the frozen-camera stop off for this test.
+    cfg = cnn_config(hold_s=1.0, bearing_filter=1.0)
+    cfg = dataclasses.replace(cfg, planner=PlannerConfig(mode="cnn", max_frozen_s=0.0))
+    planner = Planner(cfg, clf)
+    first = planner.plan(BLANK, RGB, stamp_s=0.0)
+    assert first.angular_rad_s == pytest.approx(0.12)  # 1.2 x 0.1, no acceleration limit hit
+    clf.probs = [0.2, 0.55, 0.25]  # the row end in view: row 0.80, below 0.85
+    held = planner.plan(BLANK, RGB, stamp_s=0.5)
+    assert held.source is Source.CNN and held.linear_m_s == first.linear_m_s
+    assert held.reason == (
+        "depth layer off; cnn center 0.55, row 0.80 below 0.85: holding the carried row "
+        f"bearing {math.degrees(0.1 - first.angular_rad_s * 0.5):+.1f} deg (0.5 of 1.0 s)"
+    )
+    assert planner.plan(BLANK, RGB, stamp_s=1.0).source is Source.CNN  # 1.0 s: still held
+    late = planner.plan(BLANK, RGB, stamp_s=1.1)
+    assert late.is_stop and late.reason == "depth layer off; cnn center 0.55, row 0.80 below 0.85"
+    # Off (0 s): the first frame that fails stops.
+    planner = Planner(cnn_config(hold_s=0.0), BearingClassifier([0.1, 0.8, 0.1], 0.1))
+    planner.plan(BLANK, RGB, stamp_s=0.0)
+    planner.classifier.probs = [0.2, 0.55, 0.25]  # type: ignore[union-attr]
+    assert planner.plan(BLANK, RGB, stamp_s=0.1).is_stop

@@ -120,6 +120,20 @@ def test_the_cnn_commands_follow_the_configured_limits() -> None:
         ({"control": {"max_linear_m_s": 10**400}}, r"control\.max_linear_m_s: 10{400} is not fin"),
         ({"planner": {"max_frozen_s": -1}}, r"planner\.max_frozen_s: -1\.0 is below the min"),
         ({"planner": {"max_frame_pixels": 10}}, r"planner\.max_frame_pixels: 10 is below the m"),
+        # the backup's row gate and hold (vinenav.core.backup.row_gate, LaneMemory.hold)
+        ({"cnn": {"gate": "max"}}, r"cnn\.gate: 'max' is not one of 'top', 'adjacent'"),
+        (
+            {"cnn": {"min_adjacent_mass": 0.4}},
+            r"cnn\.min_adjacent_mass: 0\.4 is below the minimum 0\.5",
+        ),
+        (
+            {"cnn": {"min_adjacent_mass": 1.5}},
+            r"cnn\.min_adjacent_mass: 1\.5 is above the maximum 1\.0",
+        ),
+        ({"cnn": {"hold_s": -1}}, r"cnn\.hold_s: -1\.0 is below the minimum 0\.0"),
+        ({"cnn": {"hold_s": 11}}, r"cnn\.hold_s: 11\.0 is above the maximum 10\.0"),
+        ({"cnn": {"hold_s": float("nan")}}, r"cnn\.hold_s: nan is not a number"),
+        ({"cnn": {"hold": 1}}, r"cnn\.hold: unknown key \(known keys: .*hold_s"),
     ],
 )
 def test_implausible_settings_are_refused_naming_the_key(

@@ -17,12 +17,19 @@ window. :class:`LaneMemory` keeps them:
 
 The steering law: ``w = -k_b psi - k_e exp(-age / T) e`` (``cnn.bearing_gain_rad_s_per_rad``,
 ``cnn.lateral_gain_rad_s_per_m``, ``cnn.lateral_memory_s``), within ``cnn.max_angular_rad_s``.
+
+Which frames are a row at all (:func:`row_gate`): with ``cnn.gate`` adjacent, the mass of the
+two neighbouring classes the view lies between, not the top class alone; a view at the
+class boundary splits its probability between center and a side but is still a row. Frames
+that fail the gate may keep steering on the carried heading for ``cnn.hold_s`` after the last
+one that passed (:meth:`LaneMemory.hold`).
 numpy-free, no ROS: part of the robot runtime.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from vinenav.core.settings import CnnControlConfig
@@ -37,6 +44,38 @@ MIN_WEIGHT = 0.05
 MAX_OFFSET_M = 5.0
 #: A row seen in the frame lies within +-90 deg of the axis: headings are kept within it.
 MAX_HEADING_RAD = 0.5 * math.pi
+
+
+@dataclass(frozen=True)
+class RowGate:
+    """Whether a backup frame is a row to drive on, and the figure it was judged by."""
+
+    passed: bool
+    value: float
+    threshold: float
+    #: "top": the top class's probability; "row": the adjacent pair's mass.
+    kind: str
+
+
+def adjacent_mass(probabilities: Sequence[float]) -> float:
+    """max(left + center, center + right) of probabilities over (left, center, right): how
+    much of the mass says the camera looks along the row or beside it on one side (uniform:
+    2/3; all on center or one side: 1; split between the two sides: as low as 1/2)."""
+    left, center, right = (float(p) for p in probabilities)
+    return max(left + center, center + right)
+
+
+def row_gate(
+    probabilities: Sequence[float], cnn: CnnControlConfig, proportional: bool
+) -> RowGate:
+    """The backup's gate: the adjacent mass against ``cnn.min_adjacent_mass`` when steering
+    proportionally with ``cnn.gate`` adjacent; else the top class against
+    ``cnn.min_confidence`` (the class commands need the class itself)."""
+    if proportional and cnn.gate == "adjacent":
+        mass = adjacent_mass(probabilities)
+        return RowGate(mass >= cnn.min_adjacent_mass, mass, cnn.min_adjacent_mass, "row")
+    top = max(float(p) for p in probabilities)
+    return RowGate(top >= cnn.min_confidence, top, cnn.min_confidence, "top")
 
 
 def _blend(state: float | None, measured: float, weight: float) -> float:
@@ -71,6 +110,9 @@ class LaneMemory:
         self.lateral_m: float | None = None
         self.lateral_stamp_s: float | None = None
         self.stamp_s: float | None = None
+        #: The stamp of the last frame that was a row (a depth command, or a backup frame
+        #: that passed the gate): the hold counts from it.
+        self.row_stamp_s: float | None = None
         self._linear_m_s = 0.0
         self._angular_rad_s = 0.0
 
@@ -82,6 +124,7 @@ class LaneMemory:
         dt = stamp_s - last
         if not 0.0 <= dt <= MAX_GAP_S:
             self.heading_rad = self.lateral_m = self.lateral_stamp_s = None
+            self.row_stamp_s = None
             return
         if self.heading_rad is None:
             return
@@ -99,6 +142,7 @@ class LaneMemory:
         self._angular_rad_s = cmd.angular_rad_s
         if cmd.source != Source.DEPTH:
             return
+        self.row_stamp_s = self.stamp_s
         if cmd.heading_rad is not None and math.isfinite(cmd.heading_rad):
             measured = _heading(-cmd.heading_rad)  # row end left: the robot points right
             self.heading_rad = _heading(_blend(self.heading_rad, measured, self.depth_filter))
@@ -127,6 +171,25 @@ class LaneMemory:
             heading = self.heading_rad + cnn.bearing_filter * (measured - self.heading_rad)
         heading = _heading(heading)
         self.heading_rad = heading
+        self.row_stamp_s = self.stamp_s
+        return self._law(heading, cnn)
+
+    def held_s(self) -> float | None:
+        """Seconds since the last row frame (None: none since the last reset or gap)."""
+        if self.row_stamp_s is None or self.stamp_s is None:
+            return None
+        return max(0.0, self.stamp_s - self.row_stamp_s)
+
+    def hold(self, cnn: CnnControlConfig) -> BackupSteer | None:
+        """The steering law on the carried heading alone (no new bearing) while the last row
+        frame is at most ``cnn.hold_s`` old; None when there is nothing to hold (no heading,
+        no row frame, too old, or ``hold_s`` 0)."""
+        age = self.held_s()
+        if self.heading_rad is None or age is None or age > cnn.hold_s or cnn.hold_s <= 0.0:
+            return None
+        return self._law(self.heading_rad, cnn)
+
+    def _law(self, heading: float, cnn: CnnControlConfig) -> BackupSteer:
         weight = self.lateral_weight(cnn.lateral_memory_s)
         ang = -cnn.bearing_gain_rad_s_per_rad * heading
         lateral = self.lateral_m if weight > 0.0 else None

@@ -18,7 +18,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from vinenav.core.backup import LaneMemory
+from vinenav.core.backup import LaneMemory, row_gate
 from vinenav.core.camera import Intrinsics, frame_intrinsics, scaled
 from vinenav.core.control import class_command, control_law
 from vinenav.core.detector import detect_window
@@ -332,14 +332,37 @@ class Planner:
         label = LABELS[best]
         who = "cue" if alone else "cnn"
         cnn = self.config.cnn
-        if conf < cnn.min_confidence:
-            cmd = Command.stop(f"{why}; {who} {label} {conf:.2f} below {cnn.min_confidence:.2f}")
-            return _with(cmd, probabilities=ptuple)
         bearing = pred.bearing_rad
-        if cnn.controller == "proportional" and bearing is not None:
-            if not math.isfinite(bearing):
-                cmd = Command.stop(f"{why}; classifier bearing invalid: {bearing}")
-                return _with(cmd, probabilities=ptuple)
+        proportional = cnn.controller == "proportional" and bearing is not None
+        if bearing is not None and proportional and not math.isfinite(bearing):
+            cmd = Command.stop(f"{why}; classifier bearing invalid: {bearing}")
+            return _with(cmd, probabilities=ptuple)
+        gate = row_gate(ptuple, cnn, proportional)
+        if not gate.passed:
+            if gate.kind == "top":
+                said = f"{who} {label} {conf:.2f} below {gate.threshold:.2f}"
+            else:
+                said = f"{who} {label} {conf:.2f}, row {gate.value:.2f} below {gate.threshold:.2f}"
+            held = self.backup.hold(cnn) if proportional else None
+            if held is None:
+                return _with(Command.stop(f"{why}; {said}"), probabilities=ptuple)
+            # A row followed a moment ago does not vanish in one frame (the row end coming
+            # into view, a patch of glare): straight on along the carried heading for a while.
+            age = self.backup.held_s() or 0.0
+            deg = math.degrees(-held.heading_rad)
+            reason = (
+                f"{why}; {said}: holding the carried row bearing {deg:+.1f} deg "
+                f"({age:.1f} of {cnn.hold_s:.1f} s)"
+            )
+            return Command(
+                cnn.bearing_linear_m_s,
+                held.angular_rad_s,
+                Source.CNN,
+                reason,
+                probabilities=ptuple,
+            )
+        if proportional:
+            assert bearing is not None
             # REP 103: the row runs left of the axis (bearing > 0) -> turn left (angular > 0);
             # the bearing is blended with the heading carried on the commands, and the depth
             # layer's last lane offset steers too while it is fresh (vinenav.core.backup).

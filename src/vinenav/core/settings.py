@@ -459,6 +459,29 @@ class CnnControlConfig:
         gt=0.0,
         le=600.0,
     )
+    gate: str = spec(
+        "adjacent",
+        "proportional controller: when a frame is a row to drive on: top (the top class reaches "
+        "min_confidence) or adjacent (the larger of left+center and center+right reaches "
+        "min_adjacent_mass: a view between two neighbouring classes is still a row); the class "
+        "commands always gate on the top class",
+        choices=("top", "adjacent"),
+    )
+    min_adjacent_mass: float = spec(
+        0.85,
+        "gate adjacent: the least max(left+center, center+right) to drive on (uniform "
+        "probabilities give 2/3)",
+        ge=0.5,
+        le=1.0,
+    )
+    hold_s: float = spec(
+        3.0,
+        "proportional controller: after a frame that passed the gate (or a depth command), "
+        "frames that fail it steer on the carried heading for up to this long (0 = stop at "
+        "once); the obstacle stop comes first",
+        ge=0.0,
+        le=10.0,
+    )
     max_angular_rad_s: float = spec(
         1.0,
         "proportional controller: the backup's angular limit (control.max_angular_rad_s "
