@@ -69,32 +69,44 @@ def test_python_example_prints_what_the_readme_says(tmp_path: Path) -> None:
     got, want = _cnn_figures(done.stdout), _cnn_figures(expected)
     assert abs(got[0] - want[0]) <= 0.15, hint + done.stdout
     if got[1] is not None and want[1] is not None:
-        assert abs(got[1] - want[1]) <= 2.0, hint + done.stdout
+        assert abs(got[1] - want[1]) <= 0.15, hint + done.stdout
+    if got[2] is not None and want[2] is not None:
+        assert abs(got[2] - want[2]) <= 2.0, hint + done.stdout
 
 
-CNN_FIGURES = re.compile(r"cnn (\w+) ([0-9.]+)(, row bearing ([+-][0-9.]+) deg)?")
+CNN_FIGURES = re.compile(
+    r"cnn (\w+) ([0-9.]+)(, row ([0-9.]+))?(, row bearing ([+-][0-9.]+) deg)?"
+)
 
 
-def _cnn_figures(text: str) -> tuple[float, float | None]:
+def _cnn_figures(text: str) -> tuple[float, float | None, float | None]:
+    """The top probability, the adjacent classes' mass (the row gate) and the bearing."""
     match = CNN_FIGURES.search(text)
     assert match is not None, f"no 'cnn LABEL P' in {text!r}"
-    return float(match[2]), None if match[4] is None else float(match[4])
+    row = None if match[4] is None else float(match[4])
+    return float(match[2]), row, None if match[6] is None else float(match[6])
 
 
 def _exact_part(text: str) -> str:
     return CNN_FIGURES.sub(
-        lambda m: f"cnn {m[1]} P" + (", row bearing B deg" if m[3] else ""), text
+        lambda m: f"cnn {m[1]} P"
+        + (", row R" if m[3] else "")
+        + (", row bearing B deg" if m[5] else ""),
+        text,
     )
 
 
 def test_cnn_figures_are_read_from_the_example_line() -> None:
     line = "no valid depth; cnn center 0.66, row bearing -1.5 deg\n"
-    assert _cnn_figures(line) == (0.66, -1.5)
+    assert _cnn_figures(line) == (0.66, None, -1.5)
     assert _exact_part(line) == "no valid depth; cnn center P, row bearing B deg\n"
     assert _exact_part(line.replace("center", "left")) != _exact_part(line)
     stop = "no valid depth; cnn center 0.45 below 0.60\n"
-    assert _cnn_figures(stop) == (0.45, None)
+    assert _cnn_figures(stop) == (0.45, None, None)
     assert _exact_part(stop) == "no valid depth; cnn center P below 0.60\n"
+    gate = "no valid depth; cnn center 0.45, row 0.73 below 0.85: holding\n"
+    assert _cnn_figures(gate) == (0.45, 0.73, None)
+    assert _exact_part(gate) == "no valid depth; cnn center P, row R below 0.85: holding\n"
 
 
 def test_results_table_is_the_generators_output() -> None:

@@ -120,6 +120,9 @@
       lateral_gain_rad_s_per_m: 0.8  # proportional controller: angular rad/s per metre of the lane offset the depth layer last measured, carried on the commands since (0 = off) (>= 0.0; <= 10.0)
       depth_filter: 0.2  # proportional controller: weight of each depth frame's lane offset and heading against the ones carried on the commands (1 = the last frame's; the lane offset of one frame is noisy) (> 0.0; <= 1.0)
       lateral_memory_s: 10.0  # proportional controller: the remembered offset's weight decays as exp(-age / this) (> 0.0; <= 600.0)
+      gate: adjacent  # proportional controller: when a frame is a row to drive on: top (the top class reaches min_confidence) or adjacent (the larger of left+center and center+right reaches min_adjacent_mass: a view between two neighbouring classes is still a row); the class commands always gate on the top class (one of top, adjacent)
+      min_adjacent_mass: 0.85  # gate adjacent: the least max(left+center, center+right) to drive on (uniform probabilities give 2/3) (>= 0.5; <= 1.0)
+      hold_s: 3.0  # proportional controller: after a frame that passed the gate (or a depth command), frames that fail it steer on the carried heading for up to this long (0 = stop at once); the obstacle stop comes first (>= 0.0; <= 10.0)
       max_angular_rad_s: 1.0  # proportional controller: the backup's angular limit (control.max_angular_rad_s bounds it too) (>= 0.0; <= 4.0)
       left: [0.3, -0.5]  # camera points at the left side: turn right [linear, angular] (within control's limits)
       center: [0.5, 0.0]  # camera points along the row: drive forward [linear, angular]
