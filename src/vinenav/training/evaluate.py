@@ -114,6 +114,27 @@ def predict_split(
     return y, np.concatenate(probs), [s.domain for s in samples]
 
 
+def ood_shares(
+    probabilities: np.ndarray, min_confidence: float, min_adjacent_mass: float
+) -> dict[str, Any]:
+    """How many of these no-row frames (N x 3 probabilities) the robot would drive on: the top
+    class reaching ``min_confidence`` (``cnn.gate`` top, and the class commands), or the
+    adjacent classes' mass reaching ``min_adjacent_mass`` (``cnn.gate`` adjacent,
+    :func:`vinenav.core.backup.adjacent_mass`); the mean and largest of both figures."""
+    p = np.asarray(probabilities, np.float64).reshape(-1, len(LABELS))
+    top = p.max(axis=1)
+    mass = np.maximum(p[:, 0] + p[:, 1], p[:, 1] + p[:, 2])
+    return {
+        "n": int(top.size),
+        "share_above_min_confidence": float(np.mean(top >= min_confidence)),
+        "mean_confidence": float(top.mean()),
+        "max_confidence": float(top.max()),
+        "share_above_min_adjacent_mass": float(np.mean(mass >= min_adjacent_mass)),
+        "mean_adjacent_mass": float(mass.mean()),
+        "max_adjacent_mass": float(mass.max()),
+    }
+
+
 def ood_report(
     predictor: Predictor,
     data: str | Path,
@@ -121,33 +142,33 @@ def ood_report(
     min_confidence: float,
     batch: int = 32,
     seed: int = 0,
+    min_adjacent_mass: float | None = None,
 ) -> dict[str, Any] | None:
-    """On the split's out-of-distribution frames (no row in view): the share whose top class
-    probability reaches ``min_confidence`` (the robot would drive on them; the lower the
-    better), the mean and largest top probability, per OOD domain too. None without any."""
+    """On the split's out-of-distribution frames (no row in view): the share the robot would
+    drive on under either gate (:func:`ood_shares`; the lower the better), per OOD domain
+    too. ``min_adjacent_mass`` None: the settings' ``cnn.min_adjacent_mass``. None without
+    any such frame."""
     samples = [s for s in load_split(data, split, seed) if is_ood(s)]
     if not samples:
         return None
-    top = []
+    if min_adjacent_mass is None:
+        from vinenav.core.settings import CnnControlConfig
+
+        min_adjacent_mass = CnnControlConfig().min_adjacent_mass
+    probs = []
     for i in range(0, len(samples), batch):
         chunk = samples[i : i + batch]
-        p = predictor.predict_batch([read_rgb(Path(data) / s.path) for s in chunk])
-        top.append(p.max(axis=1))
-    conf = np.concatenate(top)
+        probs.append(predictor.predict_batch([read_rgb(Path(data) / s.path) for s in chunk]))
+    p = np.concatenate(probs)
     domains = np.array([s.domain or "-" for s in samples])
-
-    def row(c: np.ndarray) -> dict[str, Any]:
-        return {
-            "n": int(c.size),
-            "share_above_min_confidence": float(np.mean(c >= min_confidence)),
-            "mean_confidence": float(c.mean()),
-            "max_confidence": float(c.max()),
-        }
-
     return {
         "min_confidence": float(min_confidence),
-        **row(conf),
-        "per_domain": {d: row(conf[domains == d]) for d in sorted(set(domains.tolist()))},
+        "min_adjacent_mass": float(min_adjacent_mass),
+        **ood_shares(p, min_confidence, min_adjacent_mass),
+        "per_domain": {
+            d: ood_shares(p[domains == d], min_confidence, min_adjacent_mass)
+            for d in sorted(set(domains.tolist()))
+        },
     }
 
 
@@ -243,7 +264,8 @@ def markdown(result: dict[str, Any]) -> str:
         md += (
             f"\nOut-of-distribution frames: {o['n']}, top probability >= "
             f"{o['min_confidence']:g} on {o['share_above_min_confidence']:.1%} "
-            f"(mean {o['mean_confidence']:.3f})\n"
+            f"(mean {o['mean_confidence']:.3f}); adjacent classes' mass >= "
+            f"{o['min_adjacent_mass']:g} on {o['share_above_min_adjacent_mass']:.1%}\n"
         )
     return md
 
