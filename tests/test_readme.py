@@ -74,9 +74,7 @@ def test_python_example_prints_what_the_readme_says(tmp_path: Path) -> None:
         assert abs(got[2] - want[2]) <= 2.0, hint + done.stdout
 
 
-CNN_FIGURES = re.compile(
-    r"cnn (\w+) ([0-9.]+)(, row ([0-9.]+))?(, row bearing ([+-][0-9.]+) deg)?"
-)
+CNN_FIGURES = re.compile(r"cnn (\w+) ([0-9.]+)(, row ([0-9.]+))?(, row bearing ([+-][0-9.]+) deg)?")
 
 
 def _cnn_figures(text: str) -> tuple[float, float | None, float | None]:
@@ -89,9 +87,9 @@ def _cnn_figures(text: str) -> tuple[float, float | None, float | None]:
 
 def _exact_part(text: str) -> str:
     return CNN_FIGURES.sub(
-        lambda m: f"cnn {m[1]} P"
-        + (", row R" if m[3] else "")
-        + (", row bearing B deg" if m[5] else ""),
+        lambda m: (
+            f"cnn {m[1]} P" + (", row R" if m[3] else "") + (", row bearing B deg" if m[5] else "")
+        ),
         text,
     )
 

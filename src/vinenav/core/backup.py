@@ -65,9 +65,7 @@ def adjacent_mass(probabilities: Sequence[float]) -> float:
     return max(left + center, center + right)
 
 
-def row_gate(
-    probabilities: Sequence[float], cnn: CnnControlConfig, proportional: bool
-) -> RowGate:
+def row_gate(probabilities: Sequence[float], cnn: CnnControlConfig, proportional: bool) -> RowGate:
     """The backup's gate: the adjacent mass against ``cnn.min_adjacent_mass`` when steering
     proportionally with ``cnn.gate`` adjacent; else the top class against
     ``cnn.min_confidence`` (the class commands need the class itself)."""
