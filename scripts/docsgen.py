@@ -807,6 +807,90 @@ def results_cue(results: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n\n" + provenance("cue-proxy", r)
 
 
+FREEZE_NAMES = {"-1": "whole trunk", "0": "nothing"}
+
+
+def _freeze_name(depth: str) -> str:
+    """``--freeze-blocks N`` in words: N >= 1 freezes the stem and blocks 0..N-1."""
+    return FREEZE_NAMES.get(depth, f"stem + blocks 0-{int(depth) - 1}")
+
+
+def results_cnn_freeze(results: dict[str, dict[str, Any]]) -> str:
+    """One run per freeze depth, each judged on held-out families (cnn-freeze)."""
+    r = results.get("cnn-freeze")
+    if r is None:
+        return _missing(["cnn-freeze"])
+    r = {**r, "_name": "cnn-freeze"}
+    families = get(r, "held_out_families")
+    lines = [
+        "| frozen (`--freeze-blocks`) | trainable parameters | val accuracy (training domain) | "
+        + " | ".join(f"held out: {f} (recall l/c/r)" for f in families)
+        + " | held-out mean | train time |",
+        "|---|---:|---:|" + "---:|" * len(families) + "---:|---:|",
+    ]
+    for depth, row in get(r, "depths").items():
+        cells = []
+        for f in families:
+            v = row["held_out"][f]
+            rec = "/".join(f"{v['recall'][k]:.2f}" for k in ("left", "center", "right"))
+            cells.append(f"{v['accuracy']:.3f} ({rec})")
+        mean = f"{row['held_out_mean_accuracy']:.3f}"
+        if int(depth) == get(r, "choice"):
+            mean = f"**{mean}**"
+        lines.append(
+            f"| {_freeze_name(depth)} (`{depth}`) | {row['trainable_parameters']:,} | "
+            f"{row['val_accuracy']:.3f} (epoch {row['best_epoch']} of {row['epochs']}) | "
+            + " | ".join(cells)
+            + f" | {mean} | {row['train_seconds'] / 60:.1f} min |"
+        )
+    choice, by_val = get(r, "choice"), get(r, "choice_by_val")
+    lines += [
+        "",
+        f"Chosen on the held-out families: `--freeze-blocks {choice}` "
+        f"({_freeze_name(str(choice))}); the validation split would have chosen "
+        f"`{by_val}` ({'the same' if choice == by_val else 'a different one'}).",
+    ]
+    return "\n".join(lines) + "\n\n" + provenance("cnn-freeze", r)
+
+
+def results_cnn_field(results: dict[str, dict[str, Any]]) -> str:
+    """Accuracy on a vineyard type before and after fine-tuning on the robot's own labels."""
+    r = results.get("cnn-field")
+    if r is None:
+        return _missing(["cnn-field"])
+    r = {**r, "_name": "cnn-field"}
+
+    def rec(key: str) -> str:
+        v = get(r, key)
+        return "/".join(f"{v[k]:.2f}" for k in ("left", "center", "right"))
+
+    new = get(r, "new_vineyard")
+    lines = [
+        f"| model | accuracy on {get(r, 'test_frames')} {new} frames (recall l/c/r) | "
+        "accuracy on the training domain's test split |",
+        "|---|---:|---:|",
+        f"| before (never saw {new}) | {get(r, 'accuracy_before'):.3f} ({rec('recall_before')}) | "
+        f"{_opt_m(r['results'].get('old_accuracy_before'))} |",
+        f"| fine-tuned on the robot's labels | **{get(r, 'accuracy_after'):.3f}** "
+        f"({rec('recall_after')}) | {_opt_m(r['results'].get('old_accuracy_after'))} |",
+    ]
+    if "accuracy_oracle" in r["results"]:
+        lines.append(
+            f"| control: the same frames, true labels | {get(r, 'accuracy_oracle'):.3f} "
+            f"({rec('recall_oracle')}) | - |"
+        )
+    wrong = get(r, "wrong_auto_label_share")
+    counts = get(r, "auto_labels_by_class")
+    lines += [
+        "",
+        f"The robot labelled {get(r, 'auto_labels')} frames "
+        f"(left/center/right {counts['left']}/{counts['center']}/{counts['right']}); "
+        + ("" if wrong is None else f"{100 * wrong:.1f} % disagree with the simulator's truth ")
+        + f"(class boundary {get(r, 'truth_boundary_deg')} deg).",
+    ]
+    return "\n".join(lines) + "\n\n" + provenance("cnn-field", r)
+
+
 def results_files(results: dict[str, dict[str, Any]]) -> str:
     if not results:
         return f"*No results files yet.* {_missing([])}"
@@ -993,6 +1077,8 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "results-soak": lambda: results_soak(load_results()),
     "results-cnn-proxy": lambda: results_cnn(load_results(), "cnn-proxy"),
     "results-cue": lambda: results_cue(load_results()),
+    "results-cnn-freeze": lambda: results_cnn_freeze(load_results()),
+    "results-cnn-field": lambda: results_cnn_field(load_results()),
     "measurements": measurements_list,
     "cli": cli_reference,
     "config": config_reference,

@@ -78,6 +78,79 @@ SIM = ("sim", "--quiet")
 BLOCK = (*SIM, "--block", "6", "--episodes", "20", "--seed", "500", "--headland-m", "5")
 BLOCK = (*BLOCK, "--row-length", "20", "--set", "sim.image_scale=0.5")
 BLOCK_PRESETS = ("full_canopy", "young_leaves", "dormant", "tall_trellis_red_soil", "sparse_gravel")
+# Issue 11: what to unfreeze, chosen on held-out families, and the field-learning gain on a
+# vineyard type the start model never saw (dormant). A reduced scale for 2 shared cores: 1,000
+# randomised frames of the other four presets (+100 with no row), 4 epochs, 120 x 160 input.
+HOLD_DATA = "data/measure/hold-dormant"
+HOLD_TRAIN = f"{HOLD_DATA}/train"  # randomised, every preset but dormant
+HOLD_RECIPE = ("--arch", "efficientnet_lite0", "--input-size", "120", "160", "--batch-size", "64")
+HOLD_RECIPE += ("--zoom", "0.15", "--brightness", "0.3", "--colour", "0.3", "--mirror")
+HOLD_RECIPE += ("--mirror-average", "--heading", "--seed", "0", "--threads", "2")
+HOLD_RECIPE += ("--trivial-augment", "--erase", "0.25")
+HOLD_SETUP: tuple[tuple[str, ...], ...] = (
+    ("dataset", "synth", "--out", HOLD_TRAIN, "--n", "1000", "--size", "180", "240", "--seed")
+    + ("31", "--style", "randomized", "--frames-per-vineyard", "25", "--ood-share", "0.1")
+    + ("--vineyard", "full_canopy", "young_leaves", "tall_trellis_red_soil", "sparse_gravel"),
+    ("dataset", "split", HOLD_TRAIN, "--seed", "0"),
+)
+FREEZE_DEPTHS = ("-1", "4", "2", "0")  # whole trunk, stem + blocks 0-3, stem + 0-1, nothing
+
+
+def _hold_train(out: str, depth: str, extra: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """One run of the held-out recipe; a frozen part is cached once per epoch's copy."""
+    cache = ("--cache-copies", "4") if depth in ("-1", "4") else ()
+    head = ("train", "--data", HOLD_TRAIN, "--out", out, "--pretrained", "imagenet")
+    tail = ("--freeze-blocks", depth, "--epochs", "4", "--lr", "3e-4", *cache, *extra)
+    return head + HOLD_RECIPE + tail
+
+
+def _freeze_setup() -> tuple[tuple[str, ...], ...]:
+    proxy, rand = f"{HOLD_DATA}/proxy-seed4", f"{HOLD_DATA}/dormant-rand"
+    steps: list[tuple[str, ...]] = [
+        *HOLD_SETUP,
+        # Held out 1: the proxy family at a seed nobody else uses (seed 1 stays for cnn-proxy).
+        ("dataset", "proxy", "--out", proxy, "--n", "150", "--seed", "4"),
+        # Held out 2: randomised frames of the preset the training leaves out.
+        ("dataset", "synth", "--out", rand, "--n", "300", "--size", "180", "240", "--seed", "32")
+        + ("--style", "randomized", "--frames-per-vineyard", "25", "--vineyard", "dormant"),
+        ("dataset", "split", rand, "--fractions", "0", "0", "1"),
+    ]
+    for depth in FREEZE_DEPTHS:
+        run = f"{HOLD_DATA}/freeze/freeze_{depth}"
+        steps.append(_hold_train(run, depth))
+        for family, data in (("proxy", proxy), ("dormant_rand", rand)):
+            report = f"{run}/heldout_{family}.json"
+            steps.append(("evaluate", run, "--data", data, "--json", report))
+    return tuple(steps)
+
+
+def _field_setup() -> tuple[tuple[str, ...], ...]:
+    start, test = f"{HOLD_DATA}/freeze/freeze_4", f"{HOLD_DATA}/dormant-test"
+    auto, oracle, run = f"{HOLD_DATA}/dormant-auto", f"{HOLD_DATA}/dormant-oracle", FIELD_RUN
+    finetune = ("--finetune", start, "--replay", HOLD_TRAIN, "--replay-share", "0.3") + HOLD_RECIPE
+    finetune += ("--freeze-blocks", "4", "--cache-copies", "3", "--epochs", "3", "--lr", "1e-4")
+    return (
+        *HOLD_SETUP,
+        _hold_train(start, "4"),
+        # Frames of the unseen type as the simulator renders it, apart from the robot's own.
+        ("dataset", "synth", "--out", test, "--n", "300", "--size", "180", "240", "--seed", "33")
+        + ("--vineyard", "dormant"),
+        ("dataset", "split", test, "--fractions", "0", "0", "1"),
+        ("evaluate", start, "--data", test, "--json", f"{run}/before.json"),
+        ("evaluate", start, "--data", HOLD_TRAIN, "--json", f"{run}/old_before.json"),
+        ("autolabel", "--vineyard", "dormant", "--frames", "300", "--out", auto, "--seed", "3")
+        + ("--no-progress",),
+        ("train", "--data", auto, "--out", f"{run}/ft", *finetune),
+        ("evaluate", f"{run}/ft", "--data", test, "--json", f"{run}/after.json"),
+        ("evaluate", f"{run}/ft", "--data", HOLD_TRAIN, "--json", f"{run}/old_after.json"),
+        # The control: the same frames with the simulator's true labels and yaw.
+        ("experiment", "field", "--oracle", auto, oracle),
+        ("train", "--data", oracle, "--out", f"{run}/oracle", *finetune),
+        ("evaluate", f"{run}/oracle", "--data", test, "--json", f"{run}/oracle_after.json"),
+    )
+
+
+FIELD_RUN = f"{HOLD_DATA}/field"
 MEASUREMENTS: tuple[Measurement, ...] = (
     Measurement("sim-quick", (*SIM, "--episodes", "3"), cheap=True),
     Measurement("sim-dual", (*SIM, "--episodes", "20", "--seed", "100")),
@@ -194,6 +267,22 @@ MEASUREMENTS: tuple[Measurement, ...] = (
             ("dataset", "split", CNN_OOD_DATA, "--fractions", "0", "0", "1"),
         ),
         clean=(CNN_OOD_DATA,),
+    ),
+    # Issue 11 item 1: one run per freeze depth, each judged on two families no training or
+    # epoch choice sees (the proxy at seed 4, randomised dormant frames); about 1.5 h on 2 cores.
+    Measurement(
+        "cnn-freeze",
+        ("experiment", "freeze", f"{HOLD_DATA}/freeze"),
+        setup=_freeze_setup(),
+        clean=(HOLD_DATA,),
+    ),
+    # Issue 11 item 6: the robot labels dormant (never in training) with its depth layer, the
+    # start model is fine-tuned on its labels; accuracy on other dormant frames before/after.
+    Measurement(
+        "cnn-field",
+        ("experiment", "field", FIELD_RUN, f"{HOLD_DATA}/dormant-auto"),
+        setup=_field_setup(),
+        clean=(HOLD_DATA,),
     ),
 )
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -13,12 +14,14 @@ pytestmark = pytest.mark.sim
 
 
 def test_collect_labels_frames_and_judges_them(tmp_path: Path) -> None:
-    from vinenav.experiments.field_learning import collect
+    from vinenav.experiments.field_learning import collect, read_truth
 
     out = tmp_path / "auto"
     report = collect(out, "young_leaves", 6, seed=2, image_scale=0.25, progress=False)
     rows = read_manifest(out)
-    assert report.labelled == len(rows) == 6
+    truth = read_truth(out)
+    assert report.labelled == len(rows) == len(truth) == 6
+    assert sorted(truth) == sorted(r.path for r in rows)
     assert {r.source for r in rows} == {"auto"} and {r.domain for r in rows} == {"young_leaves"}
     assert {r.split for r in rows} <= {"train", "val"}
     for r in rows:
@@ -27,8 +30,11 @@ def test_collect_labels_frames_and_judges_them(tmp_path: Path) -> None:
         # The rule: d > 0 -> left, d < 0 -> right, |d| < 0.06 * 160 px -> center.
         expected = "center" if abs(r.d_px) < 9.6 else "left" if r.d_px > 0 else "right"
         assert r.label == expected
-        # The truth: the yaw's class at the data set's 7 deg boundary.
-        assert r.correct == (truth_label(r.yaw_deg, 7.0) == r.label)
+        # The manifest's yaw is the robot's own: atan(d / fx), the configured D435 colour lens
+        # (fx 617.42 px at 640 px) scaled to the 160 px frame, fx 154.356 px.
+        assert r.yaw_deg == pytest.approx(math.degrees(math.atan2(r.d_px, 154.3556)), abs=1e-3)
+        # The truth (truth.csv, never trained on): the yaw's class at the 7 deg boundary.
+        assert r.correct == (truth_label(truth[r.path], 7.0) == r.label)
     summary = report.as_dict()
     assert summary["truth_boundary_deg"] == 7.0
     assert sum(summary["wrong"].values()) == sum(1 for r in rows if not r.correct)

@@ -89,5 +89,55 @@ def test_oracle_copy_relabels_with_the_truth(tmp_path: Path) -> None:
     ]
     assert (tmp_path / "oracle" / rows[0].path).is_file()
     w.add(img, "right", 2.0, -70.0)  # no truth
-    with pytest.raises(ValueError, match=r"auto_dormant_000002.png has no yaw_deg"):
+    with pytest.raises(
+        ValueError, match=r"auto_dormant_000002.png has no true yaw in its manifest row"
+    ):
         oracle_copy(tmp_path / "auto", tmp_path / "oracle")
+
+
+def test_oracle_copy_takes_the_truth_file_not_the_robots_yaw(tmp_path: Path) -> None:
+    import numpy as np
+
+    from vinenav.datasets.layout import read_manifest
+    from vinenav.datasets.writer import AutoLabelWriter
+    from vinenav.experiments.field_learning import append_truth
+    from vinenav.experiments.field_report import oracle_copy
+
+    img = np.zeros((4, 4, 3), np.uint8)
+    auto = tmp_path / "auto"
+    w = AutoLabelWriter(auto, domain="dormant")
+    # The robot's yaw (from d) says left; the simulator's truth says centre, then right.
+    a = w.add(img, "left", 0.0, 70.0, yaw_deg=16.0, correct=False)
+    append_truth(auto, a.path, 4.5)
+    b = w.add(img, "left", 1.0, 60.0, yaw_deg=14.0, correct=False)
+    append_truth(auto, b.path, -8.0)
+    assert (auto / "truth.csv").read_text() == (
+        "path,yaw_deg\nleft/auto_dormant_000000.png,4.500\nleft/auto_dormant_000001.png,-8.000\n"
+    )
+    assert oracle_copy(auto, tmp_path / "oracle") == {"left": 0, "center": 1, "right": 1}
+    rows = read_manifest(tmp_path / "oracle")
+    assert [(r.path, r.label, r.yaw_deg) for r in rows] == [
+        ("center/auto_dormant_000000.png", "center", 4.5),
+        ("right/auto_dormant_000001.png", "right", -8.0),
+    ]
+    c = w.add(img, "right", 2.0, -70.0, yaw_deg=-17.0)  # in the manifest, not in truth.csv
+    with pytest.raises(ValueError, match=r"auto_dormant_000002.png has no true yaw in .*truth.csv"):
+        oracle_copy(auto, tmp_path / "oracle")
+    assert c.path == "right/auto_dormant_000002.png"
+
+
+def test_truth_file_errors_name_the_line(tmp_path: Path) -> None:
+    from vinenav.experiments.field_learning import read_truth
+
+    assert read_truth(tmp_path) == {}
+    (tmp_path / "truth.csv").write_text("file,yaw\n")
+    with pytest.raises(ValueError, match=r"truth.csv: header must be 'path,yaw_deg'"):
+        read_truth(tmp_path)
+    (tmp_path / "truth.csv").write_text("path,yaw_deg\na/b.png,1.5\na/c.png,x\n")
+    with pytest.raises(ValueError, match=r"truth.csv:3: could not convert string to float"):
+        read_truth(tmp_path)
+    (tmp_path / "truth.csv").write_text("path,yaw_deg\nnocomma\n")
+    with pytest.raises(ValueError, match=r"truth.csv:2: expected 'path,yaw_deg'"):
+        read_truth(tmp_path)
+    (tmp_path / "truth.csv").write_text("path,yaw_deg\na,b.png,-2.25\n")
+    assert read_truth(tmp_path) == {"a,b.png": -2.25}

@@ -218,3 +218,72 @@ def test_the_depth_stages_line_names_each_stage_and_its_budget(docsgen: ModuleTy
     assert "detector 0.300 (over 0.18); law + lane 0.080; row end 0.050 (<= 0.05)" in text
     assert text.endswith("all but detector, obstacle, row end 0.121 (<= 0.15)")
     assert "backup" not in text  # the depth bench has no CNN fallback
+
+
+def test_the_freeze_table_marks_the_held_out_choice(docsgen: ModuleType) -> None:
+    def depth(val: float, proxy: float, mean: float, seconds: float) -> dict[str, Any]:
+        recall = {"left": 0.9, "center": 1.0, "right": 0.8}
+        return {
+            "val_accuracy": val,
+            "best_epoch": 3,
+            "epochs": 4,
+            "train_seconds": seconds,
+            "trainable_parameters": 1234567,
+            "held_out": {"proxy": {"n": 300, "accuracy": proxy, "recall": recall}},
+            "held_out_mean_accuracy": mean,
+        }
+
+    results = {
+        "held_out_families": ["proxy"],
+        "depths": {"-1": depth(0.6, 0.7, 0.7, 90.0), "2": depth(0.8, 0.9, 0.9, 1200.0)},
+        "choice": 2,
+        "choice_by_val": 2,
+    }
+    table = docsgen.results_cnn_freeze({"cnn-freeze": record(results)})
+    assert row_of(table, "whole trunk") == (
+        "| whole trunk (`-1`) | 1,234,567 | 0.600 (epoch 3 of 4) | 0.700 (0.90/1.00/0.80) "
+        "| 0.700 | 1.5 min |"
+    )
+    assert row_of(table, "stem + blocks 0-1") == (
+        "| stem + blocks 0-1 (`2`) | 1,234,567 | 0.800 (epoch 3 of 4) | 0.900 (0.90/1.00/0.80) "
+        "| **0.900** | 20.0 min |"
+    )
+    assert (
+        "Chosen on the held-out families: `--freeze-blocks 2` (stem + blocks 0-1); the "
+        "validation split would have chosen `2` (the same)."
+    ) in table
+    assert docsgen.results_cnn_freeze({}).startswith("*not measured yet*")
+
+
+def test_the_field_table_before_after_and_control(docsgen: ModuleType) -> None:
+    recall = {"left": 0.5, "center": 1.0, "right": 0.25}
+    results = {
+        "new_vineyard": "dormant",
+        "test_frames": 300,
+        "accuracy_before": 0.5833,
+        "accuracy_after": 0.9,
+        "recall_before": recall,
+        "recall_after": recall,
+        "old_accuracy_before": 0.95,
+        "old_accuracy_after": 0.94,
+        "accuracy_oracle": 0.91,
+        "recall_oracle": recall,
+        "auto_labels": 300,
+        "auto_labels_by_class": {"left": 90, "center": 120, "right": 90},
+        "wrong_auto_label_share": 0.04,
+        "truth_boundary_deg": 7.0,
+    }
+    table = docsgen.results_cnn_field({"cnn-field": record(results)})
+    assert row_of(table, "before") == (
+        "| before (never saw dormant) | 0.583 (0.50/1.00/0.25) | 0.950 |"
+    )
+    assert row_of(table, "fine-tuned") == (
+        "| fine-tuned on the robot's labels | **0.900** (0.50/1.00/0.25) | 0.940 |"
+    )
+    assert row_of(table, "control") == (
+        "| control: the same frames, true labels | 0.910 (0.50/1.00/0.25) | - |"
+    )
+    assert "labelled 300 frames (left/center/right 90/120/90); 4.0 % disagree" in table
+    del results["accuracy_oracle"], results["old_accuracy_before"]
+    table = docsgen.results_cnn_field({"cnn-field": record(results)})
+    assert "control" not in table and row_of(table, "before").endswith("| - |")

@@ -50,3 +50,29 @@ def test_machine_and_commit_describe_this_checkout(measure: ModuleType) -> None:
     c = measure.commit()
     assert re.fullmatch(r"[0-9a-f]{40}", c["sha"])
     assert isinstance(c["dirty"], bool)
+
+
+def test_the_freeze_sweep_gives_every_depth_the_same_budget(measure: ModuleType) -> None:
+    (m,) = [m for m in measure.MEASUREMENTS if m.name == "cnn-freeze"]
+    trains = [s for s in m.setup if s[0] == "train"]
+    assert [s[s.index("--freeze-blocks") + 1] for s in trains] == ["-1", "4", "2", "0"]
+
+    def without(step: tuple[str, ...], *flags: str) -> tuple[str, ...]:
+        out, skip = [], 0
+        for i, a in enumerate(step):
+            if skip:
+                skip -= 1
+            elif a in flags:
+                skip = 1
+            else:
+                out.append(a)
+        return tuple(out)
+
+    # Only the output folder, the depth and the feature cache differ (a cache of 4 copies
+    # for 4 epochs gives each epoch a fresh augmented copy, as uncached training does).
+    assert len({without(s, "--out", "--freeze-blocks", "--cache-copies") for s in trains}) == 1
+    assert [("--cache-copies" in s) for s in trains] == [True, True, False, False]
+    assert all(s[s.index("--epochs") + 1] == "4" for s in trains)
+    evaluated = [s for s in m.setup if s[0] == "evaluate"]
+    assert len(evaluated) == 8 and all("train" not in s[s.index("--data") + 1] for s in evaluated)
+    assert m.argv == ("experiment", "freeze", f"{measure.HOLD_DATA}/freeze")

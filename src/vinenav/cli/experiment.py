@@ -1,4 +1,5 @@
-"""``vinenav experiment field``: the field-learning summary (scripts/field_learning.sh)."""
+"""``vinenav experiment field``: the field-learning summary (scripts/field_learning.sh);
+``vinenav experiment freeze``: what to unfreeze, chosen on held-out visual families."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import json
 from pathlib import Path
 
 from vinenav.cli.main import COMMANDS
+from vinenav.cli.options import add_overwrite_option
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -28,7 +30,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         action="store_true",
         help="copy AUTO_DIR to OUT_DIR with the true labels instead of summarising",
     )
+    f.add_argument("--json", type=Path, help="also write the summary here")
+    add_overwrite_option(f)
     f.set_defaults(func=run_field)
+    z = sub.add_parser(
+        "freeze",
+        help="what to unfreeze: one run per freeze depth, judged on held-out visual families",
+        description="RUN_DIR: read RUN_DIR/freeze_N/metrics.json (vinenav train --freeze-blocks "
+        "N --out RUN_DIR/freeze_N) and the 'vinenav evaluate --json' reports "
+        "RUN_DIR/freeze_N/heldout_FAMILY.json of every depth N, write RUN_DIR/freeze.json: per "
+        "depth the validation accuracy (training domain) and each held-out family's accuracy "
+        "and recalls; the choice is the best mean held-out accuracy (ties: the more frozen).",
+    )
+    z.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    z.add_argument("--json", type=Path, help="also write the summary here")
+    add_overwrite_option(z)
+    z.set_defaults(func=run_freeze)
 
 
 def run_field(args: argparse.Namespace) -> int:
@@ -37,6 +54,37 @@ def run_field(args: argparse.Namespace) -> int:
     if args.oracle:
         print(json.dumps(oracle_copy(args.first, args.second)))
         return 0
+    _claim_json(args)
     out = summarise(args.first, args.second)
     print(json.dumps({k: v for k, v in out.items() if not k.startswith("confusion")}, indent=2))
+    _write_json(args, out)
     return 0
+
+
+def run_freeze(args: argparse.Namespace) -> int:
+    from vinenav.experiments.freeze_report import summarise
+
+    _claim_json(args)
+    out = summarise(args.run_dir)
+    for depth, row in out["depths"].items():
+        fams = ", ".join(f"{k} {v['accuracy']:.3f}" for k, v in row["held_out"].items())
+        print(f"freeze {depth:>2}: val {row['val_accuracy']:.3f} | held out: {fams}")
+    choice, by_val = out["choice"], out["choice_by_val"]
+    print(f"choice (held out): freeze {choice}; by validation: freeze {by_val}")
+    _write_json(args, out)
+    return 0
+
+
+def _claim_json(args: argparse.Namespace) -> None:
+    """--json is refused before any work when it exists (kept unless --overwrite)."""
+    from vinenav.io.outputs import claim_outputs
+
+    claim_outputs([args.json], overwrite=args.overwrite)
+
+
+def _write_json(args: argparse.Namespace, out: dict[str, object]) -> None:
+    from vinenav.io.outputs import write_text
+
+    if args.json is not None:
+        text = json.dumps(out, indent=2) + "\n"
+        write_text(args.json, text, overwrite=args.overwrite)

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from vinenav.core.camera import scaled
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import Command
 from vinenav.datasets.autolabel import AutoLabelConfig, AutoLabeler
@@ -91,7 +92,11 @@ def label_recording(
         report.reasons[decision.reason] += 1
         if decision.label is None or decision.d_px is None:
             return
-        fx = planner.intrinsics_for(frame.intrinsics).fx
+        # The lens scaled to the frame d was measured in (a stream at another size than
+        # the camera_info or the configured camera).
+        assert frame.depth is not None
+        height, width = frame.depth.shape[:2]
+        fx = scaled(planner.intrinsics_for(frame.intrinsics), width, height).fx
         yaw = yaw_from_d(decision.d_px, fx)
         writer.add(frame.rgb, decision.label, frame.stamp_s, decision.d_px, round(yaw, 3))
         report.labels[decision.label] += 1

@@ -9,6 +9,12 @@ the way as ``left``/``right``, and ``center`` once it is straight again). The tr
 is the class of the camera's yaw relative to the row under the data set's own definition:
 ``center`` within the simulator data set's centre half-width (7 deg,
 :class:`vinenav.sim.synth.YawRanges`), ``left``/``right`` beyond it.
+
+The manifest holds only what the robot itself knows: the label and ``yaw_deg`` from the depth
+layer's ``d_px`` (``atan(d / fx)``, as ``autolabel --recording`` writes it), so a heading model
+fine-tunes on the robot's estimate, not on the simulator's truth. The truth goes to
+``DIR/truth.csv`` (path, true yaw) beside it, for judging and for the control run
+(:func:`vinenav.experiments.field_report.oracle_copy`).
 """
 
 from __future__ import annotations
@@ -23,15 +29,20 @@ import numpy as np
 from tqdm import tqdm
 
 from vinenav.config import from_mapping, spec
+from vinenav.core.camera import scaled
 from vinenav.core.settings import VinenavConfig
 from vinenav.core.types import LABELS, Command, Source
 from vinenav.datasets.autolabel import AutoLabelConfig, AutoLabeler, truth_label
+from vinenav.datasets.from_recording import yaw_from_d
 from vinenav.datasets.writer import AutoLabelWriter, split_for_finetuning
+from vinenav.errors import DatasetError
 from vinenav.factory import create_planner
 from vinenav.io.drive import drive
 from vinenav.io.sources import Frame
 
 PERTURBATION = "heading perturbation"
+#: Beside the manifest: each auto-labelled frame's true yaw (the simulator's), never trained on.
+TRUTH = "truth.csv"
 
 
 @dataclass(frozen=True)
@@ -127,6 +138,36 @@ class _Steering:
         return cmd
 
 
+def append_truth(root: str | Path, path: str, yaw_deg: float) -> None:
+    """Add one frame's true yaw to ``root/truth.csv`` (created with its header)."""
+    file = Path(root) / TRUTH
+    new = not file.exists()
+    with file.open("a", encoding="utf-8") as fh:
+        if new:
+            fh.write("path,yaw_deg\n")
+        fh.write(f"{path},{yaw_deg:.3f}\n")
+
+
+def read_truth(root: str | Path) -> dict[str, float]:
+    """``root/truth.csv`` as {manifest path: true yaw (deg)}; {} if there is none."""
+    file = Path(root) / TRUTH
+    if not file.exists():
+        return {}
+    out: dict[str, float] = {}
+    lines = file.read_text(encoding="utf-8").splitlines()
+    if not lines or lines[0] != "path,yaw_deg":
+        raise DatasetError(f"{file}: header must be 'path,yaw_deg'")
+    for lineno, line in enumerate(lines[1:], start=2):
+        path, sep, yaw = line.rpartition(",")
+        try:
+            if not sep or not path:
+                raise ValueError("expected 'path,yaw_deg'")
+            out[path] = float(yaw)
+        except ValueError as exc:
+            raise DatasetError(f"{file}:{lineno}: {exc}") from exc
+    return out
+
+
 def collect(
     out_dir: str | Path,
     vineyard: str,
@@ -178,14 +219,22 @@ def collect(
             return
         yaw = math.degrees(float(frame.info["heading_error_rad"]))  # type: ignore[arg-type]
         truth = truth_label(yaw, report.boundary_deg)
-        writer.add(
+        # What the robot knows: the heading its depth layer implies (not the truth).
+        # d is in the depth frame's pixels: the lens scaled to that frame's size (the
+        # simulator renders at image_scale, the configured camera is full size).
+        assert frame.depth is not None
+        height, width = frame.depth.shape[:2]
+        fx = scaled(planner.intrinsics_for(frame.intrinsics), width, height).fx
+        seen = yaw_from_d(decision.d_px, fx)
+        sample = writer.add(
             frame.rgb,
             decision.label,
             frame.stamp_s,
             decision.d_px,
-            round(yaw, 3),
+            round(seen, 3),
             truth == decision.label,
         )
+        append_truth(out_dir, sample.path, yaw)
         report.labels[decision.label] += 1
         report.yaw_abs_deg.append(abs(yaw))
         if truth != decision.label:

@@ -42,19 +42,27 @@ def recall(confusion: list[list[int]]) -> dict[str, float]:
 def oracle_copy(
     auto_dir: str | Path, out_dir: str | Path, boundary_deg: float = 7.0
 ) -> dict[str, int]:
-    """The auto-labelled frames with their true labels (from ``yaw_deg``), same splits."""
+    """The auto-labelled frames with their true labels and true yaw, same splits.
+
+    The truth is AUTO_DIR/truth.csv (written by the simulator's auto-labeller); a data set
+    without one (written before it existed) takes ``yaw_deg`` as the truth."""
+    from vinenav.experiments.field_learning import read_truth
+
     src, dst = Path(auto_dir), Path(out_dir)
     if dst.exists():
         shutil.rmtree(dst)
+    truth = read_truth(src)
     samples = []
     for s in read_manifest(src):
-        if s.yaw_deg is None:
-            raise DatasetError(f"{src}: {s.path} has no yaw_deg, so no truth to relabel it with")
-        label = truth_label(s.yaw_deg, boundary_deg)
+        yaw = truth.get(s.path, None if truth else s.yaw_deg)
+        if yaw is None:
+            where = f"{src / 'truth.csv'}" if truth else "its manifest row"
+            raise DatasetError(f"{src}: {s.path} has no true yaw in {where}, nothing to relabel")
+        label = truth_label(yaw, boundary_deg)
         rel = f"{label}/{Path(s.path).name}"
         (dst / label).mkdir(parents=True, exist_ok=True)
         shutil.copyfile(src / s.path, dst / rel)
-        samples.append(replace(s, path=rel, label=label, source="sim", correct=True))
+        samples.append(replace(s, path=rel, label=label, source="sim", yaw_deg=yaw, correct=True))
     write_manifest(dst, samples)
     return {k: sum(s.label == k for s in samples) for k in LABELS}
 
