@@ -42,6 +42,13 @@ def test_field_summary_prints_everything_but_the_matrices(
     assert (printed["accuracy_before"], printed["accuracy_after"]) == (0.75, 1.0)  # 3/4, 3/3
     assert not any(k.startswith("confusion") for k in printed)
     assert json.loads((run / "field_learning.json").read_text())["confusion_after"] == DIAGONAL
+    # --json: the whole summary (matrices too) where scripts/measure.py wants it, kept after.
+    out = tmp_path / "summary.json"
+    assert cli.main(["experiment", "field", str(run), str(auto), "--json", str(out)]) == 0
+    capsys.readouterr()
+    assert json.loads(out.read_text())["confusion_before"] == [[1, 1, 0], [0, 1, 0], [0, 0, 1]]
+    assert cli.main(["experiment", "field", str(run), str(auto), "--json", str(out)]) == 1
+    assert f"{out} exists; pass --overwrite to replace it" in capsys.readouterr().err
 
 
 def test_field_oracle_copies_with_the_true_labels(
