@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from vinenav.errors import OutputError
 from vinenav.experiments.field_report import accuracy, recall, summarise
 
 
@@ -88,11 +89,16 @@ def test_oracle_copy_relabels_with_the_truth(tmp_path: Path) -> None:
         ("center/auto_dormant_000001.png", "center", True),
     ]
     assert (tmp_path / "oracle" / rows[0].path).is_file()
+    # The copy is not replaced unless asked (nothing lost).
+    with pytest.raises(OutputError, match=r"oracle exists; pass --overwrite to replace it"):
+        oracle_copy(tmp_path / "auto", tmp_path / "oracle")
+    with pytest.raises(OutputError, match=r"auto is the input of this command"):
+        oracle_copy(tmp_path / "auto", tmp_path / "auto", overwrite=True)
     w.add(img, "right", 2.0, -70.0)  # no truth
     with pytest.raises(
         ValueError, match=r"auto_dormant_000002.png has no true yaw in its manifest row"
     ):
-        oracle_copy(tmp_path / "auto", tmp_path / "oracle")
+        oracle_copy(tmp_path / "auto", tmp_path / "oracle", overwrite=True)
 
 
 def test_oracle_copy_takes_the_truth_file_not_the_robots_yaw(tmp_path: Path) -> None:
@@ -122,7 +128,7 @@ def test_oracle_copy_takes_the_truth_file_not_the_robots_yaw(tmp_path: Path) -> 
     ]
     c = w.add(img, "right", 2.0, -70.0, yaw_deg=-17.0)  # in the manifest, not in truth.csv
     with pytest.raises(ValueError, match=r"auto_dormant_000002.png has no true yaw in .*truth.csv"):
-        oracle_copy(auto, tmp_path / "oracle")
+        oracle_copy(auto, tmp_path / "oracle", overwrite=True)
     assert c.path == "right/auto_dormant_000002.png"
 
 

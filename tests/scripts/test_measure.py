@@ -59,7 +59,7 @@ def test_the_freeze_sweep_gives_every_depth_the_same_budget(measure: ModuleType)
 
     def without(step: tuple[str, ...], *flags: str) -> tuple[str, ...]:
         out, skip = [], 0
-        for i, a in enumerate(step):
+        for a in step:
             if skip:
                 skip -= 1
             elif a in flags:

@@ -52,7 +52,7 @@ def run_field(args: argparse.Namespace) -> int:
     from vinenav.experiments.field_report import oracle_copy, summarise
 
     if args.oracle:
-        print(json.dumps(oracle_copy(args.first, args.second)))
+        print(json.dumps(oracle_copy(args.first, args.second, overwrite=args.overwrite)))
         return 0
     _claim_json(args)
     out = summarise(args.first, args.second)

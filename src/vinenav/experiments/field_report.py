@@ -5,7 +5,8 @@ the robot's own labels, the old vineyard's accuracy (forgetting), and the wrong-
 JSON reports in RUN_DIR (``before.json``, ``after.json``; ``old_before.json``/``old_after.json``
 and ``oracle_after.json`` if present) and AUTO_DIR/autolabel.json, and writes
 RUN_DIR/field_learning.json and .png. ``vinenav experiment field --oracle AUTO_DIR OUT_DIR``
-(:func:`oracle_copy`) copies the auto-labelled frames relabelled with the simulator's truth:
+(:func:`oracle_copy`; an existing OUT_DIR only with ``--overwrite``) copies the auto-labelled
+frames relabelled with the simulator's truth:
 fine-tuned on the same frames, it shows what the wrong labels cost.
 """
 
@@ -40,15 +41,18 @@ def recall(confusion: list[list[int]]) -> dict[str, float]:
 
 
 def oracle_copy(
-    auto_dir: str | Path, out_dir: str | Path, boundary_deg: float = 7.0
+    auto_dir: str | Path, out_dir: str | Path, boundary_deg: float = 7.0, overwrite: bool = False
 ) -> dict[str, int]:
     """The auto-labelled frames with their true labels and true yaw, same splits.
 
     The truth is AUTO_DIR/truth.csv (written by the simulator's auto-labeller); a data set
     without one (written before it existed) takes ``yaw_deg`` as the truth."""
     from vinenav.experiments.field_learning import read_truth
+    from vinenav.io.outputs import claim_output
 
     src, dst = Path(auto_dir), Path(out_dir)
+    # An existing OUT_DIR is replaced only when asked (nothing lost), never the input itself.
+    claim_output(dst, overwrite=overwrite, inputs=[src])
     if dst.exists():
         shutil.rmtree(dst)
     truth = read_truth(src)
