@@ -1,4 +1,5 @@
-"""Experiments built from the other packages: field learning in the simulator."""
+"""Experiments built from the other packages: field learning in the simulator, the freeze-depth
+sweep judged on held-out families."""
 
 from __future__ import annotations
 
