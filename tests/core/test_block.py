@@ -383,3 +383,100 @@ def test_a_row_end_seen_farther_out_moves_the_end_point_out() -> None:
     # The event put the end ~2.7 m ahead of x = 8.x (about 11 m); the walls then seen ending
     # at 12 m moved it out: the exit starts at the real end, not a metre inside the row.
     assert world.x == pytest.approx(ROW_END_X, abs=0.3)
+
+
+def _enter_from(cfg: VinenavConfig, yaw_error_rad: float, world: World | None = None) -> tuple:
+    """Drive to the entrance, turn the robot ``yaw_error_rad`` (left positive) off the next
+    lane's direction, then on until the second row is handed over or the follower stops;
+    (follower, world, [(phase, source, reason)])."""
+    world = world or World(cfg)
+    follower = BlockFollower(Planner(cfg))
+    run(follower, world, 400, until=BlockPhase.ENTER)
+    world.yaw = math.atan2(math.sin(world.yaw + yaw_error_rad), math.cos(world.yaw + yaw_error_rad))
+    out = []
+    for _ in range(200):
+        depth, rgb = world.frame()
+        cmd = follower.step(depth, rgb, world.t, world.intr, (world.x, world.y, world.yaw))
+        assert cmd.block is not None
+        out.append((cmd.block.phase, cmd.source, cmd.reason))
+        if cmd.block.phase is not BlockPhase.ENTER:
+            break
+        world.move(cmd.linear_m_s, cmd.angular_rad_s)
+    return follower, world, out
+
+
+def test_the_next_row_is_handed_over_only_once_lined_up_with_it() -> None:
+    cfg = config()
+    # 0.3 rad (17 deg) off the lane at the entrance: the window and the walls are in view
+    # at once (the old follower handed over after enter_frames = 3 frames, at an angle).
+    follower, world, log = _enter_from(cfg, 0.3)
+    assert log[-1][0] is BlockPhase.FOLLOW_ROW and follower.row == 2
+    entering = log[:-1]
+    assert len(entering) > cfg.block.enter_frames
+    # The follower steered the entrance itself, on odometry ...
+    assert all(src is Source.ODOMETRY for _, src, _ in entering)
+    assert any("lining up: heading +" in r for *_, r in entering)
+    # ... and handed over within 0.12 rad of the lane (heading back, -x) and 0.15 m of its
+    # centre (y = 2.5 m; the depth's centre agrees with the planned one here).
+    assert abs(math.atan2(math.sin(world.yaw - math.pi), math.cos(world.yaw - math.pi))) <= 0.12
+    assert abs(world.y - SPACING) <= 0.15 + 0.05
+
+
+def test_an_entrance_not_lined_up_within_the_budget_stops_with_the_offset() -> None:
+    cfg = config(enter_budget_m=0.3)
+    world = World(cfg)
+    follower = BlockFollower(Planner(cfg))
+    run(follower, world, 400, until=BlockPhase.ENTER)
+    world.y += 0.6  # 0.6 m to the robot's right (heading back, -x): +y, across the old lane
+    log = run(follower, world, 100)
+    assert log[-1][0] is BlockPhase.STOPPED
+    why = follower.why
+    assert why.startswith("the next row's entrance not found within 0.3 m after the turn (")
+    assert why.endswith(" m across its centre line)")
+    # 0.3 m of pure pursuit (look-ahead 0.6 m) takes back only part of the 0.6 m.
+    across = float(why.split("deg, ")[1].split(" m")[0])
+    assert 0.3 <= across <= 0.6
+    assert log[-1][1] == f"block stopped row 1/2: {why}"
+    assert log[-1][2:] == (0.0, 0.0)
+
+
+class ShortSight(World):
+    """A depth camera that reads nothing beyond 5 m: in the row's last ~3.5 m the planner's
+    window is 'too large' (the open headland) and it stops, before the walls' end is within
+    the tracker's trigger (set to 1.5 m here)."""
+
+    def __init__(self, cfg: VinenavConfig) -> None:
+        super().__init__(cfg)
+        self.scene = self.scene.with_(range_m=5.0)
+
+
+def _short_sight(stop_end_m: float) -> VinenavConfig:
+    cfg = config(rows=1, stop_end_m=stop_end_m)
+    return replace(cfg, row_end=replace(cfg.row_end, trigger_m=1.5))
+
+
+def test_a_planner_stop_with_the_walls_ending_near_is_the_row_end() -> None:
+    cfg = _short_sight(6.0)
+    world = ShortSight(cfg)
+    follower = BlockFollower(Planner(cfg))
+    log = run(follower, world, 400, until=BlockPhase.EXIT)
+    assert phases(log) == [BlockPhase.FOLLOW_ROW, BlockPhase.ROW_END, BlockPhase.EXIT]
+    # The planner stopped for want of a window (3 frames, the tracker's min_frames; the
+    # third one already the row end's) ...
+    end = next(i for i, (p, *_) in enumerate(log) if p is BlockPhase.ROW_END)
+    assert all(r.endswith("; window too large") for _, r, *_ in log[end - 2 : end + 1])
+    # ... with the walls ending ~3.5 m ahead of the camera, ~4.2 m ahead of the footprint
+    # centre (the camera 0.2 m ahead of it, some 0.5 m past the first stop): on odometry.
+    first = log[end + 1][1]
+    assert first.startswith("block row_end row 1/1; to the row end, ")
+    assert 3.5 <= float(first.split(", ")[1].split(" m")[0]) <= 4.5
+    assert world.x == pytest.approx(ROW_END_X, abs=0.3)
+
+
+def test_without_stop_end_the_planner_stop_holds_in_the_row() -> None:
+    cfg = _short_sight(0.0)
+    world = ShortSight(cfg)
+    follower = BlockFollower(Planner(cfg))
+    log = run(follower, world, 300)
+    assert phases(log) == [BlockPhase.FOLLOW_ROW]
+    assert log[-1][2:] == (0.0, 0.0) and world.x < ROW_END_X - 2.5

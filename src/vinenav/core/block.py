@@ -21,10 +21,21 @@ spacing). The phases (:class:`~vinenav.core.types.BlockPhase`):
   row: ``done``, a stop);
 - ``turn``: the headland turn of :mod:`vinenav.core.headland` into the lane ``skip`` rows
   over (``first`` side first, then alternating), by pure pursuit on the odometry;
-- ``enter``: on towards the next row until the planner sees its window and both lane walls
-  in ``enter_frames`` frames in a row; then ``follow_row`` again, and ``wrong_row_check_m``
-  into it the lane's centre (its lane estimates placed by odometry) must lie within half a
-  row spacing of the one planned at the turn, else it stops: the wrong row.
+- ``enter``: the follower lines up with the next row itself, by pure pursuit along its
+  centre line: the planned one, or the one the depth's lane estimates place (their median,
+  when it lies within ``ENTER_TRUST_SPACING`` of a spacing of the plan: farther off it is a
+  neighbouring lane seen through a sparse canopy). The planner steers again only once it
+  sees its window and both lane walls in ``enter_frames`` frames in a row with the robot
+  lined up (heading within ``ENTER_MAX_HEADING_RAD`` of the lane, centre within
+  ``ENTER_MAX_OFFSET_M``): handed over at an angle, its window can lie in the canopy of a
+  see-through row end. Then ``follow_row`` again, and ``wrong_row_check_m`` into it the
+  lane's centre (its lane estimates placed by odometry) must lie within half a row spacing
+  of the one planned at the turn, else it stops: the wrong row.
+
+In ``follow_row``, a planner stop for want of a window (no obstacle, the camera fine) while
+the walls are seen ending within ``stop_end_m`` also fixes the row end there: a see-through
+canopy's last metres can leave the planner without a window before its tracker's
+``trigger_m``, and standing there helps no one.
 
 A row end the planner withdraws (its tracker sees the walls continuing again, in ``row_end``
 or ``exit``: a false event) sends the follower back to ``follow_row``. Outside the row, the
@@ -69,6 +80,16 @@ MAX_YAW_JUMP_RAD = 0.5
 END_MOVE_M = 0.5
 #: Lane estimates needed in a new row before its centre is checked against the plan.
 WRONG_ROW_SAMPLES = 5
+#: Entering a row, the last this many depth lane estimates place the lane centre (median).
+ENTER_SAMPLES = 5
+#: The depth's lane centre replaces the planned one only within this share of a row
+#: spacing of it (farther: a neighbouring lane seen through a sparse canopy).
+ENTER_TRUST_SPACING = 0.35
+#: The row is handed to the planner only with the robot lined up with it: heading within
+#: this of the lane's direction (odometry) ...
+ENTER_MAX_HEADING_RAD = 0.12
+#: ... and the lane centre (depth, else the planned one) within this across.
+ENTER_MAX_OFFSET_M = 0.15
 
 
 def _walls_continue(cmd: Command) -> bool:
@@ -121,6 +142,13 @@ class BlockFollower:
         self._expect: tuple[float, float, float] | None = None
         self._lane_yaw = 0.0
         self._path: PathFollower | None = None
+        #: Entering: the centre line the path follows (across the last lane, as _expect).
+        self._entry_line = 0.0
+        self._entry_seen: deque[float] = deque(maxlen=ENTER_SAMPLES)
+        #: The row end was fixed by a planner stop near the walls' end, not by the tracker.
+        self._early = False
+        self._stop_end = 0
+        self._continuing = 0
         self._phase_start: tuple[Pose, float] | None = None
         self._hits = 0
         self._armed = False
@@ -177,7 +205,7 @@ class BlockFollower:
                     )
             return self._out(cmd)
         self._blocked_since = None
-        if self.phase in (BlockPhase.ROW_END, BlockPhase.EXIT) and _walls_continue(cmd):
+        if self.phase in (BlockPhase.ROW_END, BlockPhase.EXIT) and self._continues(cmd):
             return self._withdraw(cmd, pose)
         if self.phase is BlockPhase.ROW_END:
             return self._row_end(cmd, pose)
@@ -201,7 +229,11 @@ class BlockFollower:
         if end is not None and not end.ending:
             self._armed = True  # the walls seen running on: this row's end is still to come
         ending = end is not None and (end.event or (end.ending and self._armed))
-        if ending and self._along - self._row_start_along >= self.config.min_row_m:
+        # A planner stop for want of a window with the walls ending near, on as many frames
+        # as the tracker's own event needs: the row end, before its trigger_m.
+        self._stop_end = self._stop_end + 1 if self._stopped_at_end(cmd) else 0
+        early = not ending and self._stop_end >= self.planner.config.row_end.min_frames
+        if (ending or early) and self._along - self._row_start_along >= self.config.min_row_m:
             assert end is not None
             distance = end.distance_m
             self._lane_yaw = self._heading(pose)
@@ -211,9 +243,21 @@ class BlockFollower:
                 pose[1] + d * math.sin(self._lane_yaw),
             )
             self._turn_began_s = self._last[1] if self._last is not None else None
+            self._early, self._stop_end, self._continuing = early, 0, 0
             self._set(BlockPhase.ROW_END)
-            log.info("row %d ends %.1f m ahead", self.row, d)
+            log.info("row %d ends %.1f m ahead%s", self.row, d, " (planner stopped)" * early)
         return self._out(cmd)
+
+    def _stopped_at_end(self, cmd: Command) -> bool:
+        """The planner stopped for want of a window (not an obstacle, not the camera) with
+        the walls seen ending within ``stop_end_m`` ahead."""
+        end = cmd.row_end
+        limit = self.config.stop_end_m
+        if limit <= 0.0 or end is None or end.distance_m is None or end.distance_m > limit:
+            return False
+        return (
+            cmd.is_stop and cmd.source is Source.STOP and not cmd.reason.startswith(CAMERA_PROBLEMS)
+        )
 
     def _wrong_row(self) -> str:
         """Why the lane entered is not the planned one ("" when it is, or not yet known):
@@ -239,12 +283,30 @@ class BlockFollower:
             "spacing (or the odometry drifted in the turn)"
         )
 
+    def _continues(self, cmd: Command) -> bool:
+        """The walls are seen running on: the row end is false. A row end of the tracker's
+        is false when its tracker re-arms; one fixed by a planner stop (the tracker never
+        fired) when the walls are seen continuing, or ending beyond ``release_m``, on
+        ``min_frames`` frames in a row (until the tracker fires after all)."""
+        if not self._early:
+            return _walls_continue(cmd)
+        end = cmd.row_end
+        if end is not None and end.ending:
+            self._early = False  # the tracker has fired: its re-arming decides from here
+            return False
+        cfg = self.planner.config.row_end
+        beyond = end is not None and end.distance_m is not None and end.distance_m > cfg.release_m
+        self._continuing = (
+            self._continuing + 1 if beyond or self.planner.row_end.last_sight.continues else 0
+        )
+        return self._continuing >= cfg.min_frames
+
     def _withdraw(self, cmd: Command, pose: Pose) -> Command:
         """The walls are seen continuing after all (the row-end event was false: sunlight,
         something that hid them): back to following this row."""
         log.warning("row %d: the walls continue, the row end is withdrawn", self.row)
         self._end_point, self._path, self._turn_began_s = None, None, None
-        self._armed = True
+        self._armed, self._early = True, False
         self._set(BlockPhase.FOLLOW_ROW)
         self._remember(pose)
         return self._out(
@@ -312,9 +374,11 @@ class BlockFollower:
         if not self._path.done(pose):
             return self._drive(pose, f"{self._path.remaining_m:.1f} m to go")
         yaw = _wrap(self._lane_yaw + math.pi)
-        self._path = self._follower(straight(pose, yaw, self.config.enter_budget_m + 1.0))
         self._lane_yaw = yaw
         self._hits = 0
+        self._entry_seen.clear()
+        self._entry_line = self._expect[2] if self._expect is not None else -self._across(pose)
+        self._path = self._entry_path(pose)
         self._set(BlockPhase.ENTER, pose, stamp)
         return self._drive(pose, "looking for the next row")
 
@@ -323,7 +387,10 @@ class BlockFollower:
         found = cmd.source is Source.DEPTH and (
             self.planner.last_lane is not None or self.planner.config.lane.gain_rad_s_per_m == 0
         )
-        self._hits = self._hits + 1 if found else 0
+        offset = self._line_up(cmd, pose)
+        heading = _wrap(pose[2] - self._lane_yaw)
+        lined_up = abs(heading) <= ENTER_MAX_HEADING_RAD and abs(offset) <= ENTER_MAX_OFFSET_M
+        self._hits = self._hits + 1 if found and lined_up else 0
         start = self._phase_start[0]
         gone = math.hypot(pose[0] - start[0], pose[1] - start[1])
         if self._hits >= self.config.enter_frames:
@@ -340,14 +407,49 @@ class BlockFollower:
             log.info("row %d entered after %.1f m", self.row, gone)
             return self._out(cmd)
         if gone > self.config.enter_budget_m:
+            seen = "window and lane walls seen" if found else cmd.reason
             return self._halt(
                 f"the next row's entrance not found within {self.config.enter_budget_m:g} m "
-                f"after the turn ({cmd.reason})"
+                f"after the turn ({seen}; heading {math.degrees(heading):+.0f} deg, "
+                f"{offset:+.2f} m across its centre line)"
             )
-        if cmd.source is Source.DEPTH:
-            slow = min(cmd.linear_m_s, self.config.turn_speed_m_s)
-            return self._out(replace(cmd, linear_m_s=slow))
-        return self._drive(pose, f"entrance not seen yet ({cmd.reason})")
+        what = "lining up" if found else f"entrance not seen yet ({cmd.reason})"
+        return self._drive(
+            pose, f"{what}: heading {math.degrees(heading):+.0f} deg, {offset:+.2f} m across"
+        )
+
+    def _across(self, pose: Pose) -> float:
+        """The robot's position across the last lane (along its left normal)."""
+        yaw = self._lane_yaw
+        return -pose[0] * math.sin(yaw) + pose[1] * math.cos(yaw)
+
+    def _line_up(self, cmd: Command, pose: Pose) -> float:
+        """Entering: the centre line to follow (the depth's, when it is plausible, else the
+        planned one; the path follows it) and the robot's offset across it."""
+        # Heading back, the robot's left is the last lane's right: across the last lane the
+        # centre lies at the robot's position plus its offset left of it (as _wrong_row).
+        # ``_lane_yaw`` is the new lane's direction here: its left normal is -n.
+        across = -self._across(pose)
+        if cmd.source is Source.DEPTH and cmd.lateral_m is not None:
+            self._entry_seen.append(across + cmd.lateral_m)
+        line = self._expect[2] if self._expect is not None else self._entry_line
+        if self._entry_seen:
+            seen = float(np.median(self._entry_seen))
+            if abs(seen - line) <= ENTER_TRUST_SPACING * self.spacing_m:
+                line = seen
+        if abs(line - self._entry_line) > 0.05:
+            self._entry_line = line
+            self._path = self._entry_path(pose)
+        return across - self._entry_line
+
+    def _entry_path(self, pose: Pose) -> PathFollower:
+        """A straight along the next lane's centre line (``_entry_line``), from abreast of
+        the robot on into the row."""
+        yaw = self._lane_yaw
+        nx, ny = math.sin(yaw), -math.cos(yaw)  # the last lane's left normal
+        off = pose[0] * nx + pose[1] * ny - self._entry_line
+        foot = (pose[0] - off * nx, pose[1] - off * ny, yaw)
+        return self._follower(straight(foot, yaw, self.config.enter_budget_m + 1.0))
 
     # --- helpers ----------------------------------------------------------------------------
     def _follower(self, points: np.ndarray) -> PathFollower:

@@ -599,6 +599,13 @@ class BlockConfig:
         gt=0.0,
         le=10.0,
     )
+    stop_end_m: float = spec(
+        6.0,
+        "a planner stop for want of a window, with the walls seen ending within this ahead, "
+        "is the row end (a see-through canopy's last metres; 0 = off)",
+        ge=0.0,
+        le=20.0,
+    )
     wrong_row_check_m: float = spec(
         3.0,
         "this far into a row entered after a turn, its lane centre (the lane estimates placed "

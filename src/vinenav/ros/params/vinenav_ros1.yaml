@@ -150,6 +150,7 @@ block:  # Whole-block driving (:class:`vinenav.core.block.BlockFollower`): the s
   turn_timeout_s: 90.0  # stop (and say why) when a turn takes longer than this (> 0.0; <= 600.0)
   lookahead_m: 0.6  # the turn's pure-pursuit look-ahead (shortened on tight arcs) (> 0.0; <= 5.0)
   max_odom_jump_m: 0.5  # odometry that moves more than this beyond what the speed limit allows between two frames (or turns 0.5 rad beyond it) is implausible: stop (> 0.0; <= 10.0)
+  stop_end_m: 6.0  # a planner stop for want of a window, with the walls seen ending within this ahead, is the row end (a see-through canopy's last metres; 0 = off) (>= 0.0; <= 20.0)
   wrong_row_check_m: 3.0  # this far into a row entered after a turn, its lane centre (the lane estimates placed by odometry) must lie within half a row spacing of the planned one, else stop: the wrong row, or odometry that drifted in the turn (0 = off) (>= 0.0; <= 50.0)
 ros:
   start_enabled: true  # drive from start-up; false: publish nothing on cmd_topic until ~/enable (SetBool) says so (a global planner hands the row over) [start-up only]
