@@ -85,6 +85,8 @@ ENTER_SAMPLES = 5
 #: The depth's lane centre replaces the planned one only within this share of a row
 #: spacing of it (farther: a neighbouring lane seen through a sparse canopy).
 ENTER_TRUST_SPACING = 0.35
+#: The line followed moves towards the depth's by at most this a frame.
+ENTER_LINE_STEP_M = 0.01
 #: The row is handed to the planner only with the robot lined up with it: heading within
 #: this of the lane's direction (odometry) ...
 ENTER_MAX_HEADING_RAD = 0.12
@@ -144,6 +146,7 @@ class BlockFollower:
         self._path: PathFollower | None = None
         #: Entering: the centre line the path follows (across the last lane, as _expect).
         self._entry_line = 0.0
+        self._line_now = 0.0
         self._entry_seen: deque[float] = deque(maxlen=ENTER_SAMPLES)
         #: The row end was fixed by a planner stop near the walls' end, not by the tracker.
         self._early = False
@@ -378,17 +381,23 @@ class BlockFollower:
         self._hits = 0
         self._entry_seen.clear()
         self._entry_line = self._expect[2] if self._expect is not None else -self._across(pose)
+        self._line_now = self._entry_line
         self._path = self._entry_path(pose)
         self._set(BlockPhase.ENTER, pose, stamp)
         return self._drive(pose, "looking for the next row")
 
     def _enter(self, cmd: Command, pose: Pose, stamp: float) -> Command:
         assert self._path is not None and self._phase_start is not None
+        # The window, and walls beside the robot: the lane estimate's, or (a see-through
+        # canopy leaves the lane estimate without both inner edges) the row-end measure's
+        # walls running on beyond its range.
         found = cmd.source is Source.DEPTH and (
-            self.planner.last_lane is not None or self.planner.config.lane.gain_rad_s_per_m == 0
+            self.planner.last_lane is not None
+            or self.planner.config.lane.gain_rad_s_per_m == 0
+            or self.planner.row_end.last_sight.continues
         )
-        offset = self._line_up(cmd, pose)
         heading = _wrap(pose[2] - self._lane_yaw)
+        offset = self._line_up(cmd, pose, heading)
         lined_up = abs(heading) <= ENTER_MAX_HEADING_RAD and abs(offset) <= ENTER_MAX_OFFSET_M
         self._hits = self._hits + 1 if found and lined_up else 0
         start = self._phase_start[0]
@@ -407,7 +416,7 @@ class BlockFollower:
             log.info("row %d entered after %.1f m", self.row, gone)
             return self._out(cmd)
         if gone > self.config.enter_budget_m:
-            seen = "window and lane walls seen" if found else cmd.reason
+            seen = "window and walls seen" if found else cmd.reason
             return self._halt(
                 f"the next row's entrance not found within {self.config.enter_budget_m:g} m "
                 f"after the turn ({seen}; heading {math.degrees(heading):+.0f} deg, "
@@ -423,24 +432,31 @@ class BlockFollower:
         yaw = self._lane_yaw
         return -pose[0] * math.sin(yaw) + pose[1] * math.cos(yaw)
 
-    def _line_up(self, cmd: Command, pose: Pose) -> float:
-        """Entering: the centre line to follow (the depth's, when it is plausible, else the
-        planned one; the path follows it) and the robot's offset across it."""
+    def _line_up(self, cmd: Command, pose: Pose, heading: float) -> float:
+        """Entering: the centre line to follow and the robot's offset across it. The line is
+        the planned one, drawn towards the depth's (the median of its last lane estimates,
+        taken while the robot heads along the lane, when within ``ENTER_TRUST_SPACING`` of a
+        spacing of the plan) by at most ``ENTER_LINE_STEP_M`` a frame: at a sparse canopy's
+        row end the estimates jump, and a line that jumps with them sets the robot weaving."""
         # Heading back, the robot's left is the last lane's right: across the last lane the
         # centre lies at the robot's position plus its offset left of it (as _wrong_row).
         # ``_lane_yaw`` is the new lane's direction here: its left normal is -n.
         across = -self._across(pose)
-        if cmd.source is Source.DEPTH and cmd.lateral_m is not None:
+        aligned = abs(heading) <= ENTER_MAX_HEADING_RAD
+        if aligned and cmd.source is Source.DEPTH and cmd.lateral_m is not None:
             self._entry_seen.append(across + cmd.lateral_m)
-        line = self._expect[2] if self._expect is not None else self._entry_line
-        if self._entry_seen:
+        planned = self._expect[2] if self._expect is not None else self._entry_line
+        target = planned
+        if len(self._entry_seen) >= ENTER_SAMPLES:
             seen = float(np.median(self._entry_seen))
-            if abs(seen - line) <= ENTER_TRUST_SPACING * self.spacing_m:
-                line = seen
-        if abs(line - self._entry_line) > 0.05:
-            self._entry_line = line
+            if abs(seen - planned) <= ENTER_TRUST_SPACING * self.spacing_m:
+                target = seen
+        step = min(max(target - self._line_now, -ENTER_LINE_STEP_M), ENTER_LINE_STEP_M)
+        self._line_now += step
+        if abs(self._line_now - self._entry_line) > 0.05:
+            self._entry_line = self._line_now
             self._path = self._entry_path(pose)
-        return across - self._entry_line
+        return across - self._line_now
 
     def _entry_path(self, pose: Pose) -> PathFollower:
         """A straight along the next lane's centre line (``_entry_line``), from abreast of
