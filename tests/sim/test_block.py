@@ -190,3 +190,24 @@ def test_block_episodes_cycle_through_the_given_vineyards() -> None:
     lines = format_block_summary(run.figures).splitlines()
     assert any(line.startswith("  dormant: blocks ") for line in lines)
     assert block_summary(per[:1])["by_vineyard"] is None  # one preset: nothing to break down
+
+
+def test_a_see_through_block_hands_the_next_row_over_lined_up() -> None:
+    # sparse_gravel: the canopy's row ends are see-through; handed over at an angle, the
+    # planner's window could lie in the canopy beside the lane (it drove into it).
+    follower, sim = _short_block(2, 10.0, 0.5)
+    run = simulate_block(follower, sim, 1, 4, progress=False, vineyards=("sparse_gravel",))
+    per = run.figures["per_episode"][0]
+    assert per["outcome"] == "block_done" and per["rows_done"] == [0, 1]
+    assert per["collisions"] == 0 and per["stop_reason"] is None
+    log = run.logs[0]
+    entering = [i for i, p in enumerate(log.phases) if p == "enter"]
+    assert entering
+    # The follower steered the entrance itself (odometry) ...
+    assert all(log.sources[i] == "odometry" for i in entering)
+    # ... and gave the row to the planner with the robot heading along it (the truth; the
+    # follower's own test is on drifting odometry: 0.12 rad plus the drift).
+    handed = entering[-1] + 1
+    assert log.phases[handed] == "follow_row"
+    assert abs(log.column("heading")[handed]) < 0.2
+    assert abs(log.column("lateral")[handed]) < 0.3

@@ -22,18 +22,21 @@ spacing). The phases (:class:`~vinenav.core.types.BlockPhase`):
 - ``turn``: the headland turn of :mod:`vinenav.core.headland` into the lane ``skip`` rows
   over (``first`` side first, then alternating), by pure pursuit on the odometry;
 - ``enter``: the follower lines up with the next row itself, by pure pursuit along its
-  centre line: the planned one, or the one the depth's lane estimates place (their median,
-  when it lies within ``ENTER_TRUST_SPACING`` of a spacing of the plan: farther off it is a
-  neighbouring lane seen through a sparse canopy). The planner steers again only once it
-  sees its window and both lane walls in ``enter_frames`` frames in a row with the robot
-  lined up (heading within ``ENTER_MAX_HEADING_RAD`` of the lane, centre within
+  centre line: the planned one, drawn towards the one the depth's lane estimates place
+  (:meth:`BlockFollower._line_up`; farther than ``ENTER_TRUST_SPACING`` of a spacing off the
+  plan it is a neighbouring lane seen through a sparse canopy). The planner steers again only
+  once it sees its window and walls beside the robot (the lane estimate's, or the row-end
+  measure's running on) in ``enter_frames`` frames in a row with the robot lined up
+  (heading within ``ENTER_MAX_HEADING_RAD`` of the lane, centre within
   ``ENTER_MAX_OFFSET_M``): handed over at an angle, its window can lie in the canopy of a
   see-through row end. Then ``follow_row`` again, and ``wrong_row_check_m`` into it the
   lane's centre (its lane estimates placed by odometry) must lie within half a row spacing
   of the one planned at the turn, else it stops: the wrong row.
 
 In ``follow_row``, a planner stop for want of a window (no obstacle, the camera fine) while
-the walls are seen ending within ``stop_end_m`` also fixes the row end there: a see-through
+the walls are seen ending within ``stop_end_m``, on the tracker's ``min_frames`` frames in a
+row, also fixes the row end there (withdrawn when the walls are seen running on, or ending
+beyond ``release_m``, on as many): a see-through
 canopy's last metres can leave the planner without a window before its tracker's
 ``trigger_m``, and standing there helps no one.
 
@@ -87,6 +90,17 @@ ENTER_SAMPLES = 5
 ENTER_TRUST_SPACING = 0.35
 #: The line followed moves towards the depth's by at most this a frame.
 ENTER_LINE_STEP_M = 0.01
+#: In the row, a window without lane walls (a see-through canopy) that turns the robot more
+#: than this off the lane's heading (its travel while the walls were seen) is not followed
+#: further off: the follower steers back towards the heading instead.
+FOLLOW_MAX_DEV_RAD = 0.15
+#: The path's direction turns towards the walls' lines' by at most this a frame ...
+ENTER_YAW_STEP_RAD = 0.01
+#: ... and at most this far from the planned one (farther: the walls' lines are wrong).
+ENTER_MAX_YAW_FIX_RAD = 0.3
+#: Walls running on in the row-end measure (without a lane estimate) count as the row's
+#: walls only this far on from the turn's end: inside the row, past its see-through end.
+ENTER_BLIND_M = 1.0
 #: The row is handed to the planner only with the robot lined up with it: heading within
 #: this of the lane's direction (odometry) ...
 ENTER_MAX_HEADING_RAD = 0.12
@@ -148,6 +162,12 @@ class BlockFollower:
         self._entry_line = 0.0
         self._line_now = 0.0
         self._entry_seen: deque[float] = deque(maxlen=ENTER_SAMPLES)
+        #: The lane's heading (odometry) while the planner last saw both walls in this row.
+        self._ref_yaw: float | None = None
+        #: Entering: the lane's direction as the walls' lines give it, less the planned one.
+        self._entry_yaws: deque[float] = deque(maxlen=ENTER_SAMPLES)
+        self._entry_yaw = 0.0
+        self._path_yaw = 0.0
         #: The row end was fixed by a planner stop near the walls' end, not by the tracker.
         self._early = False
         self._stop_end = 0
@@ -221,6 +241,7 @@ class BlockFollower:
     # --- phases -----------------------------------------------------------------------------
     def _follow(self, cmd: Command, pose: Pose) -> Command:
         self._remember(pose)
+        cmd = self._held(cmd, pose)
         if cmd.source is Source.DEPTH and cmd.lateral_m is not None:
             # Where the lane centre lies in the odometry frame: the robot, less its offset
             # left of the centre (kept as a point; the lane's direction is known later).
@@ -250,6 +271,28 @@ class BlockFollower:
             self._set(BlockPhase.ROW_END)
             log.info("row %d ends %.1f m ahead%s", self.row, d, " (planner stopped)" * early)
         return self._out(cmd)
+
+    def _held(self, cmd: Command, pose: Pose) -> Command:
+        """The planner's command, or, where its window comes without lane walls and turns
+        the robot on away from the lane's heading (more than ``FOLLOW_MAX_DEV_RAD``), a turn
+        back towards it: through a see-through canopy the window can lie in the wall."""
+        if cmd.source is not Source.DEPTH:
+            return cmd
+        if self.planner.last_lane is not None:
+            self._ref_yaw = self._heading(pose)
+            return cmd
+        if self._ref_yaw is None:
+            return cmd
+        dev = _wrap(pose[2] - self._ref_yaw)
+        if abs(dev) <= FOLLOW_MAX_DEV_RAD or cmd.angular_rad_s * dev <= 0.0:
+            return cmd
+        return Command(
+            min(cmd.linear_m_s, self.config.turn_speed_m_s),
+            -dev,
+            Source.ODOMETRY,
+            f"{cmd.reason}; turned {math.degrees(dev):+.0f} deg off the lane without its "
+            "walls: back towards its heading",
+        )
 
     def _stopped_at_end(self, cmd: Command) -> bool:
         """The planner stopped for want of a window (not an obstacle, not the camera) with
@@ -337,9 +380,11 @@ class BlockFollower:
             self._path = self._follower(straight(pose, yaw, max(0.1, self.config.exit_m - along)))
             self._set(BlockPhase.EXIT)
             return self._drive(pose, "past the row end")
-        if not cmd.is_stop and cmd.source is not Source.STOP:
-            return self._out(cmd)
-        # No window (the open headland ahead): straight on along the lane.
+        if not cmd.is_stop and cmd.source is Source.DEPTH:
+            self._path = None  # the straight below starts again from where the window led
+            return self._out(self._held(cmd, pose))
+        # No window (the open headland ahead; the CNN backup's bearing, which weaves in the
+        # last metres of a see-through row): straight on along the lane.
         if self._path is None:
             self._path = self._follower(straight(pose, yaw, -along + self.config.exit_m))
         return self._drive(pose, f"to the row end, {-along:.1f} m")
@@ -380,6 +425,8 @@ class BlockFollower:
         self._lane_yaw = yaw
         self._hits = 0
         self._entry_seen.clear()
+        self._entry_yaws.clear()
+        self._entry_yaw = self._path_yaw = yaw
         self._entry_line = self._expect[2] if self._expect is not None else -self._across(pose)
         self._line_now = self._entry_line
         self._path = self._entry_path(pose)
@@ -388,20 +435,29 @@ class BlockFollower:
 
     def _enter(self, cmd: Command, pose: Pose, stamp: float) -> Command:
         assert self._path is not None and self._phase_start is not None
-        # The window, and walls beside the robot: the lane estimate's, or (a see-through
-        # canopy leaves the lane estimate without both inner edges) the row-end measure's
-        # walls running on beyond its range.
-        found = cmd.source is Source.DEPTH and (
-            self.planner.last_lane is not None
-            or self.planner.config.lane.gain_rad_s_per_m == 0
-            or self.planner.row_end.last_sight.continues
-        )
-        heading = _wrap(pose[2] - self._lane_yaw)
-        offset = self._line_up(cmd, pose, heading)
-        lined_up = abs(heading) <= ENTER_MAX_HEADING_RAD and abs(offset) <= ENTER_MAX_OFFSET_M
-        self._hits = self._hits + 1 if found and lined_up else 0
         start = self._phase_start[0]
         gone = math.hypot(pose[0] - start[0], pose[1] - start[1])
+        lane = self.planner.last_lane if cmd.source is Source.DEPTH else None
+        # The window, and walls beside the robot: the lane estimate's, or (a see-through
+        # canopy leaves the lane estimate without both inner edges) the row-end measure's
+        # walls running on beyond its range, ENTER_BLIND_M on (inside the row, not at its
+        # see-through end).
+        found = cmd.source is Source.DEPTH and (
+            lane is not None
+            or self.planner.config.lane.gain_rad_s_per_m == 0
+            or (self.planner.row_end.last_sight.continues and gone >= ENTER_BLIND_M)
+        )
+        heading = _wrap(pose[2] - self._entry_yaw)
+        # The walls' lines give the heading too: odometry drifts in the turn.
+        walls = None if lane is None or lane.slope is None else math.atan(lane.slope)
+        offset = self._line_up(cmd, pose, heading, walls)
+        heading = _wrap(pose[2] - self._entry_yaw)
+        lined_up = (
+            abs(heading) <= ENTER_MAX_HEADING_RAD
+            and (walls is None or abs(walls) <= ENTER_MAX_HEADING_RAD)
+            and abs(offset) <= ENTER_MAX_OFFSET_M
+        )
+        self._hits = self._hits + 1 if found and lined_up else 0
         if self._hits >= self.config.enter_frames:
             self.row += 1
             self.turns += 1
@@ -411,6 +467,7 @@ class BlockFollower:
             self._offsets.clear()
             self._row_start_along = self._along
             self._armed = False
+            self._ref_yaw = self._entry_yaw
             self._path = None
             self._set(BlockPhase.FOLLOW_ROW)
             log.info("row %d entered after %.1f m", self.row, gone)
@@ -432,12 +489,15 @@ class BlockFollower:
         yaw = self._lane_yaw
         return -pose[0] * math.sin(yaw) + pose[1] * math.cos(yaw)
 
-    def _line_up(self, cmd: Command, pose: Pose, heading: float) -> float:
+    def _line_up(self, cmd: Command, pose: Pose, heading: float, walls: float | None) -> float:
         """Entering: the centre line to follow and the robot's offset across it. The line is
         the planned one, drawn towards the depth's (the median of its last lane estimates,
         taken while the robot heads along the lane, when within ``ENTER_TRUST_SPACING`` of a
         spacing of the plan) by at most ``ENTER_LINE_STEP_M`` a frame: at a sparse canopy's
-        row end the estimates jump, and a line that jumps with them sets the robot weaving."""
+        row end the estimates jump, and a line that jumps with them sets the robot weaving.
+        Its direction likewise: the planned one (the last lane's, reversed), turned towards
+        the one the walls' lines give (``walls``: the robot's heading from them) by at most
+        ``ENTER_YAW_STEP_RAD`` a frame, within ``ENTER_MAX_YAW_FIX_RAD`` of the plan."""
         # Heading back, the robot's left is the last lane's right: across the last lane the
         # centre lies at the robot's position plus its offset left of it (as _wrong_row).
         # ``_lane_yaw`` is the new lane's direction here: its left normal is -n.
@@ -445,6 +505,8 @@ class BlockFollower:
         aligned = abs(heading) <= ENTER_MAX_HEADING_RAD
         if aligned and cmd.source is Source.DEPTH and cmd.lateral_m is not None:
             self._entry_seen.append(across + cmd.lateral_m)
+        if walls is not None:
+            self._entry_yaws.append(_wrap(pose[2] - walls - self._lane_yaw))
         planned = self._expect[2] if self._expect is not None else self._entry_line
         target = planned
         if len(self._entry_seen) >= ENTER_SAMPLES:
@@ -453,19 +515,28 @@ class BlockFollower:
                 target = seen
         step = min(max(target - self._line_now, -ENTER_LINE_STEP_M), ENTER_LINE_STEP_M)
         self._line_now += step
-        if abs(self._line_now - self._entry_line) > 0.05:
+        fix = 0.0
+        if len(self._entry_yaws) >= ENTER_SAMPLES:
+            fix = float(np.median(self._entry_yaws))
+            fix = fix if abs(fix) <= ENTER_MAX_YAW_FIX_RAD else 0.0
+        now = _wrap(self._entry_yaw - self._lane_yaw)
+        now += min(max(fix - now, -ENTER_YAW_STEP_RAD), ENTER_YAW_STEP_RAD)
+        self._entry_yaw = _wrap(self._lane_yaw + now)
+        moved = abs(self._line_now - self._entry_line) > 0.05
+        if moved or abs(_wrap(self._entry_yaw - self._path_yaw)) > 0.02:
             self._entry_line = self._line_now
             self._path = self._entry_path(pose)
         return across - self._line_now
 
     def _entry_path(self, pose: Pose) -> PathFollower:
-        """A straight along the next lane's centre line (``_entry_line``), from abreast of
-        the robot on into the row."""
+        """A straight along the next lane's centre line (``_entry_line`` across the last
+        lane, in the direction ``_entry_yaw``), from abreast of the robot on into the row."""
         yaw = self._lane_yaw
         nx, ny = math.sin(yaw), -math.cos(yaw)  # the last lane's left normal
         off = pose[0] * nx + pose[1] * ny - self._entry_line
         foot = (pose[0] - off * nx, pose[1] - off * ny, yaw)
-        return self._follower(straight(foot, yaw, self.config.enter_budget_m + 1.0))
+        self._path_yaw = self._entry_yaw
+        return self._follower(straight(foot, self._entry_yaw, self.config.enter_budget_m + 1.0))
 
     # --- helpers ----------------------------------------------------------------------------
     def _follower(self, points: np.ndarray) -> PathFollower:
