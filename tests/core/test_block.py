@@ -14,7 +14,7 @@ from vinenav.core.block import BlockFollower
 from vinenav.core.camera import frame_intrinsics, scaled
 from vinenav.core.planner import Planner
 from vinenav.core.settings import VinenavConfig
-from vinenav.core.types import BlockPhase, Source
+from vinenav.core.types import BlockPhase, Command, Source
 from vinenav.synthetic.scenes import RowScene, render
 
 ROW_END_X = 12.0  # the first row runs from x = 0 to 12 m; the second back, 2.5 m left
@@ -480,3 +480,26 @@ def test_without_stop_end_the_planner_stop_holds_in_the_row() -> None:
     log = run(follower, world, 300)
     assert phases(log) == [BlockPhase.FOLLOW_ROW]
     assert log[-1][2:] == (0.0, 0.0) and world.x < ROW_END_X - 2.5
+
+
+def test_a_window_without_lane_walls_is_not_followed_off_the_lanes_heading() -> None:
+    follower = BlockFollower(Planner(config()))
+    follower.planner.last_lane = None  # the window came without both lane walls
+    follower._ref_yaw = 0.0  # the lane's heading while the walls were last seen
+    turning_on = Command(1.0, -0.5, Source.DEPTH, "window found; lane walls not seen")
+    # 0.3 rad right of the lane's heading and turning on to the right: back at -dev, at the
+    # headland speed (0.5 m/s), shaped like the manoeuvre's own commands (odometry).
+    held = follower._held(turning_on, (3.0, -0.2, -0.3))
+    assert held.source is Source.ODOMETRY
+    assert (held.linear_m_s, held.angular_rad_s) == (0.5, pytest.approx(0.3))
+    assert held.reason == (
+        "window found; lane walls not seen; turned -17 deg off the lane without its walls: "
+        "back towards its heading"
+    )
+    # Within 0.15 rad, or turning back already: the planner's command as it is.
+    assert follower._held(turning_on, (3.0, -0.2, -0.1)) is turning_on
+    back = replace(turning_on, angular_rad_s=0.4)
+    assert follower._held(back, (3.0, -0.2, -0.3)) is back
+    # The CNN backup's commands are not the window's: as they are.
+    cnn = replace(turning_on, source=Source.CNN)
+    assert follower._held(cnn, (3.0, -0.2, -0.3)) is cnn

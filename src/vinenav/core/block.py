@@ -14,9 +14,10 @@ spacing). The phases (:class:`~vinenav.core.types.BlockPhase`):
 
 - ``follow_row``: the planner drives; its row-end estimate (``Command.row_end``, believed
   after ``min_row_m`` of the row) fixes the row end's point in the odometry frame;
-- ``row_end``: the planner drives on to that point (straight on the lane's odometry heading
-  where it sees no window: the open headland); an estimate that puts the walls' end farther
-  out moves the point out (never in);
+- ``row_end``: the planner drives on to that point where it sees its window (straight on
+  the lane's odometry heading where it does not: the open headland; the CNN backup's
+  bearing, which weaves in a see-through row's last metres, gives way to it too); an
+  estimate that puts the walls' end farther out moves the point out (never in);
 - ``exit``: straight on for ``exit_m``, so the footprint clears the canopy (after the last
   row: ``done``, a stop);
 - ``turn``: the headland turn of :mod:`vinenav.core.headland` into the lane ``skip`` rows
@@ -39,6 +40,10 @@ row, also fixes the row end there (withdrawn when the walls are seen running on,
 beyond ``release_m``, on as many): a see-through
 canopy's last metres can leave the planner without a window before its tracker's
 ``trigger_m``, and standing there helps no one.
+
+In the row (and in ``row_end``), a window without lane walls that turns the robot more than
+``FOLLOW_MAX_DEV_RAD`` off the lane's heading (its odometry travel while the walls were last
+seen) is not followed further off: the follower turns back towards the heading.
 
 A row end the planner withdraws (its tracker sees the walls continuing again, in ``row_end``
 or ``exit``: a false event) sends the follower back to ``follow_row``. Outside the row, the
