@@ -37,9 +37,9 @@ spacing). The phases (:class:`~vinenav.core.types.BlockPhase`):
 In ``follow_row``, a planner stop for want of a window (no obstacle, the camera fine) while
 the walls are seen ending within ``stop_end_m``, on the tracker's ``min_frames`` frames in a
 row, also fixes the row end there (withdrawn when the walls are seen running on, or ending
-beyond ``release_m``, on as many): a see-through
-canopy's last metres can leave the planner without a window before its tracker's
-``trigger_m``, and standing there helps no one.
+beyond ``release_m``, on as many): a see-through canopy's last metres can leave the
+planner without a window before its tracker's ``trigger_m``, and standing there helps no
+one.
 
 In the row (and in ``row_end``), a window without lane walls that turns the robot more than
 ``FOLLOW_MAX_DEV_RAD`` off the lane's heading (its odometry travel while the walls were last
