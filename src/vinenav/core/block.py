@@ -14,17 +14,36 @@ spacing). The phases (:class:`~vinenav.core.types.BlockPhase`):
 
 - ``follow_row``: the planner drives; its row-end estimate (``Command.row_end``, believed
   after ``min_row_m`` of the row) fixes the row end's point in the odometry frame;
-- ``row_end``: the planner drives on to that point (straight on the lane's odometry heading
-  where it sees no window: the open headland); an estimate that puts the walls' end farther
-  out moves the point out (never in);
+- ``row_end``: the planner drives on to that point where it sees its window (straight on
+  the lane's odometry heading where it does not: the open headland; the CNN backup's
+  bearing, which weaves in a see-through row's last metres, gives way to it too); an
+  estimate that puts the walls' end farther out moves the point out (never in);
 - ``exit``: straight on for ``exit_m``, so the footprint clears the canopy (after the last
   row: ``done``, a stop);
 - ``turn``: the headland turn of :mod:`vinenav.core.headland` into the lane ``skip`` rows
   over (``first`` side first, then alternating), by pure pursuit on the odometry;
-- ``enter``: on towards the next row until the planner sees its window and both lane walls
-  in ``enter_frames`` frames in a row; then ``follow_row`` again, and ``wrong_row_check_m``
-  into it the lane's centre (its lane estimates placed by odometry) must lie within half a
-  row spacing of the one planned at the turn, else it stops: the wrong row.
+- ``enter``: the follower lines up with the next row itself, by pure pursuit along its
+  centre line: the planned one, drawn towards the one the depth's lane estimates place
+  (:meth:`BlockFollower._line_up`; farther than ``ENTER_TRUST_SPACING`` of a spacing off the
+  plan it is a neighbouring lane seen through a sparse canopy). The planner steers again only
+  once it sees its window and walls beside the robot (the lane estimate's, or the row-end
+  measure's running on) in ``enter_frames`` frames in a row with the robot lined up
+  (heading within ``ENTER_MAX_HEADING_RAD`` of the lane, centre within
+  ``ENTER_MAX_OFFSET_M``): handed over at an angle, its window can lie in the canopy of a
+  see-through row end. Then ``follow_row`` again, and ``wrong_row_check_m`` into it the
+  lane's centre (its lane estimates placed by odometry) must lie within half a row spacing
+  of the one planned at the turn, else it stops: the wrong row.
+
+In ``follow_row``, a planner stop for want of a window (no obstacle, the camera fine) while
+the walls are seen ending within ``stop_end_m``, on the tracker's ``min_frames`` frames in a
+row, also fixes the row end there (withdrawn when the walls are seen running on, or ending
+beyond ``release_m``, on as many): a see-through canopy's last metres can leave the
+planner without a window before its tracker's ``trigger_m``, and standing there helps no
+one.
+
+In the row (and in ``row_end``), a window without lane walls that turns the robot more than
+``FOLLOW_MAX_DEV_RAD`` off the lane's heading (its odometry travel while the walls were last
+seen) is not followed further off: the follower turns back towards the heading.
 
 A row end the planner withdraws (its tracker sees the walls continuing again, in ``row_end``
 or ``exit``: a false event) sends the follower back to ``follow_row``. Outside the row, the
@@ -69,6 +88,29 @@ MAX_YAW_JUMP_RAD = 0.5
 END_MOVE_M = 0.5
 #: Lane estimates needed in a new row before its centre is checked against the plan.
 WRONG_ROW_SAMPLES = 5
+#: Entering a row, the last this many depth lane estimates place the lane centre (median).
+ENTER_SAMPLES = 5
+#: The depth's lane centre replaces the planned one only within this share of a row
+#: spacing of it (farther: a neighbouring lane seen through a sparse canopy).
+ENTER_TRUST_SPACING = 0.35
+#: The line followed moves towards the depth's by at most this a frame.
+ENTER_LINE_STEP_M = 0.01
+#: In the row, a window without lane walls (a see-through canopy) that turns the robot more
+#: than this off the lane's heading (its travel while the walls were seen) is not followed
+#: further off: the follower steers back towards the heading instead.
+FOLLOW_MAX_DEV_RAD = 0.15
+#: The path's direction turns towards the walls' lines' by at most this a frame ...
+ENTER_YAW_STEP_RAD = 0.01
+#: ... and at most this far from the planned one (farther: the walls' lines are wrong).
+ENTER_MAX_YAW_FIX_RAD = 0.3
+#: Walls running on in the row-end measure (without a lane estimate) count as the row's
+#: walls only this far on from the turn's end: inside the row, past its see-through end.
+ENTER_BLIND_M = 1.0
+#: The row is handed to the planner only with the robot lined up with it: heading within
+#: this of the lane's direction (odometry) ...
+ENTER_MAX_HEADING_RAD = 0.12
+#: ... and the lane centre (depth, else the planned one) within this across.
+ENTER_MAX_OFFSET_M = 0.15
 
 
 def _walls_continue(cmd: Command) -> bool:
@@ -121,6 +163,20 @@ class BlockFollower:
         self._expect: tuple[float, float, float] | None = None
         self._lane_yaw = 0.0
         self._path: PathFollower | None = None
+        #: Entering: the centre line the path follows (across the last lane, as _expect).
+        self._entry_line = 0.0
+        self._line_now = 0.0
+        self._entry_seen: deque[float] = deque(maxlen=ENTER_SAMPLES)
+        #: The lane's heading (odometry) while the planner last saw both walls in this row.
+        self._ref_yaw: float | None = None
+        #: Entering: the lane's direction as the walls' lines give it, less the planned one.
+        self._entry_yaws: deque[float] = deque(maxlen=ENTER_SAMPLES)
+        self._entry_yaw = 0.0
+        self._path_yaw = 0.0
+        #: The row end was fixed by a planner stop near the walls' end, not by the tracker.
+        self._early = False
+        self._stop_end = 0
+        self._continuing = 0
         self._phase_start: tuple[Pose, float] | None = None
         self._hits = 0
         self._armed = False
@@ -177,7 +233,7 @@ class BlockFollower:
                     )
             return self._out(cmd)
         self._blocked_since = None
-        if self.phase in (BlockPhase.ROW_END, BlockPhase.EXIT) and _walls_continue(cmd):
+        if self.phase in (BlockPhase.ROW_END, BlockPhase.EXIT) and self._continues(cmd):
             return self._withdraw(cmd, pose)
         if self.phase is BlockPhase.ROW_END:
             return self._row_end(cmd, pose)
@@ -190,6 +246,7 @@ class BlockFollower:
     # --- phases -----------------------------------------------------------------------------
     def _follow(self, cmd: Command, pose: Pose) -> Command:
         self._remember(pose)
+        cmd = self._held(cmd, pose)
         if cmd.source is Source.DEPTH and cmd.lateral_m is not None:
             # Where the lane centre lies in the odometry frame: the robot, less its offset
             # left of the centre (kept as a point; the lane's direction is known later).
@@ -201,7 +258,11 @@ class BlockFollower:
         if end is not None and not end.ending:
             self._armed = True  # the walls seen running on: this row's end is still to come
         ending = end is not None and (end.event or (end.ending and self._armed))
-        if ending and self._along - self._row_start_along >= self.config.min_row_m:
+        # A planner stop for want of a window with the walls ending near, on as many frames
+        # as the tracker's own event needs: the row end, before its trigger_m.
+        self._stop_end = self._stop_end + 1 if self._stopped_at_end(cmd) else 0
+        early = not ending and self._stop_end >= self.planner.config.row_end.min_frames
+        if (ending or early) and self._along - self._row_start_along >= self.config.min_row_m:
             assert end is not None
             distance = end.distance_m
             self._lane_yaw = self._heading(pose)
@@ -211,9 +272,43 @@ class BlockFollower:
                 pose[1] + d * math.sin(self._lane_yaw),
             )
             self._turn_began_s = self._last[1] if self._last is not None else None
+            self._early, self._stop_end, self._continuing = early, 0, 0
             self._set(BlockPhase.ROW_END)
-            log.info("row %d ends %.1f m ahead", self.row, d)
+            log.info("row %d ends %.1f m ahead%s", self.row, d, " (planner stopped)" * early)
         return self._out(cmd)
+
+    def _held(self, cmd: Command, pose: Pose) -> Command:
+        """The planner's command, or, where its window comes without lane walls and turns
+        the robot on away from the lane's heading (more than ``FOLLOW_MAX_DEV_RAD``), a turn
+        back towards it: through a see-through canopy the window can lie in the wall."""
+        if cmd.source is not Source.DEPTH:
+            return cmd
+        if self.planner.last_lane is not None:
+            self._ref_yaw = self._heading(pose)
+            return cmd
+        if self._ref_yaw is None:
+            return cmd
+        dev = _wrap(pose[2] - self._ref_yaw)
+        if abs(dev) <= FOLLOW_MAX_DEV_RAD or cmd.angular_rad_s * dev <= 0.0:
+            return cmd
+        return Command(
+            min(cmd.linear_m_s, self.config.turn_speed_m_s),
+            -dev,
+            Source.ODOMETRY,
+            f"{cmd.reason}; turned {math.degrees(dev):+.0f} deg off the lane without its "
+            "walls: back towards its heading",
+        )
+
+    def _stopped_at_end(self, cmd: Command) -> bool:
+        """The planner stopped for want of a window (not an obstacle, not the camera) with
+        the walls seen ending within ``stop_end_m`` ahead."""
+        end = cmd.row_end
+        limit = self.config.stop_end_m
+        if limit <= 0.0 or end is None or end.distance_m is None or end.distance_m > limit:
+            return False
+        return (
+            cmd.is_stop and cmd.source is Source.STOP and not cmd.reason.startswith(CAMERA_PROBLEMS)
+        )
 
     def _wrong_row(self) -> str:
         """Why the lane entered is not the planned one ("" when it is, or not yet known):
@@ -239,12 +334,30 @@ class BlockFollower:
             "spacing (or the odometry drifted in the turn)"
         )
 
+    def _continues(self, cmd: Command) -> bool:
+        """The walls are seen running on: the row end is false. A row end of the tracker's
+        is false when its tracker re-arms; one fixed by a planner stop (the tracker never
+        fired) when the walls are seen continuing, or ending beyond ``release_m``, on
+        ``min_frames`` frames in a row (until the tracker fires after all)."""
+        if not self._early:
+            return _walls_continue(cmd)
+        end = cmd.row_end
+        if end is not None and end.ending:
+            self._early = False  # the tracker has fired: its re-arming decides from here
+            return False
+        cfg = self.planner.config.row_end
+        beyond = end is not None and end.distance_m is not None and end.distance_m > cfg.release_m
+        self._continuing = (
+            self._continuing + 1 if beyond or self.planner.row_end.last_sight.continues else 0
+        )
+        return self._continuing >= cfg.min_frames
+
     def _withdraw(self, cmd: Command, pose: Pose) -> Command:
         """The walls are seen continuing after all (the row-end event was false: sunlight,
         something that hid them): back to following this row."""
         log.warning("row %d: the walls continue, the row end is withdrawn", self.row)
         self._end_point, self._path, self._turn_began_s = None, None, None
-        self._armed = True
+        self._armed, self._early = True, False
         self._set(BlockPhase.FOLLOW_ROW)
         self._remember(pose)
         return self._out(
@@ -272,9 +385,11 @@ class BlockFollower:
             self._path = self._follower(straight(pose, yaw, max(0.1, self.config.exit_m - along)))
             self._set(BlockPhase.EXIT)
             return self._drive(pose, "past the row end")
-        if not cmd.is_stop and cmd.source is not Source.STOP:
-            return self._out(cmd)
-        # No window (the open headland ahead): straight on along the lane.
+        if not cmd.is_stop and cmd.source is Source.DEPTH:
+            self._path = None  # the straight below starts again from where the window led
+            return self._out(self._held(cmd, pose))
+        # No window (the open headland ahead; the CNN backup's bearing, which weaves in the
+        # last metres of a see-through row): straight on along the lane.
         if self._path is None:
             self._path = self._follower(straight(pose, yaw, -along + self.config.exit_m))
         return self._drive(pose, f"to the row end, {-along:.1f} m")
@@ -312,20 +427,42 @@ class BlockFollower:
         if not self._path.done(pose):
             return self._drive(pose, f"{self._path.remaining_m:.1f} m to go")
         yaw = _wrap(self._lane_yaw + math.pi)
-        self._path = self._follower(straight(pose, yaw, self.config.enter_budget_m + 1.0))
         self._lane_yaw = yaw
         self._hits = 0
+        self._entry_seen.clear()
+        self._entry_yaws.clear()
+        self._entry_yaw = self._path_yaw = yaw
+        self._entry_line = self._expect[2] if self._expect is not None else -self._across(pose)
+        self._line_now = self._entry_line
+        self._path = self._entry_path(pose)
         self._set(BlockPhase.ENTER, pose, stamp)
         return self._drive(pose, "looking for the next row")
 
     def _enter(self, cmd: Command, pose: Pose, stamp: float) -> Command:
         assert self._path is not None and self._phase_start is not None
-        found = cmd.source is Source.DEPTH and (
-            self.planner.last_lane is not None or self.planner.config.lane.gain_rad_s_per_m == 0
-        )
-        self._hits = self._hits + 1 if found else 0
         start = self._phase_start[0]
         gone = math.hypot(pose[0] - start[0], pose[1] - start[1])
+        lane = self.planner.last_lane if cmd.source is Source.DEPTH else None
+        # The window, and walls beside the robot: the lane estimate's, or (a see-through
+        # canopy leaves the lane estimate without both inner edges) the row-end measure's
+        # walls running on beyond its range, ENTER_BLIND_M on (inside the row, not at its
+        # see-through end).
+        found = cmd.source is Source.DEPTH and (
+            lane is not None
+            or self.planner.config.lane.gain_rad_s_per_m == 0
+            or (self.planner.row_end.last_sight.continues and gone >= ENTER_BLIND_M)
+        )
+        heading = _wrap(pose[2] - self._entry_yaw)
+        # The walls' lines give the heading too: odometry drifts in the turn.
+        walls = None if lane is None or lane.slope is None else math.atan(lane.slope)
+        offset = self._line_up(cmd, pose, heading, walls)
+        heading = _wrap(pose[2] - self._entry_yaw)
+        lined_up = (
+            abs(heading) <= ENTER_MAX_HEADING_RAD
+            and (walls is None or abs(walls) <= ENTER_MAX_HEADING_RAD)
+            and abs(offset) <= ENTER_MAX_OFFSET_M
+        )
+        self._hits = self._hits + 1 if found and lined_up else 0
         if self._hits >= self.config.enter_frames:
             self.row += 1
             self.turns += 1
@@ -335,19 +472,76 @@ class BlockFollower:
             self._offsets.clear()
             self._row_start_along = self._along
             self._armed = False
+            self._ref_yaw = self._entry_yaw
             self._path = None
             self._set(BlockPhase.FOLLOW_ROW)
             log.info("row %d entered after %.1f m", self.row, gone)
             return self._out(cmd)
         if gone > self.config.enter_budget_m:
+            seen = "window and walls seen" if found else cmd.reason
             return self._halt(
                 f"the next row's entrance not found within {self.config.enter_budget_m:g} m "
-                f"after the turn ({cmd.reason})"
+                f"after the turn ({seen}; heading {math.degrees(heading):+.0f} deg, "
+                f"{offset:+.2f} m across its centre line)"
             )
-        if cmd.source is Source.DEPTH:
-            slow = min(cmd.linear_m_s, self.config.turn_speed_m_s)
-            return self._out(replace(cmd, linear_m_s=slow))
-        return self._drive(pose, f"entrance not seen yet ({cmd.reason})")
+        what = "lining up" if found else f"entrance not seen yet ({cmd.reason})"
+        return self._drive(
+            pose, f"{what}: heading {math.degrees(heading):+.0f} deg, {offset:+.2f} m across"
+        )
+
+    def _across(self, pose: Pose) -> float:
+        """The robot's position across the last lane (along its left normal)."""
+        yaw = self._lane_yaw
+        return -pose[0] * math.sin(yaw) + pose[1] * math.cos(yaw)
+
+    def _line_up(self, cmd: Command, pose: Pose, heading: float, walls: float | None) -> float:
+        """Entering: the centre line to follow and the robot's offset across it. The line is
+        the planned one, drawn towards the depth's (the median of its last lane estimates,
+        taken while the robot heads along the lane, when within ``ENTER_TRUST_SPACING`` of a
+        spacing of the plan) by at most ``ENTER_LINE_STEP_M`` a frame: at a sparse canopy's
+        row end the estimates jump, and a line that jumps with them sets the robot weaving.
+        Its direction likewise: the planned one (the last lane's, reversed), turned towards
+        the one the walls' lines give (``walls``: the robot's heading from them) by at most
+        ``ENTER_YAW_STEP_RAD`` a frame, within ``ENTER_MAX_YAW_FIX_RAD`` of the plan."""
+        # Heading back, the robot's left is the last lane's right: across the last lane the
+        # centre lies at the robot's position plus its offset left of it (as _wrong_row).
+        # ``_lane_yaw`` is the new lane's direction here: its left normal is -n.
+        across = -self._across(pose)
+        aligned = abs(heading) <= ENTER_MAX_HEADING_RAD
+        if aligned and cmd.source is Source.DEPTH and cmd.lateral_m is not None:
+            self._entry_seen.append(across + cmd.lateral_m)
+        if walls is not None:
+            self._entry_yaws.append(_wrap(pose[2] - walls - self._lane_yaw))
+        planned = self._expect[2] if self._expect is not None else self._entry_line
+        target = planned
+        if len(self._entry_seen) >= ENTER_SAMPLES:
+            seen = float(np.median(self._entry_seen))
+            if abs(seen - planned) <= ENTER_TRUST_SPACING * self.spacing_m:
+                target = seen
+        step = min(max(target - self._line_now, -ENTER_LINE_STEP_M), ENTER_LINE_STEP_M)
+        self._line_now += step
+        fix = 0.0
+        if len(self._entry_yaws) >= ENTER_SAMPLES:
+            fix = float(np.median(self._entry_yaws))
+            fix = fix if abs(fix) <= ENTER_MAX_YAW_FIX_RAD else 0.0
+        now = _wrap(self._entry_yaw - self._lane_yaw)
+        now += min(max(fix - now, -ENTER_YAW_STEP_RAD), ENTER_YAW_STEP_RAD)
+        self._entry_yaw = _wrap(self._lane_yaw + now)
+        moved = abs(self._line_now - self._entry_line) > 0.05
+        if moved or abs(_wrap(self._entry_yaw - self._path_yaw)) > 0.02:
+            self._entry_line = self._line_now
+            self._path = self._entry_path(pose)
+        return across - self._line_now
+
+    def _entry_path(self, pose: Pose) -> PathFollower:
+        """A straight along the next lane's centre line (``_entry_line`` across the last
+        lane, in the direction ``_entry_yaw``), from abreast of the robot on into the row."""
+        yaw = self._lane_yaw
+        nx, ny = math.sin(yaw), -math.cos(yaw)  # the last lane's left normal
+        off = pose[0] * nx + pose[1] * ny - self._entry_line
+        foot = (pose[0] - off * nx, pose[1] - off * ny, yaw)
+        self._path_yaw = self._entry_yaw
+        return self._follower(straight(foot, self._entry_yaw, self.config.enter_budget_m + 1.0))
 
     # --- helpers ----------------------------------------------------------------------------
     def _follower(self, points: np.ndarray) -> PathFollower:
