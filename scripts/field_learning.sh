@@ -61,7 +61,7 @@ if [ "${ORACLE:-1}" = 1 ]; then
   # Control: the same frames with the simulator's true labels, fine-tuned the same way.
   if [ ! -f "$OUT/model_A_oracle/model.safetensors" ]; then
     step "control: fine-tune on the same frames with their true labels"
-    $V experiment field --oracle "$DATA/${B}_auto" "$DATA/${B}_oracle"
+    $V experiment field --oracle "$DATA/${B}_auto" "$DATA/${B}_oracle" --overwrite  # a copy from an interrupted run
     $V train --finetune "$OUT/model_A" --data "$DATA/${B}_oracle" --replay "$DATA/$A" --replay-share "$SHARE" \
       --epochs "$FT_EPOCHS" --input-size "$SIZE" "$SIZE" --out "$OUT/model_A_oracle" --threads "$THREADS" --seed 0
   fi

@@ -49,6 +49,13 @@ def test_field_summary_prints_everything_but_the_matrices(
     assert json.loads(out.read_text())["confusion_before"] == [[1, 1, 0], [0, 1, 0], [0, 0, 1]]
     assert cli.main(["experiment", "field", str(run), str(auto), "--json", str(out)]) == 1
     assert f"{out} exists; pass --overwrite to replace it" in capsys.readouterr().err
+    # Never one of its inputs, whatever --overwrite says.
+    report = run / "before.json"
+    kept = report.read_text()
+    argv = ["experiment", "field", str(run), str(auto), "--json", str(report), "--overwrite"]
+    assert cli.main(argv) == 1
+    assert f"{report} is the input of this command" in capsys.readouterr().err
+    assert report.read_text() == kept
 
 
 def test_field_oracle_copies_with_the_true_labels(

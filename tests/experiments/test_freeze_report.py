@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from vinenav.cli import main as cli
-from vinenav.errors import DatasetError
+from vinenav.errors import DatasetError, OutputError
 from vinenav.experiments.freeze_report import frozen_rank, summarise
 
 
@@ -84,7 +84,7 @@ def test_every_depth_needs_the_same_families(tmp_path: Path) -> None:
 
 
 def test_missing_runs_and_reports_are_named(tmp_path: Path) -> None:
-    with pytest.raises(FileNotFoundError, match=r"needs at least two freeze_N run folders"):
+    with pytest.raises(FileNotFoundError, match=r"nowhere: no such folder \(RUN_DIR holds"):
         summarise(tmp_path / "nowhere")
     depth_run(tmp_path, 4, 0.9, {"proxy": PROXY_A})
     with pytest.raises(FileNotFoundError, match=r"needs at least two freeze_N run folders"):
@@ -116,3 +116,23 @@ def test_cli_prints_the_table_and_keeps_an_existing_json(
     assert "pass --overwrite" in capsys.readouterr().err
     argv = ["experiment", "freeze", str(run), "--json", str(out_json), "--overwrite"]
     assert cli.main(argv) == 0
+
+
+def test_an_existing_summary_is_kept_and_no_input_is_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    depth_run(tmp_path, 4, 0.90, {"proxy": PROXY_A})
+    depth_run(tmp_path, 2, 0.85, {"proxy": PROXY_B})
+    summarise(tmp_path)
+    (tmp_path / "freeze.json").write_text("kept")
+    with pytest.raises(OutputError, match=r"freeze.json exists; pass --overwrite to replace it"):
+        summarise(tmp_path)
+    assert (tmp_path / "freeze.json").read_text() == "kept"
+    assert summarise(tmp_path, overwrite=True)["choice"] == 2
+    # --json on a run's own metrics is refused even with --overwrite (never an input).
+    metrics = tmp_path / "freeze_4" / "metrics.json"
+    before = metrics.read_text()
+    argv = ["experiment", "freeze", str(tmp_path), "--json", str(metrics), "--overwrite"]
+    assert cli.main(argv) == 1
+    assert "an input of this command" in capsys.readouterr().err
+    assert metrics.read_text() == before

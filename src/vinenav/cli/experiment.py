@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Iterable
 from pathlib import Path
 
 from vinenav.cli.main import COMMANDS
@@ -54,7 +55,9 @@ def run_field(args: argparse.Namespace) -> int:
     if args.oracle:
         print(json.dumps(oracle_copy(args.first, args.second, overwrite=args.overwrite)))
         return 0
-    _claim_json(args)
+    # The reports read: --json may be none of them (nor inside AUTO_DIR).
+    reads = ("before", "after", "old_before", "old_after", "oracle_after")
+    _claim_json(args, [*(args.first / f"{name}.json" for name in reads), args.second])
     out = summarise(args.first, args.second)
     print(json.dumps({k: v for k, v in out.items() if not k.startswith("confusion")}, indent=2))
     _write_json(args, out)
@@ -62,10 +65,10 @@ def run_field(args: argparse.Namespace) -> int:
 
 
 def run_freeze(args: argparse.Namespace) -> int:
-    from vinenav.experiments.freeze_report import summarise
+    from vinenav.experiments.freeze_report import run_folders, summarise
 
-    _claim_json(args)
-    out = summarise(args.run_dir)
+    _claim_json(args, run_folders(args.run_dir).values())
+    out = summarise(args.run_dir, overwrite=args.overwrite)
     for depth, row in out["depths"].items():
         fams = ", ".join(f"{k} {v['accuracy']:.3f}" for k, v in row["held_out"].items())
         print(f"freeze {depth:>2}: val {row['val_accuracy']:.3f} | held out: {fams}")
@@ -75,11 +78,12 @@ def run_freeze(args: argparse.Namespace) -> int:
     return 0
 
 
-def _claim_json(args: argparse.Namespace) -> None:
-    """--json is refused before any work when it exists (kept unless --overwrite)."""
+def _claim_json(args: argparse.Namespace, inputs: Iterable[Path]) -> None:
+    """--json is refused before any work when it exists (kept unless --overwrite) or is one
+    of the command's ``inputs`` (or inside an input folder), whatever --overwrite says."""
     from vinenav.io.outputs import claim_outputs
 
-    claim_outputs([args.json], overwrite=args.overwrite)
+    claim_outputs([args.json], overwrite=args.overwrite, inputs=inputs)
 
 
 def _write_json(args: argparse.Namespace, out: dict[str, object]) -> None:

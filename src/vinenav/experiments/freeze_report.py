@@ -9,7 +9,8 @@ domain) and the ``vinenav evaluate --json`` reports ``heldout_FAMILY.json`` in i
 recalls, and their mean; ``choice`` is the depth with the best mean held-out accuracy (a tie
 goes to the more frozen depth, which trains faster), ``choice_by_val`` the depth the training
 domain's validation split would have picked, for comparison. Every depth must have been
-measured on the same families.
+measured on the same families. An existing ``freeze.json`` is replaced only with
+``overwrite`` (``--overwrite``).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import Any
 
 from vinenav.errors import DatasetError
 from vinenav.experiments.field_report import accuracy, recall
+from vinenav.io.outputs import claim_output, write_text
 
 _RUN = re.compile(r"freeze_(-?\d+)")
 _HELD_OUT = re.compile(r"heldout_(.+)\.json")
@@ -61,16 +63,27 @@ def _depth_row(folder: Path) -> dict[str, Any]:
     }
 
 
-def summarise(run_dir: str | Path) -> dict[str, Any]:
-    """The sweep's table and choice (see the module docstring); writes RUN_DIR/freeze.json."""
+def run_folders(run_dir: str | Path) -> dict[int, Path]:
+    """The ``freeze_N`` folders in ``run_dir`` by depth N (none when it is not a folder)."""
     run = Path(run_dir)
     folders = {}
     for folder in run.iterdir() if run.is_dir() else ():
         match = _RUN.fullmatch(folder.name)
         if match and folder.is_dir():
             folders[int(match.group(1))] = folder
+    return folders
+
+
+def summarise(run_dir: str | Path, overwrite: bool = False) -> dict[str, Any]:
+    """The sweep's table and choice (see the module docstring); writes RUN_DIR/freeze.json
+    (an existing one only with ``overwrite``)."""
+    run = Path(run_dir)
+    if not run.is_dir():
+        raise FileNotFoundError(f"{run}: no such folder (RUN_DIR holds the freeze_N runs)")
+    folders = run_folders(run)
     if len(folders) < 2:
         raise FileNotFoundError(f"{run}: needs at least two freeze_N run folders to compare")
+    target = claim_output(run / "freeze.json", overwrite=overwrite, inputs=folders.values())
     depths = sorted(folders, key=frozen_rank, reverse=True)  # most frozen first
     rows = {n: _depth_row(folders[n]) for n in depths}
     names = {n: sorted(r["held_out"]) for n, r in rows.items()}
@@ -91,5 +104,5 @@ def summarise(run_dir: str | Path) -> dict[str, Any]:
         "choice_by_val": by_val,
         "agree": choice == by_val,
     }
-    (run / "freeze.json").write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+    write_text(target, json.dumps(out, indent=2) + "\n", overwrite=overwrite)
     return out
