@@ -475,3 +475,20 @@ def test_the_hold_carries_the_heading_over_frames_that_fail_the_gate() -> None:
     planner.plan(BLANK, RGB, stamp_s=0.0)
     planner.classifier.probs = [0.2, 0.55, 0.25]  # type: ignore[union-attr]
     assert planner.plan(BLANK, RGB, stamp_s=0.1).is_stop
+
+
+def test_the_obstacle_stop_comes_before_the_hold() -> None:
+    clf = BearingClassifier([0.1, 0.8, 0.1], 0.1)
+    cfg = cnn_config(hold_s=1.0, bearing_filter=1.0)
+    cfg = dataclasses.replace(cfg, planner=PlannerConfig(mode="cnn", max_frozen_s=0.0))
+    planner = Planner(cfg, clf)
+    planner.plan(BLANK, RGB, stamp_s=0.0)
+    clf.probs = [0.2, 0.55, 0.25]  # fails the gate: held from here on
+    assert planner.plan(BLANK, RGB, stamp_s=0.25).source is Source.CNN
+    obstacle = WINDOW.copy()
+    obstacle[150:250, 250:350] = 500  # 10000 px at 0.5 m in the central ROI
+    cmd = planner.plan(obstacle, RGB, stamp_s=0.5)
+    assert cmd.is_stop and cmd.source is Source.OBSTACLE and cmd.reason == "obstacle"
+    # A stop is no row frame: the hold still counts from 0.0 s and ends at 1.0 s.
+    assert planner.plan(BLANK, RGB, stamp_s=0.75).source is Source.CNN
+    assert planner.plan(BLANK, RGB, stamp_s=1.1).is_stop
