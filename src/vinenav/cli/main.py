@@ -39,7 +39,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "replay": ("vinenav.cli.replay", "run the planner over a recorded bag or RealSense recording"),
     "run": ("vinenav.cli.run", "run the planner live on a RealSense, a recording or the simulator"),
     "autolabel": ("vinenav.cli.autolabel", "label simulator frames from the depth layer"),
-    "experiment": ("vinenav.cli.experiment", "experiments: the field-learning summary"),
+    "experiment": (
+        "vinenav.cli.experiment",
+        "experiments: the field-learning summary, the freeze-depth sweep",
+    ),
 }
 
 
