@@ -114,9 +114,9 @@ class DetectorConfig:
     )
     drop_capped: bool = spec(
         True,
-        "far field with a reading nearer than min_border_ratio x the threshold above it in its "
-        "column is seen under or through a nearer surface (trunks under the canopy, canopy "
-        "holes), not the row end, which is open above (off = paper)",
+        "far field with two vertically adjacent readings nearer than min_border_ratio x the "
+        "threshold above it in its column is seen under or through a nearer surface (trunks "
+        "under the canopy, canopy holes), not the row end, which is open above (off = paper)",
     )
     washout_fragments: bool = spec(
         True,

@@ -54,7 +54,7 @@
       washout_row_fraction: 0.65  # the ground zone for the washout test: image rows below this fraction of the height (>= 0.0; < 1.0)
       washout_invalid_fraction: 1.0  # a frame whose ground zone has more than this fraction without a reading is washed out by sunlight: no window (1 = off: a sunlit patch on the ground leaves the row end readable; washout_fragments judges what survives instead) (>= 0.0; <= 1.0)
       open_above_horizon: true  # no reading between the horizon and the sky cut counts as far field: beyond range or sky, seen over the lane (off = paper: only readings count)
-      drop_capped: true  # far field with a reading nearer than min_border_ratio x the threshold above it in its column is seen under or through a nearer surface (trunks under the canopy, canopy holes), not the row end, which is open above (off = paper)
+      drop_capped: true  # far field with two vertically adjacent readings nearer than min_border_ratio x the threshold above it in its column is seen under or through a nearer surface (trunks under the canopy, canopy holes), not the row end, which is open above (off = paper)
       washout_fragments: true  # a frame whose far field lies mostly in pieces smaller than the area threshold is washed out by sunlight (the fragments it leaves): no window (off = paper)
       core_ratio: 0.9  # the window's columns are the far region's core: depth above this fraction of the frame's maximum, or no reading (beyond range), inside the region (0 = off) (>= 0.0; <= 1.0)
       max_width_fraction: 0.9  # a far region wider than this fraction of the frame is open field, not a row end (> 0.0; <= 1.0)
