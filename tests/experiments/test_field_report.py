@@ -130,6 +130,9 @@ def test_oracle_copy_takes_the_truth_file_not_the_robots_yaw(tmp_path: Path) -> 
     with pytest.raises(ValueError, match=r"auto_dormant_000002.png has no true yaw in .*truth.csv"):
         oracle_copy(auto, tmp_path / "oracle", overwrite=True)
     assert c.path == "right/auto_dormant_000002.png"
+    # The failed copy left the earlier one as it was.
+    assert read_manifest(tmp_path / "oracle") == rows
+    assert (tmp_path / "oracle" / rows[1].path).is_file()
 
 
 def test_truth_file_errors_name_the_line(tmp_path: Path) -> None:

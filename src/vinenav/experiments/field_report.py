@@ -53,8 +53,8 @@ def oracle_copy(
     src, dst = Path(auto_dir), Path(out_dir)
     # An existing OUT_DIR is replaced only when asked (nothing lost), never the input itself.
     claim_output(dst, overwrite=overwrite, inputs=[src])
-    if dst.exists():
-        shutil.rmtree(dst)
+    # Every frame's truth is found before an existing OUT_DIR goes: an input that fails
+    # keeps it.
     truth = read_truth(src)
     samples = []
     for s in read_manifest(src):
@@ -63,10 +63,14 @@ def oracle_copy(
             where = f"{src / 'truth.csv'}" if truth else "its manifest row"
             raise DatasetError(f"{src}: {s.path} has no true yaw in {where}, nothing to relabel")
         label = truth_label(yaw, boundary_deg)
-        rel = f"{label}/{Path(s.path).name}"
-        (dst / label).mkdir(parents=True, exist_ok=True)
+        samples.append(replace(s, label=label, source="sim", yaw_deg=yaw, correct=True))
+    if dst.exists():
+        shutil.rmtree(dst)
+    for i, s in enumerate(samples):
+        rel = f"{s.label}/{Path(s.path).name}"
+        (dst / s.label).mkdir(parents=True, exist_ok=True)
         shutil.copyfile(src / s.path, dst / rel)
-        samples.append(replace(s, path=rel, label=label, source="sim", yaw_deg=yaw, correct=True))
+        samples[i] = replace(s, path=rel)
     write_manifest(dst, samples)
     return {k: sum(s.label == k for s in samples) for k in LABELS}
 
