@@ -67,4 +67,4 @@ if [ "${ORACLE:-1}" = 1 ]; then
   fi
   [ -f "$OUT/oracle_after.json" ] || $V evaluate "$OUT/model_A_oracle" --data "$DATA/${B}_test" --json "$OUT/oracle_after.json" --threads "$THREADS"
 fi
-$V experiment field "$OUT" "$DATA/${B}_auto"
+$V experiment field "$OUT" "$DATA/${B}_auto" --overwrite  # the summary of this run, anew

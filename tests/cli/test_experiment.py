@@ -43,8 +43,12 @@ def test_field_summary_prints_everything_but_the_matrices(
     assert not any(k.startswith("confusion") for k in printed)
     assert json.loads((run / "field_learning.json").read_text())["confusion_after"] == DIAGONAL
     # --json: the whole summary (matrices too) where scripts/measure.py wants it, kept after.
+    # The summary in RUN_DIR is kept unless --overwrite.
+    assert cli.main(["experiment", "field", str(run), str(auto)]) == 1
+    assert f"{run / 'field_learning.json'} exists; pass --overwrite" in capsys.readouterr().err
     out = tmp_path / "summary.json"
-    assert cli.main(["experiment", "field", str(run), str(auto), "--json", str(out)]) == 0
+    argv = ["experiment", "field", str(run), str(auto), "--json", str(out), "--overwrite"]
+    assert cli.main(argv) == 0
     capsys.readouterr()
     assert json.loads(out.read_text())["confusion_before"] == [[1, 1, 0], [0, 1, 0], [0, 0, 1]]
     assert cli.main(["experiment", "field", str(run), str(auto), "--json", str(out)]) == 1

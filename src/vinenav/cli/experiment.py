@@ -50,15 +50,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 
 def run_field(args: argparse.Namespace) -> int:
-    from vinenav.experiments.field_report import oracle_copy, summarise
+    from vinenav.experiments.field_report import REPORTS, oracle_copy, summarise
 
     if args.oracle:
         print(json.dumps(oracle_copy(args.first, args.second, overwrite=args.overwrite)))
         return 0
     # The reports read: --json may be none of them (nor inside AUTO_DIR).
-    reads = ("before", "after", "old_before", "old_after", "oracle_after")
-    _claim_json(args, [*(args.first / f"{name}.json" for name in reads), args.second])
-    out = summarise(args.first, args.second)
+    _claim_json(args, [*(args.first / f"{name}.json" for name in REPORTS), args.second])
+    out = summarise(args.first, args.second, overwrite=args.overwrite)
     print(json.dumps({k: v for k, v in out.items() if not k.startswith("confusion")}, indent=2))
     _write_json(args, out)
     return 0

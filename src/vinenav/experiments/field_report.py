@@ -4,7 +4,7 @@ the robot's own labels, the old vineyard's accuracy (forgetting), and the wrong-
 ``vinenav experiment field RUN_DIR AUTO_DIR`` (:func:`summarise`) reads the ``vinenav evaluate``
 JSON reports in RUN_DIR (``before.json``, ``after.json``; ``old_before.json``/``old_after.json``
 and ``oracle_after.json`` if present) and AUTO_DIR/autolabel.json, and writes
-RUN_DIR/field_learning.json and .png. ``vinenav experiment field --oracle AUTO_DIR OUT_DIR``
+RUN_DIR/field_learning.json and .png (existing ones only with ``--overwrite``). ``vinenav experiment field --oracle AUTO_DIR OUT_DIR``
 (:func:`oracle_copy`; an existing OUT_DIR only with ``--overwrite``) copies the auto-labelled
 frames relabelled with the simulator's truth:
 fine-tuned on the same frames, it shows what the wrong labels cost.
@@ -79,8 +79,19 @@ def _read(path: Path) -> dict[str, Any] | None:
     return json.loads(path.read_text(encoding="utf-8")) if path.exists() else None
 
 
-def summarise(run_dir: str | Path, auto_dir: str | Path) -> dict[str, Any]:
+#: The reports :func:`summarise` reads in RUN_DIR (the last three where present).
+REPORTS = ("before", "after", "old_before", "old_after", "oracle_after")
+
+
+def summarise(run_dir: str | Path, auto_dir: str | Path, overwrite: bool = False) -> dict[str, Any]:
+    """The summary (see the module docstring); writes RUN_DIR/field_learning.json and .png,
+    existing ones only with ``overwrite``."""
+    from vinenav.io.outputs import claim_outputs, write_text
+
     run, auto = Path(run_dir), Path(auto_dir)
+    reads = [*(run / f"{name}.json" for name in REPORTS), auto / "autolabel.json"]
+    json_out, png_out = run / "field_learning.json", run / "field_learning.png"
+    claim_outputs([json_out, png_out], overwrite=overwrite, inputs=reads)
     before, after = _read(run / "before.json"), _read(run / "after.json")
     if before is None or after is None:
         raise FileNotFoundError(
@@ -112,8 +123,8 @@ def summarise(run_dir: str | Path, auto_dir: str | Path) -> dict[str, Any]:
     if oracle is not None:  # the same frames, fine-tuned with their true labels
         out["accuracy_oracle"] = accuracy(oracle["confusion"])
         out["recall_oracle"] = recall(oracle["confusion"])
-    (run / "field_learning.json").write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
-    plot(out, run / "field_learning.png")
+    write_text(json_out, json.dumps(out, indent=2) + "\n", overwrite=overwrite)
+    plot(out, png_out)
     return out
 
 
