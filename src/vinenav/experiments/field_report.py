@@ -4,10 +4,10 @@ the robot's own labels, the old vineyard's accuracy (forgetting), and the wrong-
 ``vinenav experiment field RUN_DIR AUTO_DIR`` (:func:`summarise`) reads the ``vinenav evaluate``
 JSON reports in RUN_DIR (``before.json``, ``after.json``; ``old_before.json``/``old_after.json``
 and ``oracle_after.json`` if present) and AUTO_DIR/autolabel.json, and writes
-RUN_DIR/field_learning.json and .png (existing ones only with ``--overwrite``). ``vinenav experiment field --oracle AUTO_DIR OUT_DIR``
-(:func:`oracle_copy`; an existing OUT_DIR only with ``--overwrite``) copies the auto-labelled
-frames relabelled with the simulator's truth:
-fine-tuned on the same frames, it shows what the wrong labels cost.
+RUN_DIR/field_learning.json and .png (existing ones only with ``--overwrite``).
+``vinenav experiment field --oracle AUTO_DIR OUT_DIR`` (:func:`oracle_copy`; an existing
+OUT_DIR only with ``--overwrite``) copies the auto-labelled frames relabelled with the
+simulator's truth: fine-tuned on the same frames, it shows what the wrong labels cost.
 """
 
 from __future__ import annotations
