@@ -73,6 +73,10 @@ def test_lifecycle_transitions_and_inactive_is_silent(ros2: Any, tmp_path: Path)
     overrides = {"planner.model": "none"}
     driver = ros2.start_node(tmp_path / "node_l.log", "vinenav_l", "/l", overrides, lifecycle=True)
     try:
+        # Discovery first (node_topics sees nothing of a node it has not found yet): every
+        # lifecycle node publishes its transition events, unconfigured too.
+        events = "/l/vinenav_l/transition_event"
+        assert driver.spin_until(lambda: events in driver.node_topics()[0], 10.0)
         pubs, _ = driver.node_topics()
         assert "/l/cmd_vel" not in pubs and "/l/vinenav_l/state" not in pubs
         assert driver.transition("activate") is False  # not from unconfigured
