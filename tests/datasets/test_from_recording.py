@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from vinenav.cli.main import main
-from vinenav.core.camera import scaled
+from vinenav.core.camera import frame_intrinsics, scaled
 from vinenav.core.settings import VinenavConfig
 from vinenav.datasets.from_recording import yaw_from_d
 from vinenav.datasets.layout import read_manifest
@@ -23,8 +23,11 @@ BLOCKS = ((0.0, 12), (25.0, 12), (-25.0, 12), (8.0, 6))
 STEP_S = 0.2
 
 
-def record(path: Path) -> Path:
-    intr = scaled(VinenavConfig().camera.depth, 320, 240)
+def record(path: Path, camera_info: bool = True) -> Path:
+    """The blocks at 320 x 240; ``camera_info`` False: no CameraInfo, rendered with the lens
+    the planner then takes (the configured frame intrinsics, scaled to the frames)."""
+    camera = VinenavConfig().camera
+    intr = scaled(camera.depth if camera_info else frame_intrinsics(camera), 320, 240)
     frames = []
     t = 100.0
     for yaw, n in BLOCKS:
@@ -35,7 +38,8 @@ def record(path: Path) -> Path:
             depth, rgb = render(RowScene(yaw_deg=yaw), intr, seed=10 + i)
             frames.append((t, depth, rgb))
             t += STEP_S
-    write_frames_bag(path, BagFamily.ROS1, frames, depth_info=intr, color_info=intr)
+    info = intr if camera_info else None
+    write_frames_bag(path, BagFamily.ROS1, frames, depth_info=info, color_info=info)
     return path
 
 
@@ -90,6 +94,24 @@ def test_recording_to_finetuned_export(tmp_path: Path, capsys: pytest.CaptureFix
     clf = OnnxClassifier(out / "model.onnx")
     probs = clf.predict(np.zeros((240, 320, 3), np.uint8))
     assert probs.shape == (3,) and probs.sum() == pytest.approx(1.0, abs=1e-5)
+
+
+def test_the_yaw_takes_the_lens_at_the_frames_size(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Without CameraInfo the configured camera's fx at its own size (twice the frames')
+    # would about halve the yaw of the stream's d: the lens is scaled to the frame.
+    bag = record(tmp_path / "field.bag", camera_info=False)
+    data = tmp_path / "field_set"
+    assert main(["autolabel", "--recording", str(bag), "--out", str(data), "--no-progress"]) == 0
+    capsys.readouterr()
+    samples = read_manifest(data)
+    assert [s.label for s in samples] == ["center"] * 4 + ["left"] * 4 + ["right"] * 4
+    for s in samples:
+        truth = {"center": 0.0, "left": 25.0, "right": -25.0}[s.label]
+        # d measured at this lens lies a little short at 25 deg (22.2); the unscaled fx
+        # would give half of it (11.5)
+        assert s.yaw_deg is not None and abs(s.yaw_deg - truth) < 4.0
 
 
 def test_autolabel_recording_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
