@@ -95,6 +95,15 @@ def test_missing_runs_and_reports_are_named(tmp_path: Path) -> None:
     depth_run(tmp_path, 2, 0.9, {})
     with pytest.raises(FileNotFoundError, match=r"freeze_2: no heldout_FAMILY.json"):
         summarise(tmp_path)
+    write(tmp_path / "freeze_2" / "heldout_proxy.json", {"n": 3})
+    with pytest.raises(DatasetError, match=r"heldout_proxy.json: no 'confusion'; expected a 'vin"):
+        summarise(tmp_path)
+    (tmp_path / "freeze_2" / "metrics.json").write_text("{")
+    with pytest.raises(DatasetError, match=r"freeze_2/metrics.json: not JSON \(.*\); expected vi"):
+        summarise(tmp_path)
+    write(tmp_path / "freeze_2" / "metrics.json", {"val_accuracy": 0.5})
+    with pytest.raises(DatasetError, match=r"metrics.json: no 'best_epoch', 'train_seconds', "):
+        summarise(tmp_path)
 
 
 def test_cli_prints_the_table_and_keeps_an_existing_json(

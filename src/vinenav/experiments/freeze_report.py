@@ -33,16 +33,33 @@ def frozen_rank(depth: int) -> float:
     return float("inf") if depth < 0 else float(depth)
 
 
+#: What the summary takes from a run's metrics.json.
+METRICS_KEYS: tuple[str, ...] = ("val_accuracy", "best_epoch", "train_seconds")
+METRICS_KEYS += ("trainable_parameters", "train_samples")
+
+
+def _read(path: Path, keys: tuple[str, ...], what: str) -> dict[str, Any]:
+    """The JSON object in ``path`` with ``keys``; a DatasetError naming the file otherwise."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"{path}: not JSON ({exc}); expected {what}") from exc
+    missing = [k for k in keys if not isinstance(data, dict) or k not in data]
+    if missing:
+        raise DatasetError(f"{path}: no {', '.join(map(repr, missing))}; expected {what}")
+    return data
+
+
 def _depth_row(folder: Path) -> dict[str, Any]:
     metrics_path = folder / "metrics.json"
     if not metrics_path.exists():
         raise FileNotFoundError(f"{metrics_path}: no training metrics (vinenav train --out)")
-    metrics = json.loads(metrics_path.read_text(encoding="utf-8"))
+    metrics = _read(metrics_path, METRICS_KEYS, "vinenav train's metrics")
     families: dict[str, Any] = {}
     for path in sorted(folder.glob("heldout_*.json")):
         match = _HELD_OUT.fullmatch(path.name)
         assert match is not None
-        report = json.loads(path.read_text(encoding="utf-8"))
+        report = _read(path, ("n", "confusion"), "a 'vinenav evaluate --json' report")
         families[match.group(1)] = {
             "n": report["n"],
             "accuracy": accuracy(report["confusion"]),
