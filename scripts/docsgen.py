@@ -412,7 +412,9 @@ SIM_RUNS = (
     ("sim-paper-law", "depth only, paper's law (lane term off)"),
     ("sim-sunlight30", "dual, sunlight on 30 % of frames"),
     ("sim-dual-bursts", "dual, all presets (4 each), 10 s sunlight bursts, share 0.5, 320 x 240"),
+    ("sim-cnn", "CNN only, full_canopy"),
     ("sim-cnn-all", "CNN only, all presets (4 each), 320 x 240"),
+    ("sim-cnn-each", "CNN only, all presets (20 each), 320 x 240"),
     ("sim-person", "dual, a person in the lane"),
     ("sim-box", "dual, a box in the lane"),
 )

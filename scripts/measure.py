@@ -165,6 +165,12 @@ MEASUREMENTS: tuple[Measurement, ...] = (
     # Issue 11's targets on every preset (half resolution, 320 x 240). The target is 20
     # episodes per preset (--episodes 100, about 30 min on 2 shared cores each); these entries
     # run 4 per preset (--episodes 20) so that they fit in a session.
+    # The same at the target's size: 20 episodes per preset (about 30 min on 2 cores).
+    Measurement(
+        "sim-cnn-each",
+        (*SIM, "--episodes", "100", "--seed", "100", "--mode", "cnn", "--vineyard", "all")
+        + ("--set", "sim.image_scale=0.5"),
+    ),
     Measurement(
         "sim-cnn-all",
         (*SIM, "--episodes", "20", "--seed", "100", "--mode", "cnn", "--vineyard", "all")
