@@ -220,8 +220,10 @@ def test_every_topic_lands_under_the_namespace(middleware: Any, tmp_path: Path) 
         tmp_path / "node_ns.log", "vinenav", ns, {"planner.model": "none"}
     )
     try:
+        wanted = {f"{ns}/cmd_vel", f"{ns}/vinenav/state", f"{ns}/vinenav/debug_image"}
+        # discovery is asynchronous: wait until the graph shows the node's publishers
+        assert driver.spin_until(lambda: wanted <= driver.node_topics()[0], 10.0)
         pubs, subs = driver.node_topics()
-        assert {f"{ns}/cmd_vel", f"{ns}/vinenav/state", f"{ns}/vinenav/debug_image"} <= pubs
         assert {ns + middleware.depth_topic, ns + middleware.color_topic} <= subs
         for topic in (pubs | subs) - GLOBAL_TOPICS:
             assert topic.startswith(ns + "/"), topic

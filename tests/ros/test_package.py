@@ -170,8 +170,7 @@ def test_the_built_node_runs_in_a_namespace(
         driver.wait_ready()
         state = driver.state_for(driver.send_pair(*lane_pair(15.0)))
         assert state["source"] == "depth"
-        pubs, _ = driver.node_topics()
-        assert "/j100_0001/cmd_vel" in pubs
+        assert driver.spin_until(lambda: "/j100_0001/cmd_vel" in driver.node_topics()[0], 10.0)
     finally:
         driver.close()
 

@@ -99,6 +99,8 @@ ENTER_LINE_STEP_M = 0.01
 #: than this off the lane's heading (its travel while the walls were seen) is not followed
 #: further off: the follower steers back towards the heading instead.
 FOLLOW_MAX_DEV_RAD = 0.15
+#: Turning back towards the lane's heading: rad/s per rad off it (the command is bounded after).
+FOLLOW_TURN_BACK_GAIN = 1.0
 #: The path's direction turns towards the walls' lines' by at most this a frame ...
 ENTER_YAW_STEP_RAD = 0.01
 #: ... and at most this far from the planned one (farther: the walls' lines are wrong).
@@ -293,7 +295,7 @@ class BlockFollower:
             return cmd
         return Command(
             min(cmd.linear_m_s, self.config.turn_speed_m_s),
-            -dev,
+            -FOLLOW_TURN_BACK_GAIN * dev,
             Source.ODOMETRY,
             f"{cmd.reason}; turned {math.degrees(dev):+.0f} deg off the lane without its "
             "walls: back towards its heading",
