@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from vinenav.core.camera import CameraMount, Intrinsics, level_rays, scaled
+from vinenav.core.last_sampling import LastSampling
 from vinenav.core.settings import LaneConfig
 
 
@@ -145,27 +146,6 @@ def _first_depth(kx: np.ndarray, is_wall: Callable[[np.ndarray], np.ndarray]) ->
         lo = np.where(open_ & ~ok, mid + 1, lo)
 
 
-def _sampling(
-    shape: tuple[int, int], intr: Intrinsics, cfg: LaneConfig, mount: CameraMount
-) -> _Sampling:
-    """The sampling of one frame size, config and mount (see :class:`_Sampling`); computed
-    once per frame size, intrinsics, config and mount (the last one found by identity: the
-    planner passes the same objects frame after frame, and hashing four dataclasses per frame
-    costs more than a tenth of the estimate)."""
-    last = _LAST.entry
-    if (
-        last is not None
-        and last[0] == shape
-        and last[1] is intr
-        and last[2] is cfg
-        and last[3] is mount
-    ):
-        return last[4]
-    value = _make_sampling(shape, intr, cfg, mount)
-    _LAST.entry = (shape, intr, cfg, mount, value)  # one assignment: safe across threads
-    return value
-
-
 @lru_cache(maxsize=CACHE_SIZES)
 def _make_sampling(
     shape: tuple[int, int], intr: Intrinsics, cfg: LaneConfig, mount: CameraMount
@@ -218,13 +198,8 @@ def _make_sampling(
     return out
 
 
-class _LastSampling:
-    """The sampling of the last call and what it was for."""
-
-    entry: tuple[tuple[int, int], Intrinsics, LaneConfig, CameraMount, _Sampling] | None = None
-
-
-_LAST = _LastSampling()
+#: The last call's sampling (see :mod:`vinenav.core.last_sampling`).
+_LAST: LastSampling[LaneConfig, _Sampling] = LastSampling(_make_sampling)
 
 
 def estimate_lane(
@@ -232,7 +207,7 @@ def estimate_lane(
 ) -> LaneEstimate | None:
     """The walls' edge lines, or None when they are not seen well enough to fit them."""
     shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
-    s = _sampling(shape, intrinsics, cfg, mount)
+    s = _LAST.get(shape, intrinsics, cfg, mount)
     z = depth_mm.reshape(-1)[s.index]
     # lo <= z <= hi in one comparison: below lo wraps round to a large number.
     wall = (z[: s.wall_lo.size] - s.wall_lo) < s.wall_count

@@ -53,6 +53,7 @@ from functools import lru_cache
 import numpy as np
 
 from vinenav.core.camera import CameraMount, Intrinsics, level_rays, scaled
+from vinenav.core.last_sampling import LastSampling
 from vinenav.core.settings import RowEndConfig
 from vinenav.core.types import Command, RowEnd, Source
 
@@ -108,35 +109,6 @@ class _Sampling:
     right: np.ndarray
     side: np.ndarray
     nbins: int
-
-
-def _sampling(
-    shape: tuple[int, int], intr: Intrinsics, cfg: RowEndConfig, mount: CameraMount
-) -> _Sampling:
-    """The sampling of one frame size, config and mount; the last one found by identity (the
-    planner passes the same objects frame after frame, and hashing four dataclasses costs
-    more than a tenth of the measurement)."""
-    last = _LAST.entry
-    if (
-        last is not None
-        and last[0] == shape
-        and last[1] is intr
-        and last[2] is cfg
-        and last[3] is mount
-    ):
-        return last[4]
-    value = _make_sampling(shape, intr, cfg, mount)
-    _LAST.entry = (shape, intr, cfg, mount, value)  # one assignment: safe across threads
-    return value
-
-
-class _LastSampling:
-    """The sampling of the last call and what it was for."""
-
-    entry: tuple[tuple[int, int], Intrinsics, RowEndConfig, CameraMount, _Sampling] | None = None
-
-
-_LAST = _LastSampling()
 
 
 @lru_cache(maxsize=CACHE_SIZES)
@@ -198,12 +170,16 @@ def _make_sampling(
     return out
 
 
+#: The last call's sampling (see :mod:`vinenav.core.last_sampling`).
+_LAST: LastSampling[RowEndConfig, _Sampling] = LastSampling(_make_sampling)
+
+
 def measure_walls(
     depth_mm: np.ndarray, cfg: RowEndConfig, intrinsics: Intrinsics, mount: CameraMount
 ) -> WallSight:
     """Where the walls end ahead in one uint16 mm depth frame (see the module docstring)."""
     shape = (int(depth_mm.shape[0]), int(depth_mm.shape[1]))
-    s = _sampling(shape, intrinsics, cfg, mount)
+    s = _LAST.get(shape, intrinsics, cfg, mount)
     flat = depth_mm.reshape(-1)
     z = flat[s.index]
     share = float(np.count_nonzero(z)) / max(1, z.size)
