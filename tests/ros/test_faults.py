@@ -72,7 +72,8 @@ def test_a_burst_of_dropped_colour_frames_stops_within_the_watchdog_period(node:
         r"watchdog: newest color frame is (\d+\.\d\d) s old \(timeout 0\.50 s\)", first["reason"]
     )
     assert found, first
-    assert TIMEOUT_S < float(found[1]) <= TIMEOUT_S + PERIOD_S + SCHEDULING_S
+    # it fires once the age passes the timeout; printed to 0.01 s, 0.501 s reads 0.50
+    assert TIMEOUT_S <= float(found[1]) <= TIMEOUT_S + PERIOD_S + SCHEDULING_S
     assert (first["linear"], first["angular"], first["source"]) == (0.0, 0.0, "stop")
     # nothing drove in between: depth frames without a partner give no command
     assert all(s["source"] == "stop" for s in _states_since(node, seen))
