@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from vinenav.errors import OutputError
+from vinenav.errors import DatasetError, OutputError
 from vinenav.experiments.field_report import accuracy, recall, summarise
 
 
@@ -65,6 +65,22 @@ def test_missing_reports_are_named(tmp_path: Path) -> None:
     write(tmp_path / "after.json", {"n": 1, "confusion": [[1, 0, 0], [0, 0, 0], [0, 0, 0]]})
     with pytest.raises(FileNotFoundError, match=r"autolabel.json: no auto-label report"):
         summarise(tmp_path, tmp_path / "auto")
+
+
+def test_malformed_reports_are_named_with_the_missing_keys(tmp_path: Path) -> None:
+    cm = [[1, 0, 0], [0, 0, 0], [0, 0, 0]]
+    write(tmp_path / "before.json", {"confusion": cm})  # no "n"
+    write(tmp_path / "after.json", {"n": 1, "confusion": cm})
+    with pytest.raises(DatasetError, match=r"before.json: no 'n'; expected a 'vinenav evaluate"):
+        summarise(tmp_path, tmp_path)
+    write(tmp_path / "before.json", {"n": 1, "confusion": cm})
+    write(tmp_path / "autolabel.json", {"domain": "dormant", "labelled": 1})
+    with pytest.raises(
+        DatasetError,
+        match=r"autolabel.json: no 'labels', 'wrong_share', 'wrong_share_by_label', "
+        r"'truth_boundary_deg'; expected vinenav autolabel's report",
+    ):
+        summarise(tmp_path, tmp_path)
 
 
 def test_oracle_copy_relabels_with_the_truth(tmp_path: Path) -> None:

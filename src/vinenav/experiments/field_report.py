@@ -75,8 +75,27 @@ def oracle_copy(
     return {k: sum(s.label == k for s in samples) for k in LABELS}
 
 
-def _read(path: Path) -> dict[str, Any] | None:
-    return json.loads(path.read_text(encoding="utf-8")) if path.exists() else None
+def read_report(path: Path, keys: tuple[str, ...], what: str) -> dict[str, Any]:
+    """The JSON object in ``path`` with ``keys``; a DatasetError naming the file otherwise."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"{path}: not JSON ({exc}); expected {what}") from exc
+    missing = [k for k in keys if not isinstance(data, dict) or k not in data]
+    if missing:
+        raise DatasetError(f"{path}: no {', '.join(map(repr, missing))}; expected {what}")
+    return data
+
+
+#: What the summary takes from an evaluate report and from the auto-label report.
+_EVALUATE = "a 'vinenav evaluate --json' report"
+_AUTOLABEL_KEYS: tuple[str, ...] = ("domain", "labelled", "labels", "wrong_share")
+_AUTOLABEL_KEYS += ("wrong_share_by_label", "truth_boundary_deg")
+
+
+def _read(path: Path, keys: tuple[str, ...] = ("confusion",)) -> dict[str, Any] | None:
+    """An evaluate report in RUN_DIR (None when absent), checked as :func:`read_report`."""
+    return read_report(path, keys, _EVALUATE) if path.exists() else None
 
 
 #: The reports :func:`summarise` reads in RUN_DIR (the last three where present).
@@ -92,14 +111,15 @@ def summarise(run_dir: str | Path, auto_dir: str | Path, overwrite: bool = False
     reads = [*(run / f"{name}.json" for name in REPORTS), auto / "autolabel.json"]
     json_out, png_out = run / "field_learning.json", run / "field_learning.png"
     claim_outputs([json_out, png_out], overwrite=overwrite, inputs=reads)
-    before, after = _read(run / "before.json"), _read(run / "after.json")
+    before = _read(run / "before.json", ("n", "confusion"))
+    after = _read(run / "after.json")
     if before is None or after is None:
         raise FileNotFoundError(
             f"{run}: before.json and after.json (vinenav evaluate --json) needed"
         )
-    labels = _read(auto / "autolabel.json")
-    if labels is None:
+    if not (auto / "autolabel.json").exists():
         raise FileNotFoundError(f"{auto / 'autolabel.json'}: no auto-label report")
+    labels = read_report(auto / "autolabel.json", _AUTOLABEL_KEYS, "vinenav autolabel's report")
     out: dict[str, Any] = {
         "new_vineyard": labels["domain"],
         "test_frames": before["n"],

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from vinenav.errors import DatasetError
-from vinenav.experiments.field_report import accuracy, recall
+from vinenav.experiments.field_report import accuracy, read_report, recall
 from vinenav.io.outputs import claim_output, write_text
 
 _RUN = re.compile(r"freeze_(-?\d+)")
@@ -38,28 +38,16 @@ METRICS_KEYS: tuple[str, ...] = ("val_accuracy", "best_epoch", "train_seconds")
 METRICS_KEYS += ("trainable_parameters", "train_samples")
 
 
-def _read(path: Path, keys: tuple[str, ...], what: str) -> dict[str, Any]:
-    """The JSON object in ``path`` with ``keys``; a DatasetError naming the file otherwise."""
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise DatasetError(f"{path}: not JSON ({exc}); expected {what}") from exc
-    missing = [k for k in keys if not isinstance(data, dict) or k not in data]
-    if missing:
-        raise DatasetError(f"{path}: no {', '.join(map(repr, missing))}; expected {what}")
-    return data
-
-
 def _depth_row(folder: Path) -> dict[str, Any]:
     metrics_path = folder / "metrics.json"
     if not metrics_path.exists():
         raise FileNotFoundError(f"{metrics_path}: no training metrics (vinenav train --out)")
-    metrics = _read(metrics_path, METRICS_KEYS, "vinenav train's metrics")
+    metrics = read_report(metrics_path, METRICS_KEYS, "vinenav train's metrics")
     families: dict[str, Any] = {}
     for path in sorted(folder.glob("heldout_*.json")):
         match = _HELD_OUT.fullmatch(path.name)
         assert match is not None
-        report = _read(path, ("n", "confusion"), "a 'vinenav evaluate --json' report")
+        report = read_report(path, ("n", "confusion"), "a 'vinenav evaluate --json' report")
         families[match.group(1)] = {
             "n": report["n"],
             "accuracy": accuracy(report["confusion"]),
